@@ -1,0 +1,80 @@
+//! The error type: every way a call can fail, named precisely.
+
+/// What went wrong. A filter method that returns an error has left the filter
+/// exactly as it was before the call.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A number that must be finite was NaN or infinite.
+    #[error("{what} is not finite (NaN or infinite)")]
+    NonFinite {
+        /// Which input or result.
+        what: &'static str,
+    },
+    /// A matrix that must be symmetric positive definite is not.
+    #[error("{what} is not positive definite (Cholesky failed)")]
+    NotPositiveDefinite {
+        /// Which matrix.
+        what: &'static str,
+    },
+    /// A matrix that must be symmetric is not.
+    #[error(
+        "{what} is not symmetric: entry ({row}, {col}) differs from its transpose by {difference:e}"
+    )]
+    NotSymmetric {
+        /// Which matrix.
+        what: &'static str,
+        /// The row of the worst entry.
+        row: usize,
+        /// The column of the worst entry.
+        col: usize,
+        /// `|m[row, col] - m[col, row]|`.
+        difference: f64,
+    },
+    /// A variance (a diagonal entry) is negative.
+    #[error("{what} has a negative variance {value:e} at index {index}")]
+    NegativeVariance {
+        /// Which matrix.
+        what: &'static str,
+        /// The diagonal index.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// A size read at run time does not fit the type.
+    #[error("{what} has dimension {found}, expected {expected}")]
+    Dimension {
+        /// Which input.
+        what: &'static str,
+        /// The dimension the type needs.
+        expected: usize,
+        /// The dimension given.
+        found: usize,
+    },
+    /// A time step that is negative or not finite.
+    #[error("time step dt = {dt} is invalid: it must be finite and not negative")]
+    InvalidTimeStep {
+        /// The offending step.
+        dt: f64,
+    },
+    /// A parameter outside its valid range.
+    #[error("parameter {what} = {value} is out of range: {expected}")]
+    InvalidParameter {
+        /// Which parameter.
+        what: &'static str,
+        /// The value given.
+        value: f64,
+        /// What it must be.
+        expected: &'static str,
+    },
+    /// A gate built for one measurement dimension used on another.
+    #[error(
+        "the gate was built for {gate} degrees of freedom but the measurement has {measurement}"
+    )]
+    GateDimension {
+        /// The gate's degrees of freedom.
+        gate: usize,
+        /// The measurement's dimension.
+        measurement: usize,
+    },
+}

@@ -1,0 +1,473 @@
+//! The interface every back-end implements, and the numerics they share.
+//!
+//! A back-end holds a [`Belief`] (the estimate and its covariance on the
+//! tangent space) and implements [`Estimator`] plus [`Predict`] for the
+//! process models it can run and [`Update`] for the measurement models it can
+//! fuse. Each back-end states what it needs as bounds: [`Kf`] takes linear
+//! models only, [`Ekf`] any model (deriving Jacobians it is not given),
+//! [`Ukf`] any model and never differentiates. Code written against these
+//! traits runs under any back-end.
+
+mod ekf;
+mod kf;
+pub mod sigma_points;
+mod ukf;
+
+pub use ekf::Ekf;
+pub use kf::Kf;
+pub use ukf::Ukf;
+
+use crate::error::Error;
+use crate::innovation::{Gate, Innovation};
+use crate::model::{Measurement, Process};
+use crate::space::{Cov, Dimension, Manifold, Named, Space};
+use nalgebra::{Const, SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+/// A Gaussian belief on a manifold: the estimate `x` and the covariance `P`
+/// of the error `δ` in `x_true = x ⊞ δ`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound(
+    serialize = "S: Serialize, Cov<S>: Serialize",
+    deserialize = "S: Deserialize<'de>, Cov<S>: Deserialize<'de>"
+))]
+pub struct Belief<S: Space> {
+    x: S,
+    p: Cov<S>,
+}
+
+impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Belief<S> {
+    /// A belief, after checking that `x` is finite and `P` a covariance.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a non-finite `x`, and those of
+    /// [`check_covariance`] for `P` (it must be positive definite).
+    pub fn new(x: S, p: SMatrix<f64, D, D>) -> Result<Self, Error> {
+        if !x.is_finite() {
+            return Err(Error::NonFinite { what: "state" });
+        }
+        check_covariance("covariance P", &p, false)?;
+        Ok(Self { x, p })
+    }
+
+    /// The estimate.
+    pub fn state(&self) -> &S {
+        &self.x
+    }
+
+    /// The covariance on the tangent space.
+    pub fn covariance(&self) -> &SMatrix<f64, D, D> {
+        &self.p
+    }
+
+    pub(crate) fn set_unchecked(&mut self, x: S, p: SMatrix<f64, D, D>) {
+        self.x = x;
+        self.p = p;
+    }
+}
+
+/// What every back-end offers: its estimate and uncertainty.
+///
+/// # Example
+///
+/// ```
+/// use estim_core::{Ekf, Estimator};
+/// use nalgebra::{Matrix2, Vector2};
+///
+/// fn spread<F: Estimator>(f: &F) -> String {
+///     format!("{:?}", f.std_dev())
+/// }
+/// let f = Ekf::new(Vector2::new(0.0, 1.0), Matrix2::identity() * 4.0).unwrap();
+/// assert_eq!(f.std_dev(), Vector2::new(2.0, 2.0));
+/// assert!(!spread(&f).is_empty());
+/// ```
+pub trait Estimator {
+    /// The state space.
+    type State: Space<Scalar = f64, With<f64> = Self::State>;
+
+    /// The estimate and its covariance.
+    fn belief(&self) -> &Belief<Self::State>;
+
+    /// Replaces the estimate and covariance. On error nothing changes.
+    ///
+    /// # Errors
+    ///
+    /// As [`Belief::new`].
+    fn reset(&mut self, x: Self::State, p: Cov<Self::State>) -> Result<(), Error>;
+
+    /// The estimate.
+    fn state(&self) -> &Self::State {
+        &self.belief().x
+    }
+
+    /// The covariance on the tangent space.
+    fn covariance(&self) -> &Cov<Self::State> {
+        &self.belief().p
+    }
+
+    /// Standard deviations by field name: `f.std_dev().heading`.
+    fn std_dev(&self) -> Named<Self::State> {
+        let p = self.covariance();
+        Self::State::name(&<<Self::State as Space>::Dim as Dimension>::sqrt_diagonal(
+            p,
+        ))
+    }
+}
+
+/// Back-ends that can predict with process model `P`.
+///
+/// # Example
+///
+/// ```
+/// use estim_core::{Ekf, Estimator, LinearModel, Predict, Ukf, sigma_points::SigmaPoints, NO_INPUT};
+/// use nalgebra::{Matrix1, Vector1};
+///
+/// fn coast<F: Predict<LinearModel<1, 0>>>(f: &mut F) {
+///     let still = LinearModel::without_control(Matrix1::new(1.0), Matrix1::new(0.5)).unwrap();
+///     f.predict(&still, &NO_INPUT, 1.0).unwrap();
+/// }
+/// let mut ekf = Ekf::new(Vector1::new(2.0), Matrix1::new(1.0)).unwrap();
+/// let mut ukf = Ukf::new(Vector1::new(2.0), Matrix1::new(1.0), SigmaPoints::merwe(1.0, 2.0, 0.0)).unwrap();
+/// coast(&mut ekf);
+/// coast(&mut ukf);
+/// assert!((ekf.covariance()[0] - 1.5).abs() < 1e-12);
+/// assert!((ukf.covariance()[0] - 1.5).abs() < 1e-12);
+/// ```
+pub trait Predict<P: Process>: Estimator<State = P::State> {
+    /// Moves the belief forward by `dt` under `process` with input `u`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidTimeStep`] for a negative or non-finite `dt`;
+    /// [`Error::NonFinite`] when the model produces NaN or infinity. The
+    /// filter is unchanged on error.
+    fn predict(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<(), Error>;
+}
+
+/// Back-ends that can fuse measurements of model `M`.
+///
+/// # Example
+///
+/// ```
+/// use estim_core::{Ekf, Estimator, LinearSensor, Update};
+/// use nalgebra::{Matrix1, Matrix1x2, Matrix2, Vector1, Vector2};
+///
+/// let sonar = LinearSensor::new(Matrix1x2::new(1.0, 0.0), Matrix1::new(1.0)).unwrap();
+/// let mut f = Ekf::new(Vector2::new(0.0, 0.0), Matrix2::identity()).unwrap();
+/// let report = f.update(&sonar, &Vector1::new(2.0)).unwrap();
+/// assert!(report.accepted);
+/// assert!((f.state()[0] - 1.0).abs() < 1e-12); // halfway: equal variances
+/// assert!((report.nis - 2.0).abs() < 1e-12);   // 2² / (1 + 1)
+/// ```
+pub trait Update<M>: Estimator
+where
+    M: Measurement<Self::State>,
+{
+    /// Fuses measurement `z` of model `m`, unless the model's gate rejects it.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a non-finite `z` or result,
+    /// [`Error::NotPositiveDefinite`] when the innovation covariance is not,
+    /// [`Error::GateDimension`] for a gate built for another dimension. The
+    /// filter is unchanged on error and on rejection.
+    fn update(&mut self, m: &M, z: &M::Output)
+    -> Result<Innovation<M::Output, Self::State>, Error>;
+}
+
+/// Checks that `m` is a covariance: finite, symmetric (to 1e-9 of its largest
+/// entry), with a non-negative diagonal, and positive definite (or only
+/// semi-definite when `semi` is set, as process and sensor noise may be).
+///
+/// # Errors
+///
+/// [`Error::NonFinite`], [`Error::NotSymmetric`], [`Error::NegativeVariance`]
+/// or [`Error::NotPositiveDefinite`], naming `what`.
+pub fn check_covariance<const N: usize>(
+    what: &'static str,
+    m: &SMatrix<f64, N, N>,
+    semi: bool,
+) -> Result<(), Error> {
+    if m.iter().any(|v| !v.is_finite()) {
+        return Err(Error::NonFinite { what });
+    }
+    let scale = m.amax().max(f64::MIN_POSITIVE);
+    for i in 0..N {
+        if m[(i, i)] < 0.0 {
+            return Err(Error::NegativeVariance {
+                what,
+                index: i,
+                value: m[(i, i)],
+            });
+        }
+        for j in 0..i {
+            let difference = (m[(i, j)] - m[(j, i)]).abs();
+            if difference > 1e-9 * scale {
+                return Err(Error::NotSymmetric {
+                    what,
+                    row: i,
+                    col: j,
+                    difference,
+                });
+            }
+        }
+    }
+    if m.cholesky().is_some() {
+        return Ok(());
+    }
+    if semi {
+        // semi-definite: zero eigenvalues pass once a jitter far below the
+        // matrix's scale lifts them; negative ones do not
+        let jitter = SMatrix::<f64, N, N>::identity() * (1e-12 * scale);
+        if (m + jitter).cholesky().is_some() {
+            return Ok(());
+        }
+    }
+    Err(Error::NotPositiveDefinite { what })
+}
+
+pub(crate) fn check_dt(dt: f64) -> Result<(), Error> {
+    if dt.is_finite() && dt >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::InvalidTimeStep { dt })
+    }
+}
+
+/// `P` made exactly symmetric.
+#[inline(always)]
+pub(crate) fn symmetrize<const N: usize>(p: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
+    (p + p.transpose()) * 0.5
+}
+
+/// A covariance a step produced: finite with a non-negative diagonal.
+#[inline]
+pub(crate) fn check_result<const N: usize>(
+    what: &'static str,
+    p: &SMatrix<f64, N, N>,
+) -> Result<(), Error> {
+    for i in 0..N {
+        let v = p[(i, i)];
+        if !v.is_finite() {
+            return Err(Error::NonFinite { what });
+        }
+        if v < 0.0 {
+            return Err(Error::NegativeVariance {
+                what,
+                index: i,
+                value: v,
+            });
+        }
+    }
+    if p.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::NonFinite { what })
+    }
+}
+
+/// The gain, statistics and verdict of a linearised update, before anything is
+/// applied.
+pub(crate) struct Gain<const D: usize, const M: usize> {
+    pub k: SMatrix<f64, D, M>,
+    pub s: SMatrix<f64, M, M>,
+    pub nis: f64,
+    pub test_ratio: f64,
+}
+
+impl<const D: usize, const M: usize> Gain<D, M> {
+    pub(crate) fn accepted(&self) -> bool {
+        self.test_ratio <= 1.0
+    }
+
+    pub(crate) fn report<O, S>(&self, y: SVector<f64, M>) -> Innovation<O, S>
+    where
+        O: Manifold<M>,
+        S: Manifold<D>,
+    {
+        Innovation {
+            residual: y,
+            covariance: self.s,
+            gain: self.k,
+            nis: self.nis,
+            test_ratio: self.test_ratio,
+            accepted: self.accepted(),
+        }
+    }
+}
+
+/// `K = P_xz S⁻¹`, `NIS = yᵀ S⁻¹ y` and the gate's ratio, by Cholesky of `S`.
+#[inline]
+pub(crate) fn gain<const D: usize, const M: usize>(
+    pxz: &SMatrix<f64, D, M>,
+    s: SMatrix<f64, M, M>,
+    y: &SVector<f64, M>,
+    gate: &Gate,
+) -> Result<Gain<D, M>, Error> {
+    let chol = s.cholesky().ok_or(Error::NotPositiveDefinite {
+        what: "innovation covariance S",
+    })?;
+    let w = chol
+        .l_dirty()
+        .solve_lower_triangular(y)
+        .ok_or(Error::NotPositiveDefinite {
+            what: "innovation covariance S",
+        })?;
+    let nis = w.norm_squared();
+    // K = Pxz S⁻¹  <=>  S Kᵀ = Pxzᵀ (S symmetric)
+    let k = chol.solve(&pxz.transpose()).transpose();
+    let test_ratio = gate.test_ratio(y, &s, nis)?;
+    Ok(Gain {
+        k,
+        s,
+        nis,
+        test_ratio,
+    })
+}
+
+/// The Joseph-form linearised update:
+/// `P⁺ = (I - K H) P (I - K H)ᵀ + K R Kᵀ`, symmetric and positive
+/// semi-definite for any gain.
+///
+/// # References
+///
+/// Bucy and Joseph, *Filtering for Stochastic Processes with Applications to
+/// Guidance* (1968); Bar-Shalom et al. (2001), eq. 5.2.3-18.
+pub(crate) struct Linearized<const D: usize, const M: usize> {
+    pub gain: Gain<D, M>,
+    pub p: SMatrix<f64, D, D>,
+}
+
+#[inline]
+pub(crate) fn joseph_update<const D: usize, const M: usize>(
+    p: &SMatrix<f64, D, D>,
+    h: &SMatrix<f64, M, D>,
+    r: &SMatrix<f64, M, M>,
+    y: &SVector<f64, M>,
+    gate: &Gate,
+) -> Result<Linearized<D, M>, Error> {
+    let pht = p * h.transpose();
+    let s = h * pht + r;
+    let g = gain(&pht, s, y, gate)?;
+    if !g.accepted() {
+        return Ok(Linearized { gain: g, p: *p });
+    }
+    let ikh = SMatrix::<f64, D, D>::identity() - g.k * h;
+    let p_new = symmetrize(&(ikh * p * ikh.transpose() + g.k * r * g.k.transpose()));
+    check_result("updated covariance P", &p_new)?;
+    Ok(Linearized { gain: g, p: p_new })
+}
+
+/// Checks a measurement value and its noise before an update.
+#[inline]
+pub(crate) fn check_measurement<O: Space, const M: usize>(
+    z: &O,
+    r: &SMatrix<f64, M, M>,
+) -> Result<(), Error> {
+    if !z.is_finite() {
+        return Err(Error::NonFinite {
+            what: "measurement z",
+        });
+    }
+    for i in 0..M {
+        let v = r[(i, i)];
+        if !v.is_finite() {
+            return Err(Error::NonFinite {
+                what: "measurement noise R",
+            });
+        }
+        if v < 0.0 {
+            return Err(Error::NegativeVariance {
+                what: "measurement noise R",
+                index: i,
+                value: v,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Checks the process noise a model returned for a step.
+#[inline]
+pub(crate) fn check_process_noise<const D: usize>(q: &SMatrix<f64, D, D>) -> Result<(), Error> {
+    for i in 0..D {
+        let v = q[(i, i)];
+        if !v.is_finite() {
+            return Err(Error::NonFinite {
+                what: "process noise Q",
+            });
+        }
+        if v < 0.0 {
+            return Err(Error::NegativeVariance {
+                what: "process noise Q",
+                index: i,
+                value: v,
+            });
+        }
+    }
+    Ok(())
+}
+
+impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Belief<S> {
+    /// Moves the belief to `f(x)` with `P⁺ = F P Fᵀ + Q`; unchanged on error.
+    pub(crate) fn propagate(
+        &mut self,
+        mut fx: S,
+        f: &SMatrix<f64, D, D>,
+        q: &SMatrix<f64, D, D>,
+    ) -> Result<(), Error> {
+        fx.normalize();
+        if !fx.is_finite() {
+            return Err(Error::NonFinite {
+                what: "predicted state",
+            });
+        }
+        if f.iter().any(|v| !v.is_finite()) {
+            return Err(Error::NonFinite {
+                what: "process Jacobian F",
+            });
+        }
+        check_process_noise(q)?;
+        let p = symmetrize(&(f * self.p * f.transpose() + q));
+        check_result("predicted covariance P", &p)?;
+        self.set_unchecked(fx, p);
+        Ok(())
+    }
+
+    /// Fuses `z` against prediction `hx` with Jacobian `H` (Joseph form);
+    /// unchanged on error and on rejection.
+    pub(crate) fn correct<O: Manifold<M>, const M: usize>(
+        &mut self,
+        z: &O,
+        hx: &O,
+        h: &SMatrix<f64, M, D>,
+        r: &SMatrix<f64, M, M>,
+        gate: &Gate,
+    ) -> Result<Innovation<O, S>, Error> {
+        check_measurement(z, r)?;
+        if !hx.is_finite() {
+            return Err(Error::NonFinite {
+                what: "predicted measurement h(x)",
+            });
+        }
+        if h.iter().any(|v| !v.is_finite()) {
+            return Err(Error::NonFinite {
+                what: "measurement Jacobian H",
+            });
+        }
+        let y = z.ominus(hx);
+        let lin = joseph_update(&self.p, h, r, &y, gate)?;
+        let report = lin.gain.report(y);
+        if report.accepted {
+            let x = self.x.oplus(&(lin.gain.k * y));
+            if !x.is_finite() {
+                return Err(Error::NonFinite {
+                    what: "updated state",
+                });
+            }
+            self.set_unchecked(x, lin.p);
+        }
+        Ok(report)
+    }
+}

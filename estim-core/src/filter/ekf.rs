@@ -1,0 +1,84 @@
+//! The extended Kalman filter on manifolds.
+
+use crate::error::Error;
+use crate::filter::{Belief, Estimator, Predict, Update, check_dt};
+use crate::innovation::Innovation;
+use crate::jacobian::{measurement_jacobian, process_jacobian};
+use crate::model::{Measurement, Process};
+use crate::space::{Cov, Space};
+use nalgebra::{Const, SMatrix};
+use serde::{Deserialize, Serialize};
+
+/// The extended Kalman filter, on manifold states.
+///
+/// Predicts with `x⁺ = f(x)`, `P⁺ = F P Fᵀ + Q` and updates with
+/// `y = z ⊟ h(x)`, `x⁺ = x ⊞ K y` and the Joseph form, where
+/// `F = ∂[f(x ⊞ δ) ⊟ f(x)]/∂δ` and `H = ∂[h(x ⊞ δ) ⊟ h(x)]/∂δ` come from the
+/// model when it supplies them and are derived by autodiff otherwise.
+///
+/// # References
+///
+/// - Jazwinski, *Stochastic Processes and Filtering Theory* (1970), ch. 8.
+/// - Hertzberg et al., "Integrating generic sensor fusion algorithms with
+///   sound state representations through encapsulation of manifolds",
+///   Information Fusion 14 (2013): the ⊞ / ⊟ formulation used here.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound(
+    serialize = "S: Serialize, Cov<S>: Serialize",
+    deserialize = "S: Deserialize<'de>, Cov<S>: Deserialize<'de>"
+))]
+pub struct Ekf<S: Space> {
+    belief: Belief<S>,
+}
+
+impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Ekf<S> {
+    /// A filter at estimate `x0` with covariance `p0`.
+    ///
+    /// # Errors
+    ///
+    /// As [`Belief::new`].
+    pub fn new(x0: S, p0: SMatrix<f64, D, D>) -> Result<Self, Error> {
+        Ok(Self {
+            belief: Belief::new(x0, p0)?,
+        })
+    }
+}
+
+impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Estimator for Ekf<S> {
+    type State = S;
+    fn belief(&self) -> &Belief<S> {
+        &self.belief
+    }
+    fn reset(&mut self, x: S, p: SMatrix<f64, D, D>) -> Result<(), Error> {
+        self.belief = Belief::new(x, p)?;
+        Ok(())
+    }
+}
+
+impl<S, P, const D: usize> Predict<P> for Ekf<S>
+where
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    P: Process<State = S>,
+{
+    fn predict(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
+        check_dt(dt)?;
+        let x = self.belief.state();
+        let (fx, f) = process_jacobian::<P, D>(process, x, u, dt);
+        let q = process.noise(x, u, dt);
+        self.belief.propagate(fx, &f, &q)
+    }
+}
+
+impl<S, M, const D: usize, const MD: usize> Update<M> for Ekf<S>
+where
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    M: Measurement<S>,
+    M::Output: Space<Dim = Const<MD>>,
+{
+    fn update(&mut self, m: &M, z: &M::Output) -> Result<Innovation<M::Output, S>, Error> {
+        let x = self.belief.state();
+        let r = m.noise(x);
+        let (hx, h) = measurement_jacobian::<S, M, D, MD>(m, x);
+        self.belief.correct(z, &hx, &h, &r, &m.gate())
+    }
+}

@@ -1,0 +1,150 @@
+//! The unscented Kalman filter on manifolds.
+
+use crate::error::Error;
+use crate::filter::sigma_points::{SigmaPoints, SigmaSet, Weights};
+use crate::filter::{
+    Belief, Estimator, Predict, Update, check_dt, check_measurement, check_process_noise,
+    check_result, gain, symmetrize,
+};
+use crate::innovation::Innovation;
+use crate::model::{Measurement, Process};
+use crate::space::{Cov, Space};
+use nalgebra::{Const, SMatrix};
+use serde::{Deserialize, Serialize};
+
+/// The unscented Kalman filter, on manifold states: it never differentiates
+/// a model.
+///
+/// Sigma points are `x ⊞ (±columns of chol(c P))`, pushed through the model
+/// in `f64`; means are taken on the manifold and every residual uses `⊟`.
+/// Noise is additive (`+ Q` after the transform, `+ R` on the innovation
+/// covariance); the update is `P⁺ = P - K S Kᵀ`. Each call draws its points
+/// from the current belief, so predict and update may come in any order.
+///
+/// # References
+///
+/// - Julier and Uhlmann, "Unscented Filtering and Nonlinear Estimation",
+///   Proc. IEEE 92 (2004).
+/// - Wan and van der Merwe, "The Unscented Kalman Filter for Nonlinear
+///   Estimation", IEEE AS-SPCC (2000), algorithm 3.1.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound(
+    serialize = "S: Serialize, Cov<S>: Serialize",
+    deserialize = "S: Deserialize<'de>, Cov<S>: Deserialize<'de>"
+))]
+pub struct Ukf<S: Space> {
+    belief: Belief<S>,
+    points: SigmaPoints,
+}
+
+impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Ukf<S> {
+    /// A filter at estimate `x0` with covariance `p0`, drawing `points`.
+    ///
+    /// # Errors
+    ///
+    /// As [`Belief::new`], and [`Error::InvalidParameter`] when the sigma
+    /// point parameters do not give positive weights' scale for this state.
+    pub fn new(x0: S, p0: SMatrix<f64, D, D>, points: SigmaPoints) -> Result<Self, Error> {
+        points.weights(D)?;
+        Ok(Self {
+            belief: Belief::new(x0, p0)?,
+            points,
+        })
+    }
+
+    /// The sigma-point set the filter draws.
+    pub fn sigma_points(&self) -> SigmaPoints {
+        self.points
+    }
+
+    fn weights(&self) -> Weights {
+        // validated in `new`; the parameters cannot change afterwards
+        self.points.weights(D).unwrap_or(Weights {
+            scale: D as f64,
+            mean0: 0.0,
+            cov0: 0.0,
+            other: 0.5 / D as f64,
+        })
+    }
+}
+
+impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Estimator for Ukf<S> {
+    type State = S;
+    fn belief(&self) -> &Belief<S> {
+        &self.belief
+    }
+    fn reset(&mut self, x: S, p: SMatrix<f64, D, D>) -> Result<(), Error> {
+        self.belief = Belief::new(x, p)?;
+        Ok(())
+    }
+}
+
+impl<S, P, const D: usize> Predict<P> for Ukf<S>
+where
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    P: Process<State = S>,
+{
+    fn predict(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
+        check_dt(dt)?;
+        let w = self.weights();
+        let x = self.belief.state();
+        let points = SigmaSet::draw(x, self.belief.covariance(), &w)?;
+        let moved = points.map(|s| {
+            let mut y = process.predict::<f64>(s, u, dt);
+            y.normalize();
+            y
+        });
+        if !moved.all_finite() {
+            return Err(Error::NonFinite {
+                what: "predicted sigma points",
+            });
+        }
+        let mean = moved.mean::<D>(&w);
+        let q = process.noise(x, u, dt);
+        check_process_noise(&q)?;
+        let p = symmetrize(&(moved.covariance::<S, D, D>(&mean, &moved, &mean, &w) + q));
+        check_result("predicted covariance P", &p)?;
+        self.belief.set_unchecked(mean, p);
+        Ok(())
+    }
+}
+
+impl<S, M, const D: usize, const MD: usize> Update<M> for Ukf<S>
+where
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    M: Measurement<S>,
+    M::Output: Space<Dim = Const<MD>>,
+{
+    fn update(&mut self, m: &M, z: &M::Output) -> Result<Innovation<M::Output, S>, Error> {
+        let x = self.belief.state();
+        let p = self.belief.covariance();
+        let r = m.noise(x);
+        check_measurement(z, &r)?;
+        let w = self.weights();
+        let points = SigmaSet::draw(x, p, &w)?;
+        let seen = points.map(|s| m.measure::<f64>(s));
+        if !seen.all_finite() {
+            return Err(Error::NonFinite {
+                what: "predicted measurement h(x)",
+            });
+        }
+        let z_mean = seen.mean::<MD>(&w);
+        let s = seen.covariance::<M::Output, MD, MD>(&z_mean, &seen, &z_mean, &w) + r;
+        let pxz = points.covariance::<M::Output, D, MD>(x, &seen, &z_mean, &w);
+        let y = z.ominus(&z_mean);
+        let g = gain(&pxz, s, &y, &m.gate())?;
+        let report = g.report(y);
+        if report.accepted {
+            let x_new = x.oplus(&(g.k * y));
+            let p_new = symmetrize(&(p - g.k * g.s * g.k.transpose()));
+            if !x_new.is_finite() {
+                return Err(Error::NonFinite {
+                    what: "updated state",
+                });
+            }
+            check_result("updated covariance P", &p_new)?;
+            self.belief.set_unchecked(x_new, p_new);
+        }
+        Ok(report)
+    }
+}

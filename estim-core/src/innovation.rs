@@ -1,0 +1,181 @@
+//! The update report and the gates that accept or reject a measurement.
+
+use crate::chi_square::chi_square_quantile;
+use crate::error::Error;
+use crate::space::{Cov, Dimension, Jacobian, Space, Tangent};
+use nalgebra::{Const, SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+/// An innovation gate: the test a measurement passes before it is fused.
+/// A rejected measurement leaves the filter untouched.
+///
+/// # References
+///
+/// - Chi-square gate on the NIS: Bar-Shalom, Li and Kirubarajan,
+///   *Estimation with Applications to Tracking and Navigation* (2001), 5.4.
+/// - Sigma gate: PX4 EKF2's innovation test ratio,
+///   `y_i² / (gate² · S_ii) <= 1` on every component.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Gate {
+    /// Every measurement is fused.
+    Off,
+    /// Reject when the NIS `yᵀ S⁻¹ y` exceeds the chi-square quantile.
+    ChiSquare {
+        /// The probability the gate keeps a consistent measurement.
+        probability: f64,
+        /// The measurement dimension it was built for.
+        dof: usize,
+        /// The NIS threshold, `χ²⁻¹(probability; dof)`.
+        threshold: f64,
+    },
+    /// Reject when any component lies more than `sigmas` standard deviations
+    /// of its innovation from zero.
+    Sigma {
+        /// The gate size in standard deviations (PX4 uses 3 to 5).
+        sigmas: f64,
+    },
+}
+
+impl Gate {
+    /// A chi-square gate at `probability` for a `dof`-dimensional measurement.
+    ///
+    /// ```
+    /// use estim_core::Gate;
+    /// let g = Gate::chi_square(0.99, 2).unwrap();
+    /// assert!(g.test_ratio_of_nis(9.0) < 1.0 && g.test_ratio_of_nis(9.5) > 1.0);
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless `0 < probability < 1` and `dof >= 1`.
+    pub fn chi_square(probability: f64, dof: usize) -> Result<Self, Error> {
+        if dof == 0 {
+            return Err(Error::InvalidParameter {
+                what: "gate dof",
+                value: 0.0,
+                expected: "at least 1",
+            });
+        }
+        let threshold = chi_square_quantile(probability, dof as f64)?;
+        Ok(Gate::ChiSquare {
+            probability,
+            dof,
+            threshold,
+        })
+    }
+
+    /// A chi-square gate at `probability` sized for measurement space `O`.
+    ///
+    /// # Errors
+    ///
+    /// As [`Gate::chi_square`].
+    pub fn chi_square_for<O: Space>(probability: f64) -> Result<Self, Error> {
+        Self::chi_square(probability, <O::Dim as Dimension>::DIM)
+    }
+
+    /// A PX4-style sigma gate.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless `sigmas` is positive and finite.
+    pub fn sigma(sigmas: f64) -> Result<Self, Error> {
+        if !(sigmas > 0.0 && sigmas.is_finite()) {
+            return Err(Error::InvalidParameter {
+                what: "gate sigmas",
+                value: sigmas,
+                expected: "positive and finite",
+            });
+        }
+        Ok(Gate::Sigma { sigmas })
+    }
+
+    /// The chi-square test ratio of a NIS value (`nis / threshold`), or 0 for
+    /// gates that do not test the NIS.
+    pub fn test_ratio_of_nis(&self, nis: f64) -> f64 {
+        match self {
+            Gate::ChiSquare { threshold, .. } => nis / threshold,
+            _ => 0.0,
+        }
+    }
+
+    /// The test ratio of an innovation: above 1 the gate rejects it.
+    pub(crate) fn test_ratio<const M: usize>(
+        &self,
+        y: &SVector<f64, M>,
+        s: &SMatrix<f64, M, M>,
+        nis: f64,
+    ) -> Result<f64, Error> {
+        match *self {
+            Gate::Off => Ok(0.0),
+            Gate::ChiSquare { dof, threshold, .. } => {
+                if dof != M {
+                    return Err(Error::GateDimension {
+                        gate: dof,
+                        measurement: M,
+                    });
+                }
+                Ok(nis / threshold)
+            }
+            Gate::Sigma { sigmas } => {
+                let g2 = sigmas * sigmas;
+                Ok((0..M)
+                    .map(|i| y[i] * y[i] / (g2 * s[(i, i)]))
+                    .fold(0.0, f64::max))
+            }
+        }
+    }
+}
+
+/// What an update did: the innovation, its covariance, the consistency
+/// statistics and the gate's verdict.
+///
+/// `O` is the measurement space, `S` the state space.
+#[derive(Clone, Debug)]
+pub struct Innovation<O: Space, S: Space> {
+    /// `y = z ⊟ h(x)`, the residual of the prior.
+    pub residual: Tangent<O>,
+    /// `S = H P Hᵀ + R`, the residual's covariance.
+    pub covariance: Cov<O>,
+    /// The gain `K`, whether or not it was applied.
+    pub gain: Jacobian<S, O>,
+    /// The normalised innovation squared `yᵀ S⁻¹ y`.
+    pub nis: f64,
+    /// The gate's test ratio (1 at the gate's edge; 0 without a gate).
+    pub test_ratio: f64,
+    /// Whether the measurement passed the gate and was fused.
+    pub accepted: bool,
+}
+
+impl<O, S, const M: usize, const D: usize> Innovation<O, S>
+where
+    O: Space<Scalar = f64, Dim = Const<M>>,
+    S: Space<Scalar = f64, Dim = Const<D>>,
+{
+    /// `log N(y; 0, S)`, the measurement's log-likelihood under the prior.
+    pub fn log_likelihood(&self) -> f64 {
+        let s: SMatrix<f64, M, M> = self.covariance;
+        match s.cholesky() {
+            Some(c) => {
+                let log_det: f64 = c.l_dirty().diagonal().iter().map(|d| 2.0 * d.ln()).sum();
+                -0.5 * (self.nis + log_det + M as f64 * (2.0 * std::f64::consts::PI).ln())
+            }
+            None => f64::NEG_INFINITY,
+        }
+    }
+
+    /// The likelihood `N(y; 0, S)`.
+    pub fn likelihood(&self) -> f64 {
+        self.log_likelihood().exp()
+    }
+
+    /// The residual scaled by `L⁻¹` (`S = L Lᵀ`): white with unit variance
+    /// when the filter is consistent. The innovation checks use it.
+    pub fn normalized_residual(&self) -> SVector<f64, M> {
+        let s: SMatrix<f64, M, M> = self.covariance;
+        let y: SVector<f64, M> = self.residual;
+        match s.cholesky() {
+            Some(c) => c.l().solve_lower_triangular(&y).unwrap_or(y),
+            None => SVector::<f64, M>::from_element(f64::NAN),
+        }
+    }
+}

@@ -1,0 +1,163 @@
+//! Jacobians in the tangent space, derived by forward-mode automatic
+//! differentiation, and central finite differences to check them.
+//!
+//! `F = ∂[f(x ⊞ δ) ⊟ f(x)]/∂δ` at `δ = 0`, and the same for `h`: the state is
+//! lifted to dual numbers carrying `D` derivatives, perturbed by a seeded
+//! `δ`, pushed through the model and measured back with `⊟`. The result is
+//! exact to rounding, for any model written over [`Real`].
+
+use crate::model::{Measurement, Process};
+use crate::scalar::{Dual, Real, derivatives, seed};
+use crate::space::{Manifold, Space};
+use nalgebra::{SMatrix, SVector};
+
+/// The seeded tangent perturbation `δ = 0` with `∂δ_i/∂δ_j = [i = j]`.
+#[inline(always)]
+fn seeded_delta<const D: usize>() -> SVector<Dual<D>, D> {
+    SVector::<Dual<D>, D>::from_fn(|i, _| seed::<D>(0.0, i))
+}
+
+/// The derivative rows of a dual-valued tangent vector as a matrix.
+#[inline(always)]
+fn jacobian_of<const R: usize, const D: usize>(r: &SVector<Dual<D>, R>) -> SMatrix<f64, R, D> {
+    let mut j = SMatrix::<f64, R, D>::zeros();
+    for i in 0..R {
+        j.set_row(i, &derivatives(&r[i]).transpose());
+    }
+    j
+}
+
+/// `f(x)` and its derived tangent-space Jacobian `F`.
+pub fn derive_process<P, const D: usize>(
+    process: &P,
+    x: &P::State,
+    u: &P::Input,
+    dt: f64,
+) -> (P::State, SMatrix<f64, D, D>)
+where
+    P: Process,
+    P::State: Manifold<D>,
+{
+    let fx = process.predict::<f64>(x, u, dt);
+    let xd = x.lift::<Dual<D>>().oplus(&seeded_delta::<D>());
+    let y = process
+        .predict::<Dual<D>>(&xd, u, dt)
+        .ominus(&fx.lift::<Dual<D>>());
+    (fx, jacobian_of(&y))
+}
+
+/// `h(x)` and its derived tangent-space Jacobian `H`.
+pub fn derive_measurement<S, M, const D: usize, const MD: usize>(
+    sensor: &M,
+    x: &S,
+) -> (M::Output, SMatrix<f64, MD, D>)
+where
+    S: Manifold<D>,
+    M: Measurement<S>,
+    M::Output: Manifold<MD>,
+{
+    let hx = sensor.measure::<f64>(x);
+    let xd = x.lift::<Dual<D>>().oplus(&seeded_delta::<D>());
+    let y = sensor.measure::<Dual<D>>(&xd).ominus(&hx.lift::<Dual<D>>());
+    (hx, jacobian_of(&y))
+}
+
+/// `f(x)` and `F`: the model's analytic Jacobian when it supplies one, the
+/// derived one otherwise.
+#[inline]
+pub fn process_jacobian<P, const D: usize>(
+    process: &P,
+    x: &P::State,
+    u: &P::Input,
+    dt: f64,
+) -> (P::State, SMatrix<f64, D, D>)
+where
+    P: Process,
+    P::State: Manifold<D>,
+{
+    match process.jacobian(x, u, dt) {
+        Some(f) => (process.predict::<f64>(x, u, dt), f),
+        None => derive_process(process, x, u, dt),
+    }
+}
+
+/// `h(x)` and `H`: analytic when supplied, derived otherwise.
+#[inline]
+pub fn measurement_jacobian<S, M, const D: usize, const MD: usize>(
+    sensor: &M,
+    x: &S,
+) -> (M::Output, SMatrix<f64, MD, D>)
+where
+    S: Manifold<D>,
+    M: Measurement<S>,
+    M::Output: Manifold<MD>,
+{
+    match sensor.jacobian(x) {
+        Some(h) => (sensor.measure::<f64>(x), h),
+        None => derive_measurement(sensor, x),
+    }
+}
+
+/// Central finite differences of `g(x ⊞ δ) ⊟ g(x)` with step `step`: the
+/// independent check the tests hold derived and analytic Jacobians to.
+pub fn central_difference<S, O, G, const D: usize, const MD: usize>(
+    x: &S,
+    step: f64,
+    g: G,
+) -> SMatrix<f64, MD, D>
+where
+    S: Manifold<D>,
+    O: Manifold<MD>,
+    G: Fn(&S) -> O,
+{
+    let gx = g(x);
+    let mut j = SMatrix::<f64, MD, D>::zeros();
+    for k in 0..D {
+        let mut d = SVector::<f64, D>::zeros();
+        d[k] = step;
+        let plus = g(&x.oplus(&d)).ominus(&gx);
+        let minus = g(&x.oplus(&(-d))).ominus(&gx);
+        j.set_column(k, &((plus - minus) / (2.0 * step)));
+    }
+    j
+}
+
+/// A process model with its analytic Jacobian hidden, so that filters derive
+/// it: to compare derived against analytic on the same model.
+#[derive(Clone, Debug)]
+pub struct Derived<M>(pub M);
+
+impl<P: Process> Process for Derived<P> {
+    type State = P::State;
+    type Input = P::Input;
+    #[inline(always)]
+    fn predict<T: Real>(
+        &self,
+        x: &<P::State as Space>::With<T>,
+        u: &P::Input,
+        dt: f64,
+    ) -> <P::State as Space>::With<T> {
+        self.0.predict::<T>(x, u, dt)
+    }
+    fn noise(&self, x: &P::State, u: &P::Input, dt: f64) -> crate::Cov<P::State> {
+        self.0.noise(x, u, dt)
+    }
+}
+
+impl<S, M> Measurement<S> for Derived<M>
+where
+    S: Space<Scalar = f64, With<f64> = S>,
+    M: Measurement<S>,
+{
+    type Output = M::Output;
+    #[inline(always)]
+    fn measure<T: Real>(&self, x: &<S as Space>::With<T>) -> <M::Output as Space>::With<T> {
+        self.0.measure::<T>(x)
+    }
+    fn noise(&self, x: &S) -> crate::Cov<M::Output> {
+        self.0.noise(x)
+    }
+    fn gate(&self) -> crate::Gate {
+        self.0.gate()
+    }
+}

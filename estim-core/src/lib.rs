@@ -1,0 +1,35 @@
+//! estim-core: the framework behind estim.
+//!
+//! A model is written once, over a generic scalar ([`Real`]), on named state
+//! spaces ([`Space`], usually from `#[derive(State)]`). Back-ends ([`Kf`],
+//! [`Ekf`], [`Ukf`]) run it through one interface ([`Estimator`],
+//! [`Predict`], [`Update`]); the EKF derives every Jacobian it is not given
+//! ([`jacobian`]). Every update reports its innovation and gate verdict
+//! ([`Innovation`], [`Gate`]); every failure is a typed [`Error`] that leaves
+//! the filter as it was.
+#![deny(missing_docs)]
+#![deny(clippy::float_cmp)]
+
+pub mod chi_square;
+pub mod error;
+pub mod filter;
+pub mod innovation;
+pub mod jacobian;
+pub mod model;
+pub mod scalar;
+pub mod space;
+
+pub use error::Error;
+pub use filter::{
+    Belief, Ekf, Estimator, Kf, Predict, Ukf, Update, check_covariance, sigma_points,
+};
+pub use innovation::{Gate, Innovation};
+pub use model::{
+    LinearMeasurement, LinearModel, LinearProcess, LinearSensor, Measurement, NO_INPUT, Process,
+};
+pub use scalar::{Dual, Real};
+pub use space::{
+    Angle, Cov, Dimension, Field, FieldKind, Jacobian, Manifold, Named, Space, Tangent, With,
+    cov_from_std, cov_from_variance, matrix_from_rows, state_from_slice, vector_from_slice,
+    wrap_angle,
+};

@@ -1,0 +1,101 @@
+//! Unit quaternions: SO(3) with 3 DOF and a rotation vector in the tangent.
+//!
+//! The perturbation is on the right (local, body-frame error):
+//! `q ⊞ δ = q ⊗ Exp(δ)` and `q1 ⊟ q0 = Log(q0⁻¹ ⊗ q1)`, as in Solà,
+//! "Quaternion kinematics for the error-state Kalman filter" (2017), eqs. 100
+//! and 101. Near the identity both maps switch to their Taylor series so that
+//! dual numbers differentiate them at δ = 0 without dividing by zero.
+
+use super::{Field, FieldKind, Space};
+use crate::scalar::Real;
+use nalgebra::{Const, Quaternion, SVector, UnitQuaternion, Vector3};
+
+/// Below this squared angle the series forms are used (their truncation error
+/// is then far below f64 resolution).
+const SMALL_ANGLE_SQUARED: f64 = 1e-10;
+
+/// `Exp(δ)`: the unit quaternion of rotation vector `d`.
+#[inline]
+pub fn exp_rotation<T: Real>(d: &Vector3<T>) -> UnitQuaternion<T> {
+    let theta2 = d.dot(d);
+    let (w, s) = if theta2.re() < SMALL_ANGLE_SQUARED {
+        // cos(θ/2) ≈ 1 - θ²/8 + θ⁴/384 ; sin(θ/2)/θ ≈ 1/2 - θ²/48
+        (
+            -theta2 * 0.125 + theta2 * theta2 / 384.0 + 1.0,
+            -theta2 / 48.0 + 0.5,
+        )
+    } else {
+        let theta = theta2.sqrt();
+        let (sin, cos) = (theta * 0.5).sin_cos();
+        (cos, sin / theta)
+    };
+    UnitQuaternion::new_unchecked(Quaternion::new(w, d[0] * s, d[1] * s, d[2] * s))
+}
+
+/// `Log(q)`: the rotation vector of unit quaternion `q`, angle in [0, pi].
+#[inline]
+pub fn log_rotation<T: Real>(q: &UnitQuaternion<T>) -> Vector3<T> {
+    let q = q.as_ref();
+    // the double cover: q and -q are the same rotation; take the short way
+    let (w, v) = if q.w.re() < 0.0 {
+        (-q.w, -q.imag())
+    } else {
+        (q.w, q.imag())
+    };
+    let n2 = v.dot(&v);
+    let scale = if n2.re() < SMALL_ANGLE_SQUARED {
+        // θ/n = 2 atan2(n, w)/n ≈ (2/w)(1 - n²/(3w²))
+        let w2 = w * w;
+        (-n2 / (w2 * 3.0) + 1.0) * 2.0 / w
+    } else {
+        let n = n2.sqrt();
+        n.atan2(w) * 2.0 / n
+    };
+    v * scale
+}
+
+impl<T: Real> Space for UnitQuaternion<T> {
+    type Scalar = T;
+    type Dim = Const<3>;
+    type With<U: Real> = UnitQuaternion<U>;
+    type Named = Vector3<f64>;
+    const FIELDS: &'static [Field] = &[Field {
+        name: "rotation",
+        offset: 0,
+        dim: 3,
+        kind: FieldKind::Rotation,
+    }];
+
+    fn lift<U: Real>(&self) -> UnitQuaternion<U> {
+        let q = self.as_ref();
+        UnitQuaternion::new_unchecked(Quaternion::new(
+            U::from(q.w.re()),
+            U::from(q.i.re()),
+            U::from(q.j.re()),
+            U::from(q.k.re()),
+        ))
+    }
+    #[inline]
+    fn oplus(&self, d: &SVector<T, 3>) -> Self {
+        self * exp_rotation(d)
+    }
+    #[inline]
+    fn ominus(&self, other: &Self) -> SVector<T, 3> {
+        log_rotation(&(other.inverse() * self))
+    }
+    fn origin() -> Self {
+        UnitQuaternion::identity()
+    }
+    fn normalize(&mut self) {
+        self.renormalize();
+    }
+    fn is_finite(&self) -> bool {
+        self.as_ref().coords.iter().all(|v| v.re().is_finite())
+    }
+    fn name(v: &SVector<f64, 3>) -> Vector3<f64> {
+        *v
+    }
+    fn unname(n: &Vector3<f64>) -> SVector<f64, 3> {
+        *n
+    }
+}
