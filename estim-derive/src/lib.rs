@@ -1,1 +1,95 @@
-extern crate proc_macro;
+//! `#[derive(State)]` for estim: turns a struct of scalars, angles, vectors,
+//! rotations and nested states into an `estim_core::Space`, with named index
+//! ranges for covariance blocks and a named tangent type.
+//!
+//! The generated code names `::estim_core` and `::nalgebra`, so the crate
+//! using the derive depends on both.
+#![deny(missing_docs)]
+
+mod ast;
+mod attr;
+mod expand;
+mod valid;
+
+use proc_macro::TokenStream;
+use syn::{DeriveInput, parse_macro_input};
+
+/// Derives `estim_core::Space` for a struct generic over its scalar.
+///
+/// The struct has named fields and exactly one type parameter, the scalar
+/// (conventionally `T`). Each field is one of
+///
+/// | field            | DOF | tangent                                   |
+/// |------------------|-----|-------------------------------------------|
+/// | `T`              | 1   | plain difference                          |
+/// | `#[angle] T`     | 1   | difference wrapped to [-pi, pi)           |
+/// | `SVector<T, N>`, `Vector1<T>` .. `Vector6<T>` | N | plain difference |
+/// | `UnitQuaternion<T>` | 3 | rotation vector (`Space` of the quaternion) |
+/// | any other type over `T` with a `Space` impl, e.g. another `#[derive(State)]` struct | its own | its own |
+///
+/// and the tangent is the fields' tangents one after another, in
+/// declaration order.
+///
+/// Generated, for `struct Pose<T>`:
+///
+/// - `impl<T: Real> Space for Pose<T>`: `Dim` is the sum of the fields'
+///   DOF, `With<U> = Pose<U>`, `FIELDS` lists each field's offset, DOF and
+///   kind; `oplus`, `ominus`, `normalize` (angles wrapped, quaternions
+///   renormalised), `lift`, `origin`, `is_finite` act field by field.
+/// - `Pose::<T>::DIM: usize`, the tangent dimension, and one
+///   `Range<usize>` constant per field, named after it in UPPER_SNAKE_CASE
+///   (`Pose::<f64>::HEADING`), for covariance blocks.
+/// - The named tangent `Space::Named`: when every field is a scalar, an
+///   angle or a vector, `Pose<f64>` itself. Otherwise a companion struct
+///   `PoseTangent` (same visibility, same field names and visibilities):
+///   `f64` for scalars and angles, `estim_core::Named<F>` for a field of type
+///   `F` (a `Vector3<f64>` for a `UnitQuaternion`). It derives `Clone` and
+///   `Debug`, and `PartialEq` unless a field is a nested state.
+///
+/// Errors (a tuple struct, an enum, a missing or extra generic parameter, a
+/// field not over the scalar, `#[angle]` on a non-scalar field, a field
+/// named `dim`) are reported on the offending tokens, all in one pass.
+///
+/// # Example
+///
+/// ```
+/// use estim_core::Space;
+/// use estim_derive::State;
+/// use nalgebra::{UnitQuaternion, Vector3};
+///
+/// #[derive(State, Clone, Debug)]
+/// struct Pose<T> {
+///     x: T,
+///     y: T,
+///     #[angle]
+///     heading: T,
+/// }
+///
+/// #[derive(State, Clone, Debug)]
+/// struct Attitude<T> {
+///     q: UnitQuaternion<T>,
+///     gyro_bias: Vector3<T>,
+/// }
+///
+/// assert_eq!(Pose::<f64>::DIM, 3);
+/// assert_eq!(Pose::<f64>::HEADING, 2..3);
+/// assert_eq!(Attitude::<f64>::GYRO_BIAS, 3..6);
+///
+/// // heading wraps through pi
+/// let p = Pose { x: 1.0, y: 2.0, heading: 3.0 };
+/// let moved = p.oplus(&nalgebra::Vector3::new(0.0, 0.0, 0.5));
+/// assert!((moved.heading - (3.5 - std::f64::consts::TAU)).abs() < 1e-12);
+///
+/// // standard deviations by field name
+/// let sigma = AttitudeTangent {
+///     q: Vector3::new(0.01, 0.01, 0.02),
+///     gyro_bias: Vector3::repeat(1e-3),
+/// };
+/// let v = Attitude::<f64>::unname(&sigma);
+/// assert!((v[2] - 0.02).abs() < 1e-15);
+/// ```
+#[proc_macro_derive(State, attributes(angle))]
+pub fn derive_state(input: TokenStream) -> TokenStream {
+    let input = parse_macro_input!(input as DeriveInput);
+    expand::derive(&input).into()
+}
