@@ -1,1 +1,19 @@
+#![doc = include_str!("../README.md")]
+#![deny(missing_docs)]
 
+pub use estim_core::*;
+
+/// Ground-robot models: unicycle motion, beacons (crate `estim-robot`).
+#[cfg(feature = "robot")]
+pub use estim_robot as robot;
+
+/// Everything a model or a filter loop needs: `use estim::prelude::*;`.
+pub mod prelude {
+    pub use estim_core::sigma_points::SigmaPoints;
+    pub use estim_core::{
+        Angle, Cov, Ekf, Error, Estimator, Gate, Innovation, Jacobian, Kf, LinearModel, LinearSensor, Manifold,
+        Measurement, NO_INPUT, Named, Predict, Process, Real, Space, State, Tangent, Ukf, Update, With,
+        cov_from_std, cov_from_variance, wrap_angle,
+    };
+    pub use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, UnitQuaternion, Vector2, Vector3};
+}

@@ -370,6 +370,13 @@ pub(crate) fn check_measurement<O: Space, const M: usize>(
             what: "measurement z",
         });
     }
+    // off-diagonal entries too: a NaN there would otherwise surface later as
+    // a non-finite updated P or a failed Cholesky of S, naming the wrong thing
+    if r.iter().any(|v| !v.is_finite()) {
+        return Err(Error::NonFinite {
+            what: "measurement noise R",
+        });
+    }
     for i in 0..M {
         let v = r[(i, i)];
         if !v.is_finite() {
@@ -391,6 +398,11 @@ pub(crate) fn check_measurement<O: Space, const M: usize>(
 /// Checks the process noise a model returned for a step.
 #[inline]
 pub(crate) fn check_process_noise<const D: usize>(q: &SMatrix<f64, D, D>) -> Result<(), Error> {
+    if q.iter().any(|v| !v.is_finite()) {
+        return Err(Error::NonFinite {
+            what: "process noise Q",
+        });
+    }
     for i in 0..D {
         let v = q[(i, i)];
         if !v.is_finite() {

@@ -20,6 +20,11 @@ pub mod scalar;
 pub mod space;
 
 pub use error::Error;
+/// `#[derive(State)]`: a named state or measurement layout from a struct.
+pub use estim_derive::State;
+/// The linear algebra crate estim is built on, re-exported so generated code
+/// and users share one version.
+pub use nalgebra;
 pub use filter::{
     Belief, Ekf, Estimator, Kf, Predict, Ukf, Update, check_covariance, sigma_points,
 };

@@ -104,12 +104,13 @@ impl Layout {
 /// The DOF of a field, spanned at its type so that an unsupported type is
 /// reported there.
 fn dim(field: &Field) -> TokenStream {
+    let krate = crate::path::root();
     if field.kind.is_inline() {
         return quote!(1usize);
     }
     let ty = &field.ty_f64;
     quote_spanned! {field.ty.span()=>
-        <<#ty as ::estim_core::Space>::Dim as ::estim_core::Dimension>::DIM
+        <<#ty as #krate::Space>::Dim as #krate::Dimension>::DIM
     }
 }
 
@@ -125,6 +126,7 @@ fn other_scalar(scalar: &Ident) -> Ident {
 }
 
 fn expand(input: &Input) -> TokenStream {
+    let krate = crate::path::root();
     let fields = input.fields.as_deref().expect("validated: named fields");
     let scalar = input.scalar.expect("validated: one type parameter");
     let ident = input.ident;
@@ -143,7 +145,7 @@ fn expand(input: &Input) -> TokenStream {
     generics
         .make_where_clause()
         .predicates
-        .push(syn::parse_quote!(#scalar: ::estim_core::Real));
+        .push(syn::parse_quote!(#scalar: #krate::Real));
     let (impl_generics, ty_generics, where_clause) = generics.split_for_impl();
 
     let flat = fields.iter().all(|f| f.kind.is_flat());
@@ -158,7 +160,7 @@ fn expand(input: &Input) -> TokenStream {
         )
     };
     let vec64 = quote! {
-        <<Self as ::estim_core::Space>::Dim as ::estim_core::Dimension>::Vector<::core::primitive::f64>
+        <<Self as #krate::Space>::Dim as #krate::Dimension>::Vector<::core::primitive::f64>
     };
 
     let mut field_entries = Vec::new();
@@ -179,33 +181,33 @@ fn expand(input: &Input) -> TokenStream {
         let label = field.name();
         let kind = Ident::new(field.kind.variant(), Span::call_site());
         field_entries.push(quote! {
-            ::estim_core::Field {
+            #krate::Field {
                 name: #label,
                 offset: #off,
                 dim: #k,
-                kind: ::estim_core::FieldKind::#kind,
+                kind: #krate::FieldKind::#kind,
             }
         });
-        origin.push(quote_spanned!(span=> #f: ::estim_core::Space::origin()));
-        finite.push(quote_spanned!(span=> ::estim_core::Space::is_finite(&self.#f)));
+        origin.push(quote_spanned!(span=> #f: #krate::Space::origin()));
+        finite.push(quote_spanned!(span=> #krate::Space::is_finite(&self.#f)));
         if field.kind.is_inline() {
             lift.push(quote! {
                 #f: <#u as ::core::convert::From<::core::primitive::f64>>::from(
-                    ::estim_core::Real::re(&self.#f),
+                    #krate::Real::re(&self.#f),
                 )
             });
             name.push(quote!(#f: #v[#off]));
             unname.push(quote!(#out[#off] = #n.#f;));
         } else {
-            lift.push(quote_spanned!(span=> #f: ::estim_core::Space::lift::<#u>(&self.#f)));
+            lift.push(quote_spanned!(span=> #f: #krate::Space::lift::<#u>(&self.#f)));
             name.push(quote_spanned! {span=>
-                #f: <#ty64 as ::estim_core::Space>::name(
+                #f: <#ty64 as #krate::Space>::name(
                     &#v.fixed_rows::<{ #k }>(#off).into_owned(),
                 )
             });
             unname.push(quote_spanned! {span=>
                 #out.fixed_rows_mut::<{ #k }>(#off)
-                    .copy_from(&<#ty64 as ::estim_core::Space>::unname(&#n.#f));
+                    .copy_from(&<#ty64 as #krate::Space>::unname(&#n.#f));
             });
         }
         match field.kind {
@@ -214,23 +216,23 @@ fn expand(input: &Input) -> TokenStream {
                 ominus.push(quote!(#out[#off] = self.#f - #other.#f;));
             }
             Kind::Angle => {
-                oplus.push(quote!(#f: ::estim_core::wrap_angle(self.#f + #d[#off])));
-                ominus.push(quote!(#out[#off] = ::estim_core::wrap_angle(self.#f - #other.#f);));
-                normalize.push(quote!(self.#f = ::estim_core::wrap_angle(self.#f);));
+                oplus.push(quote!(#f: #krate::wrap_angle(self.#f + #d[#off])));
+                ominus.push(quote!(#out[#off] = #krate::wrap_angle(self.#f - #other.#f);));
+                normalize.push(quote!(self.#f = #krate::wrap_angle(self.#f);));
             }
             Kind::Vector | Kind::Rotation | Kind::Nested => {
                 oplus.push(quote_spanned! {span=>
-                    #f: ::estim_core::Space::oplus(
+                    #f: #krate::Space::oplus(
                         &self.#f,
                         &#d.fixed_rows::<{ #k }>(#off).into_owned(),
                     )
                 });
                 ominus.push(quote_spanned! {span=>
                     #out.fixed_rows_mut::<{ #k }>(#off)
-                        .copy_from(&::estim_core::Space::ominus(&self.#f, &#other.#f));
+                        .copy_from(&#krate::Space::ominus(&self.#f, &#other.#f));
                 });
                 normalize
-                    .push(quote_spanned!(span=> ::estim_core::Space::normalize(&mut self.#f);));
+                    .push(quote_spanned!(span=> #krate::Space::normalize(&mut self.#f);));
             }
         }
     }
@@ -245,27 +247,27 @@ fn expand(input: &Input) -> TokenStream {
         #companion_item
 
         #[automatically_derived]
-        impl #impl_generics ::estim_core::Space for #ident #ty_generics #where_clause {
+        impl #impl_generics #krate::Space for #ident #ty_generics #where_clause {
             type Scalar = #scalar;
-            type Dim = ::nalgebra::Const<{ #total }>;
-            type With<#u: ::estim_core::Real> = #ident<#u>;
+            type Dim = #krate::nalgebra::Const<{ #total }>;
+            type With<#u: #krate::Real> = #ident<#u>;
             type Named = #named_ty;
 
-            const FIELDS: &'static [::estim_core::Field] = &[#(#field_entries),*];
+            const FIELDS: &'static [#krate::Field] = &[#(#field_entries),*];
 
             #[inline]
-            fn lift<#u: ::estim_core::Real>(&self) -> #ident<#u> {
+            fn lift<#u: #krate::Real>(&self) -> #ident<#u> {
                 #ident { #(#lift),* }
             }
 
             #[inline]
-            fn oplus(&self, #d: &::estim_core::Tangent<Self>) -> Self {
+            fn oplus(&self, #d: &#krate::Tangent<Self>) -> Self {
                 Self { #(#oplus),* }
             }
 
             #[inline]
-            fn ominus(&self, #other: &Self) -> ::estim_core::Tangent<Self> {
-                let mut #out = <::estim_core::Tangent<Self>>::zeros();
+            fn ominus(&self, #other: &Self) -> #krate::Tangent<Self> {
+                let mut #out = <#krate::Tangent<Self>>::zeros();
                 #(#ominus)*
                 #out
             }
@@ -300,6 +302,7 @@ fn expand(input: &Input) -> TokenStream {
 /// `pub struct {Name}Tangent`: the named tangent of a struct with rotations
 /// or nested states.
 fn companion_struct<'a>(input: &Input, fields: impl Iterator<Item = &'a Field<'a>>) -> TokenStream {
+    let krate = crate::path::root();
     let ident = input.ident.unraw();
     let companion = companion_ident(input);
     let vis = &input.original.vis;
@@ -313,7 +316,7 @@ fn companion_struct<'a>(input: &Input, fields: impl Iterator<Item = &'a Field<'a
                 quote!(::core::primitive::f64)
             } else {
                 all_known &= field.kind != Kind::Nested;
-                quote_spanned!(field.ty.span()=> ::estim_core::Named<#ty64>)
+                quote_spanned!(field.ty.span()=> #krate::Named<#ty64>)
             };
             let doc = format!("The tangent components of field `{}`.", field.name());
             quote! {
@@ -395,6 +398,7 @@ fn inherent_consts(input: &Input, real: bool) -> TokenStream {
 /// inherent constants, so that uses of the struct elsewhere do not add
 /// errors of their own.
 fn fallback(input: &Input) -> TokenStream {
+    let krate = crate::path::root();
     let scalar = input.scalar.expect("checked: one type parameter");
     let ident = input.ident;
     let u = other_scalar(scalar);
@@ -402,10 +406,10 @@ fn fallback(input: &Input) -> TokenStream {
     generics
         .make_where_clause()
         .predicates
-        .push(syn::parse_quote!(#scalar: ::estim_core::Real));
+        .push(syn::parse_quote!(#scalar: #krate::Real));
     let (impl_generics, ty_generics, where_clause) = generics.split_for_impl();
     let vec64 = quote! {
-        <<Self as ::estim_core::Space>::Dim as ::estim_core::Dimension>::Vector<::core::primitive::f64>
+        <<Self as #krate::Space>::Dim as #krate::Dimension>::Vector<::core::primitive::f64>
     };
     let companion = input.fields.as_ref().and_then(|fields| {
         if fields.iter().all(|f| f.kind.is_flat()) {
@@ -423,19 +427,19 @@ fn fallback(input: &Input) -> TokenStream {
         #companion
 
         #[automatically_derived]
-        impl #impl_generics ::estim_core::Space for #ident #ty_generics #where_clause {
+        impl #impl_generics #krate::Space for #ident #ty_generics #where_clause {
             type Scalar = #scalar;
-            type Dim = ::nalgebra::Const<0>;
-            type With<#u: ::estim_core::Real> = #ident<#u>;
+            type Dim = #krate::nalgebra::Const<0>;
+            type With<#u: #krate::Real> = #ident<#u>;
             type Named = ();
-            const FIELDS: &'static [::estim_core::Field] = &[];
-            fn lift<#u: ::estim_core::Real>(&self) -> #ident<#u> {
+            const FIELDS: &'static [#krate::Field] = &[];
+            fn lift<#u: #krate::Real>(&self) -> #ident<#u> {
                 #unreachable
             }
-            fn oplus(&self, _: &::estim_core::Tangent<Self>) -> Self {
+            fn oplus(&self, _: &#krate::Tangent<Self>) -> Self {
                 #unreachable
             }
-            fn ominus(&self, _: &Self) -> ::estim_core::Tangent<Self> {
+            fn ominus(&self, _: &Self) -> #krate::Tangent<Self> {
                 #unreachable
             }
             fn origin() -> Self {

@@ -2,11 +2,13 @@
 //! rotations and nested states into an `estim_core::Space`, with named index
 //! ranges for covariance blocks and a named tangent type.
 //!
-//! The generated code names `::estim_core` and `::nalgebra`, so the crate
-//! using the derive depends on both.
+//! The generated code names `estim_core` (or the `estim` facade, whichever
+//! the calling crate depends on) and reaches nalgebra through its re-export,
+//! so a user needs no other dependency.
 #![deny(missing_docs)]
 
 mod ast;
+mod path;
 mod attr;
 mod expand;
 mod valid;

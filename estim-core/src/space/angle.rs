@@ -25,7 +25,17 @@ pub fn wrap_angle<T: Real>(a: T) -> T {
         return a;
     }
     let turns = ((r + PI) / TAU).floor();
-    a - turns * TAU
+    let w = a - turns * TAU;
+    // near odd multiples of pi the subtraction can round to just below -pi;
+    // fold that back so the result stays in [-pi, pi)
+    let wr = w.re();
+    if wr < -PI {
+        w + TAU
+    } else if wr >= PI {
+        w - TAU
+    } else {
+        w
+    }
 }
 
 /// An angle as a space of its own: `oplus` and `ominus` wrap to [-pi, pi).

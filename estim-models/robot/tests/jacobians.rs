@@ -1,0 +1,63 @@
+//! The robot models' Jacobians three ways: derived by autodiff, the models'
+//! analytic ones, and central finite differences, under proptest.
+
+use approx::assert_relative_eq;
+use estim_core::jacobian::{central_difference, derive_measurement, derive_process};
+use estim_core::{Measurement, Process, Space};
+use estim_robot::{Beacon, Pose, RangeBeacon, Twist, Unicycle};
+use nalgebra::{Matrix2, Matrix3, Vector2};
+use proptest::prelude::*;
+
+fn pose() -> impl Strategy<Value = Pose<f64>> {
+    (-20.0..20.0f64, -20.0..20.0f64, -3.14..3.14f64).prop_map(|(x, y, h)| Pose::new(x, y, h))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(128))]
+
+    #[test]
+    fn unicycle(x in pose(), v in -3.0..3.0f64, w in -2.0..2.0f64, dt in 0.0..0.5f64) {
+        let m = Unicycle::with_step_noise(Matrix3::identity() * 0.01).unwrap();
+        let u = Twist { v, w };
+        let (_, derived) = derive_process::<_, 3>(&m, &x, &u, dt);
+        let analytic = m.jacobian(&x, &u, dt).unwrap();
+        let numeric = central_difference::<_, Pose<f64>, _, 3, 3>(&x, 1e-6, |s| m.predict::<f64>(s, &u, dt));
+        assert_relative_eq!(derived, analytic, epsilon = 1e-12);
+        assert_relative_eq!(derived, numeric, epsilon = 1e-6);
+    }
+
+    #[test]
+    fn range_bearing(x in pose(), bx in -30.0..30.0f64, by in -30.0..30.0f64) {
+        prop_assume!((bx - x.x).hypot(by - x.y) > 0.5);
+        let b = Beacon::new(Vector2::new(bx, by), Matrix2::identity() * 0.01).unwrap();
+        let (_, derived) = derive_measurement::<_, _, 3, 2>(&b, &x);
+        let analytic = b.jacobian(&x).unwrap();
+        let numeric = central_difference::<_, _, _, 3, 2>(&x, 1e-6, |s| b.measure::<f64>(s));
+        assert_relative_eq!(derived, analytic, epsilon = 1e-10, max_relative = 1e-10);
+        assert_relative_eq!(derived, numeric, epsilon = 1e-5, max_relative = 1e-5);
+    }
+
+    #[test]
+    fn range_only(x in pose(), bx in -30.0..30.0f64, by in -30.0..30.0f64) {
+        prop_assume!((bx - x.x).hypot(by - x.y) > 0.5);
+        let b = RangeBeacon::new(Vector2::new(bx, by), 0.1).unwrap();
+        let (_, derived) = derive_measurement::<_, _, 3, 1>(&b, &x);
+        let analytic = b.jacobian(&x).unwrap();
+        let numeric = central_difference::<_, f64, _, 3, 1>(&x, 1e-6, |s| b.measure::<f64>(s));
+        assert_relative_eq!(derived, analytic, epsilon = 1e-10, max_relative = 1e-10);
+        assert_relative_eq!(derived, numeric, epsilon = 1e-6, max_relative = 1e-6);
+    }
+}
+
+/// The bearing wraps: a beacon straight behind the robot reads ±pi, and the
+/// Jacobian stays smooth there (the wrap is a constant shift).
+#[test]
+fn bearing_behind_wraps() {
+    let b = Beacon::new(Vector2::new(-10.0, 1e-9), Matrix2::identity()).unwrap();
+    let x = Pose::new(0.0, 0.0, 0.0);
+    let z = b.measure::<f64>(&x);
+    assert_relative_eq!(z.bearing.abs(), std::f64::consts::PI, epsilon = 1e-9);
+    let (_, derived) = derive_measurement::<_, _, 3, 2>(&b, &x);
+    assert_relative_eq!(derived, b.jacobian(&x).unwrap(), epsilon = 1e-12);
+    assert!(x.is_finite());
+}

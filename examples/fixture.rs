@@ -1,0 +1,54 @@
+//! Runs a filterpy reference fixture through the matching estim back-end and
+//! prints, for each quantity, the largest relative error against the file.
+//! Exits non-zero when any error is above 1e-9 (the fixtures README's bar).
+//!
+//! ```text
+//! cargo run --release --example fixture -- ../shared/fixtures/filterpy/kf_sonar.json
+//! ```
+//!
+//! It reads any file of the fixtures' format: linear problems of any size up
+//! to 9 states and 6 measurements, and the unicycle range-bearing robot under
+//! the EKF or the UKF (Merwe or Julier points).
+
+#[path = "fixture/runner.rs"]
+mod runner;
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let paths: Vec<String> = std::env::args().skip(1).collect();
+    if paths.is_empty() {
+        eprintln!("usage: fixture PATH.json [PATH.json ...]");
+        return ExitCode::from(2);
+    }
+    let mut failed = false;
+    for path in &paths {
+        let text = match std::fs::read_to_string(path) {
+            Ok(t) => t,
+            Err(e) => {
+                eprintln!("{path}: cannot read: {e}");
+                failed = true;
+                continue;
+            }
+        };
+        match runner::run(&text) {
+            Ok(a) => {
+                println!("{path}: {}", a.title);
+                println!("  {:<16} {:>12}  verdict", "quantity", "max rel err");
+                for (q, e) in &a.errors {
+                    let ok = *e <= runner::TOLERANCE;
+                    println!("  {q:<16} {e:>12.3e}  {}", if ok { "ok" } else { "FAIL" });
+                    failed |= !ok;
+                }
+                for (q, why) in &a.skipped {
+                    println!("  {q:<16} {:>12}  not compared: {why}", "-");
+                }
+            }
+            Err(e) => {
+                eprintln!("{path}: {e}");
+                failed = true;
+            }
+        }
+    }
+    if failed { ExitCode::FAILURE } else { ExitCode::SUCCESS }
+}
