@@ -15,5 +15,8 @@ pub mod prelude {
         Measurement, NO_INPUT, Named, Predict, Process, Real, Space, State, Tangent, Ukf, Update, With,
         cov_from_std, cov_from_variance, wrap_angle,
     };
-    pub use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, UnitQuaternion, Vector2, Vector3};
+    pub use nalgebra::{
+        Matrix1, Matrix2, Matrix3, Matrix4, Matrix6, SMatrix, SVector, UnitQuaternion, Vector1, Vector2, Vector3, Vector4,
+        Vector6,
+    };
 }
