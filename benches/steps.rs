@@ -12,7 +12,8 @@ use std::hint::black_box;
 
 /// The seed's sonar: dt = 0.02, Q = diag(1, 3), R = 10, x0 = (0, 20), P0 = 5 I.
 fn sonar() -> (LinearModel<2, 0>, LinearSensor<2, 1>, Kf<Vector2<f64>>) {
-    let model = LinearModel::without_control(Matrix2::new(1.0, 0.02, 0.0, 1.0), Matrix2::new(1.0, 0.0, 0.0, 3.0)).unwrap();
+    let model =
+        LinearModel::without_control(Matrix2::new(1.0, 0.02, 0.0, 1.0), Matrix2::new(1.0, 0.0, 0.0, 3.0)).unwrap();
     let sensor = LinearSensor::new(SMatrix::<f64, 1, 2>::new(1.0, 0.0), SMatrix::<f64, 1, 1>::new(10.0)).unwrap();
     let kf = Kf::new(Vector2::new(0.0, 20.0), Matrix2::identity() * 5.0).unwrap();
     (model, sensor, kf)
@@ -76,12 +77,7 @@ fn bench_steps(c: &mut Criterion) {
     }
     robot_step!("ekf/robot-3/analytic", Ekf::new(x0, p0).unwrap(), unicycle, beacons);
     robot_step!("ekf/robot-3/derived", Ekf::new(x0, p0).unwrap(), Derived(unicycle), beacons.map(Derived));
-    robot_step!(
-        "ukf/robot-3",
-        Ukf::new(x0, p0, SigmaPoints::merwe(0.5, 2.0, 0.0)).unwrap(),
-        unicycle,
-        beacons
-    );
+    robot_step!("ukf/robot-3", Ukf::new(x0, p0, SigmaPoints::merwe(0.5, 2.0, 0.0)).unwrap(), unicycle, beacons);
     g.finish();
 }
 

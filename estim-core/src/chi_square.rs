@@ -143,11 +143,7 @@ pub fn chi_square_quantile(probability: f64, dof: f64) -> Result<f64, Error> {
         }
         let pdf = chi_square_pdf(x, dof);
         let newton = if pdf > 0.0 { x - f / pdf } else { f64::NAN };
-        let next = if newton > lo && newton < hi {
-            newton
-        } else {
-            0.5 * (lo + hi)
-        };
+        let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
         if (next - x).abs() <= 1e-15 * x.max(1e-300) {
             return Ok(next);
         }
@@ -165,11 +161,7 @@ pub fn chi_square_quantile(probability: f64, dof: f64) -> Result<f64, Error> {
 /// As [`chi_square_quantile`], and for `runs == 0`.
 pub fn average_band(probability: f64, dof: usize, runs: usize) -> Result<(f64, f64), Error> {
     if runs == 0 {
-        return Err(Error::InvalidParameter {
-            what: "runs",
-            value: 0.0,
-            expected: "at least 1",
-        });
+        return Err(Error::InvalidParameter { what: "runs", value: 0.0, expected: "at least 1" });
     }
     let total = (dof * runs) as f64;
     let tail = (1.0 - probability) / 2.0;
@@ -187,58 +179,26 @@ mod tests {
     // e-Handbook, table 1.3.6.7.4) and, for the exact digits, scipy.stats.chi2.ppf.
     #[test]
     fn quantiles_match_tables() {
-        assert_relative_eq!(
-            chi_square_quantile(0.95, 1.0).unwrap(),
-            3.841_458_820_694_124,
-            max_relative = 1e-10
-        );
-        assert_relative_eq!(
-            chi_square_quantile(0.99, 3.0).unwrap(),
-            11.344_866_730_144_373,
-            max_relative = 1e-10
-        );
-        assert_relative_eq!(
-            chi_square_quantile(0.05, 10.0).unwrap(),
-            3.940,
-            max_relative = 1e-3
-        );
-        assert_relative_eq!(
-            chi_square_quantile(0.975, 100.0).unwrap(),
-            129.561,
-            max_relative = 1e-5
-        );
-        assert_relative_eq!(
-            chi_square_quantile(0.025, 100.0).unwrap(),
-            74.222,
-            max_relative = 1e-5
-        );
+        assert_relative_eq!(chi_square_quantile(0.95, 1.0).unwrap(), 3.841_458_820_694_124, max_relative = 1e-10);
+        assert_relative_eq!(chi_square_quantile(0.99, 3.0).unwrap(), 11.344_866_730_144_373, max_relative = 1e-10);
+        assert_relative_eq!(chi_square_quantile(0.05, 10.0).unwrap(), 3.940, max_relative = 1e-3);
+        assert_relative_eq!(chi_square_quantile(0.975, 100.0).unwrap(), 129.561, max_relative = 1e-5);
+        assert_relative_eq!(chi_square_quantile(0.025, 100.0).unwrap(), 74.222, max_relative = 1e-5);
     }
 
     // Γ(n) = (n - 1)! and Γ(1/2) = √π.
     #[test]
     fn ln_gamma_closed_forms() {
         assert_relative_eq!(ln_gamma(5.0), 24f64.ln(), max_relative = 1e-13);
-        assert_relative_eq!(
-            ln_gamma(0.5),
-            std::f64::consts::PI.sqrt().ln(),
-            max_relative = 1e-13
-        );
-        assert_relative_eq!(
-            ln_gamma(101.0),
-            (1..=100).map(|k| (k as f64).ln()).sum::<f64>(),
-            max_relative = 1e-13
-        );
+        assert_relative_eq!(ln_gamma(0.5), std::f64::consts::PI.sqrt().ln(), max_relative = 1e-13);
+        assert_relative_eq!(ln_gamma(101.0), (1..=100).map(|k| (k as f64).ln()).sum::<f64>(), max_relative = 1e-13);
     }
 
     // χ²(2) has CDF 1 - exp(-x/2) in closed form.
     #[test]
     fn cdf_closed_form_two_dof() {
         for x in [0.01, 0.5, 2.0, 7.0, 30.0] {
-            assert_relative_eq!(
-                chi_square_cdf(x, 2.0),
-                1.0 - (-x / 2.0f64).exp(),
-                max_relative = 1e-12
-            );
+            assert_relative_eq!(chi_square_cdf(x, 2.0), 1.0 - (-x / 2.0f64).exp(), max_relative = 1e-12);
         }
     }
 

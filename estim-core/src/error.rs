@@ -18,9 +18,7 @@ pub enum Error {
         what: &'static str,
     },
     /// A matrix that must be symmetric is not.
-    #[error(
-        "{what} is not symmetric: entry ({row}, {col}) differs from its transpose by {difference:e}"
-    )]
+    #[error("{what} is not symmetric: entry ({row}, {col}) differs from its transpose by {difference:e}")]
     NotSymmetric {
         /// Which matrix.
         what: &'static str,
@@ -68,9 +66,7 @@ pub enum Error {
         expected: &'static str,
     },
     /// A gate built for one measurement dimension used on another.
-    #[error(
-        "the gate was built for {gate} degrees of freedom but the measurement has {measurement}"
-    )]
+    #[error("the gate was built for {gate} degrees of freedom but the measurement has {measurement}")]
     GateDimension {
         /// The gate's degrees of freedom.
         gate: usize,

@@ -109,9 +109,7 @@ pub trait Estimator {
     /// Standard deviations by field name: `f.std_dev().heading`.
     fn std_dev(&self) -> Named<Self::State> {
         let p = self.covariance();
-        Self::State::name(&<<Self::State as Space>::Dim as Dimension>::sqrt_diagonal(
-            p,
-        ))
+        Self::State::name(&<<Self::State as Space>::Dim as Dimension>::sqrt_diagonal(p))
     }
 }
 
@@ -172,8 +170,7 @@ where
     /// [`Error::NotPositiveDefinite`] when the innovation covariance is not,
     /// [`Error::GateDimension`] for a gate built for another dimension. The
     /// filter is unchanged on error and on rejection.
-    fn update(&mut self, m: &M, z: &M::Output)
-    -> Result<Innovation<M::Output, Self::State>, Error>;
+    fn update(&mut self, m: &M, z: &M::Output) -> Result<Innovation<M::Output, Self::State>, Error>;
 }
 
 /// Checks that `m` is a covariance: finite, symmetric (to 1e-9 of its largest
@@ -184,32 +181,19 @@ where
 ///
 /// [`Error::NonFinite`], [`Error::NotSymmetric`], [`Error::NegativeVariance`]
 /// or [`Error::NotPositiveDefinite`], naming `what`.
-pub fn check_covariance<const N: usize>(
-    what: &'static str,
-    m: &SMatrix<f64, N, N>,
-    semi: bool,
-) -> Result<(), Error> {
+pub fn check_covariance<const N: usize>(what: &'static str, m: &SMatrix<f64, N, N>, semi: bool) -> Result<(), Error> {
     if m.iter().any(|v| !v.is_finite()) {
         return Err(Error::NonFinite { what });
     }
     let scale = m.amax().max(f64::MIN_POSITIVE);
     for i in 0..N {
         if m[(i, i)] < 0.0 {
-            return Err(Error::NegativeVariance {
-                what,
-                index: i,
-                value: m[(i, i)],
-            });
+            return Err(Error::NegativeVariance { what, index: i, value: m[(i, i)] });
         }
         for j in 0..i {
             let difference = (m[(i, j)] - m[(j, i)]).abs();
             if difference > 1e-9 * scale {
-                return Err(Error::NotSymmetric {
-                    what,
-                    row: i,
-                    col: j,
-                    difference,
-                });
+                return Err(Error::NotSymmetric { what, row: i, col: j, difference });
             }
         }
     }
@@ -228,11 +212,7 @@ pub fn check_covariance<const N: usize>(
 }
 
 pub(crate) fn check_dt(dt: f64) -> Result<(), Error> {
-    if dt.is_finite() && dt >= 0.0 {
-        Ok(())
-    } else {
-        Err(Error::InvalidTimeStep { dt })
-    }
+    if dt.is_finite() && dt >= 0.0 { Ok(()) } else { Err(Error::InvalidTimeStep { dt }) }
 }
 
 /// `P` made exactly symmetric.
@@ -243,27 +223,88 @@ pub(crate) fn symmetrize<const N: usize>(p: &SMatrix<f64, N, N>) -> SMatrix<f64,
 
 /// A covariance a step produced: finite with a non-negative diagonal.
 #[inline]
-pub(crate) fn check_result<const N: usize>(
-    what: &'static str,
-    p: &SMatrix<f64, N, N>,
-) -> Result<(), Error> {
+pub(crate) fn check_result<const N: usize>(what: &'static str, p: &SMatrix<f64, N, N>) -> Result<(), Error> {
     for i in 0..N {
         let v = p[(i, i)];
-        if !v.is_finite() {
-            return Err(Error::NonFinite { what });
-        }
         if v < 0.0 {
-            return Err(Error::NegativeVariance {
-                what,
-                index: i,
-                value: v,
-            });
+            return Err(Error::NegativeVariance { what, index: i, value: v });
         }
     }
-    if p.iter().all(|v| v.is_finite()) {
-        Ok(())
-    } else {
-        Err(Error::NonFinite { what })
+    if all_finite(p.as_slice()) { Ok(()) } else { Err(Error::NonFinite { what }) }
+}
+
+#[inline(always)]
+fn all_finite(values: &[f64]) -> bool {
+    // one pass, no early exit: cheaper than `all` on the small matrices here
+    !values.iter().fold(0.0, |acc, v| acc + (v - v)).is_nan()
+}
+
+/// The factorisation `S = L D Lᵀ` (unit lower `L`, diagonal `D`) of a small
+/// symmetric matrix, without square roots; `None` unless every pivot is
+/// positive (the matrix is positive definite).
+pub(crate) struct Ldl<const M: usize> {
+    l: SMatrix<f64, M, M>,
+    d: SVector<f64, M>,
+}
+
+impl<const M: usize> Ldl<M> {
+    #[inline(always)]
+    pub(crate) fn new(s: &SMatrix<f64, M, M>) -> Option<Self> {
+        let mut l = SMatrix::<f64, M, M>::identity();
+        let mut d = SVector::<f64, M>::zeros();
+        for j in 0..M {
+            let mut dj = s[(j, j)];
+            for k in 0..j {
+                dj -= l[(j, k)] * l[(j, k)] * d[k];
+            }
+            // also refuses NaN
+            if !(dj > 0.0) {
+                return None;
+            }
+            d[j] = dj;
+            for i in j + 1..M {
+                let mut v = s[(i, j)];
+                for k in 0..j {
+                    v -= l[(i, k)] * l[(j, k)] * d[k];
+                }
+                l[(i, j)] = v / dj;
+            }
+        }
+        Some(Ldl { l, d })
+    }
+
+    /// `L⁻¹ b`.
+    #[inline(always)]
+    fn forward(&self, b: &SVector<f64, M>) -> SVector<f64, M> {
+        let mut w = *b;
+        for i in 0..M {
+            for k in 0..i {
+                w[i] -= self.l[(i, k)] * w[k];
+            }
+        }
+        w
+    }
+
+    /// `S⁻¹ b`.
+    #[inline(always)]
+    fn solve(&self, b: &SVector<f64, M>) -> SVector<f64, M> {
+        let mut x = self.forward(b);
+        for i in 0..M {
+            x[i] /= self.d[i];
+        }
+        for i in (0..M).rev() {
+            for k in i + 1..M {
+                x[i] -= self.l[(k, i)] * x[k];
+            }
+        }
+        x
+    }
+
+    /// `bᵀ S⁻¹ b`.
+    #[inline(always)]
+    fn quadratic(&self, b: &SVector<f64, M>) -> f64 {
+        let w = self.forward(b);
+        (0..M).map(|i| w[i] * w[i] / self.d[i]).sum()
     }
 }
 
@@ -297,7 +338,8 @@ impl<const D: usize, const M: usize> Gain<D, M> {
     }
 }
 
-/// `K = P_xz S⁻¹`, `NIS = yᵀ S⁻¹ y` and the gate's ratio, by Cholesky of `S`.
+/// `K = P_xz S⁻¹`, `NIS = yᵀ S⁻¹ y` and the gate's ratio, by an `L D Lᵀ`
+/// factorisation of `S`.
 #[inline]
 pub(crate) fn gain<const D: usize, const M: usize>(
     pxz: &SMatrix<f64, D, M>,
@@ -305,25 +347,18 @@ pub(crate) fn gain<const D: usize, const M: usize>(
     y: &SVector<f64, M>,
     gate: &Gate,
 ) -> Result<Gain<D, M>, Error> {
-    let chol = s.cholesky().ok_or(Error::NotPositiveDefinite {
-        what: "innovation covariance S",
-    })?;
-    let w = chol
-        .l_dirty()
-        .solve_lower_triangular(y)
-        .ok_or(Error::NotPositiveDefinite {
-            what: "innovation covariance S",
-        })?;
-    let nis = w.norm_squared();
-    // K = Pxz S⁻¹  <=>  S Kᵀ = Pxzᵀ (S symmetric)
-    let k = chol.solve(&pxz.transpose()).transpose();
+    let ldl = Ldl::new(&s).ok_or(Error::NotPositiveDefinite { what: "innovation covariance S" })?;
+    let nis = ldl.quadratic(y);
+    if !nis.is_finite() {
+        return Err(Error::NonFinite { what: "innovation y" });
+    }
+    // K = Pxz S⁻¹: row r of K solves S kᵣ = (row r of Pxz)ᵀ (S symmetric)
+    let mut k = SMatrix::<f64, D, M>::zeros();
+    for r in 0..D {
+        k.set_row(r, &ldl.solve(&pxz.row(r).transpose()).transpose());
+    }
     let test_ratio = gate.test_ratio(y, &s, nis)?;
-    Ok(Gain {
-        k,
-        s,
-        nis,
-        test_ratio,
-    })
+    Ok(Gain { k, s, nis, test_ratio })
 }
 
 /// The Joseph-form linearised update:
@@ -355,93 +390,83 @@ pub(crate) fn joseph_update<const D: usize, const M: usize>(
     }
     let ikh = SMatrix::<f64, D, D>::identity() - g.k * h;
     let p_new = symmetrize(&(ikh * p * ikh.transpose() + g.k * r * g.k.transpose()));
-    check_result("updated covariance P", &p_new)?;
     Ok(Linearized { gain: g, p: p_new })
 }
 
-/// Checks a measurement value and its noise before an update.
-#[inline]
-pub(crate) fn check_measurement<O: Space, const M: usize>(
+/// Names the bad input of an update that produced a non-finite or failed
+/// result (the hot path checks only the result; this runs on failure).
+fn diagnose_update<O: Space, const D: usize, const M: usize>(
     z: &O,
+    hx: &O,
+    h: &SMatrix<f64, M, D>,
     r: &SMatrix<f64, M, M>,
-) -> Result<(), Error> {
+    otherwise: Error,
+) -> Error {
     if !z.is_finite() {
-        return Err(Error::NonFinite {
-            what: "measurement z",
-        });
+        Error::NonFinite { what: "measurement z" }
+    } else if !all_finite(r.as_slice()) {
+        Error::NonFinite { what: "measurement noise R" }
+    } else if !hx.is_finite() {
+        Error::NonFinite { what: "predicted measurement h(x)" }
+    } else if !all_finite(h.as_slice()) {
+        Error::NonFinite { what: "measurement Jacobian H" }
+    } else {
+        otherwise
     }
-    // off-diagonal entries too: a NaN there would otherwise surface later as
-    // a non-finite updated P or a failed Cholesky of S, naming the wrong thing
-    if r.iter().any(|v| !v.is_finite()) {
-        return Err(Error::NonFinite {
-            what: "measurement noise R",
-        });
-    }
-    for i in 0..M {
-        let v = r[(i, i)];
-        if !v.is_finite() {
-            return Err(Error::NonFinite {
-                what: "measurement noise R",
-            });
-        }
+}
+
+/// Checks the noise covariance's diagonal before a step: a negative variance
+/// can hide in a result that looks fine.
+#[inline(always)]
+fn check_diagonal<const N: usize>(what: &'static str, m: &SMatrix<f64, N, N>) -> Result<(), Error> {
+    for i in 0..N {
+        let v = m[(i, i)];
         if v < 0.0 {
-            return Err(Error::NegativeVariance {
-                what: "measurement noise R",
-                index: i,
-                value: v,
-            });
+            return Err(Error::NegativeVariance { what, index: i, value: v });
         }
     }
     Ok(())
 }
 
+/// Checks a measurement value and its noise (used where no result check
+/// follows).
+pub(crate) fn check_measurement<O: Space, const M: usize>(z: &O, r: &SMatrix<f64, M, M>) -> Result<(), Error> {
+    if !z.is_finite() {
+        return Err(Error::NonFinite { what: "measurement z" });
+    }
+    if !all_finite(r.as_slice()) {
+        return Err(Error::NonFinite { what: "measurement noise R" });
+    }
+    check_diagonal("measurement noise R", r)
+}
+
 /// Checks the process noise a model returned for a step.
-#[inline]
 pub(crate) fn check_process_noise<const D: usize>(q: &SMatrix<f64, D, D>) -> Result<(), Error> {
-    if q.iter().any(|v| !v.is_finite()) {
-        return Err(Error::NonFinite {
-            what: "process noise Q",
-        });
+    if !all_finite(q.as_slice()) {
+        return Err(Error::NonFinite { what: "process noise Q" });
     }
-    for i in 0..D {
-        let v = q[(i, i)];
-        if !v.is_finite() {
-            return Err(Error::NonFinite {
-                what: "process noise Q",
-            });
-        }
-        if v < 0.0 {
-            return Err(Error::NegativeVariance {
-                what: "process noise Q",
-                index: i,
-                value: v,
-            });
-        }
-    }
-    Ok(())
+    check_diagonal("process noise Q", q)
 }
 
 impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Belief<S> {
     /// Moves the belief to `f(x)` with `P⁺ = F P Fᵀ + Q`; unchanged on error.
-    pub(crate) fn propagate(
-        &mut self,
-        mut fx: S,
-        f: &SMatrix<f64, D, D>,
-        q: &SMatrix<f64, D, D>,
-    ) -> Result<(), Error> {
+    #[inline]
+    pub(crate) fn propagate(&mut self, mut fx: S, f: &SMatrix<f64, D, D>, q: &SMatrix<f64, D, D>) -> Result<(), Error> {
+        check_diagonal("process noise Q", q)?;
         fx.normalize();
-        if !fx.is_finite() {
-            return Err(Error::NonFinite {
-                what: "predicted state",
-            });
-        }
-        if f.iter().any(|v| !v.is_finite()) {
-            return Err(Error::NonFinite {
-                what: "process Jacobian F",
-            });
-        }
-        check_process_noise(q)?;
         let p = symmetrize(&(f * self.p * f.transpose() + q));
+        if !(fx.is_finite() && all_finite(p.as_slice())) {
+            // name the culprit; the hot path above checked only the result
+            return Err(if !fx.is_finite() {
+                Error::NonFinite { what: "predicted state" }
+            } else if !all_finite(f.as_slice()) {
+                Error::NonFinite { what: "process Jacobian F" }
+            } else if !all_finite(q.as_slice()) {
+                Error::NonFinite { what: "process noise Q" }
+            } else {
+                Error::NonFinite { what: "predicted covariance P" }
+            });
+        }
         check_result("predicted covariance P", &p)?;
         self.set_unchecked(fx, p);
         Ok(())
@@ -449,6 +474,7 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Beli
 
     /// Fuses `z` against prediction `hx` with Jacobian `H` (Joseph form);
     /// unchanged on error and on rejection.
+    #[inline]
     pub(crate) fn correct<O: Manifold<M>, const M: usize>(
         &mut self,
         z: &O,
@@ -457,27 +483,16 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Beli
         r: &SMatrix<f64, M, M>,
         gate: &Gate,
     ) -> Result<Innovation<O, S>, Error> {
-        check_measurement(z, r)?;
-        if !hx.is_finite() {
-            return Err(Error::NonFinite {
-                what: "predicted measurement h(x)",
-            });
-        }
-        if h.iter().any(|v| !v.is_finite()) {
-            return Err(Error::NonFinite {
-                what: "measurement Jacobian H",
-            });
-        }
+        check_diagonal("measurement noise R", r)?;
         let y = z.ominus(hx);
-        let lin = joseph_update(&self.p, h, r, &y, gate)?;
+        let lin = joseph_update(&self.p, h, r, &y, gate).map_err(|e| diagnose_update(z, hx, h, r, e))?;
         let report = lin.gain.report(y);
         if report.accepted {
             let x = self.x.oplus(&(lin.gain.k * y));
-            if !x.is_finite() {
-                return Err(Error::NonFinite {
-                    what: "updated state",
-                });
+            if !(x.is_finite() && all_finite(lin.p.as_slice())) {
+                return Err(diagnose_update(z, hx, h, r, Error::NonFinite { what: "updated state" }));
             }
+            check_result("updated covariance P", &lin.p)?;
             self.set_unchecked(x, lin.p);
         }
         Ok(report)

@@ -50,18 +50,10 @@ impl Gate {
     /// [`Error::InvalidParameter`] unless `0 < probability < 1` and `dof >= 1`.
     pub fn chi_square(probability: f64, dof: usize) -> Result<Self, Error> {
         if dof == 0 {
-            return Err(Error::InvalidParameter {
-                what: "gate dof",
-                value: 0.0,
-                expected: "at least 1",
-            });
+            return Err(Error::InvalidParameter { what: "gate dof", value: 0.0, expected: "at least 1" });
         }
         let threshold = chi_square_quantile(probability, dof as f64)?;
-        Ok(Gate::ChiSquare {
-            probability,
-            dof,
-            threshold,
-        })
+        Ok(Gate::ChiSquare { probability, dof, threshold })
     }
 
     /// A chi-square gate at `probability` sized for measurement space `O`.
@@ -109,18 +101,13 @@ impl Gate {
             Gate::Off => Ok(0.0),
             Gate::ChiSquare { dof, threshold, .. } => {
                 if dof != M {
-                    return Err(Error::GateDimension {
-                        gate: dof,
-                        measurement: M,
-                    });
+                    return Err(Error::GateDimension { gate: dof, measurement: M });
                 }
                 Ok(nis / threshold)
             }
             Gate::Sigma { sigmas } => {
                 let g2 = sigmas * sigmas;
-                Ok((0..M)
-                    .map(|i| y[i] * y[i] / (g2 * s[(i, i)]))
-                    .fold(0.0, f64::max))
+                Ok((0..M).map(|i| y[i] * y[i] / (g2 * s[(i, i)])).fold(0.0, f64::max))
             }
         }
     }

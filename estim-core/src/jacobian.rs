@@ -40,25 +40,21 @@ where
 {
     let fx = process.predict::<f64>(x, u, dt);
     let xd = x.lift::<Dual<D>>().oplus(&seeded_delta::<D>());
-    let y = process
-        .predict::<Dual<D>>(&xd, u, dt)
-        .ominus(&fx.lift::<Dual<D>>());
+    let y = process.predict::<Dual<D>>(&xd, u, dt).ominus(&fx.lift::<Dual<D>>());
     (fx, jacobian_of(&y))
 }
 
 /// `h(x)` and its derived tangent-space Jacobian `H`.
-pub fn derive_measurement<S, M, const D: usize, const MD: usize>(
-    sensor: &M,
-    x: &S,
-) -> (M::Output, SMatrix<f64, MD, D>)
+pub fn derive_measurement<S, M, const D: usize, const MD: usize>(sensor: &M, x: &S) -> (M::Output, SMatrix<f64, MD, D>)
 where
     S: Manifold<D>,
     M: Measurement<S>,
     M::Output: Manifold<MD>,
 {
-    let hx = sensor.measure::<f64>(x);
     let xd = x.lift::<Dual<D>>().oplus(&seeded_delta::<D>());
-    let y = sensor.measure::<Dual<D>>(&xd).ominus(&hx.lift::<Dual<D>>());
+    let yd = sensor.measure::<Dual<D>>(&xd);
+    let hx: M::Output = yd.lift::<f64>();
+    let y = yd.ominus(&hx.lift::<Dual<D>>());
     (hx, jacobian_of(&y))
 }
 
@@ -100,11 +96,7 @@ where
 
 /// Central finite differences of `g(x ⊞ δ) ⊟ g(x)` with step `step`: the
 /// independent check the tests hold derived and analytic Jacobians to.
-pub fn central_difference<S, O, G, const D: usize, const MD: usize>(
-    x: &S,
-    step: f64,
-    g: G,
-) -> SMatrix<f64, MD, D>
+pub fn central_difference<S, O, G, const D: usize, const MD: usize>(x: &S, step: f64, g: G) -> SMatrix<f64, MD, D>
 where
     S: Manifold<D>,
     O: Manifold<MD>,

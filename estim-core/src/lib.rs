@@ -22,19 +22,14 @@ pub mod space;
 pub use error::Error;
 /// `#[derive(State)]`: a named state or measurement layout from a struct.
 pub use estim_derive::State;
+pub use filter::{Belief, Ekf, Estimator, Kf, Predict, Ukf, Update, check_covariance, sigma_points};
+pub use innovation::{Gate, Innovation};
+pub use model::{LinearMeasurement, LinearModel, LinearProcess, LinearSensor, Measurement, NO_INPUT, Process};
 /// The linear algebra crate estim is built on, re-exported so generated code
 /// and users share one version.
 pub use nalgebra;
-pub use filter::{
-    Belief, Ekf, Estimator, Kf, Predict, Ukf, Update, check_covariance, sigma_points,
-};
-pub use innovation::{Gate, Innovation};
-pub use model::{
-    LinearMeasurement, LinearModel, LinearProcess, LinearSensor, Measurement, NO_INPUT, Process,
-};
 pub use scalar::{Dual, Real};
 pub use space::{
-    Angle, Cov, Dimension, Field, FieldKind, Jacobian, Manifold, Named, Space, Tangent, With,
-    cov_from_std, cov_from_variance, matrix_from_rows, state_from_slice, vector_from_slice,
-    wrap_angle,
+    Angle, Cov, Dimension, Field, FieldKind, Jacobian, Manifold, Named, Space, Tangent, With, cov_from_std,
+    cov_from_variance, matrix_from_rows, state_from_slice, vector_from_slice, wrap_angle,
 };

@@ -45,24 +45,14 @@ pub trait Process {
     type Input;
 
     /// `f(x, u, dt)`.
-    fn predict<T: Real>(
-        &self,
-        x: &With<Self::State, T>,
-        u: &Self::Input,
-        dt: f64,
-    ) -> With<Self::State, T>;
+    fn predict<T: Real>(&self, x: &With<Self::State, T>, u: &Self::Input, dt: f64) -> With<Self::State, T>;
 
     /// The process noise covariance `Q` over the step, on the tangent space.
     fn noise(&self, x: &Self::State, u: &Self::Input, dt: f64) -> Cov<Self::State>;
 
     /// An analytic `F`, when the model has one (faster, or to check the derived
     /// one). `None`, the default, lets the filter derive it by autodiff.
-    fn jacobian(
-        &self,
-        _x: &Self::State,
-        _u: &Self::Input,
-        _dt: f64,
-    ) -> Option<Jacobian<Self::State, Self::State>> {
+    fn jacobian(&self, _x: &Self::State, _u: &Self::Input, _dt: f64) -> Option<Jacobian<Self::State, Self::State>> {
         None
     }
 }
@@ -142,8 +132,7 @@ pub struct LinearModel<const D: usize, const U: usize> {
 }
 
 /// The input of a linear model without control.
-pub const NO_INPUT: SVector<f64, 0> =
-    SVector::<f64, 0>::from_array_storage(nalgebra::ArrayStorage([[]]));
+pub const NO_INPUT: SVector<f64, 0> = SVector::<f64, 0>::from_array_storage(nalgebra::ArrayStorage([[]]));
 
 impl<const D: usize, const U: usize> LinearModel<D, U> {
     /// `x' = F x + B u` with process noise `Q`.
@@ -152,11 +141,7 @@ impl<const D: usize, const U: usize> LinearModel<D, U> {
     ///
     /// [`Error::NonFinite`] for a NaN or infinite entry, and the errors of
     /// [`check_covariance`](crate::check_covariance) for `Q`.
-    pub fn new(
-        f: SMatrix<f64, D, D>,
-        b: SMatrix<f64, D, U>,
-        q: SMatrix<f64, D, D>,
-    ) -> Result<Self, Error> {
+    pub fn new(f: SMatrix<f64, D, D>, b: SMatrix<f64, D, U>, q: SMatrix<f64, D, D>) -> Result<Self, Error> {
         check_finite("transition matrix F", f.as_slice())?;
         check_finite("control matrix B", b.as_slice())?;
         crate::filter::check_covariance("process noise Q", &q, true)?;
@@ -227,12 +212,7 @@ impl<const D: usize, const U: usize> Process for LinearModel<D, U> {
     fn noise(&self, _x: &SVector<f64, D>, _u: &SVector<f64, U>, _dt: f64) -> SMatrix<f64, D, D> {
         self.q
     }
-    fn jacobian(
-        &self,
-        _x: &SVector<f64, D>,
-        _u: &SVector<f64, U>,
-        _dt: f64,
-    ) -> Option<SMatrix<f64, D, D>> {
+    fn jacobian(&self, _x: &SVector<f64, D>, _u: &SVector<f64, U>, _dt: f64) -> Option<SMatrix<f64, D, D>> {
         Some(self.f)
     }
 }
@@ -264,11 +244,7 @@ impl<const D: usize, const M: usize> LinearSensor<D, M> {
     pub fn new(h: SMatrix<f64, M, D>, r: SMatrix<f64, M, M>) -> Result<Self, Error> {
         check_finite("observation matrix H", h.as_slice())?;
         crate::filter::check_covariance("measurement noise R", &r, true)?;
-        Ok(Self {
-            h,
-            r,
-            gate: Gate::Off,
-        })
+        Ok(Self { h, r, gate: Gate::Off })
     }
     /// The same sensor behind an innovation gate.
     pub fn with_gate(mut self, gate: Gate) -> Self {
@@ -326,9 +302,5 @@ impl<const D: usize, const M: usize> LinearMeasurement<SVector<f64, D>> for Line
 }
 
 pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<(), Error> {
-    if values.iter().all(|v| v.is_finite()) {
-        Ok(())
-    } else {
-        Err(Error::NonFinite { what })
-    }
+    if values.iter().all(|v| v.is_finite()) { Ok(()) } else { Err(Error::NonFinite { what }) }
 }

@@ -141,7 +141,7 @@ pub trait Space: Clone + Debug + Sized {
     /// The tangent dimension as a type (`nalgebra::Const<D>`).
     type Dim: Dimension;
     /// The same layout over scalar `U`.
-    type With<U: Real>: Space<Scalar = U, Dim = Self::Dim>;
+    type With<U: Real>: Space<Scalar = U, Dim = Self::Dim, With<f64> = Self::With<f64>>;
     /// The tangent vector with its fields named, in `f64`. For spaces whose
     /// fields are all scalars, angles and vectors this is the `f64` member of
     /// the space itself; a space with rotations gets a companion struct with
@@ -198,8 +198,7 @@ pub trait Space: Clone + Debug + Sized {
 /// filter code puts on its state. Implemented for every such space.
 pub trait Manifold<const D: usize>: Space<Scalar = f64, Dim = Const<D>, With<f64> = Self> {}
 
-impl<S, const D: usize> Manifold<D> for S where S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>
-{}
+impl<S, const D: usize> Manifold<D> for S where S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S> {}
 
 /// A value of `S` from its tangent coordinates given as a slice, checking the
 /// length: for states read from files or command lines.
@@ -208,10 +207,7 @@ impl<S, const D: usize> Manifold<D> for S where S: Space<Scalar = f64, Dim = Con
 ///
 /// [`Error::Dimension`] when `values.len()` is not the tangent dimension,
 /// [`Error::NonFinite`] when a value is NaN or infinite.
-pub fn state_from_slice<S: Manifold<D>, const D: usize>(
-    what: &'static str,
-    values: &[f64],
-) -> Result<S, Error> {
+pub fn state_from_slice<S: Manifold<D>, const D: usize>(what: &'static str, values: &[f64]) -> Result<S, Error> {
     Ok(S::from_tangent(&vector_from_slice::<D>(what, values)?))
 }
 
@@ -220,16 +216,9 @@ pub fn state_from_slice<S: Manifold<D>, const D: usize>(
 /// # Errors
 ///
 /// [`Error::Dimension`] or [`Error::NonFinite`].
-pub fn vector_from_slice<const D: usize>(
-    what: &'static str,
-    values: &[f64],
-) -> Result<SVector<f64, D>, Error> {
+pub fn vector_from_slice<const D: usize>(what: &'static str, values: &[f64]) -> Result<SVector<f64, D>, Error> {
     if values.len() != D {
-        return Err(Error::Dimension {
-            what,
-            expected: D,
-            found: values.len(),
-        });
+        return Err(Error::Dimension { what, expected: D, found: values.len() });
     }
     if values.iter().any(|v| !v.is_finite()) {
         return Err(Error::NonFinite { what });
@@ -248,20 +237,12 @@ pub fn matrix_from_rows<const R: usize, const C: usize>(
     rows: &[Vec<f64>],
 ) -> Result<SMatrix<f64, R, C>, Error> {
     if rows.len() != R {
-        return Err(Error::Dimension {
-            what,
-            expected: R,
-            found: rows.len(),
-        });
+        return Err(Error::Dimension { what, expected: R, found: rows.len() });
     }
     let mut m = SMatrix::<f64, R, C>::zeros();
     for (i, row) in rows.iter().enumerate() {
         if row.len() != C {
-            return Err(Error::Dimension {
-                what,
-                expected: C,
-                found: row.len(),
-            });
+            return Err(Error::Dimension { what, expected: C, found: row.len() });
         }
         for (j, v) in row.iter().enumerate() {
             if !v.is_finite() {

@@ -48,9 +48,7 @@ fn assert_matches_finite_differences<const R: usize, const C: usize>(
 /// the tests) and replayed first.
 fn config() -> ProptestConfig {
     ProptestConfig {
-        failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
-            "proptest-regressions/jacobians.txt",
-        ))),
+        failure_persistence: Some(Box::new(FileFailurePersistence::Direct("proptest-regressions/jacobians.txt"))),
         rng_seed: RngSeed::Fixed(0x5eed),
         ..ProptestConfig::with_cases(64)
     }
@@ -275,11 +273,7 @@ fn bearing_across_the_cut() {
         (Vector2::new(1.0, 0.0), -PI + 1e-9),
     ];
     for (landmark, theta) in cases {
-        let sensor = Bearing {
-            robot: origin,
-            landmark,
-            std: 0.01,
-        };
+        let sensor = Bearing { robot: origin, landmark, std: 0.01 };
         let x = Angle(theta);
         let (hx, derived) = derive_measurement(&sensor, &x);
         // the bearing really is at the cut
@@ -303,16 +297,11 @@ fn attitude_jacobian_signs() {
     let dt = 0.5;
 
     let gyro = Gyro { rate_psd: 1e-4 };
-    let fd = central_difference(&q, STEP, |q: &UnitQuaternion<f64>| {
-        gyro.predict::<f64>(q, &w, dt)
-    });
+    let fd = central_difference(&q, STEP, |q: &UnitQuaternion<f64>| gyro.predict::<f64>(q, &w, dt));
     let e = UnitQuaternion::from_scaled_axis(w * dt).to_rotation_matrix();
     let transposed: Matrix3<f64> = e.matrix().transpose();
     assert_matches_finite_differences(&transposed, &fd);
-    assert!(
-        (e.matrix() - fd).norm() > 0.5,
-        "R(E) without transpose must not fit"
-    );
+    assert!((e.matrix() - fd).norm() > 0.5, "R(E) without transpose must not fit");
 
     let acc = Accelerometer::new();
     let fd = central_difference(&q, STEP, |q: &UnitQuaternion<f64>| acc.measure::<f64>(q));

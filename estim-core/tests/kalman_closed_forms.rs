@@ -151,11 +151,7 @@ fn first_step_by_hand() {
         assert_relative_eq!(s.x, expected.x, max_relative = 1e-13);
         assert_relative_eq!(s.p, expected.p, max_relative = 1e-13);
         assert_relative_eq!(s.nis, expected.nis, max_relative = 1e-13);
-        assert_relative_eq!(
-            s.log_likelihood,
-            expected.log_likelihood,
-            max_relative = 1e-13
-        );
+        assert_relative_eq!(s.log_likelihood, expected.log_likelihood, max_relative = 1e-13);
     }
 }
 
@@ -166,11 +162,7 @@ fn steady_state_gain_is_the_riccati_fixed_point() {
     for q in [0.5, 0.05] {
         let p_inf = (-q + (q * q + 4.0 * q * R).sqrt()) / 2.0;
         // the fixed point really solves P = (P + Q) R / (P + Q + R)
-        assert_relative_eq!(
-            p_inf,
-            (p_inf + q) * R / (p_inf + q + R),
-            max_relative = 1e-14
-        );
+        assert_relative_eq!(p_inf, (p_inf + q) * R / (p_inf + q + R), max_relative = 1e-14);
         let k_inf = p_inf / R;
 
         let z = readings(400, 2);
@@ -207,11 +199,7 @@ fn scalar_innovation_statistics() {
         assert_relative_eq!(report.log_likelihood(), ll, max_relative = 1e-12);
         assert_relative_eq!(report.likelihood(), ll.exp(), max_relative = 1e-12);
         // the normalised residual is y / √S
-        assert_relative_eq!(
-            report.normalized_residual()[0],
-            y / s.sqrt(),
-            max_relative = 1e-12
-        );
+        assert_relative_eq!(report.normalized_residual()[0], y / s.sqrt(), max_relative = 1e-12);
     }
 }
 
@@ -235,17 +223,9 @@ fn two_dimensional_innovation_statistics() {
     let mut kf = Kf::new(x, p0).unwrap();
     let mut ekf = Ekf::new(x, p0).unwrap();
     let mut ukf = Ukf::new(x, p0, SigmaPoints::merwe(0.5, 2.0, 0.0)).unwrap();
-    let reports = [
-        kf.update(&sensor, &z).unwrap(),
-        ekf.update(&sensor, &z).unwrap(),
-        ukf.update(&sensor, &z).unwrap(),
-    ];
+    let reports = [kf.update(&sensor, &z).unwrap(), ekf.update(&sensor, &z).unwrap(), ukf.update(&sensor, &z).unwrap()];
     for r in reports {
-        assert_relative_eq!(
-            r.covariance,
-            Matrix2::new(3.0, 0.5, 0.5, 3.0),
-            max_relative = 1e-12
-        );
+        assert_relative_eq!(r.covariance, Matrix2::new(3.0, 0.5, 0.5, 3.0), max_relative = 1e-12);
         assert_relative_eq!(r.nis, nis, max_relative = 1e-12);
         assert_relative_eq!(r.log_likelihood(), ll, max_relative = 1e-12);
         // K = P S⁻¹ (H = I)
@@ -284,18 +264,10 @@ fn all_back_ends_agree_on_a_linear_model() {
         merwe.predict(&model, &u, dt).unwrap();
         julier.predict(&model, &u, dt).unwrap();
         let reference = kf.update(&sensor, &z).unwrap();
-        let others = [
-            ekf.update(&sensor, &z).unwrap(),
-            merwe.update(&sensor, &z).unwrap(),
-            julier.update(&sensor, &z).unwrap(),
-        ];
+        let others =
+            [ekf.update(&sensor, &z).unwrap(), merwe.update(&sensor, &z).unwrap(), julier.update(&sensor, &z).unwrap()];
         for r in &others {
-            assert_relative_eq!(
-                r.gain,
-                reference.gain,
-                epsilon = 1e-14,
-                max_relative = 1e-12
-            );
+            assert_relative_eq!(r.gain, reference.gain, epsilon = 1e-14, max_relative = 1e-12);
             assert_relative_eq!(r.nis, reference.nis, epsilon = 1e-14, max_relative = 1e-12);
         }
         for (x, p) in [

@@ -14,9 +14,9 @@ mod models;
 use approx::assert_relative_eq;
 use estim_core::sigma_points::SigmaPoints;
 use estim_core::{
-    Cov, Ekf, Error, Estimator, Gate, Innovation, Kf, LinearMeasurement, LinearModel,
-    LinearProcess, LinearSensor, Measurement, NO_INPUT, Predict, Process, Real, Space, Ukf, Update,
-    check_covariance, matrix_from_rows, state_from_slice, vector_from_slice,
+    Cov, Ekf, Error, Estimator, Gate, Innovation, Kf, LinearMeasurement, LinearModel, LinearProcess, LinearSensor,
+    Measurement, NO_INPUT, Predict, Process, Real, Space, Ukf, Update, check_covariance, matrix_from_rows,
+    state_from_slice, vector_from_slice,
 };
 use models::{BobSensor, Pendulum};
 use nalgebra::{Matrix1, Matrix1x2, Matrix2, SMatrix, SVector, Vector1, Vector2};
@@ -48,11 +48,7 @@ fn ukf() -> Ukf<State> {
 
 /// Constant velocity with a little process noise.
 fn constant_velocity() -> LinearModel<2, 0> {
-    LinearModel::without_control(
-        Matrix2::new(1.0, 0.1, 0.0, 1.0),
-        Matrix2::new(1e-4, 5e-4, 5e-4, 1e-2),
-    )
-    .unwrap()
+    LinearModel::without_control(Matrix2::new(1.0, 0.1, 0.0, 1.0), Matrix2::new(1e-4, 5e-4, 5e-4, 1e-2)).unwrap()
 }
 
 /// Position read directly.
@@ -86,10 +82,7 @@ impl<const M: usize> LinearMeasurement<State> for RawSensor<M> {
 
 /// A 1-D position sensor with raw noise `r`.
 fn raw_position(r: f64) -> RawSensor<1> {
-    RawSensor {
-        h: Matrix1x2::new(1.0, 0.0),
-        r: Matrix1::new(r),
-    }
+    RawSensor { h: Matrix1x2::new(1.0, 0.0), r: Matrix1::new(r) }
 }
 
 /// A linear process whose `F` and `Q` are whatever they are given,
@@ -104,10 +97,7 @@ impl Process for RawProcess {
     type State = State;
     type Input = ();
     fn predict<T: Real>(&self, x: &Vector2<T>, _u: &(), _dt: f64) -> Vector2<T> {
-        Vector2::new(
-            x[0] * self.f[(0, 0)] + x[1] * self.f[(0, 1)],
-            x[0] * self.f[(1, 0)] + x[1] * self.f[(1, 1)],
-        )
+        Vector2::new(x[0] * self.f[(0, 0)] + x[1] * self.f[(0, 1)], x[0] * self.f[(1, 0)] + x[1] * self.f[(1, 1)])
     }
     fn noise(&self, _x: &State, _u: &(), _dt: f64) -> Matrix2<f64> {
         self.q
@@ -131,10 +121,7 @@ where
 {
     let before = filter.clone();
     let error = call(filter).expect_err("bad input must be an error");
-    assert_eq!(
-        *filter, before,
-        "a failed call changed the filter ({error})"
-    );
+    assert_eq!(*filter, before, "a failed call changed the filter ({error})");
     error
 }
 
@@ -155,8 +142,7 @@ where
     F: Predict<Pendulum> + Update<BobSensor>,
 {
     f.predict(&Pendulum::new(), &0.0, 0.05).unwrap();
-    f.update(&BobSensor::new(), &Vector2::new(0.55, -0.3))
-        .unwrap();
+    f.update(&BobSensor::new(), &Vector2::new(0.55, -0.3)).unwrap();
     f
 }
 
@@ -169,12 +155,7 @@ where
     M: Measurement<F::State>,
 {
     let e = rejected(&mut f, |f| f.update(m, &bad));
-    assert_eq!(
-        e,
-        Error::NonFinite {
-            what: "measurement z"
-        }
-    );
+    assert_eq!(e, Error::NonFinite { what: "measurement z" });
 }
 
 fn check_bad_noise<F, M>(mut f: F, m: &M, z: &M::Output, expected: impl Fn(&Error) -> bool)
@@ -194,15 +175,9 @@ where
     let e = rejected(&mut f, |f| f.predict(p, u, -0.1));
     assert_eq!(e, Error::InvalidTimeStep { dt: -0.1 });
     let e = rejected(&mut f, |f| f.predict(p, u, f64::NAN));
-    assert!(
-        matches!(e, Error::InvalidTimeStep { dt } if dt.is_nan()),
-        "{e:?}"
-    );
+    assert!(matches!(e, Error::InvalidTimeStep { dt } if dt.is_nan()), "{e:?}");
     let e = rejected(&mut f, |f| f.predict(p, u, f64::INFINITY));
-    assert!(
-        matches!(e, Error::InvalidTimeStep { dt } if dt.is_infinite() && dt > 0.0),
-        "{e:?}"
-    );
+    assert!(matches!(e, Error::InvalidTimeStep { dt } if dt.is_infinite() && dt > 0.0), "{e:?}");
     let e = rejected(&mut f, |f| f.predict(p, u, f64::NEG_INFINITY));
     assert!(matches!(e, Error::InvalidTimeStep { .. }), "{e:?}");
 }
@@ -230,25 +205,11 @@ where
     F: Estimator<State = State> + Clone + PartialEq + Debug,
 {
     let e = rejected(&mut f, |f| f.reset(x0(), Matrix2::new(1.0, 2.0, 2.0, 1.0)));
-    assert_eq!(
-        e,
-        Error::NotPositiveDefinite {
-            what: "covariance P"
-        }
-    );
-    let e = rejected(&mut f, |f| {
-        f.reset(Vector2::new(f64::NAN, 0.0), Matrix2::identity())
-    });
+    assert_eq!(e, Error::NotPositiveDefinite { what: "covariance P" });
+    let e = rejected(&mut f, |f| f.reset(Vector2::new(f64::NAN, 0.0), Matrix2::identity()));
     assert_eq!(e, Error::NonFinite { what: "state" });
-    let e = rejected(&mut f, |f| {
-        f.reset(x0(), Matrix2::new(1.0, f64::NAN, f64::NAN, 1.0))
-    });
-    assert_eq!(
-        e,
-        Error::NonFinite {
-            what: "covariance P"
-        }
-    );
+    let e = rejected(&mut f, |f| f.reset(x0(), Matrix2::new(1.0, f64::NAN, f64::NAN, 1.0)));
+    assert_eq!(e, Error::NonFinite { what: "covariance P" });
 }
 
 // ---------------------------------------------------------------------------
@@ -272,11 +233,7 @@ fn nan_or_infinite_measurement() {
 fn nan_in_measurement_noise() {
     let s = raw_position(f64::NAN);
     let z = Vector1::new(0.3);
-    let nan_r = |e: &Error| {
-        *e == Error::NonFinite {
-            what: "measurement noise R",
-        }
-    };
+    let nan_r = |e: &Error| *e == Error::NonFinite { what: "measurement noise R" };
     check_bad_noise(warmed(kf()), &s, &z, nan_r);
     check_bad_noise(warmed(ekf()), &s, &z, nan_r);
     check_bad_noise(warmed(ukf()), &s, &z, nan_r);
@@ -292,15 +249,8 @@ fn nan_off_the_diagonal_of_measurement_noise() {
     for (i, j) in [(0, 1), (1, 0)] {
         let mut r = Matrix2::identity() * 0.1;
         r[(i, j)] = f64::NAN;
-        let s = RawSensor {
-            h: Matrix2::identity(),
-            r,
-        };
-        let nan_r = |e: &Error| {
-            *e == Error::NonFinite {
-                what: "measurement noise R",
-            }
-        };
+        let s = RawSensor { h: Matrix2::identity(), r };
+        let nan_r = |e: &Error| *e == Error::NonFinite { what: "measurement noise R" };
         check_bad_noise(warmed(kf()), &s, &z, nan_r);
         check_bad_noise(warmed(ekf()), &s, &z, nan_r);
         check_bad_noise(warmed(ukf()), &s, &z, nan_r);
@@ -311,11 +261,7 @@ fn nan_off_the_diagonal_of_measurement_noise() {
 fn negative_variance_in_measurement_noise() {
     let s = raw_position(-0.5);
     let z = Vector1::new(0.3);
-    let expected = Error::NegativeVariance {
-        what: "measurement noise R",
-        index: 0,
-        value: -0.5,
-    };
+    let expected = Error::NegativeVariance { what: "measurement noise R", index: 0, value: -0.5 };
     check_update_error(warmed(kf()), &s, &z, expected.clone());
     check_update_error(warmed(ekf()), &s, &z, expected.clone());
     check_update_error(warmed(ukf()), &s, &z, expected);
@@ -326,15 +272,10 @@ fn negative_variance_in_measurement_noise() {
 /// tell: the error names the innovation covariance.
 #[test]
 fn innovation_covariance_not_positive_definite() {
-    let s = RawSensor {
-        h: Matrix2::identity(),
-        r: Matrix2::new(1.0, 2.0, 2.0, 1.0),
-    };
+    let s = RawSensor { h: Matrix2::identity(), r: Matrix2::new(1.0, 2.0, 2.0, 1.0) };
     let z = Vector2::new(0.4, -0.2);
     let tiny = Matrix2::identity() * 1e-6;
-    let expected = Error::NotPositiveDefinite {
-        what: "innovation covariance S",
-    };
+    let expected = Error::NotPositiveDefinite { what: "innovation covariance S" };
     check_update_error(Kf::new(x0(), tiny).unwrap(), &s, &z, expected.clone());
     check_update_error(Ekf::new(x0(), tiny).unwrap(), &s, &z, expected.clone());
     check_update_error(Ukf::new(x0(), tiny, merwe()).unwrap(), &s, &z, expected);
@@ -345,10 +286,7 @@ fn innovation_covariance_not_positive_definite() {
 fn gate_of_the_wrong_dimension() {
     let s = position_sensor().with_gate(Gate::chi_square(0.99, 3).unwrap());
     let z = Vector1::new(0.45);
-    let expected = Error::GateDimension {
-        gate: 3,
-        measurement: 1,
-    };
+    let expected = Error::GateDimension { gate: 3, measurement: 1 };
     check_update_error(warmed(kf()), &s, &z, expected.clone());
     check_update_error(warmed(ekf()), &s, &z, expected.clone());
     check_update_error(warmed(ukf()), &s, &z, expected);
@@ -370,40 +308,23 @@ fn negative_or_non_finite_time_step() {
 /// A process model whose prediction is NaN.
 #[test]
 fn process_model_returning_nan() {
-    let nan = RawProcess {
-        f: Matrix2::new(1.0, f64::NAN, 0.0, 1.0),
-        q: Matrix2::identity() * 1e-3,
-    };
-    let predicted = Error::NonFinite {
-        what: "predicted state",
-    };
+    let nan = RawProcess { f: Matrix2::new(1.0, f64::NAN, 0.0, 1.0), q: Matrix2::identity() * 1e-3 };
+    let predicted = Error::NonFinite { what: "predicted state" };
     check_predict_error(warmed(kf()), &nan, &(), predicted.clone());
     check_predict_error(warmed(ekf()), &nan, &(), predicted.clone());
-    let sigma = Error::NonFinite {
-        what: "predicted sigma points",
-    };
+    let sigma = Error::NonFinite { what: "predicted sigma points" };
     check_predict_error(warmed(ukf()), &nan, &(), sigma.clone());
 
     // the nonlinear pendulum with a NaN parameter
-    let broken = Pendulum {
-        g_over_l: f64::NAN,
-        ..Pendulum::new()
-    };
+    let broken = Pendulum { g_over_l: f64::NAN, ..Pendulum::new() };
     check_predict_error(warmed_pendulum(ekf()), &broken, &0.0, predicted);
     check_predict_error(warmed_pendulum(ukf()), &broken, &0.0, sigma);
 }
 
 #[test]
 fn process_noise_with_a_negative_variance() {
-    let bad = RawProcess {
-        f: Matrix2::new(1.0, 0.1, 0.0, 1.0),
-        q: Matrix2::new(1e-3, 0.0, 0.0, -2e-3),
-    };
-    let expected = Error::NegativeVariance {
-        what: "process noise Q",
-        index: 1,
-        value: -2e-3,
-    };
+    let bad = RawProcess { f: Matrix2::new(1.0, 0.1, 0.0, 1.0), q: Matrix2::new(1e-3, 0.0, 0.0, -2e-3) };
+    let expected = Error::NegativeVariance { what: "process noise Q", index: 1, value: -2e-3 };
     check_predict_error(warmed(kf()), &bad, &(), expected.clone());
     check_predict_error(warmed(ekf()), &bad, &(), expected.clone());
     check_predict_error(warmed(ukf()), &bad, &(), expected);
@@ -411,17 +332,9 @@ fn process_noise_with_a_negative_variance() {
 
 #[test]
 fn process_noise_with_nan() {
-    let expected = Error::NonFinite {
-        what: "process noise Q",
-    };
-    for q in [
-        Matrix2::new(f64::NAN, 0.0, 0.0, 1e-3),
-        Matrix2::new(1e-3, f64::NAN, f64::NAN, 1e-3),
-    ] {
-        let bad = RawProcess {
-            f: Matrix2::identity(),
-            q,
-        };
+    let expected = Error::NonFinite { what: "process noise Q" };
+    for q in [Matrix2::new(f64::NAN, 0.0, 0.0, 1e-3), Matrix2::new(1e-3, f64::NAN, f64::NAN, 1e-3)] {
+        let bad = RawProcess { f: Matrix2::identity(), q };
         check_predict_error(warmed(kf()), &bad, &(), expected.clone());
         check_predict_error(warmed(ekf()), &bad, &(), expected.clone());
         check_predict_error(warmed(ukf()), &bad, &(), expected.clone());
@@ -436,9 +349,7 @@ fn process_noise_with_nan() {
 #[test]
 fn initial_covariance_not_positive_definite() {
     let p = Matrix2::new(1.0, 2.0, 2.0, 1.0);
-    let expected = Error::NotPositiveDefinite {
-        what: "covariance P",
-    };
+    let expected = Error::NotPositiveDefinite { what: "covariance P" };
     assert_eq!(Kf::new(x0(), p).unwrap_err(), expected);
     assert_eq!(Ekf::new(x0(), p).unwrap_err(), expected);
     assert_eq!(Ukf::new(x0(), p, merwe()).unwrap_err(), expected);
@@ -453,12 +364,7 @@ fn initial_covariance_not_positive_definite() {
 fn initial_covariance_not_symmetric() {
     let p = Matrix2::new(1.0, 0.5, 0.25, 1.0);
     let check = |e: Error| match e {
-        Error::NotSymmetric {
-            what,
-            row,
-            col,
-            difference,
-        } => {
+        Error::NotSymmetric { what, row, col, difference } => {
             assert_eq!((what, row, col), ("covariance P", 1, 0));
             assert_relative_eq!(difference, 0.25);
         }
@@ -472,9 +378,7 @@ fn initial_covariance_not_symmetric() {
 #[test]
 fn initial_covariance_or_state_with_nan() {
     let p = Matrix2::new(1.0, 0.0, 0.0, f64::NAN);
-    let expected = Error::NonFinite {
-        what: "covariance P",
-    };
+    let expected = Error::NonFinite { what: "covariance P" };
     assert_eq!(Kf::new(x0(), p).unwrap_err(), expected);
     assert_eq!(Ekf::new(x0(), p).unwrap_err(), expected);
     assert_eq!(Ukf::new(x0(), p, merwe()).unwrap_err(), expected);
@@ -488,11 +392,7 @@ fn initial_covariance_or_state_with_nan() {
 #[test]
 fn negative_initial_variance() {
     let p = Matrix2::new(1.0, 0.0, 0.0, -1.0);
-    let expected = Error::NegativeVariance {
-        what: "covariance P",
-        index: 1,
-        value: -1.0,
-    };
+    let expected = Error::NegativeVariance { what: "covariance P", index: 1, value: -1.0 };
     assert_eq!(Kf::new(x0(), p).unwrap_err(), expected);
     assert_eq!(Ekf::new(x0(), p).unwrap_err(), expected);
     assert_eq!(Ukf::new(x0(), p, merwe()).unwrap_err(), expected);
@@ -523,26 +423,14 @@ fn invalid_chi_square_gate() {
             other => panic!("expected InvalidParameter, got {other:?}"),
         }
     }
-    assert!(matches!(
-        Gate::chi_square(0.99, 0).unwrap_err(),
-        Error::InvalidParameter {
-            what: "gate dof",
-            ..
-        }
-    ));
+    assert!(matches!(Gate::chi_square(0.99, 0).unwrap_err(), Error::InvalidParameter { what: "gate dof", .. }));
 }
 
 #[test]
 fn invalid_sigma_gate() {
     for s in [0.0, -3.0, f64::NAN, f64::INFINITY] {
         assert!(
-            matches!(
-                Gate::sigma(s).unwrap_err(),
-                Error::InvalidParameter {
-                    what: "gate sigmas",
-                    ..
-                }
-            ),
+            matches!(Gate::sigma(s).unwrap_err(), Error::InvalidParameter { what: "gate sigmas", .. }),
             "sigma gate {s}"
         );
     }
@@ -552,19 +440,10 @@ fn invalid_sigma_gate() {
 fn invalid_merwe_parameters() {
     for alpha in [0.0, -0.5, f64::NAN, f64::INFINITY] {
         let e = Ukf::new(x0(), p0(), SigmaPoints::merwe(alpha, 2.0, 0.0)).unwrap_err();
-        assert!(
-            matches!(e, Error::InvalidParameter { what: "alpha", .. }),
-            "alpha {alpha}: {e:?}"
-        );
+        assert!(matches!(e, Error::InvalidParameter { what: "alpha", .. }), "alpha {alpha}: {e:?}");
     }
     let e = Ukf::new(x0(), p0(), SigmaPoints::merwe(0.5, f64::NAN, 0.0)).unwrap_err();
-    assert!(matches!(
-        e,
-        Error::InvalidParameter {
-            what: "beta or kappa",
-            ..
-        }
-    ));
+    assert!(matches!(e, Error::InvalidParameter { what: "beta or kappa", .. }));
     // λ = α²(n + κ) - n, so n + λ = α²(n + κ) = 0 at κ = -n = -2
     let e = Ukf::new(x0(), p0(), SigmaPoints::merwe(0.5, 2.0, -2.0)).unwrap_err();
     match e {
@@ -600,51 +479,28 @@ fn invalid_julier_parameters() {
 fn slices_of_the_wrong_length() {
     assert_eq!(
         state_from_slice::<State, 2>("x0", &[1.0]).unwrap_err(),
-        Error::Dimension {
-            what: "x0",
-            expected: 2,
-            found: 1
-        }
+        Error::Dimension { what: "x0", expected: 2, found: 1 }
     );
     assert_eq!(
         vector_from_slice::<3>("v", &[1.0, 2.0, 3.0, 4.0]).unwrap_err(),
-        Error::Dimension {
-            what: "v",
-            expected: 3,
-            found: 4
-        }
+        Error::Dimension { what: "v", expected: 3, found: 4 }
     );
     // two rows expected, three given
     assert_eq!(
-        matrix_from_rows::<2, 2>("P0", &[vec![1.0, 0.0], vec![0.0, 1.0], vec![0.0, 0.0]])
-            .unwrap_err(),
-        Error::Dimension {
-            what: "P0",
-            expected: 2,
-            found: 3
-        }
+        matrix_from_rows::<2, 2>("P0", &[vec![1.0, 0.0], vec![0.0, 1.0], vec![0.0, 0.0]]).unwrap_err(),
+        Error::Dimension { what: "P0", expected: 2, found: 3 }
     );
     // a row of three numbers where two are expected
     assert_eq!(
         matrix_from_rows::<2, 2>("P0", &[vec![1.0, 0.0], vec![0.0, 1.0, 5.0]]).unwrap_err(),
-        Error::Dimension {
-            what: "P0",
-            expected: 2,
-            found: 3
-        }
+        Error::Dimension { what: "P0", expected: 2, found: 3 }
     );
 }
 
 #[test]
 fn slices_with_nan() {
-    assert_eq!(
-        state_from_slice::<State, 2>("x0", &[1.0, f64::NAN]).unwrap_err(),
-        Error::NonFinite { what: "x0" }
-    );
-    assert_eq!(
-        vector_from_slice::<2>("v", &[f64::INFINITY, 0.0]).unwrap_err(),
-        Error::NonFinite { what: "v" }
-    );
+    assert_eq!(state_from_slice::<State, 2>("x0", &[1.0, f64::NAN]).unwrap_err(), Error::NonFinite { what: "x0" });
+    assert_eq!(vector_from_slice::<2>("v", &[f64::INFINITY, 0.0]).unwrap_err(), Error::NonFinite { what: "v" });
     assert_eq!(
         matrix_from_rows::<2, 2>("P0", &[vec![1.0, 0.0], vec![f64::NAN, 1.0]]).unwrap_err(),
         Error::NonFinite { what: "P0" }
@@ -662,30 +518,19 @@ fn slices_with_nan() {
 fn linear_model_constructors() {
     assert_eq!(
         LinearModel::without_control(Matrix1::new(f64::NAN), Matrix1::new(1.0)).unwrap_err(),
-        Error::NonFinite {
-            what: "transition matrix F"
-        }
+        Error::NonFinite { what: "transition matrix F" }
     );
     assert_eq!(
         LinearModel::without_control(Matrix1::new(1.0), Matrix1::new(-1.0)).unwrap_err(),
-        Error::NegativeVariance {
-            what: "process noise Q",
-            index: 0,
-            value: -1.0
-        }
+        Error::NegativeVariance { what: "process noise Q", index: 0, value: -1.0 }
     );
     assert_eq!(
         LinearSensor::new(Matrix1x2::new(1.0, f64::NAN), Matrix1::new(1.0)).unwrap_err(),
-        Error::NonFinite {
-            what: "observation matrix H"
-        }
+        Error::NonFinite { what: "observation matrix H" }
     );
     assert_eq!(
-        LinearSensor::<2, 2>::new(Matrix2::identity(), Matrix2::new(1.0, 2.0, 2.0, 1.0))
-            .unwrap_err(),
-        Error::NotPositiveDefinite {
-            what: "measurement noise R"
-        }
+        LinearSensor::<2, 2>::new(Matrix2::identity(), Matrix2::new(1.0, 2.0, 2.0, 1.0)).unwrap_err(),
+        Error::NotPositiveDefinite { what: "measurement noise R" }
     );
     // a setter that fails leaves the sensor as it was
     let mut s = position_sensor();
@@ -717,11 +562,7 @@ where
     assert!(report.accepted);
     assert_relative_eq!(report.test_ratio, 0.0);
     // the state moved towards z by the gain times the residual
-    assert_relative_eq!(
-        f.state()[0] - x_before,
-        report.gain[(0, 0)] * report.residual[0],
-        max_relative = 1e-12
-    );
+    assert_relative_eq!(f.state()[0] - x_before, report.gain[(0, 0)] * report.residual[0], max_relative = 1e-12);
     assert!(f.state()[0] - x_before > 1.0);
 }
 
@@ -744,29 +585,19 @@ where
     let (p, r): (f64, f64) = (4.0, 5.0);
     assert_relative_eq!(f.covariance()[(0, 0)], p);
     assert_relative_eq!(f.state()[0], 0.0);
-    let sensor = LinearSensor::new(Matrix1::new(1.0), Matrix1::new(r))
-        .unwrap()
-        .with_gate(Gate::sigma(3.0).unwrap());
+    let sensor = LinearSensor::new(Matrix1::new(1.0), Matrix1::new(r)).unwrap().with_gate(Gate::sigma(3.0).unwrap());
     let sd: f64 = (p + r).sqrt();
 
     let mut inside = f.clone();
     let report = inside.update(&sensor, &Vector1::new(2.9 * sd)).unwrap();
     assert_relative_eq!(report.covariance[(0, 0)], p + r, max_relative = 1e-12);
-    assert_relative_eq!(
-        report.test_ratio,
-        (2.9_f64 / 3.0).powi(2),
-        max_relative = 1e-12
-    );
+    assert_relative_eq!(report.test_ratio, (2.9_f64 / 3.0).powi(2), max_relative = 1e-12);
     assert!(report.accepted);
     assert!(inside != f);
 
     let mut outside = f.clone();
     let report = outside.update(&sensor, &Vector1::new(-3.1 * sd)).unwrap();
-    assert_relative_eq!(
-        report.test_ratio,
-        (3.1_f64 / 3.0).powi(2),
-        max_relative = 1e-12
-    );
+    assert_relative_eq!(report.test_ratio, (3.1_f64 / 3.0).powi(2), max_relative = 1e-12);
     assert!(!report.accepted);
     assert_eq!(outside, f);
 }
@@ -790,18 +621,13 @@ fn sigma_gate_per_axis() {
     let f = Kf::new(Vector2::zeros(), Matrix2::new(1.0, 0.0, 0.0, 3.0)).unwrap();
 
     let mut a = f.clone();
-    let report: Innovation<Vector2<f64>, State> =
-        a.update(&sensor, &Vector2::new(2.9 * 2.0, 0.0)).unwrap();
+    let report: Innovation<Vector2<f64>, State> = a.update(&sensor, &Vector2::new(2.9 * 2.0, 0.0)).unwrap();
     assert!(report.accepted);
 
     let mut b = f.clone();
     let report = b.update(&sensor, &Vector2::new(0.0, 3.1 * 2.0)).unwrap();
     assert!(!report.accepted);
-    assert_relative_eq!(
-        report.test_ratio,
-        (3.1_f64 / 3.0).powi(2),
-        max_relative = 1e-12
-    );
+    assert_relative_eq!(report.test_ratio, (3.1_f64 / 3.0).powi(2), max_relative = 1e-12);
     assert_eq!(b, f);
 }
 

@@ -12,8 +12,7 @@ mod models;
 
 use estim_core::sigma_points::SigmaPoints;
 use estim_core::{
-    Ekf, Estimator, Kf, LinearModel, LinearSensor, Measurement, NO_INPUT, Predict, Process, Space,
-    Ukf, Update,
+    Ekf, Estimator, Kf, LinearModel, LinearSensor, Measurement, NO_INPUT, Predict, Process, Space, Ukf, Update,
 };
 use models::{Accelerometer, BobSensor, Gyro, Pendulum};
 use nalgebra::{Matrix1, Matrix1x2, Matrix2, Matrix3, UnitQuaternion, Vector1, Vector2, Vector3};
@@ -46,8 +45,7 @@ fn pendulum_run(steps: usize) -> Vec<(f64, Vector2<f64>)> {
         .map(|k| {
             let u = 0.5 * (0.1 * k as f64).sin();
             x = model.predict::<f64>(&x, &u, DT);
-            let z = sensor.measure::<f64>(&x)
-                + Vector2::new(pos.sample(&mut rng), vel.sample(&mut rng));
+            let z = sensor.measure::<f64>(&x) + Vector2::new(pos.sample(&mut rng), vel.sample(&mut rng));
             (u, z)
         })
         .collect()
@@ -66,8 +64,7 @@ where
 
 /// Whether two filters on a vector state hold the same bits.
 fn same_bits<F: Estimator<State = Vector2<f64>>>(a: &F, b: &F) -> bool {
-    bits(a.state().iter()) == bits(b.state().iter())
-        && bits(a.covariance().iter()) == bits(b.covariance().iter())
+    bits(a.state().iter()) == bits(b.state().iter()) && bits(a.covariance().iter()) == bits(b.covariance().iter())
 }
 
 /// 50 steps, snapshot, 50 more on original and restored: bit-for-bit equal
@@ -87,10 +84,7 @@ where
     for (k, step) in run[HALF..].chunks(1).enumerate() {
         pendulum_steps(&mut f, step);
         pendulum_steps(&mut restored, step);
-        assert!(
-            same_bits(&restored, &f),
-            "step {k} after the restore differs"
-        );
+        assert!(same_bits(&restored, &f), "step {k} after the restore differs");
     }
     // the second half did move the filter: the equality is not of two frozen copies
     assert!((f.state() - at_snapshot).norm() > 1e-3);
@@ -104,23 +98,13 @@ fn ekf_pendulum_continues_bit_for_bit() {
 
 #[test]
 fn ukf_merwe_pendulum_continues_bit_for_bit() {
-    let f = Ukf::new(
-        Vector2::new(0.5, 0.0),
-        Matrix2::identity() * 0.2,
-        SigmaPoints::merwe(0.5, 2.0, 0.0),
-    )
-    .unwrap();
+    let f = Ukf::new(Vector2::new(0.5, 0.0), Matrix2::identity() * 0.2, SigmaPoints::merwe(0.5, 2.0, 0.0)).unwrap();
     check_pendulum(f);
 }
 
 #[test]
 fn ukf_julier_pendulum_continues_bit_for_bit() {
-    let f = Ukf::new(
-        Vector2::new(0.5, 0.0),
-        Matrix2::identity() * 0.2,
-        SigmaPoints::julier(1.0),
-    )
-    .unwrap();
+    let f = Ukf::new(Vector2::new(0.5, 0.0), Matrix2::identity() * 0.2, SigmaPoints::julier(1.0)).unwrap();
     let restored = round_trip(&f);
     // the sigma-point parameters survive too
     assert_eq!(restored.sigma_points(), f.sigma_points());
@@ -154,9 +138,8 @@ fn kf_continues_bit_for_bit() {
     let sensor = LinearSensor::new(Matrix1x2::new(1.0, 0.0), Matrix1::new(0.04)).unwrap();
     let mut rng = StdRng::seed_from_u64(11);
     let noise = Normal::new(0.0, 0.2).unwrap();
-    let z: Vec<Vector1<f64>> = (0..2 * HALF)
-        .map(|k| Vector1::new(0.3 * k as f64 * DT + noise.sample(&mut rng)))
-        .collect();
+    let z: Vec<Vector1<f64>> =
+        (0..2 * HALF).map(|k| Vector1::new(0.3 * k as f64 * DT + noise.sample(&mut rng))).collect();
     let steps = |f: &mut Kf<Vector2<f64>>, z: &[Vector1<f64>]| {
         for z in z {
             f.predict(&model, &NO_INPUT, DT).unwrap();
@@ -170,10 +153,7 @@ fn kf_continues_bit_for_bit() {
     for (k, z) in z[HALF..].chunks(1).enumerate() {
         steps(&mut f, z);
         steps(&mut restored, z);
-        assert!(
-            same_bits(&restored, &f),
-            "step {k} after the restore differs"
-        );
+        assert!(same_bits(&restored, &f), "step {k} after the restore differs");
     }
 }
 
@@ -216,24 +196,13 @@ where
     let run = attitude_run(2 * HALF);
     attitude_steps(&mut f, &run[..HALF]);
     let mut restored = round_trip(&f);
-    assert_eq!(
-        bits(restored.state().coords.iter()),
-        bits(f.state().coords.iter())
-    );
+    assert_eq!(bits(restored.state().coords.iter()), bits(f.state().coords.iter()));
     let at_snapshot = *f.state();
     for (k, step) in run[HALF..].chunks(1).enumerate() {
         attitude_steps(&mut f, step);
         attitude_steps(&mut restored, step);
-        assert_eq!(
-            bits(restored.state().coords.iter()),
-            bits(f.state().coords.iter()),
-            "step {k}"
-        );
-        assert_eq!(
-            bits(restored.covariance().iter()),
-            bits(f.covariance().iter()),
-            "step {k}"
-        );
+        assert_eq!(bits(restored.state().coords.iter()), bits(f.state().coords.iter()), "step {k}");
+        assert_eq!(bits(restored.covariance().iter()), bits(f.covariance().iter()), "step {k}");
     }
     assert!(f.state().angle_to(&at_snapshot) > 0.1);
 }
@@ -247,12 +216,5 @@ fn ekf_quaternion_continues_bit_for_bit() {
 #[test]
 fn ukf_quaternion_continues_bit_for_bit() {
     let q0 = UnitQuaternion::from_euler_angles(0.1, 0.0, 0.4);
-    check_attitude(
-        Ukf::new(
-            q0,
-            Matrix3::identity() * 0.05,
-            SigmaPoints::merwe(0.5, 2.0, 0.0),
-        )
-        .unwrap(),
-    );
+    check_attitude(Ukf::new(q0, Matrix3::identity() * 0.05, SigmaPoints::merwe(0.5, 2.0, 0.0)).unwrap());
 }

@@ -22,11 +22,7 @@ fn rotation_vector(direction: [f64; 3], angle: f64) -> Option<Vector3<f64>> {
 /// Rotations compared as rotation matrices, so that q and -q (the same
 /// rotation) are equal.
 fn assert_same_rotation(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, tol: f64) {
-    assert_relative_eq!(
-        *a.to_rotation_matrix().matrix(),
-        *b.to_rotation_matrix().matrix(),
-        epsilon = tol
-    );
+    assert_relative_eq!(*a.to_rotation_matrix().matrix(), *b.to_rotation_matrix().matrix(), epsilon = tol);
 }
 
 /// 64 cases per property from a fixed seed (the same cases every run);
@@ -35,9 +31,7 @@ fn assert_same_rotation(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, tol: f
 /// the tests) and replayed first.
 fn config() -> ProptestConfig {
     ProptestConfig {
-        failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
-            "proptest-regressions/spaces.txt",
-        ))),
+        failure_persistence: Some(Box::new(FileFailurePersistence::Direct("proptest-regressions/spaces.txt"))),
         rng_seed: RngSeed::Fixed(0x5eed),
         ..ProptestConfig::with_cases(64)
     }
@@ -210,31 +204,19 @@ fn exp_derivative_at_identity() {
 fn semi_definite_with_a_zero_eigenvalue() {
     let m = Matrix2::new(1.0, 1.0, 1.0, 1.0);
     assert_eq!(check_covariance("Q", &m, true), Ok(()));
-    assert_eq!(
-        check_covariance("P", &m, false),
-        Err(Error::NotPositiveDefinite { what: "P" })
-    );
+    assert_eq!(check_covariance("P", &m, false), Err(Error::NotPositiveDefinite { what: "P" }));
     // the zero eigenvalue is found at any scale
     let small = m * 1e-9;
     assert_eq!(check_covariance("Q", &small, true), Ok(()));
-    assert_eq!(
-        check_covariance("P", &small, false),
-        Err(Error::NotPositiveDefinite { what: "P" })
-    );
+    assert_eq!(check_covariance("P", &small, false), Err(Error::NotPositiveDefinite { what: "P" }));
     // a zero variance: exactly singular
     let zero = Matrix3::from_diagonal(&Vector3::new(2.0, 0.0, 1.0));
     assert_eq!(check_covariance("Q", &zero, true), Ok(()));
-    assert_eq!(
-        check_covariance("P", &zero, false),
-        Err(Error::NotPositiveDefinite { what: "P" })
-    );
+    assert_eq!(check_covariance("P", &zero, false), Err(Error::NotPositiveDefinite { what: "P" }));
     // [[4, 2, 0], [2, 1, 0], [0, 0, 3]]: second pivot 1 - 2²/4 = 0 exactly
     let m3 = Matrix3::new(4.0, 2.0, 0.0, 2.0, 1.0, 0.0, 0.0, 0.0, 3.0);
     assert_eq!(check_covariance("Q", &m3, true), Ok(()));
-    assert_eq!(
-        check_covariance("P", &m3, false),
-        Err(Error::NotPositiveDefinite { what: "P" })
-    );
+    assert_eq!(check_covariance("P", &m3, false), Err(Error::NotPositiveDefinite { what: "P" }));
 }
 
 /// A negative eigenvalue is refused even as semi-definite:
@@ -242,10 +224,7 @@ fn semi_definite_with_a_zero_eigenvalue() {
 #[test]
 fn indefinite_is_refused_even_when_semi() {
     let m = Matrix2::new(1.0, 2.0, 2.0, 1.0);
-    assert_eq!(
-        check_covariance("Q", &m, true),
-        Err(Error::NotPositiveDefinite { what: "Q" })
-    );
+    assert_eq!(check_covariance("Q", &m, true), Err(Error::NotPositiveDefinite { what: "Q" }));
     // and a strictly positive definite one is accepted both ways
     let pd = Matrix2::new(2.0, 1.0, 1.0, 2.0);
     assert_eq!(check_covariance("P", &pd, false), Ok(()));

@@ -95,20 +95,12 @@ impl<'a> Input<'a> {
             _ => None,
         };
         if let Some(attr) = node.attrs.iter().find(|a| a.path().is_ident("angle")) {
-            errors.push(Error::new_spanned(
-                attr,
-                "`#[angle]` goes on a field of the scalar type, not on the whole item",
-            ));
+            errors
+                .push(Error::new_spanned(attr, "`#[angle]` goes on a field of the scalar type, not on the whole item"));
         }
         let fields = match &node.data {
             Data::Struct(data) => match &data.fields {
-                Fields::Named(named) => Some(
-                    named
-                        .named
-                        .iter()
-                        .map(|f| Field::from_syn(f, scalar, errors))
-                        .collect(),
-                ),
+                Fields::Named(named) => Some(named.named.iter().map(|f| Field::from_syn(f, scalar, errors)).collect()),
                 Fields::Unnamed(unnamed) => {
                     errors.push(shape_error(unnamed));
                     None
@@ -127,21 +119,12 @@ impl<'a> Input<'a> {
                 None
             }
         };
-        Input {
-            original: node,
-            ident: &node.ident,
-            generics: &node.generics,
-            scalar,
-            fields,
-        }
+        Input { original: node, ident: &node.ident, generics: &node.generics, scalar, fields }
     }
 }
 
 fn shape_error(tokens: impl quote::ToTokens) -> Error {
-    Error::new_spanned(
-        tokens,
-        "State can only be derived for structs with named fields",
-    )
+    Error::new_spanned(tokens, "State can only be derived for structs with named fields")
 }
 
 impl<'a> Field<'a> {
@@ -151,10 +134,7 @@ impl<'a> Field<'a> {
         let mut ty_f64 = ty.clone();
         let uses_scalar = match scalar {
             Some(scalar) => {
-                let mut subst = Substitute {
-                    scalar,
-                    found: false,
-                };
+                let mut subst = Substitute { scalar, found: false };
                 subst.visit_type_mut(&mut ty_f64);
                 subst.found
             }
@@ -170,10 +150,7 @@ impl<'a> Field<'a> {
             }
             _ => match last_segment(ty).map(|s| s.to_string()).as_deref() {
                 Some("UnitQuaternion") => Kind::Rotation,
-                Some(
-                    "SVector" | "Vector1" | "Vector2" | "Vector3" | "Vector4" | "Vector5"
-                    | "Vector6",
-                ) => Kind::Vector,
+                Some("SVector" | "Vector1" | "Vector2" | "Vector3" | "Vector4" | "Vector5" | "Vector6") => Kind::Vector,
                 _ => Kind::Nested,
             },
         };

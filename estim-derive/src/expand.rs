@@ -24,11 +24,7 @@ pub fn derive(node: &DeriveInput) -> TokenStream {
                 first.combine(e);
             }
             let errors = first.to_compile_error();
-            let fallback = if input.wants_fallback() {
-                fallback(&input)
-            } else {
-                TokenStream::new()
-            };
+            let fallback = if input.wants_fallback() { fallback(&input) } else { TokenStream::new() };
             quote! { #errors #fallback }
         }
     }
@@ -47,13 +43,7 @@ struct Locals {
 impl Locals {
     fn new() -> Self {
         let ident = |name| Ident::new(name, Span::mixed_site());
-        Locals {
-            d: ident("d"),
-            other: ident("other"),
-            out: ident("out"),
-            v: ident("v"),
-            n: ident("n"),
-        }
+        Locals { d: ident("d"), other: ident("other"), out: ident("out"), v: ident("v"), n: ident("n") }
     }
 }
 
@@ -93,11 +83,7 @@ impl Layout {
                 }
             })
             .collect();
-        Layout {
-            starts,
-            dims,
-            total: quote!(#this::DIM),
-        }
+        Layout { starts, dims, total: quote!(#this::DIM) }
     }
 }
 
@@ -133,19 +119,10 @@ fn expand(input: &Input) -> TokenStream {
     let layout = Layout::new(input, fields);
     let total = &layout.total;
     let u = other_scalar(scalar);
-    let Locals {
-        d,
-        other,
-        out,
-        v,
-        n,
-    } = Locals::new();
+    let Locals { d, other, out, v, n } = Locals::new();
 
     let mut generics = input.generics.clone();
-    generics
-        .make_where_clause()
-        .predicates
-        .push(syn::parse_quote!(#scalar: #krate::Real));
+    generics.make_where_clause().predicates.push(syn::parse_quote!(#scalar: #krate::Real));
     let (impl_generics, ty_generics, where_clause) = generics.split_for_impl();
 
     let flat = fields.iter().all(|f| f.kind.is_flat());
@@ -153,11 +130,7 @@ fn expand(input: &Input) -> TokenStream {
     let (named_ty, named_ctor, companion_item) = if flat {
         (quote!(#ident<::core::primitive::f64>), quote!(#ident), None)
     } else {
-        (
-            quote!(#companion),
-            quote!(#companion),
-            Some(companion_struct(input, fields.iter())),
-        )
+        (quote!(#companion), quote!(#companion), Some(companion_struct(input, fields.iter())))
     };
     let vec64 = quote! {
         <<Self as #krate::Space>::Dim as #krate::Dimension>::Vector<::core::primitive::f64>
@@ -231,16 +204,11 @@ fn expand(input: &Input) -> TokenStream {
                     #out.fixed_rows_mut::<{ #k }>(#off)
                         .copy_from(&#krate::Space::ominus(&self.#f, &#other.#f));
                 });
-                normalize
-                    .push(quote_spanned!(span=> #krate::Space::normalize(&mut self.#f);));
+                normalize.push(quote_spanned!(span=> #krate::Space::normalize(&mut self.#f);));
             }
         }
     }
-    let finite = if finite.is_empty() {
-        quote!(true)
-    } else {
-        quote!(#(#finite)&&*)
-    };
+    let finite = if finite.is_empty() { quote!(true) } else { quote!(#(#finite)&&*) };
     let inherent = inherent_consts(input, true);
 
     quote! {
@@ -366,18 +334,11 @@ fn inherent_consts(input: &Input, real: bool) -> TokenStream {
         let c = field.const_ident();
         let range = if real {
             let d = dim(field);
-            if ranges.is_empty() {
-                quote!(0usize..#d)
-            } else {
-                quote!(#end..#end + #d)
-            }
+            if ranges.is_empty() { quote!(0usize..#d) } else { quote!(#end..#end + #d) }
         } else {
             quote!(0usize..0usize)
         };
-        let doc = format!(
-            "Tangent indices of field `{}`, for covariance blocks.",
-            field.name()
-        );
+        let doc = format!("Tangent indices of field `{}`, for covariance blocks.", field.name());
         ranges.push(quote! {
             #[doc = #doc]
             pub const #c: ::core::ops::Range<usize> = #range;
@@ -403,10 +364,7 @@ fn fallback(input: &Input) -> TokenStream {
     let ident = input.ident;
     let u = other_scalar(scalar);
     let mut generics = input.generics.clone();
-    generics
-        .make_where_clause()
-        .predicates
-        .push(syn::parse_quote!(#scalar: #krate::Real));
+    generics.make_where_clause().predicates.push(syn::parse_quote!(#scalar: #krate::Real));
     let (impl_generics, ty_generics, where_clause) = generics.split_for_impl();
     let vec64 = quote! {
         <<Self as #krate::Space>::Dim as #krate::Dimension>::Vector<::core::primitive::f64>
@@ -415,10 +373,7 @@ fn fallback(input: &Input) -> TokenStream {
         if fields.iter().all(|f| f.kind.is_flat()) {
             None
         } else {
-            Some(companion_struct(
-                input,
-                fields.iter().filter(|f| f.uses_scalar),
-            ))
+            Some(companion_struct(input, fields.iter().filter(|f| f.uses_scalar)))
         }
     });
     let inherent = inherent_consts(input, false);

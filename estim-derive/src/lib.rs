@@ -8,9 +8,9 @@
 #![deny(missing_docs)]
 
 mod ast;
-mod path;
 mod attr;
 mod expand;
+mod path;
 mod valid;
 
 use proc_macro::TokenStream;

@@ -93,8 +93,6 @@ impl Input<'_> {
     /// Enums and unions get none; they are not states in the making, and
     /// the impl's `Clone + Debug` bounds would only add errors.
     pub fn wants_fallback(&self) -> bool {
-        matches!(self.original.data, syn::Data::Struct(_))
-            && self.scalar.is_some()
-            && self.generics.params.len() == 1
+        matches!(self.original.data, syn::Data::Struct(_)) && self.scalar.is_some() && self.generics.params.len() == 1
     }
 }

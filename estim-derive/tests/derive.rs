@@ -121,15 +121,7 @@ fn dimension_and_fields() {
         ("q", 5, 3, FieldKind::Rotation),
     ];
     for (field, (name, offset, dim, kind)) in <Full<f64> as Space>::FIELDS.iter().zip(expected) {
-        assert_eq!(
-            *field,
-            Field {
-                name,
-                offset,
-                dim,
-                kind
-            }
-        );
+        assert_eq!(*field, Field { name, offset, dim, kind });
     }
     assert_eq!(Full::<f64>::A, 0..1);
     assert_eq!(Full::<f64>::H, 1..2);
@@ -178,20 +170,12 @@ fn flat_fields_add() {
 
 #[test]
 fn angle_wraps_through_pi() {
-    let p = Pose {
-        x: 1.0,
-        y: 2.0,
-        heading: 3.0,
-    };
+    let p = Pose { x: 1.0, y: 2.0, heading: 3.0 };
     let moved = p.oplus(&Vector3::new(0.0, 0.0, 0.5));
     assert!(close(moved.heading, 3.5 - TAU));
     assert!(close(moved.x, 1.0));
     // the short way round: from 3.0 to -3.0 is +(2 pi - 6)
-    let q = Pose {
-        x: 1.0,
-        y: 2.0,
-        heading: -3.0,
-    };
+    let q = Pose { x: 1.0, y: 2.0, heading: -3.0 };
     let d = q.ominus(&p);
     assert!(close(d[2], TAU - 6.0));
     assert!(d[2] > 0.0 && d[2] < PI);
@@ -236,10 +220,7 @@ fn lift_keeps_real_parts() {
 fn flat_struct_is_its_own_named_tangent() {
     let v = Vector3::new(0.1, 0.2, 0.3);
     let named: Pose<f64> = <Pose<f64> as Space>::name(&v);
-    assert_eq!(
-        std::any::type_name::<Named<Pose<f64>>>(),
-        std::any::type_name::<Pose<f64>>()
-    );
+    assert_eq!(std::any::type_name::<Named<Pose<f64>>>(), std::any::type_name::<Pose<f64>>());
     assert!(close(named.x, 0.1) && close(named.y, 0.2) && close(named.heading, 0.3));
     assert!((Pose::<f64>::unname(&named) - v).norm() < TOL);
 
@@ -294,11 +275,7 @@ fn nested_state() {
     is_manifold::<Outer<f64>, 14>();
 
     let x = Outer {
-        pose: Pose {
-            x: 1.0,
-            y: 2.0,
-            heading: 3.0,
-        },
+        pose: Pose { x: 1.0, y: 2.0, heading: 3.0 },
         z: -1.0,
         att: Attitude {
             q: UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3),
@@ -316,10 +293,7 @@ fn nested_state() {
     assert!(close(y.pose.heading, 3.5 - TAU));
     assert!(close(y.z, -0.75));
     assert!(close(y.att.yaw, -0.1));
-    assert!(close_q(
-        &y.att.q,
-        &(x.att.q * UnitQuaternion::from_scaled_axis(Vector3::new(0.01, 0.0, 0.0)))
-    ));
+    assert!(close_q(&y.att.q, &(x.att.q * UnitQuaternion::from_scaled_axis(Vector3::new(0.01, 0.0, 0.0)))));
     assert!((y.ominus(&x) - d).norm() < TOL);
 
     // the nested named tangents are the nested states' own
@@ -373,11 +347,7 @@ fn public_struct_with_docs_and_visibility() {
     assert_eq!(Body::<f64>::DIM, 7);
     assert_eq!(Body::<f64>::Q, 3..6);
     assert_eq!(Body::<f64>::PSI, 6..7);
-    let n = BodyTangent {
-        p: Vector3::new(1.0, 2.0, 3.0),
-        q: Vector3::new(0.1, 0.2, 0.3),
-        psi: 0.5,
-    };
+    let n = BodyTangent { p: Vector3::new(1.0, 2.0, 3.0), q: Vector3::new(0.1, 0.2, 0.3), psi: 0.5 };
     let v = Body::<f64>::unname(&n);
     assert!(close(v[6], 0.5) && close(v[3], 0.1));
     let t: Tangent<Body<f64>> = v;

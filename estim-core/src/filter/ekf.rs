@@ -38,9 +38,7 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Ekf<
     ///
     /// As [`Belief::new`].
     pub fn new(x0: S, p0: SMatrix<f64, D, D>) -> Result<Self, Error> {
-        Ok(Self {
-            belief: Belief::new(x0, p0)?,
-        })
+        Ok(Self { belief: Belief::new(x0, p0)? })
     }
 }
 

@@ -101,29 +101,16 @@ impl SigmaPoints {
             }
             SigmaPoints::Julier { kappa } => {
                 if !kappa.is_finite() {
-                    return Err(Error::InvalidParameter {
-                        what: "kappa",
-                        value: kappa,
-                        expected: "finite",
-                    });
+                    return Err(Error::InvalidParameter { what: "kappa", value: kappa, expected: "finite" });
                 }
                 let scale = n + kappa;
                 (scale, kappa / scale, kappa / scale)
             }
         };
         if !(scale > 0.0 && scale.is_finite()) {
-            return Err(Error::InvalidParameter {
-                what: "n + lambda",
-                value: scale,
-                expected: "positive",
-            });
+            return Err(Error::InvalidParameter { what: "n + lambda", value: scale, expected: "positive" });
         }
-        Ok(Weights {
-            scale,
-            mean0,
-            cov0,
-            other: 0.5 / scale,
-        })
+        Ok(Weights { scale, mean0, cov0, other: 0.5 / scale })
     }
 }
 
@@ -144,9 +131,7 @@ impl<T, const D: usize> SigmaSet<T, D> {
     {
         let l = (p * w.scale)
             .cholesky()
-            .ok_or(Error::NotPositiveDefinite {
-                what: "covariance P (sigma points)",
-            })?
+            .ok_or(Error::NotPositiveDefinite { what: "covariance P (sigma points)" })?
             .unpack();
         Ok(SigmaSet {
             center: x.clone(),
@@ -184,9 +169,7 @@ impl<T, const D: usize> SigmaSet<T, D> {
     where
         T: Manifold<N>,
     {
-        let curved = T::FIELDS
-            .iter()
-            .any(|f| matches!(f.kind, FieldKind::Rotation | FieldKind::Nested));
+        let curved = T::FIELDS.iter().any(|f| matches!(f.kind, FieldKind::Rotation | FieldKind::Nested));
         let mut m = self.center.clone();
         for _ in 0..if curved { 20 } else { 1 } {
             let d = self.weighted_deviation(&m, w.mean0, w.other);
@@ -226,11 +209,6 @@ impl<T, const D: usize> SigmaSet<T, D> {
 
 impl<T: Space, const D: usize> SigmaSet<T, D> {
     pub fn all_finite(&self) -> bool {
-        self.center.is_finite()
-            && self
-                .plus
-                .iter()
-                .chain(self.minus.iter())
-                .all(Space::is_finite)
+        self.center.is_finite() && self.plus.iter().chain(self.minus.iter()).all(Space::is_finite)
     }
 }

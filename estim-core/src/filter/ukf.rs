@@ -3,8 +3,8 @@
 use crate::error::Error;
 use crate::filter::sigma_points::{SigmaPoints, SigmaSet, Weights};
 use crate::filter::{
-    Belief, Estimator, Predict, Update, check_dt, check_measurement, check_process_noise,
-    check_result, gain, symmetrize,
+    Belief, Estimator, Predict, Update, check_dt, check_measurement, check_process_noise, check_result, gain,
+    symmetrize,
 };
 use crate::innovation::Innovation;
 use crate::model::{Measurement, Process};
@@ -46,10 +46,7 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Ukf<
     /// point parameters do not give positive weights' scale for this state.
     pub fn new(x0: S, p0: SMatrix<f64, D, D>, points: SigmaPoints) -> Result<Self, Error> {
         points.weights(D)?;
-        Ok(Self {
-            belief: Belief::new(x0, p0)?,
-            points,
-        })
+        Ok(Self { belief: Belief::new(x0, p0)?, points })
     }
 
     /// The sigma-point set the filter draws.
@@ -59,12 +56,7 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Ukf<
 
     fn weights(&self) -> Weights {
         // validated in `new`; the parameters cannot change afterwards
-        self.points.weights(D).unwrap_or(Weights {
-            scale: D as f64,
-            mean0: 0.0,
-            cov0: 0.0,
-            other: 0.5 / D as f64,
-        })
+        self.points.weights(D).unwrap_or(Weights { scale: D as f64, mean0: 0.0, cov0: 0.0, other: 0.5 / D as f64 })
     }
 }
 
@@ -95,9 +87,7 @@ where
             y
         });
         if !moved.all_finite() {
-            return Err(Error::NonFinite {
-                what: "predicted sigma points",
-            });
+            return Err(Error::NonFinite { what: "predicted sigma points" });
         }
         let mean = moved.mean::<D>(&w);
         let q = process.noise(x, u, dt);
@@ -124,9 +114,7 @@ where
         let points = SigmaSet::draw(x, p, &w)?;
         let seen = points.map(|s| m.measure::<f64>(s));
         if !seen.all_finite() {
-            return Err(Error::NonFinite {
-                what: "predicted measurement h(x)",
-            });
+            return Err(Error::NonFinite { what: "predicted measurement h(x)" });
         }
         let z_mean = seen.mean::<MD>(&w);
         let s = seen.covariance::<M::Output, MD, MD>(&z_mean, &seen, &z_mean, &w) + r;
@@ -138,9 +126,7 @@ where
             let x_new = x.oplus(&(g.k * y));
             let p_new = symmetrize(&(p - g.k * g.s * g.k.transpose()));
             if !x_new.is_finite() {
-                return Err(Error::NonFinite {
-                    what: "updated state",
-                });
+                return Err(Error::NonFinite { what: "updated state" });
             }
             check_result("updated covariance P", &p_new)?;
             self.belief.set_unchecked(x_new, p_new);

@@ -59,12 +59,7 @@ impl<T: Real> Space for Angle<T> {
     type Dim = Const<1>;
     type With<U: Real> = Angle<U>;
     type Named = f64;
-    const FIELDS: &'static [Field] = &[Field {
-        name: "angle",
-        offset: 0,
-        dim: 1,
-        kind: FieldKind::Angle,
-    }];
+    const FIELDS: &'static [Field] = &[Field { name: "angle", offset: 0, dim: 1, kind: FieldKind::Angle }];
 
     #[inline(always)]
     fn lift<U: Real>(&self) -> Angle<U> {

@@ -20,10 +20,7 @@ pub fn exp_rotation<T: Real>(d: &Vector3<T>) -> UnitQuaternion<T> {
     let theta2 = d.dot(d);
     let (w, s) = if theta2.re() < SMALL_ANGLE_SQUARED {
         // cos(θ/2) ≈ 1 - θ²/8 + θ⁴/384 ; sin(θ/2)/θ ≈ 1/2 - θ²/48
-        (
-            -theta2 * 0.125 + theta2 * theta2 / 384.0 + 1.0,
-            -theta2 / 48.0 + 0.5,
-        )
+        (-theta2 * 0.125 + theta2 * theta2 / 384.0 + 1.0, -theta2 / 48.0 + 0.5)
     } else {
         let theta = theta2.sqrt();
         let (sin, cos) = (theta * 0.5).sin_cos();
@@ -37,11 +34,7 @@ pub fn exp_rotation<T: Real>(d: &Vector3<T>) -> UnitQuaternion<T> {
 pub fn log_rotation<T: Real>(q: &UnitQuaternion<T>) -> Vector3<T> {
     let q = q.as_ref();
     // the double cover: q and -q are the same rotation; take the short way
-    let (w, v) = if q.w.re() < 0.0 {
-        (-q.w, -q.imag())
-    } else {
-        (q.w, q.imag())
-    };
+    let (w, v) = if q.w.re() < 0.0 { (-q.w, -q.imag()) } else { (q.w, q.imag()) };
     let n2 = v.dot(&v);
     let scale = if n2.re() < SMALL_ANGLE_SQUARED {
         // θ/n = 2 atan2(n, w)/n ≈ (2/w)(1 - n²/(3w²))
@@ -59,12 +52,7 @@ impl<T: Real> Space for UnitQuaternion<T> {
     type Dim = Const<3>;
     type With<U: Real> = UnitQuaternion<U>;
     type Named = Vector3<f64>;
-    const FIELDS: &'static [Field] = &[Field {
-        name: "rotation",
-        offset: 0,
-        dim: 3,
-        kind: FieldKind::Rotation,
-    }];
+    const FIELDS: &'static [Field] = &[Field { name: "rotation", offset: 0, dim: 3, kind: FieldKind::Rotation }];
 
     fn lift<U: Real>(&self) -> UnitQuaternion<U> {
         let q = self.as_ref();

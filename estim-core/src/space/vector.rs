@@ -4,12 +4,7 @@ use super::{Field, FieldKind, Space};
 use crate::scalar::Real;
 use nalgebra::{Const, SVector};
 
-const SCALAR_FIELDS: &[Field] = &[Field {
-    name: "value",
-    offset: 0,
-    dim: 1,
-    kind: FieldKind::Scalar,
-}];
+const SCALAR_FIELDS: &[Field] = &[Field { name: "value", offset: 0, dim: 1, kind: FieldKind::Scalar }];
 
 /// A real scalar is a 1-DOF space.
 impl<T: Real> Space for T {
@@ -51,12 +46,7 @@ impl<T: Real, const N: usize> Space for SVector<T, N> {
     type Dim = Const<N>;
     type With<U: Real> = SVector<U, N>;
     type Named = SVector<f64, N>;
-    const FIELDS: &'static [Field] = &[Field {
-        name: "value",
-        offset: 0,
-        dim: N,
-        kind: FieldKind::Vector,
-    }];
+    const FIELDS: &'static [Field] = &[Field { name: "value", offset: 0, dim: N, kind: FieldKind::Vector }];
 
     #[inline(always)]
     fn lift<U: Real>(&self) -> SVector<U, N> {

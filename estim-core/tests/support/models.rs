@@ -26,11 +26,7 @@ pub struct Pendulum {
 
 impl Pendulum {
     pub fn new() -> Self {
-        Self {
-            g_over_l: 9.81,
-            damping: 0.3,
-            accel_psd: 0.05,
-        }
+        Self { g_over_l: 9.81, damping: 0.3, accel_psd: 0.05 }
     }
 }
 
@@ -53,12 +49,7 @@ impl Process for Pendulum {
     /// `∂θ'/∂θ = 1`, `∂θ'/∂ω = dt`, `∂ω'/∂θ = -(g/L) cos θ dt`,
     /// `∂ω'/∂ω = 1 - b dt`.
     fn jacobian(&self, x: &Vector2<f64>, _u: &f64, dt: f64) -> Option<Matrix2<f64>> {
-        Some(Matrix2::new(
-            1.0,
-            dt,
-            -self.g_over_l * x[0].cos() * dt,
-            1.0 - self.damping * dt,
-        ))
+        Some(Matrix2::new(1.0, dt, -self.g_over_l * x[0].cos() * dt, 1.0 - self.damping * dt))
     }
 }
 
@@ -72,11 +63,7 @@ pub struct BobSensor {
 
 impl BobSensor {
     pub fn new() -> Self {
-        Self {
-            length: 1.5,
-            position_std: 0.05,
-            velocity_std: 0.2,
-        }
+        Self { length: 1.5, position_std: 0.05, velocity_std: 0.2 }
     }
 }
 
@@ -89,10 +76,7 @@ impl Measurement<Vector2<f64>> for BobSensor {
     }
 
     fn noise(&self, _x: &Vector2<f64>) -> Cov<Vector2<f64>> {
-        Matrix2::from_diagonal(&Vector2::new(
-            self.position_std.powi(2),
-            self.velocity_std.powi(2),
-        ))
+        Matrix2::from_diagonal(&Vector2::new(self.position_std.powi(2), self.velocity_std.powi(2)))
     }
 
     /// `∂(L sin θ)/∂θ = L cos θ`, `∂(L ω cos θ)/∂θ = -L ω sin θ`,
@@ -130,12 +114,7 @@ impl Process for Gyro {
     type State = UnitQuaternion<f64>;
     type Input = Vector3<f64>;
 
-    fn predict<T: Real>(
-        &self,
-        q: &UnitQuaternion<T>,
-        w: &Vector3<f64>,
-        dt: f64,
-    ) -> UnitQuaternion<T> {
+    fn predict<T: Real>(&self, q: &UnitQuaternion<T>, w: &Vector3<f64>, dt: f64) -> UnitQuaternion<T> {
         let step: Vector3<T> = w.map(|v| T::from(v * dt));
         q.oplus(&step)
     }
@@ -144,12 +123,7 @@ impl Process for Gyro {
         Matrix3::identity() * (self.rate_psd * dt)
     }
 
-    fn jacobian(
-        &self,
-        _q: &UnitQuaternion<f64>,
-        w: &Vector3<f64>,
-        dt: f64,
-    ) -> Option<Matrix3<f64>> {
+    fn jacobian(&self, _q: &UnitQuaternion<f64>, w: &Vector3<f64>, dt: f64) -> Option<Matrix3<f64>> {
         let e = UnitQuaternion::from_scaled_axis(w * dt);
         Some(e.to_rotation_matrix().matrix().transpose())
     }
@@ -170,10 +144,7 @@ pub struct Accelerometer {
 
 impl Accelerometer {
     pub fn new() -> Self {
-        Self {
-            world: Vector3::new(0.0, 0.0, 9.81),
-            std: 0.05,
-        }
+        Self { world: Vector3::new(0.0, 0.0, 9.81), std: 0.05 }
     }
 }
 
