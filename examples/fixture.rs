@@ -43,6 +43,7 @@ fn main() -> ExitCode {
                 for (q, why) in &a.skipped {
                     println!("  {q:<16} {:>12}  not compared: {why}", "-");
                 }
+                println!("  worst {:.3e} (bar {:.0e})", a.worst(), runner::TOLERANCE);
             }
             Err(e) => {
                 eprintln!("{path}: {e}");

@@ -236,7 +236,8 @@ pub(crate) fn check_result<const N: usize>(what: &'static str, p: &SMatrix<f64, 
 #[inline(always)]
 fn all_finite(values: &[f64]) -> bool {
     // one pass, no early exit: cheaper than `all` on the small matrices here
-    !values.iter().fold(0.0, |acc, v| acc + (v - v)).is_nan()
+    // (v * 0 is 0 for finite v and NaN for NaN and infinities)
+    !values.iter().fold(0.0, |acc, v| acc + v * 0.0).is_nan()
 }
 
 /// The factorisation `S = L D Lᵀ` (unit lower `L`, diagonal `D`) of a small
@@ -257,8 +258,7 @@ impl<const M: usize> Ldl<M> {
             for k in 0..j {
                 dj -= l[(j, k)] * l[(j, k)] * d[k];
             }
-            // also refuses NaN
-            if !(dj > 0.0) {
+            if dj.is_nan() || dj <= 0.0 {
                 return None;
             }
             d[j] = dj;

@@ -9,7 +9,8 @@ use nalgebra::{Matrix2, Matrix3, Vector2};
 use proptest::prelude::*;
 
 fn pose() -> impl Strategy<Value = Pose<f64>> {
-    (-20.0..20.0f64, -20.0..20.0f64, -3.14..3.14f64).prop_map(|(x, y, h)| Pose::new(x, y, h))
+    (-20.0..20.0f64, -20.0..20.0f64, -std::f64::consts::PI..std::f64::consts::PI)
+        .prop_map(|(x, y, h)| Pose::new(x, y, h))
 }
 
 proptest! {
