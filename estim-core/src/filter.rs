@@ -224,13 +224,14 @@ pub(crate) fn symmetrize<const N: usize>(p: &SMatrix<f64, N, N>) -> SMatrix<f64,
 /// A covariance a step produced: finite with a non-negative diagonal.
 #[inline]
 pub(crate) fn check_result<const N: usize>(what: &'static str, p: &SMatrix<f64, N, N>) -> Result<(), Error> {
-    for i in 0..N {
-        let v = p[(i, i)];
-        if v < 0.0 {
-            return Err(Error::NegativeVariance { what, index: i, value: v });
-        }
-    }
-    if all_finite(p.as_slice()) { Ok(()) } else { Err(Error::NonFinite { what }) }
+    check_finite(what, p.as_slice())?;
+    check_diagonal(what, p)
+}
+
+/// `Err(NonFinite { what })` unless every value is finite.
+#[inline(always)]
+pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<(), Error> {
+    if all_finite(values) { Ok(()) } else { Err(Error::NonFinite { what }) }
 }
 
 #[inline(always)]
@@ -298,6 +299,17 @@ impl<const M: usize> Ldl<M> {
             }
         }
         x
+    }
+
+    /// `ln det S`.
+    pub(crate) fn log_det(&self) -> f64 {
+        self.d.iter().map(|d| d.ln()).sum()
+    }
+
+    /// `C⁻¹ b` for the Cholesky factor `C = L √D` of `S`: white with unit
+    /// variance when `b ~ N(0, S)`.
+    pub(crate) fn whiten(&self, b: &SVector<f64, M>) -> SVector<f64, M> {
+        self.forward(b).component_div(&self.d.map(f64::sqrt))
     }
 
     /// `bᵀ S⁻¹ b`.
@@ -434,17 +446,13 @@ pub(crate) fn check_measurement<O: Space, const M: usize>(z: &O, r: &SMatrix<f64
     if !z.is_finite() {
         return Err(Error::NonFinite { what: "measurement z" });
     }
-    if !all_finite(r.as_slice()) {
-        return Err(Error::NonFinite { what: "measurement noise R" });
-    }
+    check_finite("measurement noise R", r.as_slice())?;
     check_diagonal("measurement noise R", r)
 }
 
 /// Checks the process noise a model returned for a step.
 pub(crate) fn check_process_noise<const D: usize>(q: &SMatrix<f64, D, D>) -> Result<(), Error> {
-    if !all_finite(q.as_slice()) {
-        return Err(Error::NonFinite { what: "process noise Q" });
-    }
+    check_finite("process noise Q", q.as_slice())?;
     check_diagonal("process noise Q", q)
 }
 
@@ -467,7 +475,8 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Beli
                 Error::NonFinite { what: "predicted covariance P" }
             });
         }
-        check_result("predicted covariance P", &p)?;
+        // finite already: only the variances are left to check
+        check_diagonal("predicted covariance P", &p)?;
         self.set_unchecked(fx, p);
         Ok(())
     }
@@ -492,7 +501,7 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Beli
             if !(x.is_finite() && all_finite(lin.p.as_slice())) {
                 return Err(diagnose_update(z, hx, h, r, Error::NonFinite { what: "updated state" }));
             }
-            check_result("updated covariance P", &lin.p)?;
+            check_diagonal("updated covariance P", &lin.p)?;
             self.set_unchecked(x, lin.p);
         }
         Ok(report)

@@ -2,6 +2,7 @@
 
 use crate::chi_square::chi_square_quantile;
 use crate::error::Error;
+use crate::filter::Ldl;
 use crate::space::{Cov, Dimension, Jacobian, Space, Tangent};
 use nalgebra::{Const, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -140,12 +141,8 @@ where
 {
     /// `log N(y; 0, S)`, the measurement's log-likelihood under the prior.
     pub fn log_likelihood(&self) -> f64 {
-        let s: SMatrix<f64, M, M> = self.covariance;
-        match s.cholesky() {
-            Some(c) => {
-                let log_det: f64 = c.l_dirty().diagonal().iter().map(|d| 2.0 * d.ln()).sum();
-                -0.5 * (self.nis + log_det + M as f64 * (2.0 * std::f64::consts::PI).ln())
-            }
+        match Ldl::new(&self.covariance) {
+            Some(f) => -0.5 * (self.nis + f.log_det() + M as f64 * (2.0 * std::f64::consts::PI).ln()),
             None => f64::NEG_INFINITY,
         }
     }
@@ -158,10 +155,8 @@ where
     /// The residual scaled by `L⁻¹` (`S = L Lᵀ`): white with unit variance
     /// when the filter is consistent. The innovation checks use it.
     pub fn normalized_residual(&self) -> SVector<f64, M> {
-        let s: SMatrix<f64, M, M> = self.covariance;
-        let y: SVector<f64, M> = self.residual;
-        match s.cholesky() {
-            Some(c) => c.l().solve_lower_triangular(&y).unwrap_or(y),
+        match Ldl::new(&self.covariance) {
+            Some(f) => f.whiten(&self.residual),
             None => SVector::<f64, M>::from_element(f64::NAN),
         }
     }

@@ -153,3 +153,62 @@ where
         self.0.gate()
     }
 }
+
+/// A model's Jacobian at one point three ways: derived by autodiff, the
+/// model's analytic one (when it supplies one), and central differences. For
+/// a model's own tests: the derived and analytic ones agree to rounding, both
+/// agree with the numeric one to its truncation error.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ThreeWay<const R: usize, const C: usize> {
+    /// By forward-mode autodiff.
+    pub derived: SMatrix<f64, R, C>,
+    /// From the model's `jacobian()`, if it has one.
+    pub analytic: Option<SMatrix<f64, R, C>>,
+    /// By central differences.
+    pub numeric: SMatrix<f64, R, C>,
+}
+
+/// [`ThreeWay`] of process `P` at `x`, finite differences with step `step`.
+///
+/// ```
+/// use estim_core::jacobian::three_way_process;
+/// use estim_core::{LinearModel, NO_INPUT};
+/// use nalgebra::{Matrix2, Vector2};
+///
+/// let f = Matrix2::new(1.0, 0.1, 0.0, 1.0);
+/// let m = LinearModel::without_control(f, Matrix2::identity()).unwrap();
+/// let j = three_way_process(&m, &Vector2::new(1.0, 2.0), &NO_INPUT, 0.1, 1e-6);
+/// assert!((j.derived - f).norm() < 1e-12 && (j.numeric - f).norm() < 1e-6);
+/// assert_eq!(j.analytic, Some(f));
+/// ```
+pub fn three_way_process<P, const D: usize>(
+    process: &P,
+    x: &P::State,
+    u: &P::Input,
+    dt: f64,
+    step: f64,
+) -> ThreeWay<D, D>
+where
+    P: Process,
+    P::State: Manifold<D>,
+{
+    ThreeWay {
+        derived: derive_process(process, x, u, dt).1,
+        analytic: process.jacobian(x, u, dt),
+        numeric: central_difference(x, step, |s| process.predict::<f64>(s, u, dt)),
+    }
+}
+
+/// [`ThreeWay`] of measurement `M` at `x`, finite differences with step `step`.
+pub fn three_way_measurement<S, M, const D: usize, const MD: usize>(sensor: &M, x: &S, step: f64) -> ThreeWay<MD, D>
+where
+    S: Manifold<D>,
+    M: Measurement<S>,
+    M::Output: Manifold<MD>,
+{
+    ThreeWay {
+        derived: derive_measurement(sensor, x).1,
+        analytic: sensor.jacobian(x),
+        numeric: central_difference(x, step, |s| sensor.measure::<f64>(s)),
+    }
+}

@@ -2,6 +2,7 @@
 //! every back-end.
 
 use crate::error::Error;
+use crate::filter::check_finite;
 use crate::innovation::Gate;
 use crate::scalar::Real;
 use crate::space::{Cov, Jacobian, Space, Tangent, With};
@@ -198,16 +199,7 @@ impl<const D: usize, const U: usize> Process for LinearModel<D, U> {
     type Input = SVector<f64, U>;
 
     fn predict<T: Real>(&self, x: &SVector<T, D>, u: &SVector<f64, U>, _dt: f64) -> SVector<T, D> {
-        let bu = self.b * u;
-        let mut out = SVector::<T, D>::zeros();
-        for i in 0..D {
-            let mut acc = T::from(bu[i]);
-            for j in 0..D {
-                acc += x[j] * self.f[(i, j)];
-            }
-            out[i] = acc;
-        }
-        out
+        apply(&self.f, x) + (self.b * u).map(T::from)
     }
     fn noise(&self, _x: &SVector<f64, D>, _u: &SVector<f64, U>, _dt: f64) -> SMatrix<f64, D, D> {
         self.q
@@ -274,15 +266,7 @@ impl<const D: usize, const M: usize> LinearSensor<D, M> {
 impl<const D: usize, const M: usize> Measurement<SVector<f64, D>> for LinearSensor<D, M> {
     type Output = SVector<f64, M>;
     fn measure<T: Real>(&self, x: &SVector<T, D>) -> SVector<T, M> {
-        let mut out = SVector::<T, M>::zeros();
-        for i in 0..M {
-            let mut acc = T::zero();
-            for j in 0..D {
-                acc += x[j] * self.h[(i, j)];
-            }
-            out[i] = acc;
-        }
-        out
+        apply(&self.h, x)
     }
     fn noise(&self, _x: &SVector<f64, D>) -> SMatrix<f64, M, M> {
         self.r
@@ -301,6 +285,8 @@ impl<const D: usize, const M: usize> LinearMeasurement<SVector<f64, D>> for Line
     }
 }
 
-pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<(), Error> {
-    if values.iter().all(|v| v.is_finite()) { Ok(()) } else { Err(Error::NonFinite { what }) }
+/// `m x` for an `f64` matrix and a vector over any scalar (nalgebra's product
+/// needs both sides over one scalar).
+fn apply<T: Real, const R: usize, const C: usize>(m: &SMatrix<f64, R, C>, x: &SVector<T, C>) -> SVector<T, R> {
+    SVector::<T, R>::from_fn(|i, _| (0..C).fold(T::zero(), |acc, j| acc + x[j] * m[(i, j)]))
 }

@@ -14,7 +14,9 @@
 mod models;
 
 use approx::assert_relative_eq;
-use estim_core::jacobian::{central_difference, derive_measurement, derive_process};
+use estim_core::jacobian::{
+    central_difference, derive_measurement, derive_process, three_way_measurement, three_way_process,
+};
 use estim_core::{Angle, LinearModel, LinearSensor, Measurement, NO_INPUT, Process};
 use models::{Accelerometer, Bearing, BobSensor, Compass, Gyro, Heading, Pendulum, skew};
 use nalgebra::{Matrix2x3, Matrix3, Matrix3x2, SMatrix, UnitQuaternion, Vector2, Vector3};
@@ -125,9 +127,8 @@ proptest! {
         let model = Pendulum::new();
         let x = Vector2::new(theta, omega);
 
-        let (_, derived) = derive_process(&model, &x, &u, dt);
-        let analytic = model.jacobian(&x, &u, dt).unwrap();
-        let fd = central_difference(&x, STEP, |x: &Vector2<f64>| model.predict::<f64>(x, &u, dt));
+        let j = three_way_process(&model, &x, &u, dt, STEP);
+        let (derived, analytic, fd) = (j.derived, j.analytic.unwrap(), j.numeric);
 
         assert_derived_is_analytic(&derived, &analytic);
         assert_matches_finite_differences(&derived, &fd);
@@ -140,9 +141,8 @@ proptest! {
         let sensor = BobSensor::new();
         let x = Vector2::new(theta, omega);
 
-        let (_, derived) = derive_measurement(&sensor, &x);
-        let analytic = sensor.jacobian(&x).unwrap();
-        let fd = central_difference(&x, STEP, |x: &Vector2<f64>| sensor.measure::<f64>(x));
+        let j = three_way_measurement(&sensor, &x, STEP);
+        let (derived, analytic, fd) = (j.derived, j.analytic.unwrap(), j.numeric);
 
         assert_derived_is_analytic(&derived, &analytic);
         assert_matches_finite_differences(&derived, &fd);
@@ -162,11 +162,8 @@ proptest! {
         let q = UnitQuaternion::from_scaled_axis(Vector3::from(attitude));
         let w = Vector3::from(rate);
 
-        let (_, derived) = derive_process(&model, &q, &w, dt);
-        let analytic = model.jacobian(&q, &w, dt).unwrap();
-        let fd = central_difference(&q, STEP, |q: &UnitQuaternion<f64>| {
-            model.predict::<f64>(q, &w, dt)
-        });
+        let j = three_way_process(&model, &q, &w, dt, STEP);
+        let (derived, analytic, fd) = (j.derived, j.analytic.unwrap(), j.numeric);
 
         assert_derived_is_analytic(&derived, &analytic);
         assert_matches_finite_differences(&derived, &fd);
@@ -180,9 +177,8 @@ proptest! {
         let sensor = Accelerometer::new();
         let q = UnitQuaternion::from_scaled_axis(Vector3::from(attitude));
 
-        let (_, derived) = derive_measurement(&sensor, &q);
-        let analytic = sensor.jacobian(&q).unwrap();
-        let fd = central_difference(&q, STEP, |q: &UnitQuaternion<f64>| sensor.measure::<f64>(q));
+        let j = three_way_measurement(&sensor, &q, STEP);
+        let (derived, analytic, fd) = (j.derived, j.analytic.unwrap(), j.numeric);
 
         assert_derived_is_analytic(&derived, &analytic);
         assert_matches_finite_differences(&derived, &fd);
@@ -196,9 +192,8 @@ proptest! {
         let model = Heading { rate_psd: 1e-3 };
         let x = Angle(theta);
 
-        let (_, derived) = derive_process(&model, &x, &w, dt);
-        let analytic = model.jacobian(&x, &w, dt).unwrap();
-        let fd = central_difference(&x, STEP, |x: &Angle<f64>| model.predict::<f64>(x, &w, dt));
+        let j = three_way_process(&model, &x, &w, dt, STEP);
+        let (derived, analytic, fd) = (j.derived, j.analytic.unwrap(), j.numeric);
 
         assert_derived_is_analytic(&derived, &analytic);
         assert_matches_finite_differences(&derived, &fd);
@@ -234,9 +229,8 @@ proptest! {
         let sensor = Bearing { robot, landmark, std: 0.01 };
         let x = Angle(theta);
 
-        let (_, derived) = derive_measurement(&sensor, &x);
-        let analytic = sensor.jacobian(&x).unwrap();
-        let fd = central_difference(&x, STEP, |x: &Angle<f64>| sensor.measure::<f64>(x));
+        let j = three_way_measurement(&sensor, &x, STEP);
+        let (derived, analytic, fd) = (j.derived, j.analytic.unwrap(), j.numeric);
 
         assert_derived_is_analytic(&derived, &analytic);
         assert_matches_finite_differences(&derived, &fd);
@@ -248,9 +242,8 @@ proptest! {
         let sensor = Compass { std: 0.05 };
         let x = Angle(theta);
 
-        let (_, derived) = derive_measurement(&sensor, &x);
-        let analytic = sensor.jacobian(&x).unwrap();
-        let fd = central_difference(&x, STEP, |x: &Angle<f64>| sensor.measure::<f64>(x));
+        let j = three_way_measurement(&sensor, &x, STEP);
+        let (derived, analytic, fd) = (j.derived, j.analytic.unwrap(), j.numeric);
 
         assert_derived_is_analytic(&derived, &analytic);
         assert_matches_finite_differences(&derived, &fd);

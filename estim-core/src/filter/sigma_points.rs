@@ -77,8 +77,7 @@ impl SigmaPoints {
     /// [`Error::InvalidParameter`] when a parameter is not finite, `alpha`
     /// is not positive, or `n + λ <= 0`.
     pub fn weights(&self, n: usize) -> Result<Weights, Error> {
-        let n = n as f64;
-        let (scale, mean0, cov0) = match *self {
+        match *self {
             SigmaPoints::Merwe { alpha, beta, kappa } => {
                 if !(alpha > 0.0 && alpha.is_finite()) {
                     return Err(Error::InvalidParameter {
@@ -94,23 +93,37 @@ impl SigmaPoints {
                         expected: "finite",
                     });
                 }
+            }
+            SigmaPoints::Julier { kappa } => {
+                if !kappa.is_finite() {
+                    return Err(Error::InvalidParameter { what: "kappa", value: kappa, expected: "finite" });
+                }
+            }
+        }
+        let w = self.weights_unchecked(n);
+        if !(w.scale > 0.0 && w.scale.is_finite()) {
+            return Err(Error::InvalidParameter { what: "n + lambda", value: w.scale, expected: "positive" });
+        }
+        Ok(w)
+    }
+
+    /// The weights' formulas without the parameter checks, for parameters
+    /// [`SigmaPoints::weights`] has already accepted.
+    pub(crate) fn weights_unchecked(&self, n: usize) -> Weights {
+        let n = n as f64;
+        let (scale, mean0, cov0) = match *self {
+            SigmaPoints::Merwe { alpha, beta, kappa } => {
                 let lambda = alpha * alpha * (n + kappa) - n;
                 let scale = n + lambda;
                 let mean0 = lambda / scale;
                 (scale, mean0, mean0 + 1.0 - alpha * alpha + beta)
             }
             SigmaPoints::Julier { kappa } => {
-                if !kappa.is_finite() {
-                    return Err(Error::InvalidParameter { what: "kappa", value: kappa, expected: "finite" });
-                }
                 let scale = n + kappa;
                 (scale, kappa / scale, kappa / scale)
             }
         };
-        if !(scale > 0.0 && scale.is_finite()) {
-            return Err(Error::InvalidParameter { what: "n + lambda", value: scale, expected: "positive" });
-        }
-        Ok(Weights { scale, mean0, cov0, other: 0.5 / scale })
+        Weights { scale, mean0, cov0, other: 0.5 / scale }
     }
 }
 
@@ -182,32 +195,29 @@ impl<T, const D: usize> SigmaSet<T, D> {
         m
     }
 
-    /// `Σ wc_i (X_i ⊟ m)(Y_i ⊟ n)ᵀ`: the (cross-)covariance of two sets drawn
-    /// from the same points.
-    pub fn covariance<U, const N: usize, const K: usize>(
-        &self,
-        m: &T,
-        other: &SigmaSet<U, D>,
-        n: &U,
-        w: &Weights,
-    ) -> SMatrix<f64, N, K>
+    /// `X_i ⊟ m` for every point: each residual computed once, then shared
+    /// by the covariance and the cross-covariance.
+    pub fn deviations<const N: usize>(&self, m: &T) -> SigmaSet<SVector<f64, N>, D>
     where
         T: Manifold<N>,
-        U: Manifold<K>,
     {
-        let a = self.center.ominus(m);
-        let b = other.center.ominus(n);
-        let mut c = a * b.transpose() * w.cov0;
+        self.map(|x| x.ominus(m))
+    }
+}
+
+impl<const N: usize, const D: usize> SigmaSet<SVector<f64, N>, D> {
+    /// `Σ wc_i a_i b_iᵀ` over two deviation sets drawn from the same points.
+    pub fn covariance<const K: usize>(&self, other: &SigmaSet<SVector<f64, K>, D>, w: &Weights) -> SMatrix<f64, N, K> {
+        let mut c = self.center * other.center.transpose() * w.cov0;
         for i in 0..D {
-            let (ap, bp) = (self.plus[i].ominus(m), other.plus[i].ominus(n));
-            let (am, bm) = (self.minus[i].ominus(m), other.minus[i].ominus(n));
-            c += (ap * bp.transpose() + am * bm.transpose()) * w.other;
+            c += (self.plus[i] * other.plus[i].transpose() + self.minus[i] * other.minus[i].transpose()) * w.other;
         }
         c
     }
 }
 
 impl<T: Space, const D: usize> SigmaSet<T, D> {
+    /// Whether every point is finite.
     pub fn all_finite(&self) -> bool {
         self.center.is_finite() && self.plus.iter().chain(self.minus.iter()).all(Space::is_finite)
     }

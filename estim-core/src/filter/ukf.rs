@@ -55,8 +55,10 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Ukf<
     }
 
     fn weights(&self) -> Weights {
-        // validated in `new`; the parameters cannot change afterwards
-        self.points.weights(D).unwrap_or(Weights { scale: D as f64, mean0: 0.0, cov0: 0.0, other: 0.5 / D as f64 })
+        // `new` validated the parameters and nothing changes them afterwards; a
+        // snapshot edited by hand into bad weights fails the next draw with
+        // `NotPositiveDefinite` rather than panicking
+        self.points.weights_unchecked(D)
     }
 }
 
@@ -92,7 +94,8 @@ where
         let mean = moved.mean::<D>(&w);
         let q = process.noise(x, u, dt);
         check_process_noise(&q)?;
-        let p = symmetrize(&(moved.covariance::<S, D, D>(&mean, &moved, &mean, &w) + q));
+        let spread = moved.deviations::<D>(&mean);
+        let p = symmetrize(&(spread.covariance(&spread, &w) + q));
         check_result("predicted covariance P", &p)?;
         self.belief.set_unchecked(mean, p);
         Ok(())
@@ -117,8 +120,9 @@ where
             return Err(Error::NonFinite { what: "predicted measurement h(x)" });
         }
         let z_mean = seen.mean::<MD>(&w);
-        let s = seen.covariance::<M::Output, MD, MD>(&z_mean, &seen, &z_mean, &w) + r;
-        let pxz = points.covariance::<M::Output, D, MD>(x, &seen, &z_mean, &w);
+        let dz = seen.deviations::<MD>(&z_mean);
+        let s = dz.covariance(&dz, &w) + r;
+        let pxz = points.deviations::<D>(x).covariance(&dz, &w);
         let y = z.ominus(&z_mean);
         let g = gain(&pxz, s, &y, &m.gate())?;
         let report = g.report(y);

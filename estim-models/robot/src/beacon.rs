@@ -34,9 +34,7 @@ impl Beacon {
     /// [`Error::NonFinite`] for a non-finite position; `r` must be a
     /// covariance ([`check_covariance`]).
     pub fn new(at: Vector2<f64>, r: Matrix2<f64>) -> Result<Self, Error> {
-        if !at.iter().all(|v| v.is_finite()) {
-            return Err(Error::NonFinite { what: "beacon position" });
-        }
+        check_position(&at)?;
         check_covariance("beacon noise R", &r, true)?;
         Ok(Self { at, r, gate: Gate::Off })
     }
@@ -94,9 +92,7 @@ impl RangeBeacon {
     /// [`Error::NonFinite`] for a non-finite position,
     /// [`Error::InvalidParameter`] for a negative or non-finite std.
     pub fn new(at: Vector2<f64>, std: f64) -> Result<Self, Error> {
-        if !at.iter().all(|v| v.is_finite()) {
-            return Err(Error::NonFinite { what: "beacon position" });
-        }
+        check_position(&at)?;
         if !(std >= 0.0 && std.is_finite()) {
             return Err(Error::InvalidParameter { what: "range std", value: std, expected: "finite and not negative" });
         }
@@ -137,4 +133,8 @@ impl Measurement<Pose<f64>> for RangeBeacon {
     fn gate(&self) -> Gate {
         self.gate
     }
+}
+
+fn check_position(at: &Vector2<f64>) -> Result<(), Error> {
+    if at.iter().all(|v| v.is_finite()) { Ok(()) } else { Err(Error::NonFinite { what: "beacon position" }) }
 }

@@ -97,14 +97,13 @@ impl Process for Unicycle {
         Pose { x: x.x + c * (u.v * dt), y: x.y + s * (u.v * dt), heading: x.heading + u.w * dt }
     }
 
-    fn noise(&self, x: &Pose<f64>, u: &Twist, dt: f64) -> Cov<Pose<f64>> {
+    fn noise(&self, x: &Pose<f64>, _u: &Twist, dt: f64) -> Cov<Pose<f64>> {
         match self.noise {
             UnicycleNoise::PerStep(q) => q,
             UnicycleNoise::Control { speed, turn } => {
                 let (s, c) = x.heading.sin_cos();
                 let g = Matrix3x2::new(c * dt, 0.0, s * dt, 0.0, 0.0, dt);
                 let m = Matrix2::new(speed * speed, 0.0, 0.0, turn * turn);
-                let _ = u;
                 g * m * g.transpose()
             }
         }

@@ -2,8 +2,8 @@
 //! analytic ones, and central finite differences, under proptest.
 
 use approx::assert_relative_eq;
-use estim_core::jacobian::{central_difference, derive_measurement, derive_process};
-use estim_core::{Measurement, Process, Space};
+use estim_core::jacobian::{derive_measurement, three_way_measurement, three_way_process};
+use estim_core::{Measurement, Space};
 use estim_robot::{Beacon, Pose, RangeBeacon, Twist, Unicycle};
 use nalgebra::{Matrix2, Matrix3, Vector2};
 use proptest::prelude::*;
@@ -20,9 +20,8 @@ proptest! {
     fn unicycle(x in pose(), v in -3.0..3.0f64, w in -2.0..2.0f64, dt in 0.0..0.5f64) {
         let m = Unicycle::with_step_noise(Matrix3::identity() * 0.01).unwrap();
         let u = Twist { v, w };
-        let (_, derived) = derive_process::<_, 3>(&m, &x, &u, dt);
-        let analytic = m.jacobian(&x, &u, dt).unwrap();
-        let numeric = central_difference::<_, Pose<f64>, _, 3, 3>(&x, 1e-6, |s| m.predict::<f64>(s, &u, dt));
+        let j = three_way_process(&m, &x, &u, dt, 1e-6);
+        let (derived, analytic, numeric) = (j.derived, j.analytic.unwrap(), j.numeric);
         assert_relative_eq!(derived, analytic, epsilon = 1e-12);
         assert_relative_eq!(derived, numeric, epsilon = 1e-6);
     }
@@ -31,9 +30,8 @@ proptest! {
     fn range_bearing(x in pose(), bx in -30.0..30.0f64, by in -30.0..30.0f64) {
         prop_assume!((bx - x.x).hypot(by - x.y) > 0.5);
         let b = Beacon::new(Vector2::new(bx, by), Matrix2::identity() * 0.01).unwrap();
-        let (_, derived) = derive_measurement::<_, _, 3, 2>(&b, &x);
-        let analytic = b.jacobian(&x).unwrap();
-        let numeric = central_difference::<_, _, _, 3, 2>(&x, 1e-6, |s| b.measure::<f64>(s));
+        let j = three_way_measurement(&b, &x, 1e-6);
+        let (derived, analytic, numeric) = (j.derived, j.analytic.unwrap(), j.numeric);
         assert_relative_eq!(derived, analytic, epsilon = 1e-10, max_relative = 1e-10);
         assert_relative_eq!(derived, numeric, epsilon = 1e-5, max_relative = 1e-5);
     }
@@ -42,9 +40,8 @@ proptest! {
     fn range_only(x in pose(), bx in -30.0..30.0f64, by in -30.0..30.0f64) {
         prop_assume!((bx - x.x).hypot(by - x.y) > 0.5);
         let b = RangeBeacon::new(Vector2::new(bx, by), 0.1).unwrap();
-        let (_, derived) = derive_measurement::<_, _, 3, 1>(&b, &x);
-        let analytic = b.jacobian(&x).unwrap();
-        let numeric = central_difference::<_, f64, _, 3, 1>(&x, 1e-6, |s| b.measure::<f64>(s));
+        let j = three_way_measurement(&b, &x, 1e-6);
+        let (derived, analytic, numeric) = (j.derived, j.analytic.unwrap(), j.numeric);
         assert_relative_eq!(derived, analytic, epsilon = 1e-10, max_relative = 1e-10);
         assert_relative_eq!(derived, numeric, epsilon = 1e-6, max_relative = 1e-6);
     }
