@@ -40,8 +40,23 @@ fn bench_steps(c: &mut Criterion) {
 
     let (model, sensor, kf0) = sonar();
     let z = Vector1::new(0.5);
+    // one step from the same prior each iteration, as in the robot benches
+    // below: the steps are independent, so this is the cost of a step when
+    // many filters run side by side (one per tracked object)
     let mut kf = kf0.clone();
     g.bench_function("kf/sonar-2", |b| {
+        b.iter(|| {
+            kf.clone_from(&kf0);
+            kf.predict(black_box(&model), &NO_INPUT, 0.02).unwrap();
+            let r = kf.update(black_box(&sensor), black_box(&z)).unwrap();
+            black_box(r.nis)
+        })
+    });
+    assert!(kf.covariance().iter().all(|v| v.is_finite()));
+    // a running recursion: each step starts from the last one's result, so
+    // this is the latency of the chain P -> S -> K -> P (one filter alone)
+    let mut kf = kf0.clone();
+    g.bench_function("kf/sonar-2/chained", |b| {
         b.iter(|| {
             kf.predict(black_box(&model), &NO_INPUT, 0.02).unwrap();
             let r = kf.update(black_box(&sensor), black_box(&z)).unwrap();

@@ -212,13 +212,46 @@ pub fn check_covariance<const N: usize>(what: &'static str, m: &SMatrix<f64, N, 
 }
 
 pub(crate) fn check_dt(dt: f64) -> Result<(), Error> {
-    if dt.is_finite() && dt >= 0.0 { Ok(()) } else { Err(Error::InvalidTimeStep { dt }) }
+    // NaN is in no range
+    if (0.0..f64::INFINITY).contains(&dt) { Ok(()) } else { Err(Error::InvalidTimeStep { dt }) }
 }
 
-/// `P` made exactly symmetric.
+/// `P` made exactly symmetric: the upper triangle mirrored onto the lower.
+/// (Mirroring, not averaging with the transpose: the two halves differ only
+/// by rounding, and copying keeps the additions off the step's dependency
+/// chain, which is what bounds a small filter's step time.)
 #[inline(always)]
 pub(crate) fn symmetrize<const N: usize>(p: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
-    (p + p.transpose()) * 0.5
+    let mut out = *p;
+    for j in 0..N {
+        for i in j + 1..N {
+            out[(i, j)] = p[(j, i)];
+        }
+    }
+    out
+}
+
+/// `A P Aᵀ` for symmetric `P`, exactly symmetric: only the upper triangle
+/// is computed and then mirrored, which also saves the products the lower
+/// half would repeat.
+#[inline(always)]
+pub(crate) fn congruence<const R: usize, const C: usize>(
+    a: &SMatrix<f64, R, C>,
+    p: &SMatrix<f64, C, C>,
+) -> SMatrix<f64, R, R> {
+    let ap = a * p;
+    let mut out = SMatrix::<f64, R, R>::zeros();
+    for j in 0..R {
+        for i in 0..=j {
+            let mut v = 0.0;
+            for k in 0..C {
+                v += ap[(i, k)] * a[(j, k)];
+            }
+            out[(i, j)] = v;
+            out[(j, i)] = v;
+        }
+    }
+    out
 }
 
 /// A covariance a step produced: finite with a non-negative diagonal.
@@ -247,6 +280,8 @@ fn all_finite(values: &[f64]) -> bool {
 pub(crate) struct Ldl<const M: usize> {
     l: SMatrix<f64, M, M>,
     d: SVector<f64, M>,
+    /// `1 / d`, so that solves multiply instead of divide
+    d_inv: SVector<f64, M>,
 }
 
 impl<const M: usize> Ldl<M> {
@@ -254,6 +289,7 @@ impl<const M: usize> Ldl<M> {
     pub(crate) fn new(s: &SMatrix<f64, M, M>) -> Option<Self> {
         let mut l = SMatrix::<f64, M, M>::identity();
         let mut d = SVector::<f64, M>::zeros();
+        let mut d_inv = SVector::<f64, M>::zeros();
         for j in 0..M {
             let mut dj = s[(j, j)];
             for k in 0..j {
@@ -263,15 +299,16 @@ impl<const M: usize> Ldl<M> {
                 return None;
             }
             d[j] = dj;
+            d_inv[j] = 1.0 / dj;
             for i in j + 1..M {
                 let mut v = s[(i, j)];
                 for k in 0..j {
                     v -= l[(i, k)] * l[(j, k)] * d[k];
                 }
-                l[(i, j)] = v / dj;
+                l[(i, j)] = v * d_inv[j];
             }
         }
-        Some(Ldl { l, d })
+        Some(Ldl { l, d, d_inv })
     }
 
     /// `L⁻¹ b`.
@@ -291,7 +328,7 @@ impl<const M: usize> Ldl<M> {
     fn solve(&self, b: &SVector<f64, M>) -> SVector<f64, M> {
         let mut x = self.forward(b);
         for i in 0..M {
-            x[i] /= self.d[i];
+            x[i] *= self.d_inv[i];
         }
         for i in (0..M).rev() {
             for k in i + 1..M {
@@ -316,7 +353,7 @@ impl<const M: usize> Ldl<M> {
     #[inline(always)]
     fn quadratic(&self, b: &SVector<f64, M>) -> f64 {
         let w = self.forward(b);
-        (0..M).map(|i| w[i] * w[i] / self.d[i]).sum()
+        (0..M).map(|i| w[i] * w[i] * self.d_inv[i]).sum()
     }
 }
 
@@ -401,7 +438,7 @@ pub(crate) fn joseph_update<const D: usize, const M: usize>(
         return Ok(Linearized { gain: g, p: *p });
     }
     let ikh = SMatrix::<f64, D, D>::identity() - g.k * h;
-    let p_new = symmetrize(&(ikh * p * ikh.transpose() + g.k * r * g.k.transpose()));
+    let p_new = congruence(&ikh, p) + congruence(&g.k, r);
     Ok(Linearized { gain: g, p: p_new })
 }
 
@@ -462,7 +499,8 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Beli
     pub(crate) fn propagate(&mut self, mut fx: S, f: &SMatrix<f64, D, D>, q: &SMatrix<f64, D, D>) -> Result<(), Error> {
         check_diagonal("process noise Q", q)?;
         fx.normalize();
-        let p = symmetrize(&(f * self.p * f.transpose() + q));
+        // mirrored once more: a model's Q is not checked for symmetry per step
+        let p = symmetrize(&(congruence(f, &self.p) + q));
         if !(fx.is_finite() && all_finite(p.as_slice())) {
             // name the culprit; the hot path above checked only the result
             return Err(if !fx.is_finite() {

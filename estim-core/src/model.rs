@@ -214,7 +214,9 @@ impl<const D: usize, const U: usize> LinearProcess for LinearModel<D, U> {
         self.f
     }
     fn control(&self, u: &SVector<f64, U>, _dt: f64) -> SVector<f64, D> {
-        self.b * u
+        // without control inputs the product is an empty sum; skip nalgebra's
+        // general product for it (U is a constant, so this folds away)
+        if U == 0 { SVector::<f64, D>::zeros() } else { self.b * u }
     }
 }
 

@@ -112,7 +112,9 @@ fn ukf_julier_pendulum_continues_bit_for_bit() {
 }
 
 /// The comparison is sharp: a restored EKF whose P differs by one ulp in one
-/// entry is caught at the first step after the restore.
+/// entry is caught at the first step after the restore. (The position
+/// variance: it feeds the gain directly; a one-ulp change in the unobserved
+/// rate's variance can round away within a step.)
 #[test]
 fn one_ulp_is_detected() {
     let run = pendulum_run(HALF + 1);
@@ -120,7 +122,7 @@ fn one_ulp_is_detected() {
     pendulum_steps(&mut f, &run[..HALF]);
     let mut restored = round_trip(&f);
     let mut p = *restored.covariance();
-    p[(1, 1)] = f64::from_bits(p[(1, 1)].to_bits() + 1);
+    p[(0, 0)] = f64::from_bits(p[(0, 0)].to_bits() + 1);
     restored.reset(*restored.state(), p).unwrap();
     pendulum_steps(&mut f, &run[HALF..]);
     pendulum_steps(&mut restored, &run[HALF..]);
