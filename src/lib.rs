@@ -7,13 +7,18 @@ pub use estim_core::*;
 #[cfg(feature = "robot")]
 pub use estim_robot as robot;
 
+/// 3-D attitude: gyro-driven attitude and gyro bias, accelerometer and
+/// magnetometer, a simulator (crate `estim-attitude`).
+#[cfg(feature = "attitude")]
+pub use estim_attitude as attitude;
+
 /// Everything a model or a filter loop needs: `use estim::prelude::*;`.
 pub mod prelude {
     pub use estim_core::sigma_points::SigmaPoints;
     pub use estim_core::{
-        Angle, Cov, Ekf, Error, Estimator, Gate, Innovation, Jacobian, Kf, LinearModel, LinearSensor, Manifold,
-        Measurement, NO_INPUT, Named, Predict, Process, Real, Space, State, Tangent, Ukf, Update, With, cov_from_std,
-        cov_from_variance, wrap_angle,
+        Angle, Cov, Ekf, Error, Eskf, Estimator, Gate, Innovation, Jacobian, Kf, LinearModel, LinearSensor, Manifold,
+        Measurement, NO_INPUT, Named, Predict, PredictStep, Process, Real, Rts, Space, State, Tangent, Ukf, Update,
+        With, cov_from_std, cov_from_variance, wrap_angle,
     };
     pub use nalgebra::{
         Matrix1, Matrix2, Matrix3, Matrix4, Matrix6, SMatrix, SVector, UnitQuaternion, Vector1, Vector2, Vector3,

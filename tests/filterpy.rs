@@ -24,6 +24,8 @@ fn check(name: &str, quantities: &[&str]) {
 }
 
 const LINEAR: &[&str] = &["x_prior", "P_prior", "x_post", "P_post", "K", "nis", "log_likelihood"];
+/// filterpy's `rts_smoother` over the whole run, in the linear fixtures.
+const SMOOTHED: &[&str] = &["x_smooth", "P_smooth"];
 
 #[test]
 fn kf_battery() {
@@ -32,12 +34,12 @@ fn kf_battery() {
 
 #[test]
 fn kf_sonar() {
-    check("kf_sonar.json", LINEAR);
+    check("kf_sonar.json", &[LINEAR, SMOOTHED].concat());
 }
 
 #[test]
 fn kf_cv2d_control() {
-    check("kf_cv2d_control.json", LINEAR);
+    check("kf_cv2d_control.json", &[LINEAR, SMOOTHED].concat());
 }
 
 #[test]

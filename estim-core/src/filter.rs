@@ -8,12 +8,14 @@
 //! [`Ukf`] any model and never differentiates. Code written against these
 //! traits runs under any back-end.
 
-mod ekf;
+pub(crate) mod ekf;
+pub(crate) mod eskf;
 mod kf;
 pub mod sigma_points;
 mod ukf;
 
 pub use ekf::Ekf;
+pub use eskf::{Eskf, reset_jacobian};
 pub use kf::Kf;
 pub use ukf::Ukf;
 
@@ -59,6 +61,12 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Beli
     /// The covariance on the tangent space.
     pub fn covariance(&self) -> &SMatrix<f64, D, D> {
         &self.p
+    }
+
+    /// A belief from parts already checked (or produced by a step that checks
+    /// its result).
+    pub(crate) fn from_parts(x: S, p: SMatrix<f64, D, D>) -> Self {
+        Self { x, p }
     }
 
     pub(crate) fn set_unchecked(&mut self, x: S, p: SMatrix<f64, D, D>) {

@@ -2,7 +2,7 @@
 //!
 //! A model is written once, over a generic scalar ([`Real`]), on named state
 //! spaces ([`Space`], usually from `#[derive(State)]`). Back-ends ([`Kf`],
-//! [`Ekf`], [`Ukf`]) run it through one interface ([`Estimator`],
+//! [`Ekf`], [`Eskf`], [`Ukf`]) run it through one interface ([`Estimator`],
 //! [`Predict`], [`Update`]); the EKF derives every Jacobian it is not given
 //! ([`jacobian`]). Every update reports its innovation and gate verdict
 //! ([`Innovation`], [`Gate`]); every failure is a typed [`Error`] that leaves
@@ -12,24 +12,27 @@
 
 pub mod chi_square;
 pub mod error;
+pub mod evaluate;
 pub mod filter;
 pub mod innovation;
 pub mod jacobian;
 pub mod model;
 pub mod scalar;
+pub mod smoother;
 pub mod space;
 
 pub use error::Error;
 /// `#[derive(State)]`: a named state or measurement layout from a struct.
 pub use estim_derive::State;
-pub use filter::{Belief, Ekf, Estimator, Kf, Predict, Ukf, Update, check_covariance, sigma_points};
+pub use filter::{Belief, Ekf, Eskf, Estimator, Kf, Predict, Ukf, Update, check_covariance, sigma_points};
 pub use innovation::{Gate, Innovation};
 pub use model::{LinearMeasurement, LinearModel, LinearProcess, LinearSensor, Measurement, NO_INPUT, Process};
 /// The linear algebra crate estim is built on, re-exported so generated code
 /// and users share one version.
 pub use nalgebra;
 pub use scalar::{Dual, Real};
+pub use smoother::{PredictStep, Rts, Step, transport_jacobian};
 pub use space::{
     Angle, Cov, Dimension, Field, FieldKind, Jacobian, Manifold, Named, Space, Tangent, With, cov_from_std,
-    cov_from_variance, matrix_from_rows, state_from_slice, vector_from_slice, wrap_angle,
+    cov_from_variance, is_curved, matrix_from_rows, state_from_slice, vector_from_slice, wrap_angle,
 };

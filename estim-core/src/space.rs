@@ -194,6 +194,13 @@ pub trait Space: Clone + Debug + Sized {
     }
 }
 
+/// Whether `S` is curved: some field is a rotation, or a nested state that
+/// may hold one. On flat spaces and angles `(x ⊞ a) ⊟ (x ⊞ b) = a - b`, so
+/// means need no iteration and covariances no reset after an injection.
+pub fn is_curved<S: Space>() -> bool {
+    S::FIELDS.iter().any(|f| matches!(f.kind, FieldKind::Rotation | FieldKind::Nested))
+}
+
 /// A space over `f64` whose tangent dimension is `D`: the bound that generic
 /// filter code puts on its state. Implemented for every such space.
 pub trait Manifold<const D: usize>: Space<Scalar = f64, Dim = Const<D>, With<f64> = Self> {}

@@ -5,6 +5,7 @@ use crate::filter::{Belief, Estimator, Predict, Update, check_dt};
 use crate::innovation::Innovation;
 use crate::jacobian::{measurement_jacobian, process_jacobian};
 use crate::model::{Measurement, Process};
+use crate::smoother::{PredictStep, Step};
 use crate::space::{Cov, Space};
 use nalgebra::{Const, SMatrix};
 use serde::{Deserialize, Serialize};
@@ -15,6 +16,11 @@ use serde::{Deserialize, Serialize};
 /// `y = z ⊟ h(x)`, `x⁺ = x ⊞ K y` and the Joseph form, where
 /// `F = ∂[f(x ⊞ δ) ⊟ f(x)]/∂δ` and `H = ∂[h(x ⊞ δ) ⊟ h(x)]/∂δ` come from the
 /// model when it supplies them and are derived by autodiff otherwise.
+///
+/// The injection `x ⊞ K y` is not followed by a covariance reset: `P` stays
+/// expressed at the prior's tangent, which is exact on flat spaces and
+/// angles and first-order on rotations. [`Eskf`](crate::Eskf) is this filter
+/// with the reset.
 ///
 /// # References
 ///
@@ -59,11 +65,19 @@ where
     P: Process<State = S>,
 {
     fn predict(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
-        check_dt(dt)?;
-        let x = self.belief.state();
-        let (fx, f) = process_jacobian::<P, D>(process, x, u, dt);
-        let q = process.noise(x, u, dt);
-        self.belief.propagate(fx, &f, &q)
+        linearized_predict(&mut self.belief, process, u, dt).map(|_| ())
+    }
+}
+
+impl<S, P, const D: usize> PredictStep<P> for Ekf<S>
+where
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    P: Process<State = S>,
+{
+    fn predict_step(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<Step<S>, Error> {
+        let from = self.belief.clone();
+        let f = linearized_predict(&mut self.belief, process, u, dt)?;
+        Ok(Step::linearized(from, &f, self.belief.clone()))
     }
 }
 
@@ -74,9 +88,45 @@ where
     M::Output: Space<Dim = Const<MD>>,
 {
     fn update(&mut self, m: &M, z: &M::Output) -> Result<Innovation<M::Output, S>, Error> {
-        let x = self.belief.state();
-        let r = m.noise(x);
-        let (hx, h) = measurement_jacobian::<S, M, D, MD>(m, x);
-        self.belief.correct(z, &hx, &h, &r, &m.gate())
+        linearized_update(&mut self.belief, m, z)
     }
+}
+
+/// The EKF prediction on `belief`, returning the `F` it used (the smoother
+/// and the error-state filter share it).
+#[inline]
+pub(crate) fn linearized_predict<S, P, const D: usize>(
+    belief: &mut Belief<S>,
+    process: &P,
+    u: &P::Input,
+    dt: f64,
+) -> Result<SMatrix<f64, D, D>, Error>
+where
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    P: Process<State = S>,
+{
+    check_dt(dt)?;
+    let x = belief.state();
+    let (fx, f) = process_jacobian::<P, D>(process, x, u, dt);
+    let q = process.noise(x, u, dt);
+    belief.propagate(fx, &f, &q)?;
+    Ok(f)
+}
+
+/// The EKF update on `belief`.
+#[inline]
+pub(crate) fn linearized_update<S, M, const D: usize, const MD: usize>(
+    belief: &mut Belief<S>,
+    m: &M,
+    z: &M::Output,
+) -> Result<Innovation<M::Output, S>, Error>
+where
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    M: Measurement<S>,
+    M::Output: Space<Dim = Const<MD>>,
+{
+    let x = belief.state();
+    let r = m.noise(x);
+    let (hx, h) = measurement_jacobian::<S, M, D, MD>(m, x);
+    belief.correct(z, &hx, &h, &r, &m.gate())
 }

@@ -4,6 +4,7 @@ use crate::error::Error;
 use crate::filter::{Belief, Estimator, Predict, Update, check_dt};
 use crate::innovation::Innovation;
 use crate::model::{LinearMeasurement, LinearProcess};
+use crate::smoother::{PredictStep, Step};
 use crate::space::{Cov, Space};
 use nalgebra::{Const, SMatrix};
 use serde::{Deserialize, Serialize};
@@ -57,12 +58,38 @@ where
     P: LinearProcess<State = S>,
 {
     fn predict(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
+        self.predict_linear(process, u, dt).map(|_| ())
+    }
+}
+
+impl<S, P, const D: usize> PredictStep<P> for Kf<S>
+where
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    P: LinearProcess<State = S>,
+{
+    fn predict_step(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<Step<S>, Error> {
+        let from = self.belief.clone();
+        let f = self.predict_linear(process, u, dt)?;
+        Ok(Step::linearized(from, &f, self.belief.clone()))
+    }
+}
+
+impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Kf<S> {
+    /// `x⁺ = F x + B u`, `P⁺ = F P Fᵀ + Q`, returning `F`.
+    #[inline]
+    fn predict_linear<P: LinearProcess<State = S>>(
+        &mut self,
+        process: &P,
+        u: &P::Input,
+        dt: f64,
+    ) -> Result<SMatrix<f64, D, D>, Error> {
         check_dt(dt)?;
         let x = self.belief.state();
         let f = process.transition(u, dt);
         let fx = S::from_tangent(&(f * x.to_tangent() + process.control(u, dt)));
         let q = process.noise(x, u, dt);
-        self.belief.propagate(fx, &f, &q)
+        self.belief.propagate(fx, &f, &q)?;
+        Ok(f)
     }
 }
 

@@ -14,7 +14,7 @@
 //!   Manifolds", J. Math. Imaging Vis. 46 (2013): means on the manifold.
 
 use crate::error::Error;
-use crate::space::{FieldKind, Manifold, Space};
+use crate::space::{Manifold, Space, is_curved};
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
@@ -182,7 +182,7 @@ impl<T, const D: usize> SigmaSet<T, D> {
     where
         T: Manifold<N>,
     {
-        let curved = T::FIELDS.iter().any(|f| matches!(f.kind, FieldKind::Rotation | FieldKind::Nested));
+        let curved = is_curved::<T>();
         let mut m = self.center.clone();
         for _ in 0..if curved { 20 } else { 1 } {
             let d = self.weighted_deviation(&m, w.mean0, w.other);

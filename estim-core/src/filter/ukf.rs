@@ -8,6 +8,7 @@ use crate::filter::{
 };
 use crate::innovation::Innovation;
 use crate::model::{Measurement, Process};
+use crate::smoother::{PredictStep, Step};
 use crate::space::{Cov, Space};
 use nalgebra::{Const, SMatrix};
 use serde::{Deserialize, Serialize};
@@ -79,6 +80,32 @@ where
     P: Process<State = S>,
 {
     fn predict(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
+        self.predict_unscented(process, u, dt, false).map(|_| ())
+    }
+}
+
+impl<S, P, const D: usize> PredictStep<P> for Ukf<S>
+where
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    P: Process<State = S>,
+{
+    fn predict_step(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<Step<S>, Error> {
+        let from = self.belief.clone();
+        let cross = self.predict_unscented(process, u, dt, true)?;
+        Ok(Step { from, to: self.belief.clone(), cross })
+    }
+}
+
+impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Ukf<S> {
+    /// The unscented prediction; with `cross`, also the cross-covariance of
+    /// the points before and after (zeros otherwise).
+    fn predict_unscented<P: Process<State = S>>(
+        &mut self,
+        process: &P,
+        u: &P::Input,
+        dt: f64,
+        cross: bool,
+    ) -> Result<SMatrix<f64, D, D>, Error> {
         check_dt(dt)?;
         let w = self.weights();
         let x = self.belief.state();
@@ -95,10 +122,11 @@ where
         let q = process.noise(x, u, dt);
         check_process_noise(&q)?;
         let spread = moved.deviations::<D>(&mean);
+        let c = if cross { points.deviations::<D>(x).covariance(&spread, &w) } else { SMatrix::zeros() };
         let p = symmetrize(&(spread.covariance(&spread, &w) + q));
         check_result("predicted covariance P", &p)?;
         self.belief.set_unchecked(mean, p);
-        Ok(())
+        Ok(c)
     }
 }
 

@@ -1,0 +1,148 @@
+//! The error-state Kalman filter.
+
+use crate::error::Error;
+use crate::filter::ekf::{linearized_predict, linearized_update};
+use crate::filter::{Belief, Estimator, Predict, Update, congruence};
+use crate::innovation::Innovation;
+use crate::model::{Measurement, Process};
+use crate::scalar::{Dual, derivatives, seed};
+use crate::smoother::{PredictStep, Step};
+use crate::space::{Cov, Manifold, Space, Tangent, is_curved};
+use nalgebra::{Const, SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+/// The error-state Kalman filter (ESKF).
+///
+/// The nominal state `x` is integrated by the process model; the filter's
+/// covariance is that of the error state `δ` in `x_true = x ⊞ δ`, on the
+/// tangent space, so a rotation's uncertainty is a 3×3 block, never four
+/// numbers with a constraint. Each step:
+///
+/// - **predict**: `x⁺ = f(x, u)`, `P⁺ = F P Fᵀ + Q` with the error-state
+///   transition `F = ∂[f(x ⊞ δ) ⊟ f(x)]/∂δ` (the model's own or derived);
+/// - **update**: `δ̂ = K (z ⊟ h(x))` with the Joseph form, from
+///   `H = ∂[h(x ⊞ δ) ⊟ h(x)]/∂δ`;
+/// - **injection** `x⁺ = x ⊞ δ̂` and **reset** `P⁺ = G P Gᵀ`, where
+///   `G = ∂[(x ⊞ δ) ⊟ (x ⊞ δ̂)]/∂δ` at `δ = δ̂` re-expresses the error at the
+///   new nominal state. `G` is derived by autodiff from `⊞` and `⊟`, so it
+///   is exact for every field of every state. On flat spaces and angles it
+///   is the identity and is skipped; for a rotation with right perturbation
+///   it is the right Jacobian `J_r(δθ̂) ≈ I - ½[δθ̂]×`, Solà's eq. 287 to
+///   first order.
+///
+/// It takes the same [`Process`] and [`Measurement`] models as
+/// [`Ekf`](crate::Ekf) and [`Ukf`](crate::Ukf). (With the reset, the
+/// ESKF and the manifold EKF are one algorithm; Solà's derivation of the
+/// error-state transition gives the same `F` the tangent-space Jacobian
+/// does. They are separate types so that each says what it does.)
+///
+/// # References
+///
+/// Solà, "Quaternion kinematics for the error-state Kalman filter",
+/// arXiv:1711.02508 (2017), sections 6 and 7.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound(
+    serialize = "S: Serialize, Cov<S>: Serialize",
+    deserialize = "S: Deserialize<'de>, Cov<S>: Deserialize<'de>"
+))]
+pub struct Eskf<S: Space> {
+    belief: Belief<S>,
+}
+
+impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Eskf<S> {
+    /// A filter at nominal state `x0` with error covariance `p0`.
+    ///
+    /// # Errors
+    ///
+    /// As [`Belief::new`].
+    pub fn new(x0: S, p0: SMatrix<f64, D, D>) -> Result<Self, Error> {
+        Ok(Self { belief: Belief::new(x0, p0)? })
+    }
+}
+
+impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Estimator for Eskf<S> {
+    type State = S;
+    fn belief(&self) -> &Belief<S> {
+        &self.belief
+    }
+    fn reset(&mut self, x: S, p: SMatrix<f64, D, D>) -> Result<(), Error> {
+        self.belief = Belief::new(x, p)?;
+        Ok(())
+    }
+}
+
+impl<S, P, const D: usize> Predict<P> for Eskf<S>
+where
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    P: Process<State = S>,
+{
+    fn predict(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
+        linearized_predict(&mut self.belief, process, u, dt).map(|_| ())
+    }
+}
+
+impl<S, P, const D: usize> PredictStep<P> for Eskf<S>
+where
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    P: Process<State = S>,
+{
+    fn predict_step(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<Step<S>, Error> {
+        let from = self.belief.clone();
+        let f = linearized_predict(&mut self.belief, process, u, dt)?;
+        Ok(Step::linearized(from, &f, self.belief.clone()))
+    }
+}
+
+impl<S, M, const D: usize, const MD: usize> Update<M> for Eskf<S>
+where
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    M: Measurement<S>,
+    M::Output: Space<Dim = Const<MD>>,
+{
+    fn update(&mut self, m: &M, z: &M::Output) -> Result<Innovation<M::Output, S>, Error> {
+        let before = self.belief.state().clone();
+        let report = linearized_update(&mut self.belief, m, z)?;
+        if report.accepted && is_curved::<S>() {
+            let g = reset_jacobian::<S, D>(&before, &(report.gain * report.residual));
+            // G is near the identity and P finite: the product is finite too
+            let p = congruence(&g, self.belief.covariance());
+            let x = self.belief.state().clone();
+            self.belief.set_unchecked(x, p);
+        }
+        Ok(report)
+    }
+}
+
+/// The ESKF reset Jacobian `G = ∂[(x ⊞ δ) ⊟ (x ⊞ δ̂)]/∂δ` at `δ = δ̂`: the
+/// map from the error about `x` to the error about the new nominal state
+/// `x ⊞ δ̂`, derived by forward-mode autodiff through `⊞` and `⊟`.
+///
+/// After an injection, `P ← G P Gᵀ` keeps the covariance describing the
+/// error at the state it is attached to. Smoothers apply it too when they
+/// move an estimate.
+///
+/// ```
+/// use estim_core::filter::reset_jacobian;
+/// use nalgebra::{UnitQuaternion, Vector3, Matrix3};
+///
+/// let q = UnitQuaternion::from_euler_angles(0.3, -0.1, 0.7);
+/// let g = reset_jacobian(&q, &Vector3::new(0.0, 0.0, 0.2));
+/// // a rotation about z leaves the z error alone and turns x, y by half of it
+/// // (to first order, Solà 2017 eq. 287: G = I - [½ δθ]×)
+/// let first_order = Matrix3::new(1.0, 0.1, 0.0, -0.1, 1.0, 0.0, 0.0, 0.0, 1.0);
+/// assert!((g - first_order).amax() < 0.01);
+/// ```
+pub fn reset_jacobian<S: Manifold<D>, const D: usize>(x: &S, delta: &Tangent<S>) -> SMatrix<f64, D, D> {
+    let moved = x.oplus(delta);
+    let seeded = SVector::<Dual<D>, D>::from_fn(|i, _| seed::<D>(delta[i], i));
+    dual_rows(&x.lift::<Dual<D>>().oplus(&seeded).ominus(&moved.lift::<Dual<D>>()))
+}
+
+/// The derivative parts of a dual tangent vector, as the rows of a matrix.
+pub(crate) fn dual_rows<const R: usize, const D: usize>(v: &SVector<Dual<D>, R>) -> SMatrix<f64, R, D> {
+    let mut j = SMatrix::<f64, R, D>::zeros();
+    for i in 0..R {
+        j.set_row(i, &derivatives(&v[i]).transpose());
+    }
+    j
+}
