@@ -123,3 +123,62 @@ fn overconfident_filter_is_caught() {
     let (_, hi) = average_band(0.95, 3, 1).unwrap();
     assert!(sum / STEPS as f64 > hi, "an overconfident filter should have NEES above {hi}");
 }
+
+/// The RTS smoother over the same drives: its NEES stays in the same band
+/// (it is as consistent as the filter) and its RMSE falls below the
+/// filter's, for the EKF's and the UKF's recordings alike.
+fn smoother_scores<F, M>(make: M) -> estim::evaluate::Scorecard<Pose<f64>>
+where
+    F: PredictStep<Unicycle> + Update<Beacon> + Estimator<State = Pose<f64>>,
+    M: Fn(Pose<f64>, Matrix3<f64>) -> F,
+{
+    let pb = problem();
+    let mut card = estim::evaluate::Scorecard::new(&["filter", "smoother"]);
+    for run in 0..RUNS {
+        let mut rng = StdRng::seed_from_u64(1000 + run as u64);
+        let x0 = Pose::new(0.0, 0.0, 0.3);
+        let mut truth = x0.oplus(&gaussian(&mut rng, &pb.p0));
+        let mut f = make(x0, pb.p0);
+        let mut rts = Rts::new();
+        let mut truths = Vec::new();
+        for k in 0..STEPS {
+            let u = Twist { v: 1.0, w: 0.25 };
+            truth = pb.unicycle.predict::<f64>(&truth, &u, 0.1).oplus(&gaussian(&mut rng, &pb.q));
+            truth.normalize();
+            rts.predict(&mut f, &pb.unicycle, &u, 0.1).unwrap();
+            let beacon = &pb.beacons[k % pb.beacons.len()];
+            let z = beacon.measure::<f64>(&truth).oplus(&gaussian(&mut rng, &pb.r));
+            f.update(beacon, &z).unwrap();
+            card.estimate(0, k, &truth, f.belief()).unwrap();
+            truths.push(truth);
+        }
+        // smoothed[k + 1] follows update k
+        for (k, b) in rts.smooth(f.belief()).unwrap().iter().skip(1).enumerate() {
+            card.estimate(1, k, &truths[k], b).unwrap();
+        }
+    }
+    card
+}
+
+fn assert_smoother_helps(name: &str, card: &estim::evaluate::Scorecard<Pose<f64>>) {
+    println!("{name}\n{}", card.table(0.95).unwrap());
+    let s = card.summary(0.95).unwrap();
+    let (filter, smoother) = (&s[0], &s[1]);
+    let nees = smoother.nees.unwrap();
+    assert!(nees.inside(), "{name} smoother: mean NEES {:.3} outside [{:.3}, {:.3}]", nees.value, nees.low, nees.high);
+    let (inside, steps) = smoother.steps_in_band;
+    assert!(inside * 10 >= steps * 9, "{name} smoother: only {inside}/{steps} steps in band");
+    for (f, sm) in filter.rmse.iter().zip(&smoother.rmse) {
+        assert!(sm.1 < f.1, "{name}: smoothed {} RMSE {:.4} not below the filter's {:.4}", f.0, sm.1, f.1);
+    }
+}
+
+#[test]
+fn ekf_smoother_consistent_and_better() {
+    assert_smoother_helps("EKF", &smoother_scores(|x, p| Ekf::new(x, p).unwrap()));
+}
+
+#[test]
+fn ukf_smoother_consistent_and_better() {
+    assert_smoother_helps("UKF", &smoother_scores(|x, p| Ukf::new(x, p, SigmaPoints::merwe(0.5, 2.0, 0.0)).unwrap()));
+}

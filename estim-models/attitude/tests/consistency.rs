@@ -8,7 +8,7 @@
 use estim_attitude::{Attitude, GyroDriven, Simulator};
 use estim_core::evaluate::Scorecard;
 use estim_core::sigma_points::SigmaPoints;
-use estim_core::{Eskf, Estimator, Predict, Space, Ukf, Update};
+use estim_core::{Eskf, Estimator, Predict, Rts, Space, Ukf, Update};
 use nalgebra::{Matrix6, SVector, UnitQuaternion, Vector3};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -116,4 +116,48 @@ fn an_overconfident_gyro_model_is_caught() {
         nees.low,
         nees.high
     );
+}
+
+/// The RTS smoother on the quaternion state (corrections by `⊞`, covariances
+/// carried between tangent spaces): as consistent as the filter, and more
+/// accurate on both fields.
+#[test]
+fn smoothing_the_attitude_stays_consistent_and_helps() {
+    let gyro = Simulator::consumer(Attitude::origin()).gyro;
+    let mut card = Scorecard::new(&["eskf", "eskf + rts"]);
+    for run in 0..RUNS {
+        let mut rng = StdRng::seed_from_u64(900 + run as u64);
+        let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
+        let x0 = Attitude { orientation: UnitQuaternion::identity(), gyro_bias: Vector3::zeros() };
+        let delta = p0().cholesky().unwrap().l() * SVector::<f64, 6>::from_fn(|_, _| normal());
+        let mut sim = Simulator::consumer(x0.oplus(&delta));
+        let mut eskf = Eskf::new(x0, p0()).unwrap();
+        let mut rts = Rts::new();
+        let mut truths = Vec::new();
+        for k in 0..STEPS {
+            let r = sim.step(&mut normal);
+            rts.predict(&mut eskf, &gyro, &r.gyro, sim.dt).unwrap();
+            if let (Some(a), Some(m)) = (r.accel, r.mag) {
+                eskf.update(&sim.accel, &a).unwrap();
+                eskf.update(&sim.mag, &m).unwrap();
+                card.estimate(0, k / sim.vector_every, &r.truth, eskf.belief()).unwrap();
+            }
+            truths.push(r.truth);
+        }
+        let smoothed = rts.smooth(eskf.belief()).unwrap();
+        // smoothed[k + 1] follows step k; score the same steps as the filter
+        for k in (sim.vector_every - 1..STEPS).step_by(sim.vector_every) {
+            card.estimate(1, k / sim.vector_every, &truths[k], &smoothed[k + 1]).unwrap();
+        }
+    }
+    println!("{}", card.table(0.95).unwrap());
+    let s = card.summary(0.95).unwrap();
+    let nees = s[1].nees.unwrap();
+    assert!(nees.inside(), "smoother NEES {:.3} outside [{:.3}, {:.3}]", nees.value, nees.low, nees.high);
+    // (no per-step count here: a smoothed run's errors are correlated over the
+    // whole run, the bias's nearly constant, so the per-step averages of
+    // one set of runs move together and the count says little)
+    for (f, sm) in s[0].rmse.iter().zip(&s[1].rmse) {
+        assert!(sm.1 < f.1, "smoothed {} RMSE {:.5} not below the filter's {:.5}", f.0, sm.1, f.1);
+    }
 }
