@@ -4,8 +4,8 @@
 //! cargo run --release --example tour
 //! ```
 //!
-//! Runs `battery`, `sonar_velocity`, `robot_beacons` and `custom_model` in
-//! their quick form (shorter runs, fewer Monte-Carlo trials; the same seeds,
+//! Runs `battery`, `sonar_velocity`, `robot_beacons`, `custom_model`,
+//! `attitude_eskf` and `compare` in their quick form (shorter runs, fewer Monte-Carlo trials; the same seeds,
 //! so the same numbers every time) and prints, for each, its headline result
 //! and the plots it wrote under `target/plots/`. Each example on its own
 //! (`cargo run --release --example NAME`) prints its full table.
@@ -14,10 +14,16 @@
 //! whose gain matches the closed forms; a velocity the KF infers from
 //! position alone; a robot whose pose one model set tracks under dead
 //! reckoning, EKF and UKF; and a model written from scratch that runs under
-//! both non-linear back-ends unchanged.
+//! both non-linear back-ends unchanged; a 3-D attitude where the
+//! error-state filter's reset earns its keep; and every back-end, with its
+//! smoother, scored in one table.
 
+#[path = "lab/attitude_eskf.rs"]
+mod attitude_eskf;
 #[path = "lab/battery.rs"]
 mod battery;
+#[path = "lab/compare.rs"]
+mod compare;
 #[path = "lab/custom_model.rs"]
 mod custom_model;
 #[path = "lab/report.rs"]
@@ -36,7 +42,14 @@ use std::time::Instant;
 type Example = fn(bool) -> Result<Report, Box<dyn Error>>;
 
 fn main() -> Result<(), Box<dyn Error>> {
-    let examples: [Example; 4] = [battery::run, sonar_velocity::run, robot_beacons::run, custom_model::run];
+    let examples: [Example; 6] = [
+        battery::run,
+        sonar_velocity::run,
+        robot_beacons::run,
+        custom_model::run,
+        attitude_eskf::run,
+        compare::run,
+    ];
     let started = Instant::now();
     let mut table = Table::new(&["example", "headline (quick run)", "plots"]);
     let mut dir = None;

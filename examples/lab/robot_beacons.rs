@@ -12,16 +12,16 @@ use std::error::Error;
 
 /// The RNG seed of the first run; Monte-Carlo run `i` uses `SEED + i`.
 pub const SEED: u64 = 7;
-const DT: f64 = 0.1;
-const STEPS: usize = 700;
+pub const DT: f64 = 0.1;
+pub const STEPS: usize = 700;
 const BEACONS: [(f64, f64); 4] = [(5.0, 5.0), (-5.0, 8.0), (0.0, -6.0), (10.0, -2.0)];
 /// Process noise per step on (x, y, heading).
-const Q: [f64; 3] = [0.002, 0.002, 0.0005];
+pub const Q: [f64; 3] = [0.002, 0.002, 0.0005];
 /// Range and bearing noise standard deviations.
 const RANGE_STD: f64 = 0.1;
 const BEARING_STD: f64 = 0.02;
 /// The initial uncertainty: 0.2 m and 3 degrees.
-const P0_STD: [f64; 3] = [0.2, 0.2, 0.05];
+pub const P0_STD: [f64; 3] = [0.2, 0.2, 0.05];
 /// Ellipses are drawn every this many steps.
 const ELLIPSE_EVERY: usize = 20;
 /// The zoom panels: centred on the truth at this step, this many metres
@@ -35,22 +35,22 @@ const NEES_99: f64 = 11.345;
 
 /// A simulated run: the true poses, the commanded twists, and what each
 /// sensor read at each step (beacon `k mod 4` at step `k`).
-struct World {
-    x0: Pose<f64>,
-    truth: Vec<Pose<f64>>,
-    twists: Vec<Twist>,
-    range_bearing: Vec<RangeBearing<f64>>,
-    range: Vec<f64>,
+pub struct World {
+    pub x0: Pose<f64>,
+    pub truth: Vec<Pose<f64>>,
+    pub twists: Vec<Twist>,
+    pub range_bearing: Vec<RangeBearing<f64>>,
+    pub range: Vec<f64>,
 }
 
 /// The sensors, one per beacon.
-struct Sensors {
-    range_bearing: Vec<Beacon>,
-    range: Vec<RangeBeacon>,
+pub struct Sensors {
+    pub range_bearing: Vec<Beacon>,
+    pub range: Vec<RangeBeacon>,
 }
 
 impl Sensors {
-    fn new() -> Result<Self, Box<dyn Error>> {
+    pub fn new() -> Result<Self, Box<dyn Error>> {
         let r = Matrix2::new(RANGE_STD * RANGE_STD, 0.0, 0.0, BEARING_STD * BEARING_STD);
         let mut out = Self { range_bearing: Vec::new(), range: Vec::new() };
         for (x, y) in BEACONS {
@@ -66,7 +66,7 @@ fn twist(t: f64) -> Twist {
     Twist { v: 0.8, w: 0.8 / 6.0 + 0.08 * (0.3 * t).sin() }
 }
 
-fn simulate(seed: u64, robot: &Unicycle, sensors: &Sensors) -> Result<World, Box<dyn Error>> {
+pub fn simulate(seed: u64, robot: &Unicycle, sensors: &Sensors) -> Result<World, Box<dyn Error>> {
     let mut rng = StdRng::seed_from_u64(seed);
     let std_normal = Normal::new(0.0, 1.0)?;
     let mut gauss = |std: f64| std * std_normal.sample(&mut rng);

@@ -1,0 +1,33 @@
+//! Every back-end on one problem, in one table: the evaluation helper
+//! (`estim::evaluate::Scorecard`) on the robot beacon problem.
+//!
+//! ```text
+//! cargo run --release --example compare
+//! ```
+//!
+//! The problem is `robot_beacons`' (a unicycle among four beacons, one
+//! range+bearing reading a step, 700 steps), simulated 100 times (seed 31 +
+//! run). The same models run under dead reckoning, the EKF with the models'
+//! analytic Jacobians and with derived ones, the error-state filter, the UKF
+//! with Merwe and with Julier sigma points, and the RTS smoother after each
+//! filter. The table gives, per method, the RMSE of each named field of the
+//! pose, the average NEES and NIS against their 95 % chi-square bands, and
+//! the time per step.
+//!
+//! Plot: `target/plots/compare_nees.svg` (each filter's NEES averaged over
+//! the runs, over time, inside its band, with the EKF's smoother beside).
+
+#[path = "lab/compare.rs"]
+mod compare;
+#[path = "lab/report.rs"]
+mod report;
+#[path = "lab/robot_beacons.rs"]
+#[allow(dead_code)] // compare uses its simulation, not its run
+mod robot_beacons;
+#[path = "plot/svg.rs"]
+mod svg;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    compare::run(false)?.print();
+    Ok(())
+}
