@@ -47,10 +47,13 @@ where
     Ok(Track { beliefs, smoothed, nis, elapsed })
 }
 
+/// Runs one method over a simulated world from `(x0, P0)`.
+type Runner = fn(&World, &Unicycle, &Sensors, Pose<f64>, Matrix3<f64>) -> Result<Track, estim::Error>;
+
 struct Method {
     name: &'static str,
     colour: svg::Rgb,
-    run: fn(&World, &Unicycle, &Sensors, Pose<f64>, Matrix3<f64>) -> Result<Track, estim::Error>,
+    run: Runner,
 }
 
 const METHODS: [Method; 6] = [
@@ -69,7 +72,7 @@ const METHODS: [Method; 6] = [
         colour: GREEN,
         run: |w, r, s, x0, p0| {
             let beacons: Vec<Derived<Beacon>> = s.range_bearing.iter().cloned().map(Derived).collect();
-            drive(Ekf::new(x0, p0)?, &Derived(r.clone()), &beacons, w, true)
+            drive(Ekf::new(x0, p0)?, &Derived(*r), &beacons, w, true)
         },
     },
     Method {
