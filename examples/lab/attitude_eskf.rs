@@ -4,8 +4,8 @@
 
 use crate::report::{Report, Table};
 use crate::svg::{self, BLUE, GRAY, GREEN, ORANGE, Plot, RED};
-use estim::attitude::{Attitude, Simulator, VectorSensor};
 use estim::Belief;
+use estim::attitude::{Attitude, Simulator, VectorSensor};
 use estim::evaluate::Scorecard;
 use estim::jacobian::Derived;
 use estim::prelude::*;
@@ -41,8 +41,14 @@ fn p0((attitude, bias): (f64, f64)) -> Matrix6<f64> {
 /// back-end and any pair of models (analytic or derived Jacobians).
 struct Method {
     name: &'static str,
-    run: fn(&[Readings], &Simulator, Attitude<f64>, Matrix6<f64>, &mut Log) -> Result<(), estim::Error>,
+    run: Runner,
 }
+
+/// Runs one method over a run's readings from `(x0, P0)`, into a log.
+type Runner = fn(&[Readings], &Simulator, Attitude<f64>, Matrix6<f64>, &mut Log) -> Result<(), estim::Error>;
+
+/// A Monte-Carlo set's scores, the first run's logs and its readings.
+type Scored = (Scorecard<Attitude<f64>>, Vec<Log>, Vec<Readings>);
 
 type Readings = estim::attitude::Readings;
 
@@ -131,10 +137,7 @@ fn simulate(seed: u64, start: (f64, f64)) -> (Simulator, Attitude<f64>, Vec<Read
 
 /// Scores every method over `runs` runs from `start`; returns the table and
 /// the first run's logs.
-fn monte_carlo(
-    runs: usize,
-    start: (f64, f64),
-) -> Result<(Scorecard<Attitude<f64>>, Vec<Log>, Vec<Readings>), Box<dyn Error>> {
+fn monte_carlo(runs: usize, start: (f64, f64)) -> Result<Scored, Box<dyn Error>> {
     let names: Vec<&str> = METHODS.iter().map(|m| m.name).collect();
     let mut card = Scorecard::new(&names);
     let mut first = Vec::new();
