@@ -5,6 +5,7 @@
 //! finite, so a blown-up covariance cannot pass for a fast update.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use estim::attitude::{Attitude, Simulator};
 use estim::jacobian::Derived;
 use estim::prelude::*;
 use estim::robot::{Beacon, Pose, RangeBearing, Twist, Unicycle};
@@ -93,6 +94,48 @@ fn bench_steps(c: &mut Criterion) {
     robot_step!("ekf/robot-3/analytic", Ekf::new(x0, p0).unwrap(), unicycle, beacons);
     robot_step!("ekf/robot-3/derived", Ekf::new(x0, p0).unwrap(), Derived(unicycle), beacons.map(Derived));
     robot_step!("ukf/robot-3", Ukf::new(x0, p0, SigmaPoints::merwe(0.5, 2.0, 0.0)).unwrap(), unicycle, beacons);
+
+    // the attitude problem: one gyro prediction, then the accelerometer and
+    // the magnetometer (a 10 Hz fusion step of estim::attitude's simulation)
+    let x0 = Attitude { orientation: UnitQuaternion::from_euler_angles(0.1, -0.05, 0.8), gyro_bias: Vector3::zeros() };
+    let sim = Simulator::consumer(x0);
+    let p0 = Matrix6::identity() * 1e-3;
+    let gyro_reading = Vector3::new(0.1, -0.2, 0.3);
+    let a = sim.accel.measure_truth(&x0) + Vector3::new(0.01, -0.02, 0.0);
+    let m = sim.mag.measure_truth(&x0) + Vector3::new(0.1, 0.0, -0.1);
+    macro_rules! attitude_step {
+        ($name:expr, $filter:expr, $gyro:expr, $accel:expr, $mag:expr) => {{
+            let start = $filter;
+            let (gyro, accel, mag) = ($gyro, $accel, $mag);
+            let mut f = start.clone();
+            g.bench_function($name, |b| {
+                b.iter(|| {
+                    f.clone_from(&start);
+                    f.predict(black_box(&gyro), black_box(&gyro_reading), 0.01).unwrap();
+                    f.update(black_box(&accel), black_box(&a)).unwrap();
+                    let r = f.update(black_box(&mag), black_box(&m)).unwrap();
+                    black_box(r.nis)
+                })
+            });
+            assert!(f.covariance().iter().all(|v| v.is_finite()) && f.state().is_finite());
+        }};
+    }
+    attitude_step!("eskf/attitude-6/analytic", Eskf::new(x0, p0).unwrap(), sim.gyro, sim.accel, sim.mag);
+    attitude_step!(
+        "eskf/attitude-6/derived",
+        Eskf::new(x0, p0).unwrap(),
+        Derived(sim.gyro),
+        Derived(sim.accel),
+        Derived(sim.mag)
+    );
+    attitude_step!("ekf/attitude-6/analytic", Ekf::new(x0, p0).unwrap(), sim.gyro, sim.accel, sim.mag);
+    attitude_step!(
+        "ukf/attitude-6",
+        Ukf::new(x0, p0, SigmaPoints::merwe(1.0, 2.0, 0.0)).unwrap(),
+        sim.gyro,
+        sim.accel,
+        sim.mag
+    );
     g.finish();
 }
 
