@@ -65,6 +65,17 @@ pub enum Error {
         /// What it must be.
         expected: &'static str,
     },
+    /// A measurement's time is outside the history a filter keeps: older
+    /// than its window, or later than its present.
+    #[error("measurement time {time} s is outside the history window [{earliest}, {latest}] s")]
+    OutOfWindow {
+        /// The measurement's time.
+        time: f64,
+        /// The oldest time the history can still rewind to.
+        earliest: f64,
+        /// The filter's present time.
+        latest: f64,
+    },
     /// A gate built for one measurement dimension used on another.
     #[error("the gate was built for {gate} degrees of freedom but the measurement has {measurement}")]
     GateDimension {

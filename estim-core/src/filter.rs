@@ -104,6 +104,10 @@ pub trait Estimator {
     /// As [`Belief::new`].
     fn reset(&mut self, x: Self::State, p: Cov<Self::State>) -> Result<(), Error>;
 
+    /// Puts back a belief this or another filter had (a [`Belief`] is
+    /// valid by construction, so nothing is checked): how a history rewinds.
+    fn restore(&mut self, belief: Belief<Self::State>);
+
     /// The estimate.
     fn state(&self) -> &Self::State {
         &self.belief().x

@@ -147,6 +147,18 @@ where
         }
     }
 
+    /// The scalar parts of the report, the same for every measurement type
+    /// (what a [`History`](crate::history::History) returns).
+    pub fn fused(&self) -> crate::history::Fused {
+        crate::history::Fused {
+            nis: self.nis,
+            test_ratio: self.test_ratio,
+            accepted: self.accepted,
+            dof: M,
+            log_likelihood: self.log_likelihood(),
+        }
+    }
+
     /// The likelihood `N(y; 0, S)`.
     pub fn likelihood(&self) -> f64 {
         self.log_likelihood().exp()

@@ -14,6 +14,7 @@ pub mod chi_square;
 pub mod error;
 pub mod evaluate;
 pub mod filter;
+pub mod history;
 pub mod innovation;
 pub mod jacobian;
 pub mod model;

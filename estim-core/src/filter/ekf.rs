@@ -57,6 +57,9 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Esti
         self.belief = Belief::new(x, p)?;
         Ok(())
     }
+    fn restore(&mut self, belief: Belief<S>) {
+        self.belief = belief;
+    }
 }
 
 impl<S, P, const D: usize> Predict<P> for Ekf<S>

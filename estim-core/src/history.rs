@@ -1,0 +1,341 @@
+//! Delayed and out-of-order measurements: a short history of the filter's
+//! past, rewound to a measurement's own time and replayed to the present.
+//!
+//! A GPS fix arrives 110 ms after the moment it describes; fused on arrival
+//! it would correct the wrong state (a fast vehicle has moved meters since).
+//! A [`History`] keeps, for every prediction step inside its window, the
+//! predicted belief and the input that produced it, and every measurement
+//! fused since. A late measurement is fused at the last step at or before
+//! its time, then every later step is predicted again and its measurements
+//! fused again, bringing the estimate to the present. Measurements may
+//! arrive in any order within the window; one older than the window is
+//! refused with [`Error::OutOfWindow`].
+//!
+//! Measurements of different sensors go through one history as one type
+//! the user chooses, usually an enum over the sensors, that says how to
+//! fuse itself ([`Fuse`]); a `(model, z)` pair already is one. It is kept
+//! by value, so a history serialises with serde when its parts do, and
+//! there is no allocation once its buffers have grown to the window.
+//!
+//! Cost: a measurement `d` seconds late replays `d / dt` predictions and the
+//! measurements among them. PX4's EKF2 avoids replays by running its filter
+//! at a fixed delayed horizon and predicting its output forward; a history
+//! handles any delay, per sensor and varying, and out-of-order data.
+//!
+//! # Example
+//!
+//! ```
+//! use estim_core::history::History;
+//! use estim_core::{Estimator, Kf, LinearModel, LinearSensor};
+//! use nalgebra::{Matrix1, Vector1};
+//!
+//! let walk = LinearModel::without_control(Matrix1::new(1.0), Matrix1::new(0.01)).unwrap();
+//! let sensor = LinearSensor::new(Matrix1::new(1.0), Matrix1::new(0.1)).unwrap();
+//! let kf = Kf::new(Vector1::new(0.0), Matrix1::new(1.0)).unwrap();
+//! let mut h = History::new(kf, walk, 0.0, 1.0).unwrap();
+//! for _ in 0..10 {
+//!     h.predict(&Vector1::zeros(), 0.05).unwrap();
+//! }
+//! // valid 0.2 s ago, fused there, and the estimate replayed to now (0.5 s)
+//! let report = h.update(0.3, (sensor, Vector1::new(1.0))).unwrap();
+//! assert!(report.accepted);
+//! assert!((h.now() - 0.5).abs() < 1e-12);
+//! assert!(h.filter().state()[0] > 0.5);
+//! ```
+
+use crate::error::Error;
+use crate::filter::{Belief, Estimator, Predict, Update};
+use crate::model::{Measurement, Process};
+use crate::space::Space;
+use nalgebra::Const;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+/// Times closer than this (seconds) are the same instant.
+const SAME_TIME: f64 = 1e-9;
+
+/// What a fused measurement reports through a [`History`], whatever its
+/// type: the scalar parts of its [`Innovation`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Fused {
+    /// `yᵀ S⁻¹ y`.
+    pub nis: f64,
+    /// The gate's test ratio (at most 1 passes).
+    pub test_ratio: f64,
+    /// Whether the gate let the measurement in.
+    pub accepted: bool,
+    /// The measurement's dimension (the NIS's degrees of freedom).
+    pub dof: usize,
+    /// `ln N(y; 0, S)`.
+    pub log_likelihood: f64,
+}
+
+/// A measurement that knows how to fuse itself into filter `F`.
+///
+/// Implemented for `(model, z)` pairs; a system with several sensors
+/// implements it on an enum of its measurements.
+///
+/// # Example
+///
+/// ```
+/// use estim_core::history::{Fuse, Fused};
+/// use estim_core::{Ekf, Error, LinearSensor, Update};
+/// use nalgebra::{Matrix1, Matrix1x2, Matrix2, Vector1, Vector2};
+///
+/// /// Everything this system measures.
+/// #[derive(Clone)]
+/// enum Reading {
+///     Position(f64),
+///     Speed(f64),
+/// }
+///
+/// impl Fuse<Ekf<Vector2<f64>>> for Reading {
+///     fn fuse(&self, f: &mut Ekf<Vector2<f64>>) -> Result<Fused, Error> {
+///         let (h, z) = match self {
+///             Reading::Position(p) => (Matrix1x2::new(1.0, 0.0), *p),
+///             Reading::Speed(v) => (Matrix1x2::new(0.0, 1.0), *v),
+///         };
+///         let sensor = LinearSensor::new(h, Matrix1::new(0.1))?;
+///         Ok(f.update(&sensor, &Vector1::new(z))?.fused())
+///     }
+/// }
+///
+/// let mut f = Ekf::new(Vector2::new(0.0, 0.0), Matrix2::identity()).unwrap();
+/// assert!(Reading::Speed(2.0).fuse(&mut f).unwrap().accepted);
+/// ```
+pub trait Fuse<F> {
+    /// Fuses this measurement into `filter`.
+    ///
+    /// # Errors
+    ///
+    /// As the filter's [`Update::update`]; the filter is unchanged on error.
+    fn fuse(&self, filter: &mut F) -> Result<Fused, Error>;
+}
+
+impl<F, M, const D: usize, const MD: usize> Fuse<F> for (M, M::Output)
+where
+    F: Update<M>,
+    F::State: Space<Scalar = f64, Dim = Const<D>>,
+    M: Measurement<F::State>,
+    M::Output: Space<Scalar = f64, Dim = Const<MD>>,
+{
+    fn fuse(&self, filter: &mut F) -> Result<Fused, Error> {
+        filter.update(&self.0, &self.1).map(|r| r.fused())
+    }
+}
+
+/// One prediction step in the window: the belief it produced (before that
+/// instant's measurements) and how.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound(
+    serialize = "Belief<S>: Serialize, U: Serialize",
+    deserialize = "Belief<S>: Deserialize<'de>, U: Deserialize<'de>"
+))]
+struct Epoch<S: Space, U> {
+    /// The instant the step ended at.
+    time: f64,
+    /// The predicted belief at `time`.
+    prior: Belief<S>,
+    /// The input and step that led here from the previous epoch (`None` for
+    /// the oldest epoch once its predecessor has left the window).
+    step: Option<(U, f64)>,
+}
+
+/// A measurement fused at an epoch.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Record<Z> {
+    /// The epoch it was fused at (the last one at or before `valid`).
+    epoch: f64,
+    /// The time it was valid at.
+    valid: f64,
+    measurement: Z,
+}
+
+/// A filter with a window of its past, for delayed and out-of-order
+/// measurements. See the [module documentation](self).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound(
+    serialize = "F: Serialize, P: Serialize, Z: Serialize, Belief<F::State>: Serialize, P::Input: Serialize",
+    deserialize = "F: Deserialize<'de>, P: Deserialize<'de>, Z: Deserialize<'de>, Belief<F::State>: \
+                   Deserialize<'de>, P::Input: Deserialize<'de>"
+))]
+pub struct History<F: Estimator, P: Process, Z> {
+    filter: F,
+    process: P,
+    window: f64,
+    epochs: VecDeque<Epoch<F::State, P::Input>>,
+    records: VecDeque<Record<Z>>,
+    /// Reused for the replayed priors, so that a failed replay changes
+    /// nothing.
+    #[serde(skip)]
+    scratch: Vec<Belief<F::State>>,
+}
+
+impl<F, P, Z> History<F, P, Z>
+where
+    F: Predict<P>,
+    P: Process,
+    P::Input: Clone,
+    Z: Fuse<F>,
+{
+    /// A history of `filter`, whose estimate is for time `now`, predicting
+    /// with `process` and keeping `window` seconds of its past.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless `now` is finite and `window`
+    /// finite and not negative.
+    pub fn new(filter: F, process: P, now: f64, window: f64) -> Result<Self, Error> {
+        if !now.is_finite() {
+            return Err(Error::InvalidParameter { what: "now", value: now, expected: "a finite time" });
+        }
+        if !(window.is_finite() && window >= 0.0) {
+            return Err(Error::InvalidParameter { what: "window", value: window, expected: "finite and >= 0 s" });
+        }
+        let mut epochs = VecDeque::new();
+        epochs.push_back(Epoch { time: now, prior: filter.belief().clone(), step: None });
+        Ok(Self { filter, process, window, epochs, records: VecDeque::new(), scratch: Vec::new() })
+    }
+
+    /// The filter, at the present.
+    pub fn filter(&self) -> &F {
+        &self.filter
+    }
+
+    /// The process model.
+    pub fn process(&self) -> &P {
+        &self.process
+    }
+
+    /// The present: the time of the filter's estimate.
+    pub fn now(&self) -> f64 {
+        self.epochs.back().map_or(f64::NAN, |e| e.time)
+    }
+
+    /// The oldest time a measurement can still be fused at.
+    pub fn earliest(&self) -> f64 {
+        self.epochs.front().map_or(f64::NAN, |e| e.time)
+    }
+
+    /// The history's window, seconds.
+    pub fn window(&self) -> f64 {
+        self.window
+    }
+
+    /// How many measurements the window holds.
+    pub fn measurements(&self) -> usize {
+        self.records.len()
+    }
+
+    /// Gives the filter back.
+    pub fn into_filter(self) -> F {
+        self.filter
+    }
+
+    /// Predicts the filter `dt` forward with input `u`, and remembers it.
+    ///
+    /// # Errors
+    ///
+    /// As [`Predict::predict`]; nothing changes on error.
+    pub fn predict(&mut self, u: &P::Input, dt: f64) -> Result<(), Error> {
+        self.filter.predict(&self.process, u, dt)?;
+        let time = self.now() + dt;
+        self.epochs.push_back(Epoch { time, prior: self.filter.belief().clone(), step: Some((u.clone(), dt)) });
+        // forget what left the window (keeping the epoch at its start)
+        while self.epochs.len() > 1 && self.epochs[1].time <= time - self.window {
+            self.epochs.pop_front();
+            if let Some(first) = self.epochs.front_mut() {
+                first.step = None;
+            }
+        }
+        let earliest = self.earliest();
+        while self.records.front().is_some_and(|r| r.epoch < earliest - SAME_TIME) {
+            self.records.pop_front();
+        }
+        Ok(())
+    }
+
+    /// Fuses `z`, valid at time `t`: now if `t` is the present, otherwise at
+    /// the last step at or before `t`, replaying everything after it.
+    /// Returns the measurement's own report (at its time).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::OutOfWindow`] for a time older than the window or later
+    /// than the present (or not finite); otherwise as the measurement's
+    /// [`Fuse::fuse`], or an error of a replayed step. The history and its
+    /// filter are unchanged on error.
+    pub fn update(&mut self, t: f64, z: Z) -> Result<Fused, Error> {
+        let (earliest, now) = (self.earliest(), self.now());
+        if !(t.is_finite() && t >= earliest - SAME_TIME && t <= now + SAME_TIME) {
+            return Err(Error::OutOfWindow { time: t, earliest, latest: now });
+        }
+        // the epoch to fuse at: the last one at or before t
+        let at = self.epochs.partition_point(|e| e.time <= t + SAME_TIME).saturating_sub(1);
+        let epoch = self.epochs[at].time;
+        // where the new record goes: after the records of earlier epochs and
+        // of this epoch valid no later than t
+        let slot = self
+            .records
+            .partition_point(|r| r.epoch < epoch - SAME_TIME || (r.epoch <= epoch + SAME_TIME && r.valid <= t));
+        if at + 1 == self.epochs.len() && slot == self.records.len() {
+            // the present, and nothing fused here is later: no replay
+            let report = z.fuse(&mut self.filter)?;
+            self.records.push_back(Record { epoch, valid: t, measurement: z });
+            return Ok(report);
+        }
+        let saved = self.filter.belief().clone();
+        match self.replay(at, slot, &z) {
+            Ok(report) => {
+                // commit: the replayed priors, and the record
+                for (e, prior) in self.epochs.iter_mut().skip(at + 1).zip(self.scratch.drain(..)) {
+                    e.prior = prior;
+                }
+                self.records.insert(slot, Record { epoch, valid: t, measurement: z });
+                Ok(report)
+            }
+            Err(e) => {
+                self.scratch.clear();
+                self.filter.restore(saved);
+                Err(e)
+            }
+        }
+    }
+
+    /// Rewinds to epoch `at`, fuses its records with `z` in place `slot`,
+    /// and replays to the present; the new priors of later epochs go to
+    /// `scratch`.
+    fn replay(&mut self, at: usize, slot: usize, z: &Z) -> Result<Fused, Error> {
+        self.scratch.clear();
+        self.filter.restore(self.epochs[at].prior.clone());
+        let start = self.epochs[at].time;
+        let mut next = self.records.partition_point(|r| r.epoch < start - SAME_TIME);
+        for record in self.records.range(next..slot) {
+            record.measurement.fuse(&mut self.filter)?;
+        }
+        let report = z.fuse(&mut self.filter)?;
+        next = slot;
+        for k in at..self.epochs.len() {
+            let epoch = &self.epochs[k];
+            if k > at
+                && let Some((u, dt)) = &epoch.step
+            {
+                self.filter.predict(&self.process, u, *dt)?;
+                self.scratch.push(self.filter.belief().clone());
+            }
+            while next < self.records.len() && self.records[next].epoch <= epoch.time + SAME_TIME {
+                self.records[next].measurement.fuse(&mut self.filter)?;
+                next += 1;
+            }
+        }
+        Ok(report)
+    }
+}
+
+impl<F: Estimator, P: Process, Z> History<F, P, Z> {
+    /// The beliefs predicted at each epoch of the window, oldest first, with
+    /// their times (before each instant's measurements).
+    pub fn priors(&self) -> impl Iterator<Item = (f64, &Belief<F::State>)> {
+        self.epochs.iter().map(|e| (e.time, &e.prior))
+    }
+}

@@ -1,0 +1,164 @@
+//! Delayed and out-of-order measurements through `History`, against a second
+//! method: the same filter run offline with every measurement fused at its
+//! own step, in time order (what the history must reproduce exactly, since
+//! replaying is the same arithmetic in the same order).
+
+use estim_core::history::History;
+use estim_core::{Error, Estimator, Kf, LinearModel, LinearSensor, NO_INPUT, Predict, Update};
+use nalgebra::{Matrix1, Matrix1x2, Matrix2, Vector1, Vector2};
+
+const DT: f64 = 0.01;
+const STEPS: usize = 300;
+
+type Sensor = LinearSensor<2, 1>;
+type Reading = (Sensor, Vector1<f64>);
+
+fn model() -> LinearModel<2, 0> {
+    let q = Matrix2::new(DT.powi(3) / 3.0, DT.powi(2) / 2.0, DT.powi(2) / 2.0, DT) * 0.5;
+    LinearModel::without_control(Matrix2::new(1.0, DT, 0.0, 1.0), q).unwrap()
+}
+
+fn position() -> Sensor {
+    LinearSensor::new(Matrix1x2::new(1.0, 0.0), Matrix1::new(0.04)).unwrap()
+}
+
+fn speed() -> Sensor {
+    LinearSensor::new(Matrix1x2::new(0.0, 1.0), Matrix1::new(0.01)).unwrap()
+}
+
+fn filter() -> Kf<Vector2<f64>> {
+    Kf::new(Vector2::new(0.0, 1.0), Matrix2::identity()).unwrap()
+}
+
+/// A measurement valid at step `valid`, arriving at step `arrives`.
+struct Planned {
+    valid: usize,
+    arrives: usize,
+    reading: Reading,
+}
+
+/// Positions every 10 steps arriving 11 steps (110 ms) late, speeds every 7
+/// steps arriving 3 late, and one speed that arrives 25 steps late, after
+/// newer ones (out of order).
+fn plan() -> Vec<Planned> {
+    let mut out = Vec::new();
+    for k in (5..STEPS).step_by(10) {
+        let z = 0.01 * k as f64 + 0.05 * (k as f64).sin();
+        out.push(Planned { valid: k, arrives: k + 11, reading: (position(), Vector1::new(z)) });
+    }
+    for k in (2..STEPS).step_by(7) {
+        let v = 1.0 + 0.1 * (0.3 * k as f64).cos();
+        let late = if k == 100 { 25 } else { 3 };
+        out.push(Planned { valid: k, arrives: k + late, reading: (speed(), Vector1::new(v)) });
+    }
+    out
+}
+
+/// Offline: every measurement fused right after the step it is valid at,
+/// in time order.
+fn reference(plan: &[Planned], until: usize) -> Kf<Vector2<f64>> {
+    let m = model();
+    let mut f = filter();
+    for k in 1..=until {
+        f.predict(&m, &NO_INPUT, DT).unwrap();
+        for p in plan.iter().filter(|p| p.valid == k) {
+            f.update(&p.reading.0, &p.reading.1).unwrap();
+        }
+    }
+    f
+}
+
+fn live(plan: &[Planned], until: usize) -> History<Kf<Vector2<f64>>, LinearModel<2, 0>, Reading> {
+    let mut h = History::new(filter(), model(), 0.0, 0.5).unwrap();
+    for k in 1..=until {
+        h.predict(&NO_INPUT, DT).unwrap();
+        for p in plan.iter().filter(|p| p.arrives == k) {
+            let report = h.update(p.valid as f64 * DT, p.reading.clone()).unwrap();
+            assert!(report.nis.is_finite() && report.dof == 1);
+        }
+    }
+    h
+}
+
+#[test]
+fn delayed_and_out_of_order_measurements_match_the_offline_run() {
+    let plan = plan();
+    // at a step where everything valid so far has arrived
+    let until = STEPS - 30;
+    let done: Vec<Planned> = plan.into_iter().filter(|p| p.arrives <= until).collect();
+    let h = live(&done, until);
+    let r = reference(&done, until);
+    let (a, b) = (h.filter().belief(), r.belief());
+    assert!((a.state() - b.state()).amax() < 1e-12, "{} vs {}", a.state(), b.state());
+    assert!((a.covariance() - b.covariance()).amax() < 1e-12);
+    assert!((h.now() - until as f64 * DT).abs() < 1e-9);
+}
+
+#[test]
+fn fusing_on_arrival_is_not_the_same() {
+    // the same run, but each measurement fused when it arrives, as if valid
+    // then: the estimate differs from the offline one, the history's does not
+    let plan = plan();
+    let until = STEPS - 30;
+    let done: Vec<Planned> = plan.into_iter().filter(|p| p.arrives <= until).collect();
+    let m = model();
+    let mut naive = filter();
+    for k in 1..=until {
+        naive.predict(&m, &NO_INPUT, DT).unwrap();
+        for p in done.iter().filter(|p| p.arrives == k) {
+            naive.update(&p.reading.0, &p.reading.1).unwrap();
+        }
+    }
+    let r = reference(&done, until);
+    let h = live(&done, until);
+    let naive_gap = (naive.state() - r.state()).amax();
+    let history_gap = (h.filter().state() - r.state()).amax();
+    assert!(naive_gap > 1e-4 && history_gap < 1e-12, "naive {naive_gap:e}, history {history_gap:e}");
+}
+
+#[test]
+fn too_old_and_future_measurements_are_refused_unchanged() {
+    let mut h: History<_, _, Reading> = History::new(filter(), model(), 0.0, 0.1).unwrap();
+    for _ in 0..50 {
+        h.predict(&NO_INPUT, DT).unwrap();
+    }
+    let before = h.filter().clone();
+    let priors: Vec<_> = h.priors().map(|(t, b)| (t, b.clone())).collect();
+    for t in [0.2, 0.5 + 0.02, f64::NAN] {
+        let e = h.update(t, (position(), Vector1::new(1.0))).unwrap_err();
+        assert!(matches!(e, Error::OutOfWindow { .. }), "{t}: {e}");
+        assert_eq!(*h.filter(), before);
+    }
+    assert!((h.earliest() - 0.4).abs() < 1e-9, "window start {}", h.earliest());
+    // a bad value fused in the past fails and leaves the past as it was
+    let e = h.update(0.45, (position(), Vector1::new(f64::NAN))).unwrap_err();
+    assert!(matches!(e, Error::NonFinite { .. }), "{e}");
+    assert_eq!(*h.filter(), before);
+    let after: Vec<_> = h.priors().map(|(t, b)| (t, b.clone())).collect();
+    assert_eq!(priors, after);
+    assert_eq!(h.measurements(), 0);
+}
+
+#[test]
+fn bad_window_parameters_are_refused() {
+    assert!(History::<_, _, Reading>::new(filter(), model(), 0.0, -1.0).is_err());
+    assert!(History::<_, _, Reading>::new(filter(), model(), f64::INFINITY, 1.0).is_err());
+}
+
+/// A history restored from a serde snapshot mid-run continues bit for bit.
+#[test]
+fn a_snapshot_continues_bit_for_bit() {
+    let plan = plan();
+    let mut h = live(&plan, 150);
+    let json = serde_json::to_string(&h).unwrap();
+    let mut restored: History<Kf<Vector2<f64>>, LinearModel<2, 0>, Reading> = serde_json::from_str(&json).unwrap();
+    for k in 151..=200 {
+        for hist in [&mut h, &mut restored] {
+            hist.predict(&NO_INPUT, DT).unwrap();
+            for p in plan.iter().filter(|p| p.arrives == k) {
+                hist.update(p.valid as f64 * DT, p.reading.clone()).unwrap();
+            }
+        }
+    }
+    assert_eq!(h.filter(), restored.filter());
+}
