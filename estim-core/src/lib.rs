@@ -6,11 +6,13 @@
 //! [`Predict`], [`Update`]); the EKF derives every Jacobian it is not given
 //! ([`jacobian`]). Every update reports its innovation and gate verdict
 //! ([`Innovation`], [`Gate`]); every failure is a typed [`Error`] that leaves
-//! the filter as it was.
+//! the filter as it was. The seed story's first filters (running and moving
+//! average, low-pass) are streaming types in [`classic`].
 #![deny(missing_docs)]
 #![deny(clippy::float_cmp)]
 
 pub mod chi_square;
+pub mod classic;
 pub mod error;
 pub mod filter;
 pub mod innovation;
@@ -19,6 +21,7 @@ pub mod model;
 pub mod scalar;
 pub mod space;
 
+pub use classic::{LowPass, MovingAverage, RunningAverage, Sample, StreamFilter};
 pub use error::Error;
 /// `#[derive(State)]`: a named state or measurement layout from a struct.
 pub use estim_derive::State;
