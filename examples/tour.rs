@@ -4,14 +4,16 @@
 //! cargo run --release --example tour
 //! ```
 //!
-//! Runs `battery`, `sonar_velocity`, `robot_beacons` and `custom_model` in
-//! their quick form (shorter runs, fewer Monte-Carlo trials; the same seeds,
+//! Runs `battery`, `filters_compare`, `gyro_accel_fusion`, `sonar_velocity`,
+//! `robot_beacons` and `custom_model` in their quick form (shorter runs, fewer Monte-Carlo trials; the same seeds,
 //! so the same numbers every time) and prints, for each, its headline result
 //! and the plots it wrote under `target/plots/`. Each example on its own
 //! (`cargo run --release --example NAME`) prints its full table.
 //!
 //! The story it tells is the framework's: a constant read by a linear KF
-//! whose gain matches the closed forms; a velocity the KF infers from
+//! whose gain matches the closed forms; the averages and low-pass the seed
+//! starts from, and where the KF's model beats them; a gyro's bias that a
+//! blend cannot remove and the KF learns; a velocity the KF infers from
 //! position alone; a robot whose pose one model set tracks under dead
 //! reckoning, EKF and UKF; and a model written from scratch that runs under
 //! both non-linear back-ends unchanged.
@@ -20,6 +22,10 @@
 mod battery;
 #[path = "lab/custom_model.rs"]
 mod custom_model;
+#[path = "lab/filters_compare.rs"]
+mod filters_compare;
+#[path = "lab/gyro_accel_fusion.rs"]
+mod gyro_accel_fusion;
 #[path = "lab/report.rs"]
 mod report;
 #[path = "lab/robot_beacons.rs"]
@@ -36,7 +42,14 @@ use std::time::Instant;
 type Example = fn(bool) -> Result<Report, Box<dyn Error>>;
 
 fn main() -> Result<(), Box<dyn Error>> {
-    let examples: [Example; 4] = [battery::run, sonar_velocity::run, robot_beacons::run, custom_model::run];
+    let examples: [Example; 6] = [
+        battery::run,
+        filters_compare::run,
+        gyro_accel_fusion::run,
+        sonar_velocity::run,
+        robot_beacons::run,
+        custom_model::run,
+    ];
     let started = Instant::now();
     let mut table = Table::new(&["example", "headline (quick run)", "plots"]);
     let mut dir = None;
