@@ -266,7 +266,7 @@ impl<S: Sample> CompensatedSum<S> {
 /// where `block_total` is the sum of the whole previous block, `evicted` the
 /// sum of that block's samples that have left the window, and `fresh` the
 /// sum of the current block's samples so far. `evicted` and `fresh` only ever
-/// add (compensated: [TwoSum][two_sum] error terms carried alongside), and
+/// add (compensated: Knuth's TwoSum error terms carried alongside), and
 /// when a lap completes, `fresh` is the whole window: it becomes the next
 /// `block_total` and the other two restart from zero. So every figure in the
 /// state is a sum of at most `N` samples, its error bounded by the window
