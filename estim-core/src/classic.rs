@@ -20,9 +20,14 @@
 //! sample is refused with [`Error::NonFinite`] and leaves the filter as it
 //! was; a bad parameter is refused by the constructor with
 //! [`Error::InvalidParameter`].
+//!
+//! Each serialises with serde, and a restored filter continues bit for bit;
+//! restoring checks the snapshot as the constructors check their arguments,
+//! so a corrupt one is an error, not a filter that misbehaves later.
 
 use crate::error::Error;
 use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
 use std::fmt::Debug;
 use std::ops::{Add, Div, Mul, Sub};
 
@@ -164,10 +169,36 @@ fn check_sample<S: Sample>(z: &S) -> Result<(), Error> {
 /// Welford, "Note on a Method for Calculating Corrected Sums of Squares and
 /// Products", Technometrics 4 (1962); the seed's first chapter (the average
 /// filter).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RunningAverageSnapshot<S>")]
+#[serde(bound(serialize = "S: Serialize", deserialize = "S: Sample + Deserialize<'de>"))]
 pub struct RunningAverage<S = f64> {
     mean: Option<S>,
     count: u64,
+}
+
+/// A [`RunningAverage`] as deserialised, before its check.
+#[derive(Deserialize)]
+struct RunningAverageSnapshot<S> {
+    mean: Option<S>,
+    count: u64,
+}
+
+impl<S: Sample> TryFrom<RunningAverageSnapshot<S>> for RunningAverage<S> {
+    type Error = Error;
+    fn try_from(raw: RunningAverageSnapshot<S>) -> Result<Self, Error> {
+        if raw.mean.is_some_and(|m| !m.all_finite()) {
+            return Err(Error::NonFinite { what: "running average snapshot: mean" });
+        }
+        if raw.mean.is_some() != (raw.count > 0) {
+            return Err(Error::InvalidParameter {
+                what: "running average snapshot: count",
+                value: raw.count as f64,
+                expected: "0 exactly when there is no mean",
+            });
+        }
+        Ok(Self { mean: raw.mean, count: raw.count })
+    }
 }
 
 impl<S: Sample> RunningAverage<S> {
@@ -226,7 +257,7 @@ fn two_sum<S: Sample>(a: S, b: S) -> (S, S) {
 /// comparison of magnitudes is needed and vectors work component by
 /// component). Its error is `ε |Σ| + O(n ε²) Σ |xᵢ|`, against `O(n ε) Σ |xᵢ|`
 /// for the plain sum.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 struct CompensatedSum<S> {
     high: S,
     low: S,
@@ -290,7 +321,9 @@ impl<S: Sample> CompensatedSum<S> {
 ///
 /// Knuth, TAOCP vol. 2, 4.2.2 (TwoSum); Neumaier, "Rundungsfehleranalyse
 /// einiger Verfahren zur Summation endlicher Summen", ZAMM 54 (1974).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "MovingAverageSnapshot<S>")]
+#[serde(bound(serialize = "S: Serialize", deserialize = "S: Sample + Deserialize<'de>"))]
 pub struct MovingAverage<S = f64> {
     window: usize,
     /// The last `min(count, window)` samples; once full, `next` is the oldest.
@@ -299,6 +332,48 @@ pub struct MovingAverage<S = f64> {
     block_total: CompensatedSum<S>,
     evicted: CompensatedSum<S>,
     fresh: CompensatedSum<S>,
+}
+
+/// A [`MovingAverage`] as deserialised, before its check.
+#[derive(Deserialize)]
+struct MovingAverageSnapshot<S> {
+    window: usize,
+    buffer: Vec<S>,
+    next: usize,
+    block_total: CompensatedSum<S>,
+    evicted: CompensatedSum<S>,
+    fresh: CompensatedSum<S>,
+}
+
+impl<S: Sample> TryFrom<MovingAverageSnapshot<S>> for MovingAverage<S> {
+    type Error = Error;
+    fn try_from(raw: MovingAverageSnapshot<S>) -> Result<Self, Error> {
+        let what = "moving average snapshot";
+        let mut restored = Self::new(raw.window)?;
+        if raw.buffer.len() > raw.window {
+            return Err(Error::Dimension { what, expected: raw.window, found: raw.buffer.len() });
+        }
+        // filling, the cursor is unused and 0; full, it points into the ring
+        let filling = raw.buffer.len() < raw.window;
+        if (filling && raw.next != 0) || raw.next >= raw.window {
+            return Err(Error::InvalidParameter {
+                what: "moving average snapshot: next",
+                value: raw.next as f64,
+                expected: "0 while filling, below the window once full",
+            });
+        }
+        let sums = [raw.block_total, raw.evicted, raw.fresh];
+        if !raw.buffer.iter().all(Sample::all_finite) || !sums.iter().all(|c| c.high.all_finite() && c.low.all_finite())
+        {
+            return Err(Error::NonFinite { what });
+        }
+        restored.buffer.extend_from_slice(&raw.buffer);
+        restored.next = raw.next;
+        restored.block_total = raw.block_total;
+        restored.evicted = raw.evicted;
+        restored.fresh = raw.fresh;
+        Ok(restored)
+    }
 }
 
 impl<S: Sample> MovingAverage<S> {
@@ -437,11 +512,45 @@ impl<S: Sample> StreamFilter for MovingAverage<S> {
 /// }
 /// assert!((f.estimate().unwrap() - 0.875).abs() < 1e-12); // 1 - 0.5³
 /// ```
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "LowPassSnapshot<S>")]
+#[serde(bound(serialize = "S: Serialize", deserialize = "S: Sample + Deserialize<'de>"))]
 pub struct LowPass<S = f64> {
     alpha: f64,
     start: Option<S>,
     x: Option<S>,
+}
+
+/// A [`LowPass`] as deserialised, before its check.
+#[derive(Deserialize)]
+struct LowPassSnapshot<S> {
+    alpha: f64,
+    start: Option<S>,
+    x: Option<S>,
+}
+
+impl<S: Sample> TryFrom<LowPassSnapshot<S>> for LowPass<S> {
+    type Error = Error;
+    fn try_from(raw: LowPassSnapshot<S>) -> Result<Self, Error> {
+        let mut restored = Self::new(raw.alpha)?;
+        if let Some(x0) = raw.start {
+            restored = restored.starting_at(x0)?;
+        }
+        match raw.x {
+            Some(x) if !x.all_finite() => return Err(Error::NonFinite { what: "low-pass snapshot: estimate" }),
+            // a filter with a starting value always has an estimate
+            None if raw.start.is_some() => {
+                return Err(Error::InvalidParameter {
+                    what: "low-pass snapshot: estimate",
+                    value: f64::NAN,
+                    expected: "present when a starting value is",
+                });
+            }
+            _ => {}
+        }
+        restored.x = raw.x;
+        Ok(restored)
+    }
 }
 
 impl<S: Sample> LowPass<S> {

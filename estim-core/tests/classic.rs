@@ -303,3 +303,65 @@ fn reset_returns_to_the_constructed_state() {
     let again = (run(&mut average, &z), run(&mut moving, &z), run(&mut seeded, &z), run(&mut started, &z));
     assert_eq!(first, again);
 }
+
+/// A snapshot taken mid-run restores to an equal filter that continues bit
+/// for bit (the JSON round trip is exact with serde_json's
+/// `float_roundtrip`).
+fn snapshot_continues<F>(mut f: F, z: &[F::Sample])
+where
+    F: StreamFilter + Clone + PartialEq + std::fmt::Debug + serde::Serialize + serde::de::DeserializeOwned,
+    F::Sample: PartialEq,
+{
+    let (head, tail) = z.split_at(z.len() / 2);
+    run(&mut f, head);
+    let json = serde_json::to_string(&f).unwrap();
+    let mut restored: F = serde_json::from_str(&json).unwrap();
+    assert_eq!(restored, f);
+    assert_eq!(run(&mut restored, tail), run(&mut f, tail));
+}
+
+#[test]
+fn snapshots_continue_bit_for_bit() {
+    let z = noisy(101, 2.0, 3.0, 12);
+    let zv: Vec<Vector2<f64>> = z.iter().map(|&a| Vector2::new(a, -a * 0.5)).collect();
+    snapshot_continues(RunningAverage::new(), &z);
+    snapshot_continues(RunningAverage::new(), &zv);
+    // mid-way through a lap, and while still filling
+    snapshot_continues(MovingAverage::new(7).unwrap(), &z);
+    snapshot_continues(MovingAverage::new(80).unwrap(), &z);
+    snapshot_continues(MovingAverage::new(7).unwrap(), &zv);
+    snapshot_continues(LowPass::new(0.1).unwrap(), &z);
+    snapshot_continues(LowPass::new(0.1).unwrap().starting_at(Vector2::new(1.0, 1.0)).unwrap(), &zv);
+}
+
+#[test]
+fn corrupt_snapshots_are_refused() {
+    let mut f = MovingAverage::new(3).unwrap();
+    run(&mut f, &[1.0, 2.0, 3.0, 4.0]);
+    let good: serde_json::Value = serde_json::to_value(&f).unwrap();
+    assert!(serde_json::from_value::<MovingAverage>(good.clone()).is_ok());
+    let with = |key: &str, value: serde_json::Value| {
+        let mut v = good.clone();
+        v[key] = value;
+        serde_json::from_value::<MovingAverage>(v)
+    };
+    assert!(with("window", 0.into()).is_err());
+    assert!(with("window", 2.into()).is_err()); // 3 samples in a window of 2
+    assert!(with("next", 3.into()).is_err()); // the cursor past the ring
+    assert!(with("window", 5.into()).is_err()); // filling, yet a cursor at 1
+    assert!(with("buffer", serde_json::json!([1.0, null, 3.0])).is_err());
+
+    let low: serde_json::Value = serde_json::to_value(LowPass::new(0.5).unwrap().starting_at(1.0).unwrap()).unwrap();
+    let mut bad_alpha = low.clone();
+    bad_alpha["alpha"] = 1.5.into();
+    assert!(serde_json::from_value::<LowPass>(bad_alpha).is_err());
+    let mut lost_estimate = low;
+    lost_estimate["x"] = serde_json::Value::Null;
+    assert!(serde_json::from_value::<LowPass>(lost_estimate).is_err());
+
+    let mut average = RunningAverage::new();
+    average.push(1.0).unwrap();
+    let mut no_count = serde_json::to_value(&average).unwrap();
+    no_count["count"] = 0.into();
+    assert!(serde_json::from_value::<RunningAverage>(no_count).is_err());
+}
