@@ -139,8 +139,10 @@ pub trait StreamFilter {
     ///
     /// # Errors
     ///
-    /// [`Error::NonFinite`] when `z` has a NaN or infinite component; the
-    /// filter is then exactly as before the call.
+    /// [`Error::NonFinite`] when `z` has a NaN or infinite component, or
+    /// when the new estimate would not be finite (a moving average whose
+    /// window sums beyond `f64`'s range); the filter is then exactly as
+    /// before the call.
     fn push(&mut self, z: Self::Sample) -> Result<Self::Sample, Error>;
 
     /// The current estimate; `None` before the first sample (unless the
@@ -227,8 +229,16 @@ impl<S: Sample> StreamFilter for RunningAverage<S> {
         let n = self.count.saturating_add(1);
         let mean = match self.mean {
             None => z,
-            Some(m) => m + (z - m) / n as f64,
+            Some(m) => {
+                let step = z - m;
+                // z - m overflows only for opposite values near f64::MAX;
+                // divided first, the difference fits (n ≥ 2)
+                if step.all_finite() { m + step / n as f64 } else { m + (z / n as f64 - m / n as f64) }
+            }
         };
+        if !mean.all_finite() {
+            return Err(Error::NonFinite { what: "running average" });
+        }
         self.mean = Some(mean);
         self.count = n;
         Ok(mean)
@@ -275,6 +285,16 @@ impl<S: Sample> CompensatedSum<S> {
     fn value(&self) -> S {
         self.high + self.low
     }
+}
+
+/// `block_total - evicted + fresh`, each part with its compensation.
+fn window_sum<S: Sample>(block_total: &CompensatedSum<S>, evicted: &CompensatedSum<S>, fresh: &CompensatedSum<S>) -> S {
+    let mut total = *block_total;
+    total.add(evicted.high * -1.0);
+    total.add(evicted.low * -1.0);
+    total.add(fresh.high);
+    total.add(fresh.low);
+    total.value()
 }
 
 /// The mean of the last `N` samples (fewer at the start: the mean of all so
@@ -426,13 +446,7 @@ impl<S: Sample> MovingAverage<S> {
 
     /// The sum of the samples in the window.
     fn sum(&self) -> S {
-        // block_total - evicted + fresh, each part with its compensation
-        let mut total = self.block_total;
-        total.add(self.evicted.high * -1.0);
-        total.add(self.evicted.low * -1.0);
-        total.add(self.fresh.high);
-        total.add(self.fresh.low);
-        total.value()
+        window_sum(&self.block_total, &self.evicted, &self.fresh)
     }
 
     /// A lap of the ring is complete: the current block becomes the previous.
@@ -449,27 +463,41 @@ impl<S: Sample> StreamFilter for MovingAverage<S> {
 
     fn push(&mut self, z: S) -> Result<S, Error> {
         check_sample(&z)?;
-        if self.buffer.len() < self.window {
-            // filling: the window is everything so far (capacity was reserved)
+        // the new sums first, committed only once the mean is known finite
+        let filling = self.buffer.len() < self.window;
+        let mut fresh = self.fresh;
+        fresh.add(z);
+        let mut evicted = self.evicted;
+        if !filling {
+            // `next < window` always holds once full; `get` keeps that
+            // reasoning out of the panic path
+            if let Some(&oldest) = self.buffer.get(self.next) {
+                evicted.add(oldest);
+            }
+        }
+        let len = if filling { self.buffer.len() + 1 } else { self.window };
+        let mean = window_sum(&self.block_total, &evicted, &fresh) / len as f64;
+        if !mean.all_finite() {
+            return Err(Error::NonFinite { what: "moving average (the window's sum is beyond f64's range)" });
+        }
+        self.fresh = fresh;
+        self.evicted = evicted;
+        if filling {
+            // capacity was reserved: no allocation
             self.buffer.push(z);
-            self.fresh.add(z);
             if self.buffer.len() == self.window {
                 self.start_block();
             }
         } else {
-            // `next < window` always holds once full; `get_mut` keeps that
-            // reasoning out of the panic path
             if let Some(slot) = self.buffer.get_mut(self.next) {
-                let oldest = std::mem::replace(slot, z);
-                self.evicted.add(oldest);
+                *slot = z;
             }
-            self.fresh.add(z);
             self.next += 1;
             if self.next == self.window {
                 self.start_block();
             }
         }
-        Ok(self.sum() / self.buffer.len() as f64)
+        Ok(mean)
     }
 
     fn estimate(&self) -> Option<S> {
@@ -623,8 +651,16 @@ impl<S: Sample> StreamFilter for LowPass<S> {
         check_sample(&z)?;
         let x = match self.x {
             None => z,
-            Some(x) => x + (z - x) * self.alpha,
+            Some(x) => {
+                let step = z - x;
+                // z - x overflows only for opposite values near f64::MAX;
+                // the weighted form cannot
+                if step.all_finite() { x + step * self.alpha } else { x * (1.0 - self.alpha) + z * self.alpha }
+            }
         };
+        if !x.all_finite() {
+            return Err(Error::NonFinite { what: "low-pass estimate" });
+        }
         self.x = Some(x);
         Ok(x)
     }

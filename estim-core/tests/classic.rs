@@ -365,3 +365,25 @@ fn corrupt_snapshots_are_refused() {
     no_count["count"] = 0.into();
     assert!(serde_json::from_value::<RunningAverage>(no_count).is_err());
 }
+
+#[test]
+fn samples_near_the_limits_of_f64_never_give_infinity() {
+    let big = 1.7e308;
+    // z - x overflows here; the filters take another route to the same value
+    let mut average = RunningAverage::new();
+    run(&mut average, &[big, -big]);
+    assert_relative_eq!(average.estimate().unwrap(), 0.0, epsilon = 1e292);
+    let mut low_pass = LowPass::new(0.5).unwrap();
+    run(&mut low_pass, &[big, -big]);
+    assert_relative_eq!(low_pass.estimate().unwrap(), 0.0, epsilon = 1e292);
+    let mut pass = LowPass::new(1.0).unwrap();
+    run(&mut pass, &[big, -big]);
+    assert_relative_eq!(pass.estimate().unwrap(), -big);
+    // a window whose sum is beyond f64 is refused, and the filter unchanged
+    let mut moving = MovingAverage::new(2).unwrap();
+    moving.push(big).unwrap();
+    let before = moving.clone();
+    assert!(matches!(moving.push(big), Err(Error::NonFinite { .. })));
+    assert_eq!(moving, before);
+    assert_relative_eq!(moving.push(-big).unwrap(), 0.0, epsilon = 1e292);
+}
