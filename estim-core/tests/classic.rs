@@ -18,6 +18,8 @@ use approx::assert_relative_eq;
 use estim_core::classic::{LowPass, MovingAverage, RunningAverage, Sample, StreamFilter};
 use estim_core::{Error, Estimator, Kf, LinearModel, LinearSensor, NO_INPUT, Predict, Update};
 use nalgebra::{Matrix1, Vector1, Vector2};
+use proptest::prelude::*;
+use proptest::test_runner::{FileFailurePersistence, RngSeed};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
@@ -386,4 +388,67 @@ fn samples_near_the_limits_of_f64_never_give_infinity() {
     assert!(matches!(moving.push(big), Err(Error::NonFinite { .. })));
     assert_eq!(moving, before);
     assert_relative_eq!(moving.push(-big).unwrap(), 0.0, epsilon = 1e292);
+}
+
+/// 64 cases per property from a fixed seed (the same cases every run);
+/// failing cases are kept in `proptest-regressions/classic.txt` (relative to
+/// the crate) and replayed first.
+fn config() -> ProptestConfig {
+    ProptestConfig {
+        failure_persistence: Some(Box::new(FileFailurePersistence::Direct("proptest-regressions/classic.txt"))),
+        rng_seed: RngSeed::Fixed(0xc1a551c),
+        ..ProptestConfig::with_cases(64)
+    }
+}
+
+/// Samples spread over many magnitudes, so sums cancel and round.
+fn samples() -> impl Strategy<Value = Vec<f64>> {
+    proptest::collection::vec((-1.0..1.0f64, -3i32..7).prop_map(|(m, e)| m * 10f64.powi(e)), 1..300)
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    /// Against the batch mean of the last `min(n, N)` samples, to a
+    /// tolerance relative to the largest sample in the window (the batch
+    /// sum's own rounding is of that order).
+    #[test]
+    fn moving_average_is_a_batch_mean(z in samples(), window in 1usize..40) {
+        let mut f = MovingAverage::new(window).unwrap();
+        for n in 0..z.len() {
+            let x = f.push(z[n]).unwrap();
+            let last = &z[(n + 1).saturating_sub(window)..=n];
+            let scale = last.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            prop_assert!((x - batch_mean(last)).abs() <= 1e-12 * scale, "n {} window {}", n, window);
+        }
+    }
+
+    /// Against the batch mean of everything so far.
+    #[test]
+    fn running_average_is_a_batch_mean(z in samples()) {
+        let mut f = RunningAverage::new();
+        let mut scale = 0.0f64;
+        for n in 0..z.len() {
+            let x = f.push(z[n]).unwrap();
+            scale = scale.max(z[n].abs());
+            prop_assert!((x - batch_mean(&z[..=n])).abs() <= 1e-12 * scale, "n {}", n);
+        }
+    }
+
+    /// Against the explicit convolution
+    /// `x_n = (1 - α)^n x0 + Σ_k α (1 - α)^(n-k) z_k`, summed afresh at every
+    /// step (a second method: no recursion).
+    #[test]
+    fn low_pass_is_its_convolution(z in samples(), alpha in 0.001..=1.0f64, x0 in -100.0..100.0f64) {
+        let mut f = LowPass::new(alpha).unwrap().starting_at(x0).unwrap();
+        let mut scale = x0.abs();
+        for n in 0..z.len() {
+            let x = f.push(z[n]).unwrap();
+            scale = scale.max(z[n].abs());
+            let m = (n + 1) as i32;
+            let direct = (1.0 - alpha).powi(m) * x0
+                + (0..=n).map(|k| alpha * (1.0 - alpha).powi(m - 1 - k as i32) * z[k]).sum::<f64>();
+            prop_assert!((x - direct).abs() <= 1e-11 * scale, "n {}", n);
+        }
+    }
 }
