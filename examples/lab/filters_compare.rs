@@ -149,7 +149,7 @@ fn filters(signal: &Signal) -> Result<Vec<Entry>, Box<dyn Error>> {
             filter: Box::new(low_pass),
         },
         Entry {
-            name: "KF, constant level (K∞ = α; dashed, on the low-pass)".into(),
+            name: "KF, constant level (K∞ = α)".into(),
             color: BLUE,
             dashed: true,
             filter: Box::new(KalmanStream::new(level, level_sensor)?),
@@ -249,7 +249,7 @@ fn plot(
             .line("truth", BLACK, series(&signal.truth));
         for r in results {
             p = if r.dashed {
-                p.dashed(&r.name, r.color, series(&r.noisy))
+                p.dashed(&format!("{} (dashed: on the low-pass)", r.name), r.color, series(&r.noisy))
             } else {
                 p.line(&r.name, r.color, series(&r.noisy))
             };
@@ -291,13 +291,9 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
     // on K∞ = α.
     let n = WINDOW as f64;
     let low_pass_lag = (0.1f64.ln() / (1.0 - alpha).ln()).ceil() as usize;
-    let step_lag_closed = [
-        Some(if 10 * step_index <= samples { (9 * step_index).to_string() } else { "never in the run".to_string() }),
-        Some((0.9 * n).ceil().to_string()),
-        Some(low_pass_lag.to_string()),
-        Some(low_pass_lag.to_string()),
-        None,
-    ];
+    let running_lag = if 10 * step_index <= samples { (9 * step_index).to_string() } else { "never in the run".into() };
+    let step_lag_closed =
+        [running_lag, (0.9 * n).ceil().to_string(), low_pass_lag.to_string(), low_pass_lag.to_string(), String::new()];
     let ramp_lag_closed = [None, Some((n - 1.0) / 2.0), Some((1.0 - alpha) / alpha), Some((1.0 - alpha) / alpha), None];
     let noise_gain =
         [None, Some(1.0 / n.sqrt()), Some((alpha / (2.0 - alpha)).sqrt()), Some((alpha / (2.0 - alpha)).sqrt()), None];
@@ -326,7 +322,7 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
         table.row([
             s.name.clone(),
             fmt_lag(step_lag(&s.clean, step_index)),
-            step_lag_closed[i].clone().unwrap_or_default(),
+            step_lag_closed[i].clone(),
             format!("{:.4}", s.noise_passed()),
             closed(noise_gain[i], step.std, 4),
             format!("{:.4}", s.rmse(&step.truth)),
