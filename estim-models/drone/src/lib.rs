@@ -1,0 +1,22 @@
+//! A PX4 EKF2-class error-state INS on estim.
+//!
+//! - [`NavState`]: attitude, velocity, position, gyro and accelerometer
+//!   biases, earth field, magnetometer bias, wind: 23 DOF on a manifold
+//!   (NED, FRD body; see its docs for the conventions).
+//! - [`Strapdown`]: the prediction from IMU delta-angle / delta-velocity
+//!   samples with noise from the sensors' densities.
+//! - [`sensors`]: GPS position (with lever arm) and velocity, baro,
+//!   magnetometer, magnetic heading, airspeed, zero velocity, fake position,
+//!   each a `Measurement` with PX4's default noise and gate.
+//!
+//! The models run under `estim_core::Eskf` (or any back-end) like any
+//! other; Jacobians the models do not give are derived.
+#![deny(missing_docs)]
+
+pub mod imu;
+pub mod sensors;
+pub mod state;
+
+pub use imu::{Imu, Learning, Strapdown, right_jacobian, skew};
+pub use sensors::{Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroVelocity};
+pub use state::{GRAVITY, NavState, NavStateTangent};
