@@ -63,6 +63,42 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Beli
         &self.p
     }
 
+    /// The same belief with every variance kept within `[floor, ceiling]`
+    /// (per tangent index): a variance below its floor is raised by adding
+    /// the difference on the diagonal, one above its ceiling is brought
+    /// down by scaling its row and column (`P ← S P S`, `S` diagonal), so
+    /// correlations are kept and `P` stays positive definite either way.
+    /// Long runs use it to keep unobservable states from collapsing to zero
+    /// variance or growing without bound (PX4 EKF2's covariance limits).
+    ///
+    /// ```
+    /// use estim_core::Belief;
+    /// use nalgebra::{Matrix2, Vector2};
+    /// let b = Belief::new(Vector2::new(0.0, 0.0), Matrix2::new(1e-12, 0.0, 0.0, 100.0)).unwrap();
+    /// let c = b.bounded(&Vector2::new(1e-6, 1e-6), &Vector2::new(10.0, 10.0));
+    /// assert_eq!(c.covariance().diagonal(), Vector2::new(1e-6, 10.0));
+    /// ```
+    pub fn bounded(&self, floor: &SVector<f64, D>, ceiling: &SVector<f64, D>) -> Self {
+        let mut p = self.p;
+        for i in 0..D {
+            if p[(i, i)] < floor[i] {
+                p[(i, i)] = floor[i];
+            }
+        }
+        for i in 0..D {
+            let v = p[(i, i)];
+            if v > ceiling[i] && ceiling[i] > 0.0 {
+                let s = (ceiling[i] / v).sqrt();
+                for j in 0..D {
+                    p[(i, j)] *= s;
+                    p[(j, i)] *= s;
+                }
+                // the diagonal was scaled twice: s² v = ceiling
+            }
+        }
+        Self { x: self.x.clone(), p }
+    }
+
     /// A belief from parts already checked (or produced by a step that checks
     /// its result).
     pub(crate) fn from_parts(x: S, p: SMatrix<f64, D, D>) -> Self {
@@ -442,15 +478,29 @@ pub(crate) fn joseph_update<const D: usize, const M: usize>(
     r: &SMatrix<f64, M, M>,
     y: &SVector<f64, M>,
     gate: &Gate,
+    frozen: &[usize],
 ) -> Result<Linearized<D, M>, Error> {
     let pht = p * h.transpose();
     let s = h * pht + r;
-    let g = gain(&pht, s, y, gate)?;
+    let mut g = gain(&pht, s, y, gate)?;
+    // frozen states get no correction: their rows of K are zero, and the
+    // Joseph form below is the exact covariance for that (suboptimal) gain,
+    // as in the Schmidt-Kalman filter's "consider" states
+    for &i in frozen {
+        if i < D {
+            g.k.row_mut(i).fill(0.0);
+        }
+    }
     if !g.accepted() {
         return Ok(Linearized { gain: g, p: *p });
     }
-    let ikh = SMatrix::<f64, D, D>::identity() - g.k * h;
-    let p_new = congruence(&ikh, p) + congruence(&g.k, r);
+    // (I - K H) P (I - K H)ᵀ expanded so that nothing costs D³: with
+    // A = (I - K H) P = P - K (P Hᵀ)ᵀ, the product is A - (A Hᵀ) Kᵀ. The same
+    // polynomial in K as the Joseph form, so it keeps its property (exact
+    // for any gain, first-order insensitive to errors in K), in O(D² M)
+    // instead of O(D³): 23 states with a 3-D measurement cost a tenth.
+    let a = p - g.k * pht.transpose();
+    let p_new = symmetrize(&(a - (a * h.transpose()) * g.k.transpose() + congruence(&g.k, r)));
     Ok(Linearized { gain: g, p: p_new })
 }
 
@@ -542,9 +592,24 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Beli
         r: &SMatrix<f64, M, M>,
         gate: &Gate,
     ) -> Result<Innovation<O, S>, Error> {
+        self.correct_frozen(z, hx, h, r, gate, &[])
+    }
+
+    /// [`Belief::correct`] leaving the states `frozen` (tangent indices)
+    /// uncorrected.
+    #[inline]
+    pub(crate) fn correct_frozen<O: Manifold<M>, const M: usize>(
+        &mut self,
+        z: &O,
+        hx: &O,
+        h: &SMatrix<f64, M, D>,
+        r: &SMatrix<f64, M, M>,
+        gate: &Gate,
+        frozen: &[usize],
+    ) -> Result<Innovation<O, S>, Error> {
         check_diagonal("measurement noise R", r)?;
         let y = z.ominus(hx);
-        let lin = joseph_update(&self.p, h, r, &y, gate).map_err(|e| diagnose_update(z, hx, h, r, e))?;
+        let lin = joseph_update(&self.p, h, r, &y, gate, frozen).map_err(|e| diagnose_update(z, hx, h, r, e))?;
         let report = lin.gain.report(y);
         if report.accepted {
             let x = self.x.oplus(&(lin.gain.k * y));

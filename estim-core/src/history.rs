@@ -26,7 +26,7 @@
 //!
 //! ```
 //! use estim_core::history::History;
-//! use estim_core::{Estimator, Kf, LinearModel, LinearSensor};
+//! use estim_core::{Estimator, Kf, LinearModel, LinearSensor, NO_INPUT};
 //! use nalgebra::{Matrix1, Vector1};
 //!
 //! let walk = LinearModel::without_control(Matrix1::new(1.0), Matrix1::new(0.01)).unwrap();
@@ -34,7 +34,7 @@
 //! let kf = Kf::new(Vector1::new(0.0), Matrix1::new(1.0)).unwrap();
 //! let mut h = History::new(kf, walk, 0.0, 1.0).unwrap();
 //! for _ in 0..10 {
-//!     h.predict(&Vector1::zeros(), 0.05).unwrap();
+//!     h.predict(&NO_INPUT, 0.05).unwrap();
 //! }
 //! // valid 0.2 s ago, fused there, and the estimate replayed to now (0.5 s)
 //! let report = h.update(0.3, (sensor, Vector1::new(1.0))).unwrap();

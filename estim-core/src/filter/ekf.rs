@@ -91,7 +91,7 @@ where
     M::Output: Space<Dim = Const<MD>>,
 {
     fn update(&mut self, m: &M, z: &M::Output) -> Result<Innovation<M::Output, S>, Error> {
-        linearized_update(&mut self.belief, m, z)
+        linearized_update(&mut self.belief, m, z, &[])
     }
 }
 
@@ -122,6 +122,7 @@ pub(crate) fn linearized_update<S, M, const D: usize, const MD: usize>(
     belief: &mut Belief<S>,
     m: &M,
     z: &M::Output,
+    frozen: &[usize],
 ) -> Result<Innovation<M::Output, S>, Error>
 where
     S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
@@ -131,5 +132,5 @@ where
     let x = belief.state();
     let r = m.noise(x);
     let (hx, h) = measurement_jacobian::<S, M, D, MD>(m, x);
-    belief.correct(z, &hx, &h, &r, &m.gate())
+    belief.correct_frozen(z, &hx, &h, &r, &m.gate(), frozen)
 }

@@ -47,6 +47,9 @@ use serde::{Deserialize, Serialize};
 ))]
 pub struct Eskf<S: Space> {
     belief: Belief<S>,
+    /// Tangent indices the updates leave alone (see [`Eskf::freeze`]).
+    #[serde(default)]
+    frozen: Vec<usize>,
 }
 
 impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Eskf<S> {
@@ -56,7 +59,32 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Eskf
     ///
     /// As [`Belief::new`].
     pub fn new(x0: S, p0: SMatrix<f64, D, D>) -> Result<Self, Error> {
-        Ok(Self { belief: Belief::new(x0, p0)? })
+        Ok(Self { belief: Belief::new(x0, p0)?, frozen: Vec::new() })
+    }
+
+    /// Freezes the states at tangent indices `range` (a field's range from
+    /// `#[derive(State)]`, say): updates stop correcting them, while their
+    /// covariance and correlations stay exact for that choice (the Joseph
+    /// form with their gain rows zero, as in a Schmidt-Kalman filter). For
+    /// states that are not observable yet (PX4 inhibits magnetic and wind
+    /// states on the ground, for example).
+    pub fn freeze(&mut self, range: std::ops::Range<usize>) {
+        for i in range.filter(|i| *i < D) {
+            if !self.frozen.contains(&i) {
+                self.frozen.push(i);
+            }
+        }
+        self.frozen.sort_unstable();
+    }
+
+    /// Lets updates correct the states at `range` again.
+    pub fn thaw(&mut self, range: std::ops::Range<usize>) {
+        self.frozen.retain(|i| !range.contains(i));
+    }
+
+    /// The frozen tangent indices, in order.
+    pub fn frozen(&self) -> &[usize] {
+        &self.frozen
     }
 }
 
@@ -104,7 +132,7 @@ where
 {
     fn update(&mut self, m: &M, z: &M::Output) -> Result<Innovation<M::Output, S>, Error> {
         let before = self.belief.state().clone();
-        let report = linearized_update(&mut self.belief, m, z)?;
+        let report = linearized_update(&mut self.belief, m, z, &self.frozen)?;
         if report.accepted && is_curved::<S>() {
             let g = reset_jacobian::<S, D>(&before, &(report.gain * report.residual));
             // G is near the identity and P finite: the product is finite too

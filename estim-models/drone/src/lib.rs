@@ -8,15 +8,20 @@
 //! - [`sensors`]: GPS position (with lever arm) and velocity, baro,
 //!   magnetometer, magnetic heading, airspeed, zero velocity, fake position,
 //!   each a `Measurement` with PX4's default noise and gate.
+//! - [`sim`]: a flight simulator (trajectories, MEMS IMU, delayed GPS,
+//!   baro, magnetometer, airspeed) that records the truth.
 //!
 //! The models run under `estim_core::Eskf` (or any back-end) like any
 //! other; Jacobians the models do not give are derived.
 #![deny(missing_docs)]
 
 pub mod imu;
+pub mod ins;
 pub mod sensors;
+pub mod sim;
 pub mod state;
 
 pub use imu::{Imu, Learning, Strapdown, right_jacobian, skew};
+pub use ins::{Counts, Fix, Ins, Output, Sensor};
 pub use sensors::{Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroVelocity};
 pub use state::{GRAVITY, NavState, NavStateTangent};
