@@ -274,7 +274,7 @@ pub fn fly(
     };
     let n = imu_errors.noise;
     let every = |rate: f64| if rate > 0.0 { ((sensors.imu_rate / rate).round() as usize).max(1) } else { usize::MAX };
-    let due = |k: usize, rate: f64| k % every(rate) == 0;
+    let due = |k: usize, rate: f64| k.is_multiple_of(every(rate));
     for k in 1..=steps {
         let t = k as f64 * dt;
         // the true increments: the attitude's own, and the velocity change
