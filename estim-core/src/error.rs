@@ -73,4 +73,15 @@ pub enum Error {
         /// The measurement's dimension.
         measurement: usize,
     },
+    /// Too few samples for a statistic (a variance needs two, an
+    /// autocorrelation at lag `k` needs more than `k`).
+    #[error("{what} needs at least {needed} samples, got {found}")]
+    NotEnoughData {
+        /// Which statistic.
+        what: &'static str,
+        /// The fewest samples it needs.
+        needed: usize,
+        /// The samples given.
+        found: usize,
+    },
 }

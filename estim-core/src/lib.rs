@@ -11,6 +11,7 @@
 #![deny(clippy::float_cmp)]
 
 pub mod chi_square;
+pub mod diagnostics;
 pub mod error;
 pub mod filter;
 pub mod innovation;
@@ -19,6 +20,7 @@ pub mod model;
 pub mod scalar;
 pub mod space;
 
+pub use diagnostics::{InnovationCheck, InnovationSummary, NoiseEstimate, Verdict};
 pub use error::Error;
 /// `#[derive(State)]`: a named state or measurement layout from a struct.
 pub use estim_derive::State;
