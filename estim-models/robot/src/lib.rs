@@ -1,13 +1,18 @@
 //! Ground-robot models for estim: a unicycle (differential drive) driven by
-//! speed and turn rate, and beacons seen by range and bearing or by range
-//! alone.
+//! speed and turn rate or by wheel odometry, beacons seen by range and
+//! bearing or by range alone, and a ranger whose scale and offset the filter
+//! calibrates.
 //!
 //! Every model gives an analytic Jacobian, so the tests can hold the derived
 //! one against it and against finite differences.
 #![deny(missing_docs)]
 
 pub mod beacon;
+pub mod odometry;
+pub mod ranging;
 pub mod unicycle;
 
 pub use beacon::{Beacon, RangeBeacon, RangeBearing};
+pub use odometry::{Odometry, OdometryMotion, OdometryNoise, odometry_step};
+pub use ranging::{CalibratedRangeBeacon, RangingOdometry, RangingPose};
 pub use unicycle::{Pose, Twist, Unicycle};

@@ -3,8 +3,11 @@
 
 use approx::assert_relative_eq;
 use estim_core::jacobian::{derive_measurement, three_way_measurement, three_way_process};
-use estim_core::{Measurement, Space};
-use estim_robot::{Beacon, Pose, RangeBeacon, Twist, Unicycle};
+use estim_core::{Measurement, Process, Space};
+use estim_robot::{
+    Beacon, CalibratedRangeBeacon, Odometry, OdometryMotion, OdometryNoise, Pose, RangeBeacon, RangingOdometry,
+    RangingPose, Twist, Unicycle,
+};
 use nalgebra::{Matrix2, Matrix3, Vector2};
 use proptest::prelude::*;
 
@@ -58,4 +61,64 @@ fn bearing_behind_wraps() {
     let (_, derived) = derive_measurement::<_, _, 3, 2>(&b, &x);
     assert_relative_eq!(derived, b.jacobian(&x).unwrap(), epsilon = 1e-12);
     assert!(x.is_finite());
+}
+
+fn odometry() -> impl Strategy<Value = Odometry> {
+    (-1.0..1.0f64, -0.5..0.5f64).prop_map(|(distance, dheading)| Odometry { distance, dheading })
+}
+
+fn noise() -> OdometryNoise {
+    OdometryNoise { distance_per_sqrt_m: 0.05, heading_per_sqrt_m: 0.01, heading_per_sqrt_rad: 0.05 }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(128))]
+
+    #[test]
+    fn odometry_motion(x in pose(), u in odometry()) {
+        let m = OdometryMotion::new(noise()).unwrap();
+        let j = three_way_process(&m, &x, &u, 0.2, 1e-6);
+        let (derived, analytic, numeric) = (j.derived, j.analytic.unwrap(), j.numeric);
+        assert_relative_eq!(derived, analytic, epsilon = 1e-12);
+        assert_relative_eq!(derived, numeric, epsilon = 1e-6);
+    }
+
+    #[test]
+    fn ranging_odometry(x in pose(), s in 0.8..1.2f64, o in -2.0..2.0f64, u in odometry()) {
+        let m = RangingOdometry::new(noise(), 1e-4, 1e-3).unwrap();
+        let x = RangingPose::new(x, s, o);
+        let j = three_way_process(&m, &x, &u, 0.2, 1e-6);
+        let (derived, analytic, numeric) = (j.derived, j.analytic.unwrap(), j.numeric);
+        assert_relative_eq!(derived, analytic, epsilon = 1e-12);
+        assert_relative_eq!(derived, numeric, epsilon = 1e-6);
+    }
+
+    #[test]
+    fn calibrated_range(x in pose(), s in 0.8..1.2f64, o in -2.0..2.0f64, bx in -30.0..30.0f64, by in -30.0..30.0f64) {
+        prop_assume!((bx - x.x).hypot(by - x.y) > 0.5);
+        let b = CalibratedRangeBeacon::new(Vector2::new(bx, by), 0.5).unwrap();
+        let x = RangingPose::new(x, s, o);
+        let j = three_way_measurement(&b, &x, 1e-6);
+        let (derived, analytic, numeric) = (j.derived, j.analytic.unwrap(), j.numeric);
+        assert_relative_eq!(derived, analytic, epsilon = 1e-10, max_relative = 1e-10);
+        assert_relative_eq!(derived, numeric, epsilon = 1e-6, max_relative = 1e-6);
+    }
+}
+
+/// The odometry noise grows with the path: none standing still, and for a
+/// straight metre along x it is `σ_d² = 0.05²` along the track and
+/// `d² σ_θ² / 4 = 0.01² / 4` across it (the mid-step heading carries half
+/// the turn error), `σ_θ² = 0.01²` in heading.
+#[test]
+fn odometry_noise_closed_form() {
+    let m = OdometryMotion::new(noise()).unwrap();
+    let still = Odometry { distance: 0.0, dheading: 0.0 };
+    assert_relative_eq!(m.noise(&Pose::new(1.0, 2.0, 0.3), &still, 0.2), Matrix3::zeros());
+    let q = m.noise(&Pose::new(0.0, 0.0, 0.0), &Odometry { distance: 1.0, dheading: 0.0 }, 0.2);
+    assert_relative_eq!(q[(0, 0)], 0.05 * 0.05, epsilon = 1e-15);
+    assert_relative_eq!(q[(1, 1)], 0.01 * 0.01 / 4.0, epsilon = 1e-15);
+    assert_relative_eq!(q[(2, 2)], 0.01 * 0.01, epsilon = 1e-15);
+    assert!(OdometryMotion::new(OdometryNoise { distance_per_sqrt_m: f64::NAN, ..noise() }).is_err());
+    assert!(RangingOdometry::new(noise(), -1.0, 0.0).is_err());
+    assert!(CalibratedRangeBeacon::new(Vector2::new(f64::INFINITY, 0.0), 0.5).is_err());
 }
