@@ -288,10 +288,10 @@ impl InnovationCheck {
     }
 
     /// Tests the run: average NIS against its two-sided band at
-    /// `probability`, the mean of each normalised component and the
-    /// autocorrelation at lags `1..=lags` against `±z / √(N m)` (`z` the
-    /// normal quantile at `probability`, two-sided; 1.96 at 0.95), and a
-    /// verdict.
+    /// `probability`, the autocorrelation at lags `1..=lags` against
+    /// `±z / √(N m)` (`z` the normal quantile at `probability`, two-sided;
+    /// 1.96 at 0.95), the mean of each normalised component against its band
+    /// ([`InnovationSummary::mean_band`]), and a verdict.
     ///
     /// The autocorrelation is pooled over the `m` components, each about its
     /// own mean: `ρ(l) = Σᵢ Σₖ ν̃ₖᵢ ν̃₍ₖ₊ₗ₎ᵢ / Σᵢ Σₖ ν̃ₖᵢ²`, `ν̃ = ν - ν̄`. For
@@ -317,18 +317,16 @@ impl InnovationCheck {
         let z = normal_quantile(probability)?;
         let mean: Vec<f64> =
             (0..m).map(|i| self.normalized.iter().skip(i).step_by(m).sum::<f64>() / n as f64).collect();
-        let mean_band = z / (n as f64).sqrt();
         let centred = |k: usize, i: usize| self.normalized[k * m + i] - mean[i];
         let energy: f64 = (0..n).flat_map(|k| (0..m).map(move |i| (k, i))).map(|(k, i)| centred(k, i).powi(2)).sum();
-        let autocorrelation: Vec<f64> = (1..=lags)
-            .map(|l| {
-                let s: f64 = (0..n - l)
-                    .flat_map(|k| (0..m).map(move |i| (k, i)))
-                    .map(|(k, i)| centred(k, i) * centred(k + l, i))
-                    .sum();
-                if energy > 0.0 { s / energy } else { 0.0 }
-            })
-            .collect();
+        let rho = |l: usize| {
+            let s: f64 = (0..n - l)
+                .flat_map(|k| (0..m).map(move |i| (k, i)))
+                .map(|(k, i)| centred(k, i) * centred(k + l, i))
+                .sum();
+            if energy > 0.0 { s / energy } else { 0.0 }
+        };
+        let autocorrelation: Vec<f64> = (1..=lags).map(rho).collect();
         let correlation_band = z / ((n * m) as f64).sqrt();
         let nis_level = if average_nis > nis_band.1 {
             Level::High
@@ -345,7 +343,26 @@ impl InnovationCheck {
         } else {
             Correlation::White
         };
-        let biased = mean.iter().any(|v| v.abs() > mean_band);
+        // the mean's band: its sample std about the mean, over the effective
+        // sample size of a correlated series, N / (1 + 2 Σ ρ(l)), the sum
+        // taken over the initial run of positive lags (as far as N / 4),
+        // however few lags were asked for
+        let mut correlation_sum = 0.0;
+        for l in 1..=(n / 4).max(1) {
+            let r = if l <= lags { autocorrelation[l - 1] } else { rho(l) };
+            if r <= 0.0 {
+                break;
+            }
+            correlation_sum += r;
+        }
+        let inflation = 1.0 + 2.0 * correlation_sum;
+        let mean_band: Vec<f64> = (0..m)
+            .map(|i| {
+                let variance = (0..n).map(|k| centred(k, i).powi(2)).sum::<f64>() / (n - 1) as f64;
+                z * (variance * inflation / n as f64).sqrt()
+            })
+            .collect();
+        let biased = mean.iter().zip(&mean_band).any(|(v, band)| v.abs() > *band);
         let verdict = Verdict::from_tests(nis_level, correlation, biased);
         Ok(InnovationSummary {
             samples: n,
@@ -420,13 +437,21 @@ pub enum Verdict {
     GainTooLow,
     /// NIS in band, negative correlation: `Q` too large relative to `R`.
     GainTooHigh,
-    /// NIS in band, white, but a component's mean is off zero: a bias the
-    /// model does not have (a sensor offset or scale).
+    /// A component's mean is off zero beyond its band while the innovations
+    /// are otherwise white: a bias the model does not have (a sensor offset
+    /// or scale). With correlated innovations the mean is tested too
+    /// ([`InnovationSummary::biased`]) but the verdict stays with the NIS and
+    /// the correlation: a filter that lags also wanders off zero for long
+    /// stretches, and over one run that cannot be told from a bias for
+    /// sure.
     Biased,
 }
 
 impl Verdict {
     fn from_tests(nis: Level, correlation: Correlation, biased: bool) -> Self {
+        if biased && correlation == Correlation::White {
+            return Verdict::Biased;
+        }
         match (nis, correlation) {
             (Level::High, Correlation::Positive) => Verdict::ProcessNoiseTooSmall,
             (Level::High, Correlation::Negative) => Verdict::MeasurementNoiseTooSmall,
@@ -436,7 +461,6 @@ impl Verdict {
             (Level::Low, Correlation::White) => Verdict::NoiseTooLarge,
             (Level::InBand, Correlation::Positive) => Verdict::GainTooLow,
             (Level::InBand, Correlation::Negative) => Verdict::GainTooHigh,
-            (Level::InBand, Correlation::White) if biased => Verdict::Biased,
             (Level::InBand, Correlation::White) => Verdict::Consistent,
         }
     }
@@ -483,8 +507,12 @@ pub struct InnovationSummary {
     pub nis_level: Level,
     /// The mean of each normalised component; 0 for a consistent filter.
     pub mean: Vec<f64>,
-    /// The band of each mean: `±z / √N`.
-    pub mean_band: f64,
+    /// The band of each mean: `±z s / √N_eff`, `s` the component's sample
+    /// std and `N_eff = N / (1 + 2 Σ ρ(l))` the effective sample size of a
+    /// correlated series (the sum over the initial run of lags whose
+    /// autocorrelation is positive, after Geyer's initial positive sequence
+    /// estimator), so that a filter that only lags is not called biased.
+    pub mean_band: Vec<f64>,
     /// Whether some component's mean is outside its band.
     pub biased: bool,
     /// The autocorrelation at lags `1..=k` (index 0 is lag 1).

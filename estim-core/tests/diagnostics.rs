@@ -256,7 +256,8 @@ fn summary_fields() {
     assert_relative_eq!(s.nis_band.0, 0.914_26, max_relative = 5e-5);
     assert_relative_eq!(s.nis_band.1, 1.089_53, max_relative = 5e-5);
     assert_relative_eq!(s.correlation_band, 1.959_964 / 1000f64.sqrt(), max_relative = 1e-6);
-    assert_relative_eq!(s.mean_band, 1.959_964 / 1000f64.sqrt(), max_relative = 1e-6);
+    // white unit innovations: the mean's band is near 1.96 / √N too
+    assert_relative_eq!(s.mean_band[0], 1.959_964 / 1000f64.sqrt(), max_relative = 0.15);
     let lagging = cv_check(1, 0.01, 1.0).summary(10, 0.95).unwrap();
     assert_eq!((lagging.nis_level, lagging.correlation), (Level::High, Correlation::Positive));
     assert!(lagging.lags_outside_band() > 0.5);
@@ -344,4 +345,40 @@ fn innovation_check_errors() {
     assert!(matches!(check.summary(0, 0.95), Err(Error::InvalidParameter { .. })));
     assert!(matches!(check.summary(1, 1.5), Err(Error::InvalidParameter { .. })));
     assert!(check.summary(2, 0.95).is_ok());
+}
+
+/// A random walk read in turn by two sensors, the second 2σ high without
+/// the filter knowing: the estimate settles between them, so each sensor's
+/// innovations are off zero by about 1σ — 15 times the mean's band over 500
+/// readings. In every one of 40 seeds both checks flag the bias, with the
+/// right signs; the verdict is `Biased` in at least 72 of the 80 checks
+/// (each sensor's innovations are near white, but the filter leans towards
+/// each reading in turn, which can show as a slightly negative lag-1
+/// correlation: then the verdict names the NIS and correlation instead).
+#[test]
+fn an_unknown_offset_is_called_biased() {
+    let walk = LinearModel::without_control(Matrix1::new(1.0), Matrix1::new(0.01)).unwrap();
+    let sensor = LinearSensor::new(Matrix1::new(1.0), Matrix1::new(1.0)).unwrap();
+    let mut called_biased = 0;
+    for seed in 0..40 {
+        let mut f = Kf::new(Vector1::new(0.0), Matrix1::new(1.0)).unwrap();
+        let mut rng = StdRng::seed_from_u64(200 + seed);
+        let n01 = Normal::new(0.0, 1.0).unwrap();
+        let (mut x, mut unbiased, mut offset) = (0.0, InnovationCheck::new(), InnovationCheck::new());
+        for k in 0..1100 {
+            x += 0.1 * n01.sample(&mut rng);
+            f.predict(&walk, &NO_INPUT, 1.0).unwrap();
+            let high = k % 2 == 1;
+            let z = x + n01.sample(&mut rng) + if high { 2.0 } else { 0.0 };
+            let report = f.update(&sensor, &Vector1::new(z)).unwrap();
+            if k >= 100 {
+                if high { offset.record(&report).unwrap() } else { unbiased.record(&report).unwrap() }
+            }
+        }
+        let (a, b) = (unbiased.summary(10, 0.95).unwrap(), offset.summary(10, 0.95).unwrap());
+        assert!(a.biased && b.biased, "seed {seed}");
+        assert!(a.mean[0] < -0.5 && b.mean[0] > 0.5, "means {} and {}", a.mean[0], b.mean[0]);
+        called_biased += [a.verdict, b.verdict].iter().filter(|v| **v == Verdict::Biased).count();
+    }
+    assert!(called_biased >= 72, "Biased in {called_biased} of 80");
 }

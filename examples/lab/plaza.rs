@@ -1,0 +1,802 @@
+//! Plaza: a real robot localised by wheel odometry and radio ranges to four
+//! beacons, against its ground truth. See `examples/plaza.rs` for the story.
+
+use crate::report::{Report, Table, rms};
+use crate::svg::{self, BLACK, BLUE, GRAY, GREEN, ORANGE, PURPLE, Plot, RED};
+use estim::diagnostics::{InnovationCheck, InnovationSummary, NoiseEstimate};
+use estim::prelude::*;
+use estim::robot::{
+    CalibratedRangeBeacon, Odometry, OdometryMotion, OdometryNoise, Pose, RangeBeacon, RangingOdometry, RangingPose,
+    odometry_step,
+};
+use nalgebra::{Matrix5, Vector5};
+use std::error::Error;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+// ------------------------------------------------------------------ parameters
+
+/// Odometry error growth. Wheel odometry errs in proportion to the path: a
+/// few per cent of the distance and a fraction of a degree of heading per
+/// metre are the usual figures for a wheeled robot on pavement (Thrun et
+/// al., *Probabilistic Robotics*, 5.4; Borenstein and Feng's UMBmark
+/// figures). These are not fitted to the run; the innovation check says
+/// whether they fit it.
+const ODOMETRY_NOISE: OdometryNoise =
+    OdometryNoise { distance_per_sqrt_m: 0.05, heading_per_sqrt_m: 0.01, heading_per_sqrt_rad: 0.05 };
+/// The range calibration may drift slowly (temperature); over the 30 minutes
+/// of a Plaza run these let the scale move by about 0.4 % and the offset by
+/// about 4 cm.
+const SCALE_WALK: f64 = 1e-4;
+const OFFSET_WALK: f64 = 1e-3;
+/// A range is fused only if its NIS is below the 99.9 % point of χ²(1)
+/// (3.3σ): radio ranges suffer multipath, whose errors are metres, far
+/// outside the Gaussian the filter assumes.
+const GATE_PROBABILITY: f64 = 0.999;
+/// The robot stands still when it moves less than this (m/s) and turns
+/// less than `STILL_TURN` (rad/s): encoder noise only.
+const STILL_SPEED: f64 = 0.02;
+const STILL_TURN: f64 = 0.01;
+/// A stretch of standing still counts for the noise estimate when at least
+/// this long (s) and a beacon was ranged at least `STILL_RANGES` times in it.
+const STILL_MIN_SECONDS: f64 = 5.0;
+const STILL_RANGES: usize = 3;
+/// The initial fit uses the ranges until the robot has travelled this far
+/// (m): standing still fixes the position, but the heading needs a
+/// baseline; at 25 m and σ ≈ 0.5 m per range it is fixed to a degree or so.
+const INIT_TRAVEL: f64 = 25.0;
+/// The innovation check's lags and probability.
+const LAGS: usize = 10;
+const PROBABILITY: f64 = 0.95;
+
+// ------------------------------------------------------------------- the data
+
+/// What went wrong reading a Plaza run.
+#[derive(Debug)]
+pub enum DataError {
+    /// A file could not be read.
+    Io { path: PathBuf, source: std::io::Error },
+    /// A file has no header line, or lacks a column.
+    MissingColumn { path: PathBuf, column: &'static str },
+    /// A cell is not a finite number.
+    Parse { path: PathBuf, line: usize, column: &'static str, text: String },
+    /// A line has too few cells.
+    ShortLine { path: PathBuf, line: usize, found: usize, expected: usize },
+    /// Time went backwards.
+    TimeBackwards { path: PathBuf, line: usize, t: f64, previous: f64 },
+    /// A range names a beacon that the beacon file does not list.
+    UnknownBeacon { path: PathBuf, line: usize, beacon: f64 },
+    /// A file has no data lines.
+    Empty { path: PathBuf },
+}
+
+impl fmt::Display for DataError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DataError::Io { path, source } => write!(f, "{}: {source}", path.display()),
+            DataError::MissingColumn { path, column } => {
+                write!(f, "{}: no column `{column}` in the header", path.display())
+            }
+            DataError::Parse { path, line, column, text } => {
+                write!(f, "{}:{line}: column `{column}`: `{text}` is not a finite number", path.display())
+            }
+            DataError::ShortLine { path, line, found, expected } => {
+                write!(f, "{}:{line}: {found} cells, expected at least {expected}", path.display())
+            }
+            DataError::TimeBackwards { path, line, t, previous } => {
+                write!(f, "{}:{line}: time {t} is before the previous line's {previous}", path.display())
+            }
+            DataError::UnknownBeacon { path, line, beacon } => {
+                write!(f, "{}:{line}: beacon {beacon} is not in the beacon file", path.display())
+            }
+            DataError::Empty { path } => write!(f, "{}: no data lines", path.display()),
+        }
+    }
+}
+
+impl Error for DataError {
+    fn source(&self) -> Option<&(dyn Error + 'static)> {
+        match self {
+            DataError::Io { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
+
+/// Reads a CSV file's `columns` (by header name, any order, extra columns
+/// ignored): one `(line number, values)` per data line; blank lines skipped.
+fn read_columns(path: &Path, columns: &[&'static str]) -> Result<Vec<(usize, Vec<f64>)>, DataError> {
+    let text = std::fs::read_to_string(path).map_err(|source| DataError::Io { path: path.into(), source })?;
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let header: Vec<String> = match lines.next() {
+        Some((_, h)) => h.split(',').map(|c| c.trim().to_ascii_lowercase()).collect(),
+        None => return Err(DataError::Empty { path: path.into() }),
+    };
+    let index: Vec<usize> = columns
+        .iter()
+        .map(|c| header.iter().position(|h| h == c).ok_or(DataError::MissingColumn { path: path.into(), column: c }))
+        .collect::<Result<_, _>>()?;
+    let needed = index.iter().max().map_or(0, |m| m + 1);
+    let mut rows = Vec::new();
+    for (i, line) in lines {
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        if cells.len() < needed {
+            return Err(DataError::ShortLine { path: path.into(), line: i + 1, found: cells.len(), expected: needed });
+        }
+        let values = index
+            .iter()
+            .zip(columns)
+            .map(|(&j, &column)| match cells[j].parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                _ => Err(DataError::Parse { path: path.into(), line: i + 1, column, text: cells[j].to_string() }),
+            })
+            .collect::<Result<Vec<f64>, _>>()?;
+        rows.push((i + 1, values));
+    }
+    if rows.is_empty() {
+        return Err(DataError::Empty { path: path.into() });
+    }
+    Ok(rows)
+}
+
+/// Checks the first value of each row (time) never decreases.
+fn check_time(path: &Path, rows: &[(usize, Vec<f64>)]) -> Result<(), DataError> {
+    for w in rows.windows(2) {
+        if w[1].1[0] < w[0].1[0] {
+            return Err(DataError::TimeBackwards {
+                path: path.into(),
+                line: w[1].0,
+                t: w[1].1[0],
+                previous: w[0].1[0],
+            });
+        }
+    }
+    Ok(())
+}
+
+/// One range reading.
+#[derive(Clone, Copy)]
+struct Range {
+    t: f64,
+    /// Index into `Plaza::beacons`.
+    beacon: usize,
+    range: f64,
+}
+
+/// A Plaza run: odometry increments (each ending at its time), ranges,
+/// beacon positions, and the ground truth (for scoring only).
+pub struct Plaza {
+    name: String,
+    odometry: Vec<(f64, Odometry)>,
+    ranges: Vec<Range>,
+    /// How many times the range file's time stepped back (the blocks sorted).
+    ranges_out_of_order: usize,
+    beacons: Vec<(i64, Vector2<f64>)>,
+    truth: Vec<(f64, f64, f64)>,
+}
+
+impl Plaza {
+    /// Reads `DIR/NAME_{DR,TD,TL,GT}.csv`.
+    pub fn load(dir: &Path, name: &str) -> Result<Self, DataError> {
+        let file = |kind: &str| dir.join(format!("{name}_{kind}.csv"));
+        let (dr, td, tl, gt) = (file("DR"), file("TD"), file("TL"), file("GT"));
+        let odometry = read_columns(&dr, &["t", "distance", "dheading"])?;
+        check_time(&dr, &odometry)?;
+        let beacons: Vec<(i64, Vector2<f64>)> = read_columns(&tl, &["beacon", "x", "y"])?
+            .into_iter()
+            .map(|(_, v)| (v[0].round() as i64, Vector2::new(v[1], v[2])))
+            .collect();
+        let ranges_raw = read_columns(&td, &["t", "beacon", "range"])?;
+        let mut ranges = Vec::with_capacity(ranges_raw.len());
+        for (line, v) in ranges_raw {
+            let beacon = beacons
+                .iter()
+                .position(|(id, _)| (*id as f64 - v[1]).abs() < 1e-9)
+                .ok_or(DataError::UnknownBeacon { path: td.clone(), line, beacon: v[1] })?;
+            ranges.push(Range { t: v[0], beacon, range: v[2] });
+        }
+        // range logs arrive in blocks that are not always in time order
+        // (Plaza1 has two blocks logged late): fuse them in time order
+        let ranges_out_of_order = ranges.windows(2).filter(|w| w[1].t < w[0].t).count();
+        ranges.sort_by(|a, b| a.t.total_cmp(&b.t));
+        let truth = read_columns(&gt, &["t", "x", "y"])?;
+        check_time(&gt, &truth)?;
+        Ok(Self {
+            name: name.to_string(),
+            odometry: odometry.into_iter().map(|(_, v)| (v[0], Odometry { distance: v[1], dheading: v[2] })).collect(),
+            ranges,
+            ranges_out_of_order,
+            beacons,
+            truth: truth.into_iter().map(|(_, v)| (v[0], v[1], v[2])).collect(),
+        })
+    }
+
+    /// The true position at `t`, linearly interpolated; `None` outside the
+    /// ground truth's span.
+    fn truth_at(&self, t: f64) -> Option<(f64, f64)> {
+        let i = self.truth.partition_point(|g| g.0 < t);
+        if i < self.truth.len() && (self.truth[i].0 - t).abs() < 1e-9 {
+            return Some((self.truth[i].1, self.truth[i].2));
+        }
+        if i == 0 || i == self.truth.len() {
+            return None;
+        }
+        let (a, b) = (self.truth[i - 1], self.truth[i]);
+        let w = (t - a.0) / (b.0 - a.0);
+        Some((a.1 + w * (b.1 - a.1), a.2 + w * (b.2 - a.2)))
+    }
+
+    /// The odometry row `k`'s time span (the first row's is taken as the
+    /// typical one).
+    fn span(&self, k: usize) -> f64 {
+        if k > 0 {
+            self.odometry[k].0 - self.odometry[k - 1].0
+        } else if self.odometry.len() > 1 {
+            self.odometry[1].0 - self.odometry[0].0
+        } else {
+            0.0
+        }
+    }
+}
+
+// ---------------------------------------------------------------- R, standing
+
+/// The range noise estimated from the stretches where the robot stood still:
+/// one group per (stretch, beacon), each about its own mean, pooled.
+fn range_noise_standing(data: &Plaza) -> Result<Option<(NoiseEstimate<1>, usize)>, Box<dyn Error>> {
+    let mut stretches = Vec::new();
+    let mut start: Option<f64> = None;
+    for (k, (t, u)) in data.odometry.iter().enumerate() {
+        let span = data.span(k).max(1e-9);
+        let still = u.distance.abs() / span < STILL_SPEED && u.dheading.abs() / span < STILL_TURN;
+        match (still, start) {
+            (true, None) => start = Some(t - span),
+            (false, Some(s)) => {
+                stretches.push((s, data.odometry[k.saturating_sub(1)].0));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let (Some(s), Some((t, _))) = (start, data.odometry.last()) {
+        stretches.push((s, *t));
+    }
+    let mut groups = Vec::new();
+    let mut used = 0;
+    for &(a, b) in stretches.iter().filter(|(a, b)| b - a >= STILL_MIN_SECONDS) {
+        for beacon in 0..data.beacons.len() {
+            let z: Vec<f64> =
+                data.ranges.iter().filter(|r| r.beacon == beacon && r.t > a && r.t <= b).map(|r| r.range).collect();
+            if z.len() >= STILL_RANGES {
+                groups.push(NoiseEstimate::from_scalars(&z, PROBABILITY)?);
+                used += 1;
+            }
+        }
+    }
+    if groups.is_empty() { Ok(None) } else { Ok(Some((NoiseEstimate::pool(&groups)?, used))) }
+}
+
+// ------------------------------------------------------------ initialisation
+
+/// The start found from the first ranges: pose at the first odometry time,
+/// range scale and offset, their covariance, and the range residual std.
+struct InitialFit {
+    theta: Vector5<f64>,
+    covariance: Matrix5<f64>,
+    residual_std: f64,
+    ranges: usize,
+    /// The odometry row at which the window closes.
+    end: usize,
+}
+
+/// The dead-reckoned path in the frame of the first pose, at every odometry
+/// row's end.
+fn relative_path(data: &Plaza) -> Vec<Pose<f64>> {
+    let mut p = Pose::new(0.0, 0.0, 0.0);
+    data.odometry
+        .iter()
+        .enumerate()
+        .map(|(k, (_, u))| {
+            // the first row's motion is taken to have happened at its time
+            if k > 0 {
+                p = odometry_step(&p, u);
+            }
+            p
+        })
+        .collect()
+}
+
+/// The relative pose at time `t` inside odometry row `k`.
+fn relative_at(data: &Plaza, path: &[Pose<f64>], k: usize, t: f64) -> Pose<f64> {
+    if k == 0 {
+        return path[0];
+    }
+    let fraction = ((t - data.odometry[k - 1].0) / data.span(k)).clamp(0.0, 1.0);
+    odometry_step(&path[k - 1], &data.odometry[k].1.part(fraction))
+}
+
+/// Fits `(x0, y0, θ0, scale, offset)` to the ranges of the first
+/// `INIT_TRAVEL` metres by Levenberg-Marquardt, the robot's path in that
+/// window taken from odometry: `range = scale ‖b - (p0 + R(θ0) q(t))‖ +
+/// offset`. Started from the beacons' centroid at eight headings; the best
+/// fit wins, then ranges beyond 4σ (by the median absolute deviation) are
+/// dropped and the fit repeated.
+fn initial_fit(data: &Plaza) -> Result<InitialFit, Box<dyn Error>> {
+    let path = relative_path(data);
+    let mut travelled = 0.0;
+    let mut end = data.odometry.len() - 1;
+    for (k, (_, u)) in data.odometry.iter().enumerate().skip(1) {
+        travelled += u.distance.abs();
+        if travelled >= INIT_TRAVEL {
+            end = k;
+            break;
+        }
+    }
+    let t_end = data.odometry[end].0;
+    let mut window: Vec<(Pose<f64>, Vector2<f64>, f64)> = Vec::new();
+    for r in data.ranges.iter().filter(|r| r.t >= data.odometry[0].0 && r.t <= t_end) {
+        let k = data.odometry.partition_point(|(t, _)| *t < r.t);
+        window.push((relative_at(data, &path, k, r.t), data.beacons[r.beacon].1, r.range));
+    }
+    if window.len() < 10 {
+        return Err(format!("only {} ranges in the first {INIT_TRAVEL} m: too few to initialise", window.len()).into());
+    }
+    let centroid = data.beacons.iter().map(|b| b.1).sum::<Vector2<f64>>() / data.beacons.len() as f64;
+    let mut best: Option<(f64, Vector5<f64>)> = None;
+    for i in 0..8 {
+        let start = Vector5::new(centroid.x, centroid.y, i as f64 * std::f64::consts::FRAC_PI_4, 1.0, 0.0);
+        let theta = levenberg_marquardt(&window, start);
+        let cost = residuals(&window, &theta).0.norm_squared();
+        if cost.is_finite() && best.is_none_or(|(c, _)| cost < c) {
+            best = Some((cost, theta));
+        }
+    }
+    let (_, theta) = best.ok_or("the initial fit did not converge")?;
+    // drop outliers by a robust scale, then refit
+    let (e, _) = residuals(&window, &theta);
+    let mut abs: Vec<f64> = e.iter().map(|v| v.abs()).collect();
+    abs.sort_by(f64::total_cmp);
+    let mad_std = 1.4826 * abs[abs.len() / 2];
+    let kept: Vec<_> = window.iter().zip(e.iter()).filter(|(_, v)| v.abs() <= 4.0 * mad_std).map(|(w, _)| *w).collect();
+    let theta = levenberg_marquardt(&kept, theta);
+    let (e, j) = residuals(&kept, &theta);
+    let dof = kept.len().saturating_sub(5).max(1);
+    let residual_std = (e.norm_squared() / dof as f64).sqrt();
+    let information = j.transpose() * &j;
+    let information: Matrix5<f64> = information.fixed_view::<5, 5>(0, 0).into_owned();
+    let covariance = information.try_inverse().ok_or("the initial fit is degenerate (beacons in a line?)")?
+        * (residual_std * residual_std);
+    Ok(InitialFit { theta, covariance, residual_std, ranges: kept.len(), end })
+}
+
+type Window = [(Pose<f64>, Vector2<f64>, f64)];
+
+/// The residuals `range - h(θ)` and their Jacobian `∂h/∂θ`.
+fn residuals(window: &Window, theta: &Vector5<f64>) -> (nalgebra::DVector<f64>, nalgebra::DMatrix<f64>) {
+    let (s0, c0) = theta[2].sin_cos();
+    let mut e = nalgebra::DVector::zeros(window.len());
+    let mut j = nalgebra::DMatrix::zeros(window.len(), 5);
+    for (i, (q, b, r)) in window.iter().enumerate() {
+        let p = Vector2::new(theta[0] + c0 * q.x - s0 * q.y, theta[1] + s0 * q.x + c0 * q.y);
+        let dp_dtheta = Vector2::new(-s0 * q.x - c0 * q.y, c0 * q.x - s0 * q.y);
+        let diff = p - b;
+        let d = diff.norm().max(1e-9);
+        e[i] = r - (theta[3] * d + theta[4]);
+        let u = diff / d;
+        j[(i, 0)] = theta[3] * u.x;
+        j[(i, 1)] = theta[3] * u.y;
+        j[(i, 2)] = theta[3] * u.dot(&dp_dtheta);
+        j[(i, 3)] = d;
+        j[(i, 4)] = 1.0;
+    }
+    (e, j)
+}
+
+fn levenberg_marquardt(window: &Window, mut theta: Vector5<f64>) -> Vector5<f64> {
+    let mut lambda = 1e-3;
+    let (mut e, mut j) = residuals(window, &theta);
+    let mut cost = e.norm_squared();
+    for _ in 0..200 {
+        let a: Matrix5<f64> = (j.transpose() * &j).fixed_view::<5, 5>(0, 0).into_owned();
+        let g: Vector5<f64> = (j.transpose() * &e).fixed_view::<5, 1>(0, 0).into_owned();
+        let damped = a + Matrix5::from_diagonal(&a.diagonal()) * lambda;
+        let Some(step) = damped.cholesky().map(|c| c.solve(&g)) else {
+            lambda *= 10.0;
+            continue;
+        };
+        let candidate = theta + step;
+        let (e2, j2) = residuals(window, &candidate);
+        let c2 = e2.norm_squared();
+        if c2.is_finite() && c2 < cost {
+            let converged = (cost - c2) < 1e-12 * cost.max(1e-300);
+            (theta, e, j, cost) = (candidate, e2, j2, c2);
+            lambda = (lambda / 10.0).max(1e-12);
+            if converged {
+                break;
+            }
+        } else {
+            lambda *= 10.0;
+            if lambda > 1e12 {
+                break;
+            }
+        }
+    }
+    theta
+}
+
+/// The fitted start carried to the window's end: the state there and its
+/// covariance (the fit's, mapped through the path, plus the odometry noise
+/// accumulated along it, which the fit took as exact).
+fn start_at_window_end(data: &Plaza, fit: &InitialFit) -> Result<(RangingPose<f64>, Matrix5<f64>), Box<dyn Error>> {
+    let path = relative_path(data);
+    let q = path[fit.end];
+    let th = fit.theta;
+    let (s0, c0) = th[2].sin_cos();
+    let pose = Pose::new(th[0] + c0 * q.x - s0 * q.y, th[1] + s0 * q.x + c0 * q.y, wrap_angle(th[2] + q.heading));
+    let mut j = Matrix5::identity();
+    j[(0, 2)] = -s0 * q.x - c0 * q.y;
+    j[(1, 2)] = c0 * q.x - s0 * q.y;
+    let mut p = j * fit.covariance * j.transpose();
+    // the odometry noise over the window, by predicting from a near-certain start
+    let motion = OdometryMotion::new(ODOMETRY_NOISE)?;
+    let start = Pose::new(th[0], th[1], th[2]);
+    let mut dr = Ekf::new(start, Matrix3::identity() * 1e-12)?;
+    for (_, u) in &data.odometry[1..=fit.end] {
+        dr.predict(&motion, u, 0.0)?;
+    }
+    let accumulated = *dr.covariance();
+    let mut block = p.fixed_view_mut::<3, 3>(0, 0);
+    block += accumulated;
+    Ok((RangingPose::new(pose, th[3], th[4]), p))
+}
+
+// ---------------------------------------------------------------- the filters
+
+/// One method's run: the pose at every odometry time, and its innovations.
+struct Track {
+    poses: Vec<Pose<f64>>,
+    /// The position covariance at every odometry time (for a smoother).
+    covariances: Vec<Matrix2<f64>>,
+    check: InnovationCheck,
+    /// (time, normalised innovation) of every accepted range.
+    normalized: Vec<(f64, f64)>,
+}
+
+/// The filter loop, written once for any back-end, state and range model:
+/// odometry rows in order, each range fused at its own time (the odometry
+/// row it falls in split in proportion, taken as uniform motion), estimates
+/// kept at odometry times. Before `fit.end` every method reports the
+/// initial fit's path (dead reckoning from the fitted start).
+fn track<F, P, M, const D: usize>(
+    mut f: F,
+    process: &P,
+    sensors: &[M],
+    data: &Plaza,
+    prefix: &[Pose<f64>],
+    to_pose: impl Fn(&P::State) -> Pose<f64>,
+) -> Result<Track, Box<dyn Error>>
+where
+    P: Process<Input = Odometry>,
+    P::State: Space<Scalar = f64, Dim = nalgebra::Const<D>, With<f64> = P::State>,
+    M: Measurement<P::State, Output = f64>,
+    F: Predict<P> + Update<M>,
+{
+    let start = prefix.len();
+    let mut out = Track {
+        poses: prefix.to_vec(),
+        covariances: vec![Matrix2::zeros(); start],
+        check: InnovationCheck::new(),
+        normalized: Vec::new(),
+    };
+    let mut now = data.odometry[start - 1].0;
+    let mut next_range = data.ranges.partition_point(|r| r.t <= now);
+    for k in start..data.odometry.len() {
+        let (t_end, u) = data.odometry[k];
+        let span = data.span(k);
+        let mut done = 0.0;
+        while next_range < data.ranges.len() && data.ranges[next_range].t <= t_end {
+            let r = data.ranges[next_range];
+            next_range += 1;
+            let fraction = if span > 0.0 { ((r.t - now) / span).clamp(0.0, 1.0 - done) } else { 0.0 };
+            f.predict(process, &u.part(fraction), r.t - now)?;
+            done += fraction;
+            now = r.t;
+            let report = f.update(&sensors[r.beacon], &r.range)?;
+            out.check.record(&report)?;
+            if report.accepted {
+                out.normalized.push((r.t, report.normalized_residual()[0]));
+            }
+        }
+        f.predict(process, &u.part(1.0 - done), t_end - now)?;
+        now = t_end;
+        out.poses.push(to_pose(f.state()));
+        let p = f.belief().covariance();
+        out.covariances.push(Matrix2::new(p[(0, 0)], p[(0, 1)], p[(1, 0)], p[(1, 1)]));
+    }
+    Ok(out)
+}
+
+#[derive(Clone, Copy)]
+enum Backend {
+    Ekf,
+    Ukf,
+}
+
+impl Backend {
+    fn name(self) -> &'static str {
+        match self {
+            Backend::Ekf => "EKF",
+            Backend::Ukf => "UKF",
+        }
+    }
+}
+
+fn merwe() -> SigmaPoints {
+    SigmaPoints::merwe(0.5, 2.0, 0.0)
+}
+
+/// The textbook filter: pose only, ranges taken at face value, no gate.
+fn textbook(
+    backend: Backend,
+    data: &Plaza,
+    x0: &RangingPose<f64>,
+    p0: &Matrix5<f64>,
+    range_std: f64,
+    prefix: &[Pose<f64>],
+) -> Result<Track, Box<dyn Error>> {
+    let motion = OdometryMotion::new(ODOMETRY_NOISE)?;
+    let sensors: Vec<RangeBeacon> =
+        data.beacons.iter().map(|(_, b)| RangeBeacon::new(*b, range_std)).collect::<Result<_, _>>()?;
+    let p = p0.fixed_view::<3, 3>(0, 0).into_owned();
+    let to_pose = |x: &Pose<f64>| *x;
+    match backend {
+        Backend::Ekf => track(Ekf::new(x0.pose(), p)?, &motion, &sensors, data, prefix, to_pose),
+        Backend::Ukf => track(Ukf::new(x0.pose(), p, merwe())?, &motion, &sensors, data, prefix, to_pose),
+    }
+}
+
+/// The filter the innovation check led to: the range scale and offset in
+/// the state, and a gate.
+fn calibrated(
+    backend: Backend,
+    data: &Plaza,
+    x0: &RangingPose<f64>,
+    p0: &Matrix5<f64>,
+    range_std: f64,
+    prefix: &[Pose<f64>],
+) -> Result<Track, Box<dyn Error>> {
+    let motion = RangingOdometry::new(ODOMETRY_NOISE, SCALE_WALK, OFFSET_WALK)?;
+    let gate = Gate::chi_square(GATE_PROBABILITY, 1)?;
+    let sensors: Vec<CalibratedRangeBeacon> = data
+        .beacons
+        .iter()
+        .map(|(_, b)| CalibratedRangeBeacon::new(*b, range_std).map(|s| s.with_gate(gate)))
+        .collect::<Result<_, _>>()?;
+    let to_pose = |x: &RangingPose<f64>| x.pose();
+    match backend {
+        Backend::Ekf => track(Ekf::new(*x0, *p0)?, &motion, &sensors, data, prefix, to_pose),
+        Backend::Ukf => track(Ukf::new(*x0, *p0, merwe())?, &motion, &sensors, data, prefix, to_pose),
+    }
+}
+
+// --------------------------------------------------------------------- report
+
+/// Position errors at the odometry times that have ground truth.
+fn position_errors(data: &Plaza, poses: &[Pose<f64>]) -> Vec<(f64, f64)> {
+    data.odometry
+        .iter()
+        .zip(poses)
+        .filter_map(|((t, _), p)| data.truth_at(*t).map(|(x, y)| (*t, (p.x - x).hypot(p.y - y))))
+        .collect()
+}
+
+/// The default data folder, relative to the repository.
+pub const DEFAULT_DIR: &str = "../shared/data/plaza";
+/// The default run.
+pub const DEFAULT_RUN: &str = "Plaza1";
+
+/// Runs the example on the default run (for the tour).
+pub fn run(_quick: bool) -> Result<Report, Box<dyn Error>> {
+    run_on(Path::new(DEFAULT_DIR), DEFAULT_RUN)
+}
+
+/// Runs the example on `DIR/NAME_*.csv`.
+pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
+    let data = Plaza::load(dir, name)?;
+    let mut out = Report::new("plaza");
+    let duration = data.odometry.last().map_or(0.0, |l| l.0) - data.odometry[0].0;
+    let path_length: f64 = data.odometry.iter().map(|(_, u)| u.distance.abs()).sum();
+    out.line(format!(
+        "plaza {}: {} odometry steps over {duration:.0} s ({path_length:.0} m), {} ranges to {} beacons",
+        data.name,
+        data.odometry.len(),
+        data.ranges.len(),
+        data.beacons.len()
+    ));
+    if data.ranges_out_of_order > 0 {
+        out.line(format!(
+            "the range file steps back in time {} times (blocks logged late): ranges are fused in time order",
+            data.ranges_out_of_order
+        ));
+    }
+
+    // R from standing still, else from the initial fit's residuals
+    let fit = initial_fit(&data)?;
+    let standing = range_noise_standing(&data)?;
+    let range_std = match &standing {
+        Some((r, groups)) => {
+            let (lo, hi) = r.variance_interval[0];
+            out.line(format!(
+                "range noise from {} ranges while standing still ({groups} stretch-beacon groups): σ = {:.3} m \
+                 (95 % interval {:.3} to {:.3} m)",
+                r.samples,
+                r.covariance[(0, 0)].sqrt(),
+                lo.sqrt(),
+                hi.sqrt()
+            ));
+            r.covariance[(0, 0)].sqrt()
+        }
+        None => {
+            out.line(format!(
+                "the robot never stands still: range noise from the initial fit's residuals, σ = {:.3} m",
+                fit.residual_std
+            ));
+            fit.residual_std
+        }
+    };
+    let th = fit.theta;
+    let init_std = fit.covariance.diagonal().map(f64::sqrt);
+    out.line(format!(
+        "start from {} ranges over the first {INIT_TRAVEL} m: ({:.2}, {:.2}) m ± {:.2} m, heading {:.1}° ± {:.1}°, \
+         range scale {:.4} ± {:.4}, offset {:.2} ± {:.2} m (residual σ {:.3} m)",
+        fit.ranges,
+        th[0],
+        th[1],
+        init_std[0].max(init_std[1]),
+        th[2].to_degrees(),
+        init_std[2].to_degrees(),
+        th[3],
+        init_std[3],
+        th[4],
+        init_std[4],
+        fit.residual_std
+    ));
+    if let Some((x, y)) = data.truth_at(data.odometry[0].0) {
+        out.line(format!("  (ground truth, for scoring only: ({x:.2}, {y:.2}) m)"));
+    }
+    out.line("");
+
+    // dead reckoning from the fitted start; the filters take over where the
+    // initial window closes
+    let start = Pose::new(th[0], th[1], th[2]);
+    let path = relative_path(&data);
+    let (s0, c0) = th[2].sin_cos();
+    let dead_reckoning: Vec<Pose<f64>> = path
+        .iter()
+        .map(|q| Pose::new(start.x + c0 * q.x - s0 * q.y, start.y + s0 * q.x + c0 * q.y, wrap_angle(th[2] + q.heading)))
+        .collect();
+    let prefix = &dead_reckoning[..=fit.end];
+    let (x0, p0) = start_at_window_end(&data, &fit)?;
+
+    struct Row {
+        name: String,
+        color: svg::Rgb,
+        poses: Vec<Pose<f64>>,
+        summary: Option<InnovationSummary>,
+        normalized: Vec<(f64, f64)>,
+    }
+    let mut rows = vec![Row {
+        name: "dead reckoning".into(),
+        color: GRAY,
+        poses: dead_reckoning.clone(),
+        summary: None,
+        normalized: Vec::new(),
+    }];
+    for (backend, color) in [(Backend::Ekf, GREEN), (Backend::Ukf, PURPLE)] {
+        let t = textbook(backend, &data, &x0, &p0, range_std, prefix)?;
+        rows.push(Row {
+            name: format!("{} textbook (pose; ranges as read)", backend.name()),
+            color,
+            summary: Some(t.check.summary(LAGS, PROBABILITY)?),
+            poses: t.poses,
+            normalized: t.normalized,
+        });
+    }
+    for (backend, color) in [(Backend::Ekf, BLUE), (Backend::Ukf, ORANGE)] {
+        let t = calibrated(backend, &data, &x0, &p0, range_std, prefix)?;
+        rows.push(Row {
+            name: format!("{} (pose + range scale, offset; gated)", backend.name()),
+            color,
+            summary: Some(t.check.summary(LAGS, PROBABILITY)?),
+            poses: t.poses,
+            normalized: t.normalized,
+        });
+    }
+    // RTS smoother: add its row here, smoothing the calibrated EKF's run
+    // (`Track::poses` / `Track::covariances` hold what the filter saw at
+    // every odometry time), e.g.
+    //     let smoothed = estim::smoothing::rts(...)?;
+    //     rows.push(Row { name: "RTS (calibrated EKF)".into(), color: RED, poses: smoothed, .. });
+
+    let mut table = Table::new(&[
+        "method",
+        "position RMSE [m]",
+        "avg NIS [95 % band]",
+        "mean ν [±band]",
+        "ρ(1) [±band]",
+        "lags out",
+        "gated",
+        "verdict",
+    ]);
+    let mut rmse = Vec::new();
+    for row in &rows {
+        let e = rms(position_errors(&data, &row.poses).into_iter().map(|(_, e)| e));
+        rmse.push(e);
+        match &row.summary {
+            Some(s) => table.row([
+                row.name.clone(),
+                format!("{e:.3}"),
+                format!("{:.2} [{:.2}, {:.2}]", s.average_nis, s.nis_band.0, s.nis_band.1),
+                format!("{:+.2} [±{:.2}]", s.mean[0], s.mean_band[0]),
+                format!("{:+.2} [±{:.3}]", s.autocorrelation[0], s.correlation_band),
+                format!("{}/{LAGS}", (s.lags_outside_band() * LAGS as f64).round()),
+                format!("{:.1} %", 100.0 * s.rejection_rate()),
+                s.verdict.advice().to_string(),
+            ]),
+            None => table.row([row.name.clone(), format!("{e:.3}")]),
+        }
+    }
+    out.table(&table);
+    out.line(
+        "The textbook filters' innovations are biased high and strongly correlated, and their NIS far above \
+         band: the ranges read long in proportion to the distance, which no pose can explain. With the range \
+         scale and offset in the state the bias goes and the NIS comes down; what correlation is left is the \
+         odometry's slowly varying error.",
+    );
+    out.line("");
+
+    // plots
+    let truth_xy: Vec<(f64, f64)> = data.truth.iter().map(|g| (g.1, g.2)).collect();
+    let mut tracks = Plot::new(&format!("{}: tracks over the ground truth", data.name))
+        .x_label("x [m]")
+        .y_label("y [m]")
+        .equal_axes()
+        .markers("beacons", RED, data.beacons.iter().map(|(_, b)| (b.x, b.y)))
+        .line("ground truth", BLACK, truth_xy);
+    for row in &rows {
+        tracks = tracks.line(&row.name, row.color, row.poses.iter().map(|p| (p.x, p.y)));
+    }
+    let tracks = tracks.save("plaza_tracks")?;
+
+    let t0 = data.odometry[0].0;
+    let innovation_panel = |row: &Row| {
+        let band = row.summary.as_ref().map_or(0.0, |_| 1.959_964);
+        let ends = [t0, data.odometry.last().map_or(t0, |l| l.0)];
+        Plot::new(&format!("{}: normalised range innovations", row.name))
+            .x_label("time [s]")
+            .y_label("ν = y / √S")
+            .points(&row.name, row.color, row.normalized.iter().map(|(t, v)| (t - t0, *v)))
+            .dashed("±1.96", BLACK, ends.iter().map(|t| (t - t0, band)))
+            .dashed("", BLACK, ends.iter().map(|t| (t - t0, -band)))
+    };
+    let innovations =
+        svg::save_panels("plaza_innovations", vec![innovation_panel(&rows[1]), innovation_panel(&rows[3])])?;
+
+    let mut error_plot =
+        Plot::new(&format!("{}: position error", data.name)).x_label("time [s]").y_label("position error [m]");
+    for row in &rows {
+        error_plot = error_plot.line(
+            &row.name,
+            row.color,
+            position_errors(&data, &row.poses).into_iter().map(|(t, e)| (t - t0, e)),
+        );
+    }
+    let errors = error_plot.save("plaza_error")?;
+    out.plots = vec![tracks, innovations, errors];
+
+    out.headline = format!(
+        "{} position RMSE: dead reckoning {:.2} m, textbook EKF {:.2} m, EKF/UKF with range calibration {:.2}/{:.2} m",
+        data.name, rmse[0], rmse[1], rmse[3], rmse[4]
+    );
+    Ok(out)
+}
