@@ -2,7 +2,7 @@
 //! beacons, against its ground truth. See `examples/plaza.rs` for the story.
 
 use crate::report::{Report, Table, rms};
-use crate::svg::{self, BLACK, BLUE, GRAY, GREEN, ORANGE, PURPLE, Plot, RED};
+use crate::svg::{self, BLACK, BLUE, CYAN, GRAY, GREEN, OLIVE, ORANGE, PURPLE, Plot, RED};
 use estim::diagnostics::{InnovationCheck, InnovationSummary, NoiseEstimate};
 use estim::prelude::*;
 use estim::robot::{
@@ -242,8 +242,20 @@ impl Plaza {
 // ---------------------------------------------------------------- R, standing
 
 /// The range noise estimated from the stretches where the robot stood still:
-/// one group per (stretch, beacon), each about its own mean, pooled.
-fn range_noise_standing(data: &Plaza) -> Result<Option<(NoiseEstimate<1>, usize)>, Box<dyn Error>> {
+/// one group per (stretch, beacon), each about its own mean, pooled. Within
+/// a group, readings more than `OUTLIER_MADS` robust standard deviations
+/// (1.4826 x the median absolute deviation) from the group's median are
+/// multipath, not noise: they are counted and left out, as the gate leaves
+/// them out of the filter.
+struct Standing {
+    estimate: NoiseEstimate<1>,
+    groups: usize,
+    outliers: usize,
+}
+
+const OUTLIER_MADS: f64 = 4.0;
+
+fn range_noise_standing(data: &Plaza) -> Result<Option<Standing>, Box<dyn Error>> {
     let mut stretches = Vec::new();
     let mut start: Option<f64> = None;
     for (k, (t, u)) in data.odometry.iter().enumerate() {
@@ -262,18 +274,38 @@ fn range_noise_standing(data: &Plaza) -> Result<Option<(NoiseEstimate<1>, usize)
         stretches.push((s, *t));
     }
     let mut groups = Vec::new();
-    let mut used = 0;
+    let mut outliers = 0;
     for &(a, b) in stretches.iter().filter(|(a, b)| b - a >= STILL_MIN_SECONDS) {
         for beacon in 0..data.beacons.len() {
             let z: Vec<f64> =
                 data.ranges.iter().filter(|r| r.beacon == beacon && r.t > a && r.t <= b).map(|r| r.range).collect();
-            if z.len() >= STILL_RANGES {
-                groups.push(NoiseEstimate::from_scalars(&z, PROBABILITY)?);
-                used += 1;
+            if z.len() < STILL_RANGES {
+                continue;
+            }
+            let centre = median(z.iter().copied());
+            let spread = 1.4826 * median(z.iter().map(|v| (v - centre).abs()));
+            let kept: Vec<f64> = z.iter().copied().filter(|v| (v - centre).abs() <= OUTLIER_MADS * spread).collect();
+            outliers += z.len() - kept.len();
+            if kept.len() >= STILL_RANGES {
+                groups.push(NoiseEstimate::from_scalars(&kept, PROBABILITY)?);
             }
         }
     }
-    if groups.is_empty() { Ok(None) } else { Ok(Some((NoiseEstimate::pool(&groups)?, used))) }
+    if groups.is_empty() {
+        return Ok(None);
+    }
+    Ok(Some(Standing { estimate: NoiseEstimate::pool(&groups)?, groups: groups.len(), outliers }))
+}
+
+/// The median of a non-empty sequence (NaN for an empty one).
+fn median(values: impl Iterator<Item = f64>) -> f64 {
+    let mut v: Vec<f64> = values.collect();
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }
 
 // ------------------------------------------------------------ initialisation
@@ -354,10 +386,14 @@ fn initial_fit(data: &Plaza) -> Result<InitialFit, Box<dyn Error>> {
     let (_, theta) = best.ok_or("the initial fit did not converge")?;
     // drop outliers by a robust scale, then refit
     let (e, _) = residuals(&window, &theta);
-    let mut abs: Vec<f64> = e.iter().map(|v| v.abs()).collect();
-    abs.sort_by(f64::total_cmp);
-    let mad_std = 1.4826 * abs[abs.len() / 2];
-    let kept: Vec<_> = window.iter().zip(e.iter()).filter(|(_, v)| v.abs() <= 4.0 * mad_std).map(|(w, _)| *w).collect();
+    let centre = median(e.iter().copied());
+    let spread = 1.4826 * median(e.iter().map(|v| (v - centre).abs()));
+    let kept: Vec<_> = window
+        .iter()
+        .zip(e.iter())
+        .filter(|(_, v)| (*v - centre).abs() <= OUTLIER_MADS * spread)
+        .map(|(w, _)| *w)
+        .collect();
     let theta = levenberg_marquardt(&kept, theta);
     let (e, j) = residuals(&kept, &theta);
     let dof = kept.len().saturating_sub(5).max(1);
@@ -457,20 +493,42 @@ struct Track {
     poses: Vec<Pose<f64>>,
     /// The position covariance at every odometry time (for a smoother).
     covariances: Vec<Matrix2<f64>>,
+    /// The state's standard deviations at the end.
+    final_std: Vec<f64>,
+    /// The state at the end, as numbers.
+    final_state: Vec<f64>,
     check: InnovationCheck,
+    /// One check per beacon: a bias of one beacon's ranges shows here.
+    per_beacon: Vec<InnovationCheck>,
     /// (time, normalised innovation) of every accepted range.
     normalized: Vec<(f64, f64)>,
+    /// Ranges fused past the gate to recover from a run of rejections.
+    forced: usize,
 }
+
+/// The range sensors of one method: one per beacon, the same ones without a
+/// gate for recovery, and the gate.
+struct Sensors<M> {
+    gated: Vec<M>,
+    ungated: Vec<M>,
+    gate: Gate,
+}
+
+/// A run of this many rejected ranges in a row (about 5 s of ranges) says
+/// the filter, not the ranges, has gone wrong: ranges are then fused past
+/// the gate until one passes it again (as PX4's EKF2 falls back on a sensor
+/// whose innovations have failed their test for too long).
+const MAX_REJECTED_RUN: usize = 20;
 
 /// The filter loop, written once for any back-end, state and range model:
 /// odometry rows in order, each range fused at its own time (the odometry
 /// row it falls in split in proportion, taken as uniform motion), estimates
-/// kept at odometry times. Before `fit.end` every method reports the
-/// initial fit's path (dead reckoning from the fitted start).
+/// kept at odometry times. Before the initial window closes every method
+/// reports `prefix`, the initial fit's path.
 fn track<F, P, M, const D: usize>(
     mut f: F,
     process: &P,
-    sensors: &[M],
+    sensors: &Sensors<M>,
     data: &Plaza,
     prefix: &[Pose<f64>],
     to_pose: impl Fn(&P::State) -> Pose<f64>,
@@ -485,11 +543,16 @@ where
     let mut out = Track {
         poses: prefix.to_vec(),
         covariances: vec![Matrix2::zeros(); start],
+        final_std: Vec::new(),
+        final_state: Vec::new(),
         check: InnovationCheck::new(),
+        per_beacon: vec![InnovationCheck::new(); data.beacons.len()],
         normalized: Vec::new(),
+        forced: 0,
     };
     let mut now = data.odometry[start - 1].0;
     let mut next_range = data.ranges.partition_point(|r| r.t <= now);
+    let mut rejected_run = 0;
     for k in start..data.odometry.len() {
         let (t_end, u) = data.odometry[k];
         let span = data.span(k);
@@ -501,8 +564,20 @@ where
             f.predict(process, &u.part(fraction), r.t - now)?;
             done += fraction;
             now = r.t;
-            let report = f.update(&sensors[r.beacon], &r.range)?;
+            let recovering = rejected_run >= MAX_REJECTED_RUN;
+            let sensor = if recovering { &sensors.ungated[r.beacon] } else { &sensors.gated[r.beacon] };
+            let report = f.update(sensor, &r.range)?;
+            // what the gate would have said
+            let passes = report.accepted && (!recovering || sensors.gate.test_ratio_of_nis(report.nis) <= 1.0);
+            if passes {
+                rejected_run = 0;
+            } else if report.accepted {
+                out.forced += 1;
+            } else {
+                rejected_run += 1;
+            }
             out.check.record(&report)?;
+            out.per_beacon[r.beacon].record(&report)?;
             if report.accepted {
                 out.normalized.push((r.t, report.normalized_residual()[0]));
             }
@@ -513,6 +588,10 @@ where
         let p = f.belief().covariance();
         out.covariances.push(Matrix2::new(p[(0, 0)], p[(0, 1)], p[(1, 0)], p[(1, 1)]));
     }
+    let p = f.belief().covariance();
+    out.final_std = (0..D).map(|i| p[(i, i)].sqrt()).collect();
+    let x: SVector<f64, D> = f.state().to_tangent();
+    out.final_state = x.iter().copied().collect();
     Ok(out)
 }
 
@@ -535,47 +614,69 @@ fn merwe() -> SigmaPoints {
     SigmaPoints::merwe(0.5, 2.0, 0.0)
 }
 
-/// The textbook filter: pose only, ranges taken at face value, no gate.
-fn textbook(
-    backend: Backend,
-    data: &Plaza,
-    x0: &RangingPose<f64>,
-    p0: &Matrix5<f64>,
-    range_std: f64,
-    prefix: &[Pose<f64>],
-) -> Result<Track, Box<dyn Error>> {
-    let motion = OdometryMotion::new(ODOMETRY_NOISE)?;
-    let sensors: Vec<RangeBeacon> =
-        data.beacons.iter().map(|(_, b)| RangeBeacon::new(*b, range_std)).collect::<Result<_, _>>()?;
-    let p = p0.fixed_view::<3, 3>(0, 0).into_owned();
-    let to_pose = |x: &Pose<f64>| *x;
-    match backend {
-        Backend::Ekf => track(Ekf::new(x0.pose(), p)?, &motion, &sensors, data, prefix, to_pose),
-        Backend::Ukf => track(Ukf::new(x0.pose(), p, merwe())?, &motion, &sensors, data, prefix, to_pose),
+/// What a method models.
+#[derive(Clone, Copy)]
+struct Variant {
+    /// The range scale and offset in the state.
+    calibrate: bool,
+    /// A chi-square gate on the ranges.
+    gate: bool,
+}
+
+impl Variant {
+    fn label(self) -> &'static str {
+        match (self.calibrate, self.gate) {
+            (false, false) => "textbook: pose, ranges as read",
+            (false, true) => "pose, gated ranges",
+            (true, false) => "pose + range scale, offset",
+            (true, true) => "pose + range scale, offset; gated",
+        }
     }
 }
 
-/// The filter the innovation check led to: the range scale and offset in
-/// the state, and a gate.
-fn calibrated(
+fn sensors<M: Clone>(
+    data: &Plaza,
+    gate: Option<Gate>,
+    make: impl Fn(Vector2<f64>) -> Result<M, estim::Error>,
+    with_gate: impl Fn(M, Gate) -> M,
+) -> Result<Sensors<M>, Box<dyn Error>> {
+    let ungated: Vec<M> = data.beacons.iter().map(|(_, b)| make(*b)).collect::<Result<_, _>>()?;
+    let gated = match gate {
+        Some(g) => ungated.iter().cloned().map(|s| with_gate(s, g)).collect(),
+        None => ungated.clone(),
+    };
+    Ok(Sensors { gated, ungated, gate: gate.unwrap_or(Gate::Off) })
+}
+
+/// Runs one method from the state at the window's end.
+fn filter(
     backend: Backend,
+    variant: Variant,
     data: &Plaza,
     x0: &RangingPose<f64>,
     p0: &Matrix5<f64>,
     range_std: f64,
     prefix: &[Pose<f64>],
 ) -> Result<Track, Box<dyn Error>> {
-    let motion = RangingOdometry::new(ODOMETRY_NOISE, SCALE_WALK, OFFSET_WALK)?;
-    let gate = Gate::chi_square(GATE_PROBABILITY, 1)?;
-    let sensors: Vec<CalibratedRangeBeacon> = data
-        .beacons
-        .iter()
-        .map(|(_, b)| CalibratedRangeBeacon::new(*b, range_std).map(|s| s.with_gate(gate)))
-        .collect::<Result<_, _>>()?;
-    let to_pose = |x: &RangingPose<f64>| x.pose();
-    match backend {
-        Backend::Ekf => track(Ekf::new(*x0, *p0)?, &motion, &sensors, data, prefix, to_pose),
-        Backend::Ukf => track(Ukf::new(*x0, *p0, merwe())?, &motion, &sensors, data, prefix, to_pose),
+    let gate = if variant.gate { Some(Gate::chi_square(GATE_PROBABILITY, 1)?) } else { None };
+    if variant.calibrate {
+        let motion = RangingOdometry::new(ODOMETRY_NOISE, SCALE_WALK, OFFSET_WALK)?;
+        let s = sensors(data, gate, |b| CalibratedRangeBeacon::new(b, range_std), CalibratedRangeBeacon::with_gate)?;
+        let to_pose = |x: &RangingPose<f64>| x.pose();
+        // switching back-end is this one line
+        match backend {
+            Backend::Ekf => track(Ekf::new(*x0, *p0)?, &motion, &s, data, prefix, to_pose),
+            Backend::Ukf => track(Ukf::new(*x0, *p0, merwe())?, &motion, &s, data, prefix, to_pose),
+        }
+    } else {
+        let motion = OdometryMotion::new(ODOMETRY_NOISE)?;
+        let s = sensors(data, gate, |b| RangeBeacon::new(b, range_std), RangeBeacon::with_gate)?;
+        let p = p0.fixed_view::<3, 3>(0, 0).into_owned();
+        let to_pose = |x: &Pose<f64>| *x;
+        match backend {
+            Backend::Ekf => track(Ekf::new(x0.pose(), p)?, &motion, &s, data, prefix, to_pose),
+            Backend::Ukf => track(Ukf::new(x0.pose(), p, merwe())?, &motion, &s, data, prefix, to_pose),
+        }
     }
 }
 
@@ -624,11 +725,11 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
     let fit = initial_fit(&data)?;
     let standing = range_noise_standing(&data)?;
     let range_std = match &standing {
-        Some((r, groups)) => {
+        Some(Standing { estimate: r, groups, outliers }) => {
             let (lo, hi) = r.variance_interval[0];
             out.line(format!(
-                "range noise from {} ranges while standing still ({groups} stretch-beacon groups): σ = {:.3} m \
-                 (95 % interval {:.3} to {:.3} m)",
+                "range noise from {} ranges while standing still ({groups} stretch-beacon groups, {outliers} \
+                 outliers left out): σ = {:.3} m (95 % interval {:.3} to {:.3} m)",
                 r.samples,
                 r.covariance[(0, 0)].sqrt(),
                 lo.sqrt(),
@@ -653,7 +754,7 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
         th[0],
         th[1],
         init_std[0].max(init_std[1]),
-        th[2].to_degrees(),
+        wrap_angle(th[2]).to_degrees(),
         init_std[2].to_degrees(),
         th[3],
         init_std[3],
@@ -692,20 +793,26 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
         summary: None,
         normalized: Vec::new(),
     }];
-    for (backend, color) in [(Backend::Ekf, GREEN), (Backend::Ukf, PURPLE)] {
-        let t = textbook(backend, &data, &x0, &p0, range_std, prefix)?;
+    let textbook = Variant { calibrate: false, gate: false };
+    let calibrated = Variant { calibrate: true, gate: true };
+    let mut final_calibration = None;
+    // the textbook filter, then what the innovation check asked for: a gate
+    // for the outliers a textbook filter would blame, the range calibration
+    // for the bias it shows, and both; the UKF on the first and the last
+    for (backend, variant, color) in [
+        (Backend::Ekf, textbook, GREEN),
+        (Backend::Ukf, textbook, PURPLE),
+        (Backend::Ekf, Variant { calibrate: false, gate: true }, OLIVE),
+        (Backend::Ekf, Variant { calibrate: true, gate: false }, CYAN),
+        (Backend::Ekf, calibrated, BLUE),
+        (Backend::Ukf, calibrated, ORANGE),
+    ] {
+        let t = filter(backend, variant, &data, &x0, &p0, range_std, prefix)?;
+        if variant.calibrate && matches!(backend, Backend::Ekf) {
+            final_calibration = Some((t.final_state.clone(), t.final_std.clone(), t.per_beacon.clone(), t.forced));
+        }
         rows.push(Row {
-            name: format!("{} textbook (pose; ranges as read)", backend.name()),
-            color,
-            summary: Some(t.check.summary(LAGS, PROBABILITY)?),
-            poses: t.poses,
-            normalized: t.normalized,
-        });
-    }
-    for (backend, color) in [(Backend::Ekf, BLUE), (Backend::Ukf, ORANGE)] {
-        let t = calibrated(backend, &data, &x0, &p0, range_std, prefix)?;
-        rows.push(Row {
-            name: format!("{} (pose + range scale, offset; gated)", backend.name()),
+            name: format!("{} ({})", backend.name(), variant.label()),
             color,
             summary: Some(t.check.summary(LAGS, PROBABILITY)?),
             poses: t.poses,
@@ -747,44 +854,88 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
         }
     }
     out.table(&table);
-    out.line(
-        "The textbook filters' innovations are biased high and strongly correlated, and their NIS far above \
-         band: the ranges read long in proportion to the distance, which no pose can explain. With the range \
-         scale and offset in the state the bias goes and the NIS comes down; what correlation is left is the \
-         odometry's slowly varying error.",
-    );
+    if let Some((x, std, per_beacon, forced)) = &final_calibration {
+        out.line(format!(
+            "calibrated EKF at the end: range scale {:.4} ± {:.4}, offset {:+.2} ± {:.2} m; {forced} ranges fused past \
+             the gate to recover from a run of {MAX_REJECTED_RUN} rejections",
+            x[3], std[3], x[4], std[4]
+        ));
+        let mut line = String::from("  its innovations by beacon (mean ν [±band], verdict):");
+        for (check, (id, _)) in per_beacon.iter().zip(&data.beacons) {
+            match check.summary(LAGS, PROBABILITY) {
+                Ok(s) => line.push_str(&format!(" {id}: {:+.2} [±{:.2}] {:?};", s.mean[0], s.mean_band[0], s.verdict)),
+                Err(_) => line.push_str(&format!(" {id}: too few ranges;")),
+            }
+        }
+        out.line(line.trim_end_matches(';'));
+    }
     out.line("");
 
-    // plots
-    let truth_xy: Vec<(f64, f64)> = data.truth.iter().map(|g| (g.1, g.2)).collect();
-    let mut tracks = Plot::new(&format!("{}: tracks over the ground truth", data.name))
-        .x_label("x [m]")
-        .y_label("y [m]")
-        .equal_axes()
-        .markers("beacons", RED, data.beacons.iter().map(|(_, b)| (b.x, b.y)))
-        .line("ground truth", BLACK, truth_xy);
-    for row in &rows {
-        tracks = tracks.line(&row.name, row.color, row.poses.iter().map(|p| (p.x, p.y)));
+    // plots: the whole run in two panels (the raw filters, the calibrated
+    // ones), each over the ground truth, then a zoom on the last minute
+    let beacons_xy: Vec<(f64, f64)> = data.beacons.iter().map(|(_, b)| (b.x, b.y)).collect();
+    // a panel of tracks from odometry row `from` on: the UKFs dashed, as
+    // they lie on their EKFs
+    let panel = |title: &str, picks: &[usize], from: usize| {
+        let t_from = data.odometry[from].0;
+        let mut plot = Plot::new(title)
+            .x_label("x [m]")
+            .y_label("y [m]")
+            .equal_axes()
+            .markers("beacons", RED, beacons_xy.iter().copied())
+            .line("ground truth", BLACK, data.truth.iter().filter(|g| g.0 >= t_from).map(|g| (g.1, g.2)));
+        for &i in picks {
+            let xy = rows[i].poses[from..].iter().map(|p| (p.x, p.y));
+            plot = if rows[i].name.starts_with("UKF") {
+                plot.dashed(&rows[i].name, rows[i].color, xy)
+            } else {
+                plot.line(&rows[i].name, rows[i].color, xy)
+            };
+        }
+        plot
+    };
+    let t_last = data.odometry.last().map_or(0.0, |l| l.0);
+    let last_minute = data.odometry.partition_point(|(t, _)| *t < t_last - 60.0).min(data.odometry.len() - 1);
+    let mut zoom = panel(&format!("{}: the last minute", data.name), &[0, 1, 5, 6], last_minute);
+    let recent = rows.iter().flat_map(|r| r.poses[last_minute..].iter().map(|p| (p.x, p.y)));
+    let (lo, hi) = recent
+        .fold(((f64::INFINITY, f64::INFINITY), (f64::NEG_INFINITY, f64::NEG_INFINITY)), |(lo, hi), p| {
+            ((lo.0.min(p.0), lo.1.min(p.1)), (hi.0.max(p.0), hi.1.max(p.1)))
+        });
+    if lo.0.is_finite() && hi.0.is_finite() {
+        zoom = zoom.window((lo.0 - 1.0, hi.0 + 1.0), (lo.1 - 1.0, hi.1 + 1.0)).legend(svg::Legend::Hidden);
     }
-    let tracks = tracks.save("plaza_tracks")?;
+    let tracks = svg::save_panels(
+        "plaza_tracks",
+        vec![
+            panel(&format!("{}: dead reckoning and the textbook filters", data.name), &[0, 1, 2], 0),
+            panel(&format!("{}: with the range scale and offset, gated", data.name), &[5, 6], 0),
+            zoom,
+        ],
+    )?;
 
     let t0 = data.odometry[0].0;
+    let t1 = data.odometry.last().map_or(t0, |l| l.0);
     let innovation_panel = |row: &Row| {
-        let band = row.summary.as_ref().map_or(0.0, |_| 1.959_964);
-        let ends = [t0, data.odometry.last().map_or(t0, |l| l.0)];
         Plot::new(&format!("{}: normalised range innovations", row.name))
             .x_label("time [s]")
             .y_label("ν = y / √S")
+            .band(
+                "±1.96 (95 % of a consistent filter's)",
+                GRAY,
+                [(0.0, -1.959_964, 1.959_964), (t1 - t0, -1.959_964, 1.959_964)],
+            )
             .points(&row.name, row.color, row.normalized.iter().map(|(t, v)| (t - t0, *v)))
-            .dashed("±1.96", BLACK, ends.iter().map(|t| (t - t0, band)))
-            .dashed("", BLACK, ends.iter().map(|t| (t - t0, -band)))
     };
-    let innovations =
-        svg::save_panels("plaza_innovations", vec![innovation_panel(&rows[1]), innovation_panel(&rows[3])])?;
+    let innovations = svg::save_panels(
+        "plaza_innovations",
+        vec![innovation_panel(&rows[1]), innovation_panel(&rows[3]), innovation_panel(&rows[5])],
+    )?;
 
     let mut error_plot =
         Plot::new(&format!("{}: position error", data.name)).x_label("time [s]").y_label("position error [m]");
-    for row in &rows {
+    for &i in &[0, 1, 3, 4, 5] {
+        let row = &rows[i];
         error_plot = error_plot.line(
             &row.name,
             row.color,
@@ -796,7 +947,7 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
 
     out.headline = format!(
         "{} position RMSE: dead reckoning {:.2} m, textbook EKF {:.2} m, EKF/UKF with range calibration {:.2}/{:.2} m",
-        data.name, rmse[0], rmse[1], rmse[3], rmse[4]
+        data.name, rmse[0], rmse[1], rmse[5], rmse[6]
     );
     Ok(out)
 }
