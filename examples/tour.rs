@@ -4,7 +4,8 @@
 //! cargo run --release --example tour
 //! ```
 //!
-//! Runs `battery`, `sonar_velocity`, `robot_beacons` and `custom_model` in
+//! Runs `battery`, `sonar_velocity`, `robot_beacons`, `custom_model` and,
+//! when `../shared/data/plaza` is there, `plaza` (the whole run) in
 //! their quick form (shorter runs, fewer Monte-Carlo trials; the same seeds,
 //! so the same numbers every time) and prints, for each, its headline result
 //! and the plots it wrote under `target/plots/`. Each example on its own
@@ -20,6 +21,8 @@
 mod battery;
 #[path = "lab/custom_model.rs"]
 mod custom_model;
+#[path = "lab/plaza.rs"]
+mod plaza;
 #[path = "lab/report.rs"]
 mod report;
 #[path = "lab/robot_beacons.rs"]
@@ -36,7 +39,12 @@ use std::time::Instant;
 type Example = fn(bool) -> Result<Report, Box<dyn Error>>;
 
 fn main() -> Result<(), Box<dyn Error>> {
-    let examples: [Example; 4] = [battery::run, sonar_velocity::run, robot_beacons::run, custom_model::run];
+    let mut examples: Vec<Example> = vec![battery::run, sonar_velocity::run, robot_beacons::run, custom_model::run];
+    // plaza reads recorded data, which may not be there
+    let plaza_data = std::path::Path::new(plaza::DEFAULT_DIR).is_dir();
+    if plaza_data {
+        examples.push(plaza::run);
+    }
     let started = Instant::now();
     let mut table = Table::new(&["example", "headline (quick run)", "plots"]);
     let mut dir = None;
@@ -53,6 +61,9 @@ fn main() -> Result<(), Box<dyn Error>> {
     println!();
     print!("{table}");
     println!();
+    if !plaza_data {
+        println!("plaza skipped: no data at {} (run it with `--example plaza -- DIR NAME`)", plaza::DEFAULT_DIR);
+    }
     if let Some(dir) = dir {
         println!("plots in {}", dir.display());
     }

@@ -1,5 +1,11 @@
 //! Plaza: a real robot localised by wheel odometry and radio ranges to four
 //! beacons, against its ground truth. See `examples/plaza.rs` for the story.
+//!
+//! Reading the run ([`Plaza::load`]), R from standing still
+//! ([`range_noise_standing`]), the start from the first ranges
+//! ([`initial_fit`]), the filter loop written once for every back-end and
+//! model ([`track`]), the methods ([`filter`]), and the table and plots
+//! ([`run_on`]). The RTS smoother's row goes in `run_on`, marked.
 
 use crate::report::{Report, Table, rms};
 use crate::svg::{self, BLACK, BLUE, CYAN, GRAY, GREEN, OLIVE, ORANGE, PURPLE, Plot, RED};
@@ -691,12 +697,79 @@ fn position_errors(data: &Plaza, poses: &[Pose<f64>]) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// One line of the table and its plots.
+struct Row {
+    name: String,
+    color: svg::Rgb,
+    poses: Vec<Pose<f64>>,
+    summary: Option<InnovationSummary>,
+    normalized: Vec<(f64, f64)>,
+}
+
+/// The innovation check's findings, read off the summaries (rows: dead
+/// reckoning, textbook EKF and UKF, gated, calibrated, calibrated and gated
+/// EKF, then UKF), so that the words follow the run.
+fn what_the_check_said(rows: &[Row], rmse: &[f64]) -> Vec<String> {
+    let mut out = Vec::new();
+    let (Some(raw), Some(gated), Some(calibrated), Some(both)) =
+        (&rows[1].summary, &rows[3].summary, &rows[4].summary, &rows[5].summary)
+    else {
+        return out;
+    };
+    let mean_out = |s: &InnovationSummary| s.mean[0].abs() / s.mean_band[0].max(f64::MIN_POSITIVE);
+    let bias = if raw.biased {
+        format!(
+            "the mean innovation is {:+.2}σ, {:.0} times its band: the ranges are biased {}, a bias no pose explains",
+            raw.mean[0],
+            mean_out(raw),
+            if raw.mean[0] > 0.0 { "long" } else { "short" }
+        )
+    } else {
+        format!("the mean innovation, {:+.2}σ, is inside its band: no bias shows", raw.mean[0])
+    };
+    out.push(format!(
+        "- textbook: NIS {:.1} against {:.2}..{:.2}, ρ(1) {:+.2}: \"{}\"; {bias}.",
+        raw.average_nis,
+        raw.nis_band.0,
+        raw.nis_band.1,
+        raw.autocorrelation[0],
+        raw.verdict.advice(),
+    ));
+    let effect = if rmse[3] > 1.1 * rmse[1] {
+        "it throws away good ranges that the model cannot explain, not outliers"
+    } else if rmse[3] < 0.9 * rmse[1] {
+        "there were outliers to reject"
+    } else {
+        "little changes: outliers are not what the model misses"
+    };
+    out.push(format!(
+        "- a gate alone rejects {:.1} % of the ranges and the RMSE goes from {:.2} to {:.2} m: {effect}.",
+        100.0 * gated.rejection_rate(),
+        rmse[1],
+        rmse[3]
+    ));
+    out.push(format!(
+        "- the range scale and offset in the state: NIS {:.2}, ρ(1) {:+.2}, mean {:+.2}σ: \"{}\" ({:.2} m); \
+         with the gate as well, {:.1} % rejected: \"{}\" ({:.2} m).",
+        calibrated.average_nis,
+        calibrated.autocorrelation[0],
+        calibrated.mean[0],
+        calibrated.verdict.advice(),
+        rmse[4],
+        100.0 * both.rejection_rate(),
+        both.verdict.advice(),
+        rmse[5]
+    ));
+    out
+}
+
 /// The default data folder, relative to the repository.
 pub const DEFAULT_DIR: &str = "../shared/data/plaza";
 /// The default run.
 pub const DEFAULT_RUN: &str = "Plaza1";
 
-/// Runs the example on the default run (for the tour).
+/// Runs the example on `DEFAULT_DIR`/`DEFAULT_RUN`. The quick form (the
+/// tour's) is the whole run: it takes well under a second.
 pub fn run(_quick: bool) -> Result<Report, Box<dyn Error>> {
     run_on(Path::new(DEFAULT_DIR), DEFAULT_RUN)
 }
@@ -779,13 +852,6 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
     let prefix = &dead_reckoning[..=fit.end];
     let (x0, p0) = start_at_window_end(&data, &fit)?;
 
-    struct Row {
-        name: String,
-        color: svg::Rgb,
-        poses: Vec<Pose<f64>>,
-        summary: Option<InnovationSummary>,
-        normalized: Vec<(f64, f64)>,
-    }
     let mut rows = vec![Row {
         name: "dead reckoning".into(),
         color: GRAY,
@@ -814,16 +880,22 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
         rows.push(Row {
             name: format!("{} ({})", backend.name(), variant.label()),
             color,
-            summary: Some(t.check.summary(LAGS, PROBABILITY)?),
+            // too short a run for the check leaves its columns empty
+            summary: t.check.summary(LAGS, PROBABILITY).ok(),
             poses: t.poses,
             normalized: t.normalized,
         });
     }
-    // RTS smoother: add its row here, smoothing the calibrated EKF's run
-    // (`Track::poses` / `Track::covariances` hold what the filter saw at
-    // every odometry time), e.g.
-    //     let smoothed = estim::smoothing::rts(...)?;
-    //     rows.push(Row { name: "RTS (calibrated EKF)".into(), color: RED, poses: smoothed, .. });
+    // ---- RTS smoother: its row goes here, after the filters (the rows
+    // above keep their indices; `what_the_check_said` and the plots use
+    // them). Smooth the calibrated, gated EKF's run: record the filter's
+    // history where `track` predicts and updates (one entry per odometry
+    // time is what the table scores; `Track::poses` and
+    // `Track::covariances` are the filtered ones), then e.g.
+    //     let smoothed: Vec<Pose<f64>> = /* estim_core RTS over that record */;
+    //     rows.push(Row { name: "RTS (calibrated EKF)".into(), color: RED, poses: smoothed,
+    //                     summary: None, normalized: Vec::new() });
+    // ----
 
     let mut table = Table::new(&[
         "method",
@@ -854,6 +926,9 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
         }
     }
     out.table(&table);
+    for line in what_the_check_said(&rows, &rmse) {
+        out.line(line);
+    }
     if let Some((x, std, per_beacon, forced)) = &final_calibration {
         out.line(format!(
             "calibrated EKF at the end: range scale {:.4} ± {:.4}, offset {:+.2} ± {:.2} m; {forced} ranges fused past \
