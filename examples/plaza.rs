@@ -54,6 +54,9 @@
 //!   `CalibratedRangeBeacon`) the check is consistent — NIS 1.02, ρ(1)
 //!   −0.01, mean +0.02σ — and the RMSE is 0.36 m (EKF) and 0.38 m (UKF).
 //!   The scale settles at 1.066 ± 0.002, the offset at +0.14 ± 0.05 m.
+//!   Scored against the ground truth, their average position NEES is 2.4
+//!   (2 for a consistent filter; the truth's own error is in it too), where
+//!   the textbook filters' is over 300.
 //! - What the check did not ask for: nothing says the odometry needs a scale
 //!   (the NIS is in band and the innovations white), and fusing each range
 //!   at its own time rather than at the odometry sample before it is worth
@@ -71,7 +74,7 @@
 //! two agree to 1e-12 rad), so heading errors are not scored.
 //!
 //! Plots: `target/plots/plaza_tracks.svg` (tracks over the ground truth,
-//! then the last minute), `plaza_innovations.svg` (normalised innovations
+//! then the last minute with the calibrated EKF's 2σ ellipses), `plaza_innovations.svg` (normalised innovations
 //! of the textbook, gated and calibrated EKFs with the ±1.96 band),
 //! `plaza_error.svg` (position error over time).
 

@@ -702,6 +702,9 @@ struct Row {
     name: String,
     color: svg::Rgb,
     poses: Vec<Pose<f64>>,
+    /// The position covariance at each odometry time (empty for dead
+    /// reckoning; zero over the initial window, which is not filtered).
+    covariances: Vec<Matrix2<f64>>,
     summary: Option<InnovationSummary>,
     normalized: Vec<(f64, f64)>,
 }
@@ -761,6 +764,23 @@ fn what_the_check_said(rows: &[Row], rmse: &[f64]) -> Vec<String> {
         rmse[5]
     ));
     out
+}
+
+/// The average position NEES against the ground truth, `eᵀ P⁻¹ e` over the
+/// odometry times where the filter ran (2 for a consistent filter); `None`
+/// without covariances.
+fn position_nees(data: &Plaza, poses: &[Pose<f64>], covariances: &[Matrix2<f64>]) -> Option<f64> {
+    let values: Vec<f64> = data
+        .odometry
+        .iter()
+        .zip(poses.iter().zip(covariances))
+        .filter_map(|((t, _), (p, c))| {
+            let (x, y) = data.truth_at(*t)?;
+            let e = Vector2::new(p.x - x, p.y - y);
+            c.cholesky().map(|f| e.dot(&f.solve(&e)))
+        })
+        .collect();
+    if values.is_empty() { None } else { Some(values.iter().sum::<f64>() / values.len() as f64) }
 }
 
 /// The default data folder, relative to the repository.
@@ -856,6 +876,7 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
         name: "dead reckoning".into(),
         color: GRAY,
         poses: dead_reckoning.clone(),
+        covariances: Vec::new(),
         summary: None,
         normalized: Vec::new(),
     }];
@@ -883,6 +904,7 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
             // too short a run for the check leaves its columns empty
             summary: t.check.summary(LAGS, PROBABILITY).ok(),
             poses: t.poses,
+            covariances: t.covariances,
             normalized: t.normalized,
         });
     }
@@ -894,12 +916,13 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
     // `Track::covariances` are the filtered ones), then e.g.
     //     let smoothed: Vec<Pose<f64>> = /* estim_core RTS over that record */;
     //     rows.push(Row { name: "RTS (calibrated EKF)".into(), color: RED, poses: smoothed,
-    //                     summary: None, normalized: Vec::new() });
+    //                     covariances: smoothed_covariances, summary: None, normalized: Vec::new() });
     // ----
 
     let mut table = Table::new(&[
         "method",
         "position RMSE [m]",
+        "position NEES (2)",
         "avg NIS [95 % band]",
         "mean ν [±band]",
         "ρ(1) [±band]",
@@ -911,10 +934,12 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
     for row in &rows {
         let e = rms(position_errors(&data, &row.poses).into_iter().map(|(_, e)| e));
         rmse.push(e);
+        let nees = position_nees(&data, &row.poses, &row.covariances).map_or("-".to_string(), |v| format!("{v:.2}"));
         match &row.summary {
             Some(s) => table.row([
                 row.name.clone(),
                 format!("{e:.3}"),
+                nees,
                 format!("{:.2} [{:.2}, {:.2}]", s.average_nis, s.nis_band.0, s.nis_band.1),
                 format!("{:+.2} [±{:.2}]", s.mean[0], s.mean_band[0]),
                 format!("{:+.2} [±{:.3}]", s.autocorrelation[0], s.correlation_band),
@@ -922,7 +947,7 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
                 format!("{:.1} %", 100.0 * s.rejection_rate()),
                 s.verdict.advice().to_string(),
             ]),
-            None => table.row([row.name.clone(), format!("{e:.3}")]),
+            None => table.row([row.name.clone(), format!("{e:.3}"), nees]),
         }
     }
     out.table(&table);
@@ -977,6 +1002,18 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
         .fold(((f64::INFINITY, f64::INFINITY), (f64::NEG_INFINITY, f64::NEG_INFINITY)), |(lo, hi), p| {
             ((lo.0.min(p.0), lo.1.min(p.1)), (hi.0.max(p.0), hi.1.max(p.1)))
         });
+    // the calibrated EKF's 2σ position ellipses, every 5 s
+    let ekf = &rows[5];
+    let every = ((5.0 / data.span(data.odometry.len() - 1).max(1e-3)).round() as usize).max(1);
+    zoom = zoom.ellipses(
+        "EKF 2σ",
+        ekf.color,
+        2.0,
+        (last_minute..ekf.covariances.len()).step_by(every).map(|k| {
+            let (p, c) = (&ekf.poses[k], &ekf.covariances[k]);
+            ((p.x, p.y), [[c[(0, 0)], c[(0, 1)]], [c[(1, 0)], c[(1, 1)]]])
+        }),
+    );
     if lo.0.is_finite() && hi.0.is_finite() {
         zoom = zoom.window((lo.0 - 1.0, hi.0 + 1.0), (lo.1 - 1.0, hi.1 + 1.0)).legend(svg::Legend::Hidden);
     }
