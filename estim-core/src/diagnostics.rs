@@ -82,6 +82,25 @@ impl<const M: usize> NoiseEstimate<M> {
         Self::from_scatter(n, n - 1, mean, scatter, probability)
     }
 
+    /// [`from_samples`](Self::from_samples) for rows of numbers read at run
+    /// time (a CSV log), each `M` long.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Dimension`] for a row whose length is not `M` (naming what
+    /// it found), and those of [`from_samples`](Self::from_samples).
+    pub fn from_rows<R: AsRef<[f64]>>(rows: &[R], probability: f64) -> Result<Self, Error> {
+        let mut samples = Vec::with_capacity(rows.len());
+        for row in rows {
+            let row = row.as_ref();
+            if row.len() != M {
+                return Err(Error::Dimension { what: "noise sample row", expected: M, found: row.len() });
+            }
+            samples.push(SVector::<f64, M>::from_column_slice(row));
+        }
+        Self::from_samples(&samples, probability)
+    }
+
     fn from_scatter(
         samples: usize,
         dof: usize,
@@ -152,6 +171,10 @@ fn check_probability(probability: f64) -> Result<(), Error> {
         Err(Error::InvalidParameter { what: "probability", value: probability, expected: "strictly between 0 and 1" })
     }
 }
+
+/// The most lags the bias test's effective sample size looks at (each costs
+/// a pass over the run).
+const BIAS_LAGS: usize = 250;
 
 /// Accumulates a run's innovation reports, then tests them
 /// ([`InnovationCheck::summary`]).
@@ -345,10 +368,10 @@ impl InnovationCheck {
         };
         // the mean's band: its sample std about the mean, over the effective
         // sample size of a correlated series, N / (1 + 2 Σ ρ(l)), the sum
-        // taken over the initial run of positive lags (as far as N / 4),
-        // however few lags were asked for
+        // taken over the initial run of positive lags (as far as N / 4 or
+        // `BIAS_LAGS`, whichever is fewer), however few lags were asked for
         let mut correlation_sum = 0.0;
-        for l in 1..=(n / 4).max(1) {
+        for l in 1..=(n / 4).clamp(1, BIAS_LAGS.max(lags)) {
             let r = if l <= lags { autocorrelation[l - 1] } else { rho(l) };
             if r <= 0.0 {
                 break;
@@ -510,8 +533,9 @@ pub struct InnovationSummary {
     /// The band of each mean: `±z s / √N_eff`, `s` the component's sample
     /// std and `N_eff = N / (1 + 2 Σ ρ(l))` the effective sample size of a
     /// correlated series (the sum over the initial run of lags whose
-    /// autocorrelation is positive, after Geyer's initial positive sequence
-    /// estimator), so that a filter that only lags is not called biased.
+    /// autocorrelation is positive, at most 250 or `N / 4`, after Geyer's
+    /// initial positive sequence estimator), so that a filter that only lags
+    /// is not called biased.
     pub mean_band: Vec<f64>,
     /// Whether some component's mean is outside its band.
     pub biased: bool,

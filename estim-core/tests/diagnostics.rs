@@ -112,6 +112,12 @@ fn noise_estimate_errors() {
     assert!(matches!(NoiseEstimate::from_scalars(&[1.0, 2.0], 1.0), Err(Error::InvalidParameter { .. })));
     assert!(matches!(NoiseEstimate::from_scalars(&[1.0, 2.0], f64::NAN), Err(Error::InvalidParameter { .. })));
     assert!(matches!(NoiseEstimate::<1>::pool(&[]), Err(Error::NotEnoughData { .. })));
+    // rows read at run time: a 3-number row in a 2-D log
+    let rows: Vec<Vec<f64>> = vec![vec![1.0, 2.0], vec![2.0, 1.0, 0.0]];
+    assert!(matches!(NoiseEstimate::<2>::from_rows(&rows, 0.95), Err(Error::Dimension { expected: 2, found: 3, .. })));
+    let rows = [[1.0, 2.0], [2.0, 1.0], [3.0, 4.0], [4.0, 3.0]];
+    let by_rows = NoiseEstimate::<2>::from_rows(&rows, 0.95).unwrap();
+    assert_relative_eq!(by_rows.covariance, Matrix2::new(5.0 / 3.0, 1.0, 1.0, 5.0 / 3.0), epsilon = 1e-14);
     let a = NoiseEstimate::from_scalars(&[0.0, 2.0], 0.95).unwrap();
     let b = NoiseEstimate::from_scalars(&[0.0, 2.0], 0.9).unwrap();
     assert!(matches!(NoiseEstimate::pool(&[a, b]), Err(Error::InvalidParameter { .. })));
@@ -345,6 +351,24 @@ fn innovation_check_errors() {
     assert!(matches!(check.summary(0, 0.95), Err(Error::InvalidParameter { .. })));
     assert!(matches!(check.summary(1, 1.5), Err(Error::InvalidParameter { .. })));
     assert!(check.summary(2, 0.95).is_ok());
+}
+
+/// A long run: a million white unit innovations give an average NIS band of
+/// 1 ± 1.96 √(2 / 10⁶) to first order (0.99723, 1.00278 by the
+/// Wilson-Hilferty formula) and pass, in well under a second in release.
+#[test]
+fn a_million_innovations() {
+    let mut rng = StdRng::seed_from_u64(9);
+    let n01 = Normal::new(0.0, 1.0).unwrap();
+    let mut check = InnovationCheck::new();
+    for _ in 0..1_000_000 {
+        let v: f64 = n01.sample(&mut rng);
+        check.record_normalized(v * v, &[v]).unwrap();
+    }
+    let s = check.summary(3, 0.95).unwrap();
+    assert_relative_eq!(s.nis_band.0, 0.997_23, max_relative = 2e-5);
+    assert_relative_eq!(s.nis_band.1, 1.002_78, max_relative = 2e-5);
+    assert_eq!(s.nis_level, Level::InBand);
 }
 
 /// A random walk read in turn by two sensors, the second 2σ high without
