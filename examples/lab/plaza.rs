@@ -22,12 +22,13 @@ use std::path::{Path, PathBuf};
 
 // ------------------------------------------------------------------ parameters
 
-/// Odometry error growth. Wheel odometry errs in proportion to the path: a
-/// few per cent of the distance and a fraction of a degree of heading per
-/// metre are the usual figures for a wheeled robot on pavement (Thrun et
-/// al., *Probabilistic Robotics*, 5.4; Borenstein and Feng's UMBmark
-/// figures). These are not fitted to the run; the innovation check says
-/// whether they fit it.
+/// Odometry error growth, as random walks along the path (the odometry
+/// motion model of Thrun et al., *Probabilistic Robotics*, 5.4): 5 cm per
+/// √m in distance (5 % over a metre, 0.5 m over 100 m), 0.01 rad per √m
+/// (about 6° over 100 m) and 0.05 rad per √rad of turning in heading —
+/// round figures of the size wheel odometry on pavement shows, chosen before
+/// looking at the innovations and not fitted to the run; the innovation
+/// check says whether they fit it.
 const ODOMETRY_NOISE: OdometryNoise =
     OdometryNoise { distance_per_sqrt_m: 0.05, heading_per_sqrt_m: 0.01, heading_per_sqrt_rad: 0.05 };
 /// The range calibration may drift slowly (temperature); over the 30 minutes
@@ -62,7 +63,7 @@ const PROBABILITY: f64 = 0.95;
 pub enum DataError {
     /// A file could not be read.
     Io { path: PathBuf, source: std::io::Error },
-    /// A file has no header line, or lacks a column.
+    /// A file's header lacks a column.
     MissingColumn { path: PathBuf, column: &'static str },
     /// A cell is not a finite number.
     Parse { path: PathBuf, line: usize, column: &'static str, text: String },
@@ -72,7 +73,7 @@ pub enum DataError {
     TimeBackwards { path: PathBuf, line: usize, t: f64, previous: f64 },
     /// A range names a beacon that the beacon file does not list.
     UnknownBeacon { path: PathBuf, line: usize, beacon: f64 },
-    /// A file has no data lines.
+    /// A file has no header or no data lines.
     Empty { path: PathBuf },
 }
 
@@ -349,7 +350,9 @@ fn relative_at(data: &Plaza, path: &[Pose<f64>], k: usize, t: f64) -> Pose<f64> 
     if k == 0 {
         return path[0];
     }
-    let fraction = ((t - data.odometry[k - 1].0) / data.span(k)).clamp(0.0, 1.0);
+    let span = data.span(k);
+    // a row with no time span (a repeated time stamp) is taken whole
+    let fraction = if span > 0.0 { ((t - data.odometry[k - 1].0) / span).clamp(0.0, 1.0) } else { 1.0 };
     odometry_step(&path[k - 1], &data.odometry[k].1.part(fraction))
 }
 
