@@ -5,8 +5,9 @@
 //! ```
 //!
 //! Runs `battery`, `filters_compare`, `gyro_accel_fusion`, `sonar_velocity`,
-//! `robot_beacons`, `custom_model`, `attitude_eskf` and `compare` in their
-//! quick form (shorter runs, fewer Monte-Carlo trials; the same seeds,
+//! `robot_beacons`, `custom_model`, `attitude_eskf`, `compare` and, when
+//! `../shared/data/plaza` is there, `plaza` (the whole run) in their quick
+//! form (shorter runs, fewer Monte-Carlo trials; the same seeds,
 //! so the same numbers every time) and prints, for each, its headline result
 //! and the plots it wrote under `target/plots/`. Each example on its own
 //! (`cargo run --release --example NAME`) prints its full table.
@@ -19,7 +20,8 @@
 //! reckoning, EKF and UKF; a model written from scratch that runs under
 //! both non-linear back-ends unchanged; a 3-D attitude where the
 //! error-state filter's reset earns its keep; and every back-end, with its
-//! smoother, scored in one table.
+//! smoother, scored in one table; and a real robot's range-only run,
+//! where the innovation check finds what the textbook model misses.
 
 #[path = "lab/attitude_eskf.rs"]
 mod attitude_eskf;
@@ -33,6 +35,8 @@ mod custom_model;
 mod filters_compare;
 #[path = "lab/gyro_accel_fusion.rs"]
 mod gyro_accel_fusion;
+#[path = "lab/plaza.rs"]
+mod plaza;
 #[path = "lab/report.rs"]
 mod report;
 #[path = "lab/robot_beacons.rs"]
@@ -49,7 +53,7 @@ use std::time::Instant;
 type Example = fn(bool) -> Result<Report, Box<dyn Error>>;
 
 fn main() -> Result<(), Box<dyn Error>> {
-    let examples: [Example; 8] = [
+    let mut examples: Vec<Example> = vec![
         battery::run,
         filters_compare::run,
         gyro_accel_fusion::run,
@@ -59,6 +63,11 @@ fn main() -> Result<(), Box<dyn Error>> {
         attitude_eskf::run,
         compare::run,
     ];
+    // plaza reads recorded data, which may not be there
+    let plaza_data = std::path::Path::new(plaza::DEFAULT_DIR).is_dir();
+    if plaza_data {
+        examples.push(plaza::run);
+    }
     let started = Instant::now();
     let mut table = Table::new(&["example", "headline (quick run)", "plots"]);
     let mut dir = None;
@@ -75,6 +84,9 @@ fn main() -> Result<(), Box<dyn Error>> {
     println!();
     print!("{table}");
     println!();
+    if !plaza_data {
+        println!("plaza skipped: no data at {} (run it with `--example plaza -- DIR NAME`)", plaza::DEFAULT_DIR);
+    }
     if let Some(dir) = dir {
         println!("plots in {}", dir.display());
     }

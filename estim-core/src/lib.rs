@@ -13,6 +13,7 @@
 
 pub mod chi_square;
 pub mod classic;
+pub mod diagnostics;
 pub mod error;
 pub mod evaluate;
 pub mod filter;
@@ -25,6 +26,7 @@ pub mod smoother;
 pub mod space;
 
 pub use classic::{LowPass, MovingAverage, RunningAverage, Sample, StreamFilter};
+pub use diagnostics::{InnovationCheck, InnovationSummary, NoiseEstimate, Verdict};
 pub use error::Error;
 /// `#[derive(State)]`: a named state or measurement layout from a struct.
 pub use estim_derive::State;
