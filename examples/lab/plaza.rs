@@ -5,10 +5,10 @@
 //! ([`range_noise_standing`]), the start from the first ranges
 //! ([`initial_fit`]), the filter loop written once for every back-end and
 //! model ([`track`]), the methods ([`filter`]), and the table and plots
-//! ([`run_on`]). The RTS smoother's row goes in `run_on`, marked.
+//! ([`run_on`]), with the RTS smoother over the calibrated filters' runs.
 
 use crate::report::{Report, Table, rms};
-use crate::svg::{self, BLACK, BLUE, CYAN, GRAY, GREEN, OLIVE, ORANGE, PURPLE, Plot, RED};
+use crate::svg::{self, BLACK, BLUE, BROWN, CYAN, GRAY, GREEN, OLIVE, ORANGE, PURPLE, Plot, RED};
 use estim::diagnostics::{InnovationCheck, InnovationSummary, NoiseEstimate};
 use estim::prelude::*;
 use estim::robot::{
@@ -500,8 +500,10 @@ fn start_at_window_end(data: &Plaza, fit: &InitialFit) -> Result<(RangingPose<f6
 /// One method's run: the pose at every odometry time, and its innovations.
 struct Track {
     poses: Vec<Pose<f64>>,
-    /// The position covariance at every odometry time (for a smoother).
+    /// The position covariance at every odometry time.
     covariances: Vec<Matrix2<f64>>,
+    /// The RTS smoother's poses and position covariances at the same times.
+    smoothed: (Vec<Pose<f64>>, Vec<Matrix2<f64>>),
     /// The state's standard deviations at the end.
     final_std: Vec<f64>,
     /// The state at the end, as numbers.
@@ -546,12 +548,17 @@ where
     P: Process<Input = Odometry>,
     P::State: Space<Scalar = f64, Dim = nalgebra::Const<D>, With<f64> = P::State>,
     M: Measurement<P::State, Output = f64>,
-    F: Predict<P> + Update<M>,
+    F: PredictStep<P> + Update<M>,
 {
     let start = prefix.len();
+    // every prediction is recorded for the smoother; `marks` says which
+    // recorded step ends at each odometry time
+    let mut rts = Rts::new();
+    let mut marks = Vec::with_capacity(data.odometry.len());
     let mut out = Track {
         poses: prefix.to_vec(),
         covariances: vec![Matrix2::zeros(); start],
+        smoothed: (prefix.to_vec(), vec![Matrix2::zeros(); start]),
         final_std: Vec::new(),
         final_state: Vec::new(),
         check: InnovationCheck::new(),
@@ -570,7 +577,7 @@ where
             let r = data.ranges[next_range];
             next_range += 1;
             let fraction = if span > 0.0 { ((r.t - now) / span).clamp(0.0, 1.0 - done) } else { 0.0 };
-            f.predict(process, &u.part(fraction), r.t - now)?;
+            rts.predict(&mut f, process, &u.part(fraction), r.t - now)?;
             done += fraction;
             now = r.t;
             let recovering = rejected_run >= MAX_REJECTED_RUN;
@@ -591,11 +598,20 @@ where
                 out.normalized.push((r.t, report.normalized_residual()[0]));
             }
         }
-        f.predict(process, &u.part(1.0 - done), t_end - now)?;
+        rts.predict(&mut f, process, &u.part(1.0 - done), t_end - now)?;
+        marks.push(rts.len());
         now = t_end;
         out.poses.push(to_pose(f.state()));
         let p = f.belief().covariance();
         out.covariances.push(Matrix2::new(p[(0, 0)], p[(0, 1)], p[(1, 0)], p[(1, 1)]));
+    }
+    // smoothed[j] is the belief after recorded step j - 1
+    let smoothed = rts.smooth(f.belief())?;
+    for &j in &marks {
+        let b = &smoothed[j];
+        let p = b.covariance();
+        out.smoothed.0.push(to_pose(b.state()));
+        out.smoothed.1.push(Matrix2::new(p[(0, 0)], p[(0, 1)], p[(1, 0)], p[(1, 1)]));
     }
     let p = f.belief().covariance();
     out.final_std = (0..D).map(|i| p[(i, i)].sqrt()).collect();
@@ -886,6 +902,7 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
     let textbook = Variant { calibrate: false, gate: false };
     let calibrated = Variant { calibrate: true, gate: true };
     let mut final_calibration = None;
+    let mut smoothed_rows = Vec::new();
     // the textbook filter, then what the innovation check asked for: a gate
     // for the outliers a textbook filter would blame, the range calibration
     // for the bias it shows, and both; the UKF on the first and the last
@@ -901,6 +918,16 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
         if variant.calibrate && matches!(backend, Backend::Ekf) {
             final_calibration = Some((t.final_state.clone(), t.final_std.clone(), t.per_beacon.clone(), t.forced));
         }
+        if variant.calibrate && variant.gate {
+            smoothed_rows.push(Row {
+                name: format!("{} ({}) + RTS smoother", backend.name(), variant.label()),
+                color: if matches!(backend, Backend::Ekf) { RED } else { BROWN },
+                poses: t.smoothed.0.clone(),
+                covariances: t.smoothed.1.clone(),
+                summary: None,
+                normalized: Vec::new(),
+            });
+        }
         rows.push(Row {
             name: format!("{} ({})", backend.name(), variant.label()),
             color,
@@ -911,16 +938,10 @@ pub fn run_on(dir: &Path, name: &str) -> Result<Report, Box<dyn Error>> {
             normalized: t.normalized,
         });
     }
-    // ---- RTS smoother: its row goes here, after the filters (the rows
-    // above keep their indices; `what_the_check_said` and the plots use
-    // them). Smooth the calibrated, gated EKF's run: record the filter's
-    // history where `track` predicts and updates (one entry per odometry
-    // time is what the table scores; `Track::poses` and
-    // `Track::covariances` are the filtered ones), then e.g.
-    //     let smoothed: Vec<Pose<f64>> = /* estim_core RTS over that record */;
-    //     rows.push(Row { name: "RTS (calibrated EKF)".into(), color: RED, poses: smoothed,
-    //                     covariances: smoothed_covariances, summary: None, normalized: Vec::new() });
-    // ----
+    // the smoothers last (the rows above keep their indices, which
+    // `what_the_check_said` and the plots use): the whole run behind every
+    // estimate, so no innovation columns
+    rows.extend(smoothed_rows);
 
     let mut table = Table::new(&[
         "method",
