@@ -8,12 +8,14 @@
 //! [`Ukf`] any model and never differentiates. Code written against these
 //! traits runs under any back-end.
 
+mod bounded;
 pub(crate) mod ekf;
 pub(crate) mod eskf;
 mod kf;
 pub mod sigma_points;
 mod ukf;
 
+pub use bounded::Bounded;
 pub use ekf::Ekf;
 pub use eskf::{Eskf, reset_jacobian};
 pub use kf::Kf;

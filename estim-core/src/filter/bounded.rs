@@ -1,0 +1,141 @@
+//! Covariance limits around any back-end.
+
+use crate::error::Error;
+use crate::filter::{Belief, Estimator, Predict, Update};
+use crate::innovation::Innovation;
+use crate::model::{Measurement, Process};
+use crate::smoother::{PredictStep, Step};
+use crate::space::Space;
+use nalgebra::{Const, SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+/// A back-end whose variances are kept within per-state limits after every
+/// prediction and update ([`Belief::bounded`]): the covariance hygiene a
+/// long run needs (PX4 EKF2 constrains its variances the same way), for any
+/// filter, composable with a [`History`](crate::history::History) or a
+/// smoother like the filter it wraps.
+///
+/// ```
+/// use estim_core::{Bounded, Ekf, Estimator, LinearModel, Predict, NO_INPUT};
+/// use nalgebra::{Matrix1, Vector1};
+///
+/// let walk = LinearModel::without_control(Matrix1::new(1.0), Matrix1::new(1.0)).unwrap();
+/// let inner = Ekf::new(Vector1::new(0.0), Matrix1::new(1.0)).unwrap();
+/// let mut f = Bounded::new(inner, Vector1::new(0.0), Vector1::new(3.0)).unwrap();
+/// for _ in 0..10 {
+///     f.predict(&walk, &NO_INPUT, 1.0).unwrap();
+/// }
+/// assert_eq!(f.covariance()[0], 3.0); // 11 without the ceiling
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Bounded<F, const D: usize> {
+    inner: F,
+    floor: SVector<f64, D>,
+    ceiling: SVector<f64, D>,
+}
+
+impl<F, S, const D: usize> Bounded<F, D>
+where
+    F: Estimator<State = S>,
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+{
+    /// `inner` with variance floors and ceilings per tangent index.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless every limit is finite (a ceiling
+    /// may be infinite), non-negative, and each floor at most its ceiling.
+    pub fn new(inner: F, floor: SVector<f64, D>, ceiling: SVector<f64, D>) -> Result<Self, Error> {
+        for i in 0..D {
+            let (lo, hi) = (floor[i], ceiling[i]);
+            if !(lo.is_finite() && lo >= 0.0 && !hi.is_nan() && hi >= lo) {
+                return Err(Error::InvalidParameter {
+                    what: "variance limits",
+                    value: if lo.is_finite() { hi } else { lo },
+                    expected: "0 <= floor <= ceiling, floor finite",
+                });
+            }
+        }
+        let mut out = Self { inner, floor, ceiling };
+        out.apply();
+        Ok(out)
+    }
+
+    /// The wrapped filter.
+    pub fn inner(&self) -> &F {
+        &self.inner
+    }
+
+    /// The floors and ceilings.
+    pub fn limits(&self) -> (&SVector<f64, D>, &SVector<f64, D>) {
+        (&self.floor, &self.ceiling)
+    }
+
+    fn apply(&mut self) {
+        let b = self.inner.belief();
+        let p = b.covariance();
+        if (0..D).any(|i| p[(i, i)] < self.floor[i] || p[(i, i)] > self.ceiling[i]) {
+            let bounded = b.bounded(&self.floor, &self.ceiling);
+            self.inner.restore(bounded);
+        }
+    }
+}
+
+impl<F, S, const D: usize> Estimator for Bounded<F, D>
+where
+    F: Estimator<State = S>,
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+{
+    type State = S;
+    fn belief(&self) -> &Belief<S> {
+        self.inner.belief()
+    }
+    fn reset(&mut self, x: S, p: SMatrix<f64, D, D>) -> Result<(), Error> {
+        self.inner.reset(x, p)?;
+        self.apply();
+        Ok(())
+    }
+    fn restore(&mut self, belief: Belief<S>) {
+        self.inner.restore(belief);
+    }
+}
+
+impl<F, S, P, const D: usize> Predict<P> for Bounded<F, D>
+where
+    F: Predict<P, State = S>,
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    P: Process<State = S>,
+{
+    fn predict(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
+        self.inner.predict(process, u, dt)?;
+        self.apply();
+        Ok(())
+    }
+}
+
+impl<F, S, P, const D: usize> PredictStep<P> for Bounded<F, D>
+where
+    F: PredictStep<P, State = S>,
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    P: Process<State = S>,
+{
+    fn predict_step(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<Step<S>, Error> {
+        let mut step = self.inner.predict_step(process, u, dt)?;
+        self.apply();
+        step.to = self.inner.belief().clone();
+        Ok(step)
+    }
+}
+
+impl<F, S, M, const D: usize> Update<M> for Bounded<F, D>
+where
+    F: Update<M> + Estimator<State = S>,
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    M: Measurement<S>,
+{
+    fn update(&mut self, m: &M, z: &M::Output) -> Result<Innovation<M::Output, S>, Error> {
+        let report = self.inner.update(m, z)?;
+        self.apply();
+        Ok(report)
+    }
+}
