@@ -17,11 +17,13 @@
 
 pub mod imu;
 pub mod ins;
+pub mod lanes;
 pub mod sensors;
 pub mod sim;
 pub mod state;
 
 pub use imu::{Imu, Learning, Strapdown, right_jacobian, skew};
 pub use ins::{Counts, Fix, Ins, Output, Sensor};
+pub use lanes::{LaneConfig, Lanes, Switch};
 pub use sensors::{Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroVelocity};
 pub use state::{GRAVITY, NavState, NavStateTangent};

@@ -196,6 +196,8 @@ pub struct Flight {
     pub start: NavState<f64>,
     /// IMU samples, in order.
     pub imu: Vec<ImuSample>,
+    /// The error-free increments behind them (for reading more IMUs).
+    pub ideal: Vec<Imu>,
     /// The true state at the end of each IMU sample.
     pub truth: Vec<NavState<f64>>,
     /// GPS position and velocity fixes.
@@ -266,6 +268,7 @@ pub fn fly(
     let mut flight = Flight {
         start,
         imu: Vec::with_capacity(steps),
+        ideal: Vec::with_capacity(steps),
         truth: Vec::with_capacity(steps),
         gps: Vec::new(),
         baro: Vec::new(),
@@ -308,6 +311,7 @@ pub fn fly(
         next.wind = truth.wind + Vector2::new(normal(), normal()) * (n.wind_walk * dt.sqrt());
         truth = next;
         flight.imu.push(ImuSample { time: t, imu: read, dt });
+        flight.ideal.push(ideal);
         flight.truth.push(truth);
         if due(k, sensors.gps_rate) {
             let (h, v) = sensors.gps_position_std;
@@ -332,6 +336,49 @@ pub fn fly(
         }
     }
     flight
+}
+
+/// A sensor fault: from `time` on, the gyro's bias is off by `gyro_step`
+/// (rad/s, body frame).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Fault {
+    /// When it starts, s.
+    pub time: f64,
+    /// The bias step, rad/s.
+    pub gyro_step: Vector3<f64>,
+}
+
+/// Another IMU on the same flight (a redundant unit): the flight's ideal
+/// increments read with its own errors, starting biases and an optional
+/// fault. Returns its samples and its true gyro and accelerometer biases at
+/// each sample.
+pub fn another_imu(
+    flight: &Flight,
+    errors: &ImuErrors,
+    biases: (Vector3<f64>, Vector3<f64>),
+    fault: Option<Fault>,
+    normal: &mut impl FnMut() -> f64,
+) -> (Vec<ImuSample>, Vec<(Vector3<f64>, Vector3<f64>)>) {
+    let n = errors.noise;
+    let (mut bg, mut ba) = biases;
+    let mut samples = Vec::with_capacity(flight.ideal.len());
+    let mut truth = Vec::with_capacity(flight.ideal.len());
+    for (ideal, s) in flight.ideal.iter().zip(&flight.imu) {
+        let dt = s.dt;
+        let step = fault.filter(|f| s.time > f.time).map_or(Vector3::zeros(), |f| f.gyro_step);
+        let read = Imu {
+            delta_angle: ideal.delta_angle
+                + ideal.delta_angle.component_mul(&errors.gyro_scale)
+                + (bg + step) * dt
+                + draw3(normal) * (n.gyro_noise * dt.sqrt()),
+            delta_velocity: ideal.delta_velocity + ba * dt + draw3(normal) * (n.accel_noise * dt.sqrt()),
+        };
+        samples.push(ImuSample { time: s.time, imu: read, dt });
+        truth.push((bg + step, ba));
+        bg += draw3(normal) * (n.gyro_bias_walk * dt.sqrt());
+        ba += draw3(normal) * (n.accel_bias_walk * dt.sqrt());
+    }
+    (samples, truth)
 }
 
 fn draw3(normal: &mut impl FnMut() -> f64) -> Vector3<f64> {

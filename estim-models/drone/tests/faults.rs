@@ -1,0 +1,144 @@
+//! What goes wrong in flight, simulated: a GPS fix 110 ms late, a GPS
+//! glitch, a failing IMU among three. The expected outcomes are the issue's
+//! requirements and physical bounds, stated in each test.
+
+mod support;
+
+use estim_core::{Estimator, Space};
+use estim_drone::sim::{Fault, ImuErrors, Sensors, Trajectory, another_imu};
+use estim_drone::*;
+use nalgebra::Vector3;
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use rand_distr::{Distribution, StandardNormal};
+use support::{GpsHandling, drive, flight, models};
+
+fn rms(v: &[f64]) -> f64 {
+    (v.iter().map(|e| e * e).sum::<f64>() / v.len().max(1) as f64).sqrt()
+}
+
+/// On the aggressive figure-eight (16 m/s, 8 m/s²), fusing the 110 ms late
+/// GPS at the time it was valid against fusing it as if valid on arrival:
+/// in 110 ms at 16 m/s the vehicle moves 1.8 m, so on-arrival fusion pulls
+/// the estimate back by up to that much. The issue expects at least 2x.
+#[test]
+fn delayed_gps_fused_at_its_time_is_twice_as_good() {
+    let imu = ImuErrors::mems();
+    let sensors = Sensors::default();
+    let m = models(&sensors);
+    let (mut at_time, mut on_arrival) = (Vec::new(), Vec::new());
+    for run in 0..4 {
+        let (start, f) = flight(300 + run, &Trajectory::aggressive(), &imu, &sensors, 30.0);
+        for (errors, handling) in [
+            (&mut at_time, GpsHandling::default()),
+            (&mut on_arrival, GpsHandling { on_arrival: true, ..Default::default() }),
+        ] {
+            let mut ins = support::ins(imu.noise, start);
+            drive(&mut ins, &f.imu, &f, &m, handling, |k, ins| {
+                // after the first 5 s of convergence
+                if k >= 1250 && k % 25 == 0 {
+                    errors.push((ins.filter().state().position - f.truth[k].position).norm());
+                }
+            });
+        }
+    }
+    let (good, bad) = (rms(&at_time), rms(&on_arrival));
+    println!("position RMSE: fused at valid time {good:.3} m, on arrival {bad:.3} m ({:.1}x)", bad / good);
+    assert!(bad >= 2.0 * good, "at valid time {good:.3} m, on arrival {bad:.3} m");
+}
+
+/// A 50 m GPS jump lasting 2 s: the 5 σ gate rejects every glitched fix and
+/// the estimate stays where the IMU and the good data put it (in 2 s of
+/// IMU-only flight with a converged filter it drifts centimetres, so 1 m is
+/// generous); the counts say what happened.
+#[test]
+fn a_gps_glitch_is_rejected_without_disturbing_the_estimate() {
+    let imu = ImuErrors::mems();
+    let sensors = Sensors::default();
+    let m = models(&sensors);
+    let (start, f) = flight(41, &Trajectory::Circle { radius: 15.0, speed: 5.0 }, &imu, &sensors, 30.0);
+    let glitch = GpsHandling { glitch: Some((15.0, 17.0, Vector3::new(50.0, 0.0, 0.0))), ..Default::default() };
+    let mut worst_during: f64 = 0.0;
+    let mut ins = support::ins(imu.noise, start);
+    drive(&mut ins, &f.imu, &f, &m, glitch, |k, ins| {
+        let t = f.imu[k].time;
+        if (14.0..20.0).contains(&t) {
+            worst_during = worst_during.max((ins.output().position - f.truth[k].position).norm());
+        }
+    });
+    let c = ins.counts();
+    println!(
+        "GPS position fused {}, rejected {}; worst output position error 14-20 s: {worst_during:.3} m",
+        c.fused(Sensor::GpsPosition),
+        c.rejected(Sensor::GpsPosition)
+    );
+    // 2 s at 10 Hz: 20 glitched fixes, all rejected
+    assert!(c.rejected(Sensor::GpsPosition) >= 20, "rejected only {}", c.rejected(Sensor::GpsPosition));
+    assert!(worst_during < 1.0, "the glitch moved the estimate by {worst_during:.2} m");
+}
+
+/// Three IMUs on one vehicle; at 15 s the primary's gyro bias steps by
+/// 5 °/s about body z. The lanes switch away from it once (no chatter
+/// before or after) and the output's attitude error stays bounded: the
+/// faulty lane drifts at up to 5 °/s until its innovations give it away (a
+/// yaw drift the magnetometer partly blames on the field, so its scores rise
+/// by about half, not by multiples), so the bound is what a few seconds of
+/// that drift allow, 6°, and once switched the output is back with the
+/// healthy lanes (within 3°; the healthy lanes themselves are 1-2° off in
+/// yaw, slowly converging from an aligned start).
+#[test]
+fn a_failing_imu_is_switched_out() {
+    let imu = ImuErrors::mems();
+    let sensors = Sensors::default();
+    let m = models(&sensors);
+    let (start, f) = flight(77, &Trajectory::Circle { radius: 15.0, speed: 5.0 }, &imu, &sensors, 40.0);
+    let mut rng = StdRng::seed_from_u64(78);
+    let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
+    let fault = Fault { time: 15.0, gyro_step: Vector3::new(0.0, 0.0, 5f64.to_radians()) };
+    let truth_bias = (f.start.gyro_bias, f.start.accel_bias);
+    let imus: Vec<_> =
+        (0..3).map(|i| another_imu(&f, &imu, truth_bias, (i == 0).then_some(fault), &mut normal).0).collect();
+    let lanes: Vec<_> = (0..3).map(|_| support::ins(imu.noise, start)).collect();
+    let mut lanes = Lanes::new(lanes, LaneConfig::default()).unwrap();
+    let (mut g, mut b, mut mg) = (0, 0, 0);
+    let (mut worst, mut late): (f64, f64) = (0.0, 0.0);
+    for k in 0..f.imu.len() {
+        let samples: Vec<Imu> = imus.iter().map(|s| s[k].imu).collect();
+        lanes.imu(&samples, f.imu[k].dt).unwrap();
+        let t = f.imu[k].time;
+        while g < f.gps.len() && f.gps[g].arrives <= t + 1e-9 {
+            let (fix, valid) = (f.gps[g].value, f.gps[g].valid);
+            lanes.fuse(valid, Fix::GpsPosition(m.gps_position, fix.0)).unwrap();
+            lanes.fuse(valid, Fix::GpsVelocity(m.gps_velocity, fix.1)).unwrap();
+            g += 1;
+        }
+        while b < f.baro.len() && f.baro[b].arrives <= t + 1e-9 {
+            lanes.fuse(f.baro[b].valid, Fix::Baro(m.baro, f.baro[b].value)).unwrap();
+            b += 1;
+        }
+        while mg < f.mag.len() && f.mag[mg].arrives <= t + 1e-9 {
+            lanes.fuse(f.mag[mg].valid, Fix::Mag(m.mag, f.mag[mg].value)).unwrap();
+            mg += 1;
+        }
+        if t > 5.0 {
+            let e = f.truth[k].attitude.ominus(&lanes.output().attitude).norm().to_degrees();
+            worst = worst.max(e);
+            if t > 30.0 {
+                late = late.max(e);
+            }
+        }
+    }
+    let switches = lanes.switches();
+    println!("switches: {switches:?}");
+    println!(
+        "scores at the end: {:?}; output attitude error after 5 s: worst {worst:.2}°, after 30 s {late:.2}°",
+        lanes.scores()
+    );
+    assert_eq!(switches.len(), 1, "expected one switch, got {switches:?}");
+    let s = switches[0];
+    assert_eq!(s.from, 0);
+    assert!(s.time > 15.0 && s.time < 19.0, "switched at {:.2} s", s.time);
+    assert!(worst < 6.0, "attitude error reached {worst:.2}°");
+    assert!(late < 3.0, "attitude error after 30 s reached {late:.2}°");
+    println!("reset deltas at the switch: {:?}", NavState::<f64>::name(&s.delta));
+}
