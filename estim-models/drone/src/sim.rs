@@ -338,6 +338,9 @@ pub fn fly(
     flight
 }
 
+/// A gyro and an accelerometer bias, rad/s and m/s².
+pub type Biases = (Vector3<f64>, Vector3<f64>);
+
 /// A sensor fault: from `time` on, the gyro's bias is off by `gyro_step`
 /// (rad/s, body frame).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -358,7 +361,7 @@ pub fn another_imu(
     biases: (Vector3<f64>, Vector3<f64>),
     fault: Option<Fault>,
     normal: &mut impl FnMut() -> f64,
-) -> (Vec<ImuSample>, Vec<(Vector3<f64>, Vector3<f64>)>) {
+) -> (Vec<ImuSample>, Vec<Biases>) {
     let n = errors.noise;
     let (mut bg, mut ba) = biases;
     let mut samples = Vec::with_capacity(flight.ideal.len());
