@@ -11,8 +11,10 @@
 //! multicopter needs for that acceleration, and a yaw.
 
 use crate::imu::{Imu, Strapdown};
+use crate::ins::{Fix, Ins};
+use crate::sensors::{Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroVelocity};
 use crate::state::{GRAVITY, NavState};
-use estim_core::{Process, Space};
+use estim_core::{Error, Predict, Process, Space, Update};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -165,6 +167,110 @@ impl Default for Sensors {
             airspeed: (0.0, 0.0, 0.5),
         }
     }
+}
+
+/// The filter's models of the simulated sensors, with their noise as
+/// simulated and PX4's gates.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SensorModels {
+    /// GPS position.
+    pub gps_position: GpsPosition,
+    /// GPS velocity.
+    pub gps_velocity: GpsVelocity,
+    /// Baro.
+    pub baro: Baro,
+    /// Magnetometer.
+    pub mag: Magnetometer,
+    /// Airspeed.
+    pub airspeed: Airspeed,
+}
+
+impl Sensors {
+    /// The models a filter should use for these sensors.
+    pub fn models(&self) -> SensorModels {
+        SensorModels {
+            gps_position: GpsPosition {
+                horizontal_std: self.gps_position_std.0,
+                vertical_std: self.gps_position_std.1,
+                ..GpsPosition::px4()
+            },
+            gps_velocity: GpsVelocity {
+                horizontal_std: self.gps_velocity_std.0,
+                vertical_std: self.gps_velocity_std.1,
+                ..GpsVelocity::px4()
+            },
+            baro: Baro { std: self.baro.2, ..Baro::px4() },
+            mag: Magnetometer { std: self.mag.2, ..Magnetometer::px4() },
+            airspeed: Airspeed { std: self.airspeed.2, ..Airspeed::px4() },
+        }
+    }
+}
+
+/// How [`feed`] treats GPS fixes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GpsHandling {
+    /// Fuse each fix as if valid when it arrives (what a filter without a
+    /// history has to do).
+    pub on_arrival: bool,
+    /// Add this offset (NED m) to the fixes valid in `[from, to)` s: a glitch.
+    pub glitch: Option<(f64, f64, Vector3<f64>)>,
+}
+
+/// Feeds an INS a simulated flight: the IMU samples `imu` (the flight's own
+/// or another unit's) and the flight's aiding readings as they arrive, each
+/// at the time it was valid; calls `each(k, ins)` after IMU sample `k`.
+///
+/// # Errors
+///
+/// The first error of the INS (none on a well-formed flight).
+pub fn feed<F>(
+    ins: &mut Ins<F>,
+    imu: &[ImuSample],
+    flight: &Flight,
+    models: &SensorModels,
+    gps: GpsHandling,
+    mut each: impl FnMut(usize, &Ins<F>),
+) -> Result<(), Error>
+where
+    F: Predict<Strapdown, State = NavState<f64>>
+        + Update<GpsPosition>
+        + Update<GpsVelocity>
+        + Update<Baro>
+        + Update<Magnetometer>
+        + Update<MagHeading>
+        + Update<Airspeed>
+        + Update<ZeroVelocity>
+        + Update<FakePosition>,
+{
+    let (mut g, mut b, mut mg, mut a) = (0, 0, 0, 0);
+    for (k, s) in imu.iter().enumerate() {
+        ins.imu(&s.imu, s.dt)?;
+        let arrived = |r: f64| r <= s.time + 1e-9;
+        while g < flight.gps.len() && arrived(flight.gps[g].arrives) {
+            let fix = &flight.gps[g];
+            let offset = match gps.glitch {
+                Some((from, to, d)) if fix.valid >= from && fix.valid < to => d,
+                _ => Vector3::zeros(),
+            };
+            let at = if gps.on_arrival { ins.now() } else { fix.valid };
+            ins.gps(&models.gps_position, &models.gps_velocity, at, fix.value.0 + offset, fix.value.1)?;
+            g += 1;
+        }
+        while b < flight.baro.len() && arrived(flight.baro[b].arrives) {
+            ins.baro(&models.baro, flight.baro[b].valid, flight.baro[b].value)?;
+            b += 1;
+        }
+        while mg < flight.mag.len() && arrived(flight.mag[mg].arrives) {
+            ins.mag(&models.mag, flight.mag[mg].valid, flight.mag[mg].value)?;
+            mg += 1;
+        }
+        while a < flight.airspeed.len() && arrived(flight.airspeed[a].arrives) {
+            ins.fuse(flight.airspeed[a].valid, Fix::Airspeed(models.airspeed, flight.airspeed[a].value))?;
+            a += 1;
+        }
+        each(k, ins);
+    }
+    Ok(())
 }
 
 /// A reading with the instant it describes and the instant it arrives.

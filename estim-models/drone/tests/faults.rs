@@ -5,13 +5,14 @@
 mod support;
 
 use estim_core::{Estimator, Space};
+use estim_drone::sim::GpsHandling;
 use estim_drone::sim::{Fault, ImuErrors, Sensors, Trajectory, another_imu};
 use estim_drone::*;
 use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, StandardNormal};
-use support::{GpsHandling, drive, flight, models};
+use support::{drive, flight};
 
 fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|e| e * e).sum::<f64>() / v.len().max(1) as f64).sqrt()
@@ -25,7 +26,7 @@ fn rms(v: &[f64]) -> f64 {
 fn delayed_gps_fused_at_its_time_is_twice_as_good() {
     let imu = ImuErrors::mems();
     let sensors = Sensors::default();
-    let m = models(&sensors);
+    let m = sensors.models();
     let (mut at_time, mut on_arrival) = (Vec::new(), Vec::new());
     for run in 0..4 {
         let (start, f) = flight(300 + run, &Trajectory::aggressive(), &imu, &sensors, 30.0);
@@ -55,7 +56,7 @@ fn delayed_gps_fused_at_its_time_is_twice_as_good() {
 fn a_gps_glitch_is_rejected_without_disturbing_the_estimate() {
     let imu = ImuErrors::mems();
     let sensors = Sensors::default();
-    let m = models(&sensors);
+    let m = sensors.models();
     let (start, f) = flight(41, &Trajectory::Circle { radius: 15.0, speed: 5.0 }, &imu, &sensors, 30.0);
     let glitch = GpsHandling { glitch: Some((15.0, 17.0, Vector3::new(50.0, 0.0, 0.0))), ..Default::default() };
     let mut worst_during: f64 = 0.0;
@@ -90,7 +91,7 @@ fn a_gps_glitch_is_rejected_without_disturbing_the_estimate() {
 fn a_failing_imu_is_switched_out() {
     let imu = ImuErrors::mems();
     let sensors = Sensors::default();
-    let m = models(&sensors);
+    let m = sensors.models();
     let (start, f) = flight(77, &Trajectory::Circle { radius: 15.0, speed: 5.0 }, &imu, &sensors, 40.0);
     let mut rng = StdRng::seed_from_u64(78);
     let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };

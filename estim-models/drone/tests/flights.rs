@@ -9,8 +9,9 @@ mod support;
 use estim_core::evaluate::Scorecard;
 use estim_core::{Eskf, Estimator};
 use estim_drone::sim::{Flight, ImuErrors, Sensors, Trajectory};
+use estim_drone::sim::{GpsHandling, SensorModels};
 use estim_drone::*;
-use support::{GpsHandling, Models, drive, flight, models};
+use support::{drive, flight};
 
 const RUNS: usize = 40;
 const SECONDS: f64 = 30.0;
@@ -23,7 +24,7 @@ fn run(
     process: Strapdown,
     start: NavState<f64>,
     f: &Flight,
-    m: &Models,
+    m: &SensorModels,
 ) -> Ins<Eskf<NavState<f64>>> {
     let mut ins = support::ins(process, start);
     drive(&mut ins, &f.imu, f, m, GpsHandling::default(), |k, ins| {
@@ -38,7 +39,7 @@ fn run(
 fn circle_flights_are_consistent() {
     let imu = ImuErrors::mems();
     let sensors = Sensors::default();
-    let m = models(&sensors);
+    let m = sensors.models();
     let trajectory = Trajectory::Circle { radius: 15.0, speed: 5.0 };
     let mut card = Scorecard::new(&["eskf", "eskf, IMU noise told 10x too small"]);
     let quiet =

@@ -4,7 +4,9 @@
 #![allow(dead_code)] // each test file uses the part it needs
 
 use estim_core::{Eskf, Space};
-use estim_drone::sim::{Conditions, Flight, ImuErrors, ImuSample, Sensors, Trajectory, fly};
+use estim_drone::sim::{
+    Conditions, Flight, GpsHandling, ImuErrors, ImuSample, SensorModels, Sensors, Trajectory, feed, fly,
+};
 use estim_drone::*;
 use nalgebra::{SVector, Vector2, Vector3};
 use rand::SeedableRng;
@@ -62,78 +64,21 @@ pub fn flight(
     (f.start.oplus(&error), f)
 }
 
-/// The filter's sensor models, matching the simulated sensors.
-pub struct Models {
-    pub gps_position: GpsPosition,
-    pub gps_velocity: GpsVelocity,
-    pub baro: Baro,
-    pub mag: Magnetometer,
-}
-
-pub fn models(s: &Sensors) -> Models {
-    Models {
-        gps_position: GpsPosition {
-            horizontal_std: s.gps_position_std.0,
-            vertical_std: s.gps_position_std.1,
-            ..GpsPosition::px4()
-        },
-        gps_velocity: GpsVelocity {
-            horizontal_std: s.gps_velocity_std.0,
-            vertical_std: s.gps_velocity_std.1,
-            ..GpsVelocity::px4()
-        },
-        baro: Baro { std: s.baro.2, ..Baro::px4() },
-        mag: Magnetometer { std: s.mag.2, ..Magnetometer::px4() },
-    }
-}
-
-/// How the loop treats GPS fixes.
-#[derive(Clone, Copy, Default)]
-pub struct GpsHandling {
-    /// Fuse each fix as if valid when it arrives (what a filter without a
-    /// history has to do).
-    pub on_arrival: bool,
-    /// Add this offset (NED m) to the fixes valid in `[from, to)` s: a glitch.
-    pub glitch: Option<(f64, f64, Vector3<f64>)>,
-}
-
 /// A new INS at `start` with the prior's covariance.
 pub fn ins(process: Strapdown, start: NavState<f64>) -> Ins<Eskf<NavState<f64>>> {
     let p0 = estim_core::cov_from_std::<NavState<f64>>(&prior_std());
     Ins::new(Eskf::new(start, p0).unwrap(), process, 0.0, 0.3).unwrap()
 }
 
-/// Feeds `ins` the IMU samples `imu` and the flight's aiding readings as
-/// they arrive; calls `each` after every IMU sample.
+/// Feeds `ins` a flight (see `sim::feed`), unwrapping: a simulated flight
+/// is well-formed.
 pub fn drive(
     ins: &mut Ins<Eskf<NavState<f64>>>,
     imu: &[ImuSample],
     f: &Flight,
-    m: &Models,
+    m: &SensorModels,
     gps: GpsHandling,
-    mut each: impl FnMut(usize, &Ins<Eskf<NavState<f64>>>),
+    each: impl FnMut(usize, &Ins<Eskf<NavState<f64>>>),
 ) {
-    let (mut g, mut b, mut mg) = (0, 0, 0);
-    for (k, s) in imu.iter().enumerate() {
-        ins.imu(&s.imu, s.dt).unwrap();
-        while g < f.gps.len() && f.gps[g].arrives <= s.time + 1e-9 {
-            let fix = &f.gps[g];
-            let offset = match gps.glitch {
-                Some((from, to, d)) if fix.valid >= from && fix.valid < to => d,
-                _ => Vector3::zeros(),
-            };
-            let at = if gps.on_arrival { ins.now() } else { fix.valid };
-            ins.gps(&m.gps_position, &m.gps_velocity, at, fix.value.0 + offset, fix.value.1).unwrap();
-            g += 1;
-        }
-        while b < f.baro.len() && f.baro[b].arrives <= s.time + 1e-9 {
-            ins.baro(&m.baro, f.baro[b].valid, f.baro[b].value).unwrap();
-            b += 1;
-        }
-        while mg < f.mag.len() && f.mag[mg].arrives <= s.time + 1e-9 {
-            ins.mag(&m.mag, f.mag[mg].valid, f.mag[mg].value).unwrap();
-            mg += 1;
-        }
-        each(k, ins);
-    }
+    feed(ins, imu, f, m, gps, each).unwrap();
 }
