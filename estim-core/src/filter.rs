@@ -283,12 +283,16 @@ pub(crate) fn symmetrize<const N: usize>(p: &SMatrix<f64, N, N>) -> SMatrix<f64,
 
 /// `A P Aᵀ` for symmetric `P`, exactly symmetric: only the upper triangle
 /// is computed and then mirrored, which also saves the products the lower
-/// half would repeat.
+/// half would repeat. From 8 columns up, the zeros of `A` are skipped (see
+/// [`sparse_congruence`]).
 #[inline(always)]
 pub(crate) fn congruence<const R: usize, const C: usize>(
     a: &SMatrix<f64, R, C>,
     p: &SMatrix<f64, C, C>,
 ) -> SMatrix<f64, R, R> {
+    if C >= 8 {
+        return sparse_congruence(a, p);
+    }
     let ap = a * p;
     let mut out = SMatrix::<f64, R, R>::zeros();
     for j in 0..R {
@@ -296,6 +300,53 @@ pub(crate) fn congruence<const R: usize, const C: usize>(
             let mut v = 0.0;
             for k in 0..C {
                 v += ap[(i, k)] * a[(j, k)];
+            }
+            out[(i, j)] = v;
+            out[(j, i)] = v;
+        }
+    }
+    out
+}
+
+/// `A P Aᵀ` skipping the zeros of `A`. The Jacobians of bigger models are
+/// mostly structure: an INS's `F` is the identity on its 14 bias, field and
+/// wind rows and has a few 3×3 blocks elsewhere, about 110 non-zeros of 529,
+/// so the product costs `2 nnz(A) C` instead of `~1.5 R C²`: a third of the
+/// dense cost there. The pattern is read off `A` on every call (R·C
+/// comparisons, nothing to declare or cache), so it is right for any model
+/// and any step; a dense `A` costs only that scan more.
+fn sparse_congruence<const R: usize, const C: usize>(
+    a: &SMatrix<f64, R, C>,
+    p: &SMatrix<f64, C, C>,
+) -> SMatrix<f64, R, R> {
+    // the non-zero columns of each row of A (NaN counts as non-zero, so that
+    // it reaches the result and the step's finiteness check)
+    let mut nz = [[0usize; C]; R];
+    let mut len = [0usize; R];
+    for i in 0..R {
+        for k in 0..C {
+            #[allow(clippy::float_cmp)] // an exact zero is what can be skipped
+            if a[(i, k)] != 0.0 {
+                nz[i][len[i]] = k;
+                len[i] += 1;
+            }
+        }
+    }
+    // column i of P Aᵀ is Σ_k a_ik P[:, k] (contiguous columns; P symmetric)
+    let mut pa = SMatrix::<f64, C, R>::zeros();
+    for i in 0..R {
+        let mut col = pa.column_mut(i);
+        for &k in &nz[i][..len[i]] {
+            col.axpy(a[(i, k)], &p.column(k), 1.0);
+        }
+    }
+    // (A P Aᵀ)_ij = Σ_k a_jk (P Aᵀ)_ki on the upper triangle, mirrored
+    let mut out = SMatrix::<f64, R, R>::zeros();
+    for j in 0..R {
+        for i in 0..=j {
+            let mut v = 0.0;
+            for &k in &nz[j][..len[j]] {
+                v += a[(j, k)] * pa[(k, i)];
             }
             out[(i, j)] = v;
             out[(j, i)] = v;
@@ -622,5 +673,31 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Beli
             self.set_unchecked(x, lin.p);
         }
         Ok(report)
+    }
+}
+
+#[cfg(test)]
+mod congruence_tests {
+    use super::*;
+
+    /// The sparse path against nalgebra's plain `A P Aᵀ` (a second method),
+    /// on a structured `A` like an INS's and on a dense one; a NaN in `A`
+    /// reaches the result.
+    #[test]
+    fn sparse_congruence_is_the_product() {
+        let mut a = SMatrix::<f64, 10, 10>::identity();
+        for (i, j, v) in [(0, 3, 0.5), (1, 7, -2.0), (4, 4, 3.0), (9, 0, 1.5), (5, 8, 0.25)] {
+            a[(i, j)] = v;
+        }
+        let b = SMatrix::<f64, 10, 10>::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 / 11.0 - 0.4);
+        let p = b * b.transpose() + SMatrix::<f64, 10, 10>::identity();
+        for m in [a, b] {
+            let plain = m * p * m.transpose();
+            let ours = congruence(&m, &p);
+            assert!((ours - plain).amax() < 1e-12 * plain.amax(), "{}", (ours - plain).amax());
+            assert_eq!(ours, ours.transpose());
+        }
+        a[(2, 5)] = f64::NAN;
+        assert!(congruence(&a, &p).iter().any(|v| v.is_nan()));
     }
 }

@@ -13,9 +13,9 @@
 use crate::imu::{Imu, Strapdown};
 use crate::ins::{Fix, Ins};
 use crate::sensors::{Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroVelocity};
-use crate::state::{GRAVITY, NavState};
+use crate::state::{GRAVITY, NavState, NavStateTangent};
 use estim_core::{Error, Predict, Process, Space, Update};
-use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{Matrix3, Rotation3, SVector, UnitQuaternion, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// Where the vehicle flies. Positions are NED metres, `t` in seconds.
@@ -345,6 +345,56 @@ impl Conditions {
             accel_bias: Vector3::zeros(),
         }
     }
+}
+
+/// The prior's standard deviations, by field, for Monte-Carlo flights: an
+/// aligned start (PX4 levels
+/// from the accelerometer and takes the heading from the magnetometer on the
+/// ground), about 1° of attitude and 0.01 gauss of field. (From a 3° and
+/// 0.02 gauss start the EKF linearisation of the magnetometer, a product of
+/// attitude and field, makes the magnetic states overconfident: their NEES
+/// was about 3 times their dimension in a trial.)
+pub fn aligned_prior() -> NavStateTangent {
+    let v3 = |s: f64| Vector3::new(s, s, s);
+    NavStateTangent {
+        attitude: v3(0.02),
+        velocity: v3(0.5),
+        position: v3(1.0),
+        gyro_bias: v3(0.01),
+        accel_bias: v3(0.1),
+        mag_earth: v3(0.01),
+        mag_bias: v3(0.01),
+        wind: Vector2::new(1.0, 1.0),
+    }
+}
+
+/// A Monte-Carlo flight, and the filter's start: the truth's start moved by a draw
+/// from the prior, so that the initial error is distributed as the filter
+/// believes. The slow states' truth (biases, field, wind) is the calm
+/// nominal moved by another draw, so the filter's nominal values are off
+/// by exactly what its prior says.
+pub fn monte_carlo_flight(
+    trajectory: &Trajectory,
+    imu: &ImuErrors,
+    sensors: &Sensors,
+    prior: &NavStateTangent,
+    seconds: f64,
+    normal: &mut impl FnMut() -> f64,
+) -> (NavState<f64>, Flight) {
+    let sigma = NavState::<f64>::unname(prior);
+    let mut draw = || SVector::<f64, 23>::from_fn(|i, _| sigma[i] * normal());
+    let nominal = NavState::at_rest(trajectory.attitude(0.0), Conditions::calm().mag_earth);
+    let slow = nominal.oplus(&draw());
+    let conditions = Conditions {
+        mag_earth: slow.mag_earth,
+        mag_bias: slow.mag_bias,
+        wind: slow.wind,
+        gyro_bias: slow.gyro_bias,
+        accel_bias: slow.accel_bias,
+    };
+    let error = draw();
+    let f = fly(trajectory, imu, sensors, &conditions, seconds, normal);
+    (f.start.oplus(&error), f)
 }
 
 /// Flies `trajectory` for `duration` seconds; standard normal draws come
