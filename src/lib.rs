@@ -7,6 +7,11 @@ pub use estim_core::*;
 #[cfg(feature = "robot")]
 pub use estim_robot as robot;
 
+/// Multi-object tracking: box models on [`Kf`], assignment, SORT / ByteTrack /
+/// OC-SORT, MOTChallenge I/O and metrics (crate `estim-tracking`).
+#[cfg(feature = "tracking")]
+pub use estim_tracking as tracking;
+
 /// Everything a model or a filter loop needs: `use estim::prelude::*;`.
 pub mod prelude {
     pub use estim_core::sigma_points::SigmaPoints;

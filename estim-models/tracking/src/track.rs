@@ -1,0 +1,170 @@
+//! One tracked object: its filter, its lifecycle and what it has seen.
+
+use crate::bbox::BBox;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+/// How many past observations a track keeps (OC-SORT looks back 3 frames).
+pub const OBSERVATION_MEMORY: usize = 8;
+
+/// Where a track is in its life.
+///
+/// A track is born [`Tentative`](TrackStatus::Tentative), becomes
+/// [`Confirmed`](TrackStatus::Confirmed) after enough consecutive hits,
+/// turns [`Lost`](TrackStatus::Lost) when a frame brings it no detection
+/// (it coasts on its prediction and its gate grows with `P`), and is
+/// [`Deleted`](TrackStatus::Deleted) when it has coasted too long. A lost
+/// track that is matched again keeps its id.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TrackStatus {
+    /// Not yet seen often enough to be reported.
+    Tentative,
+    /// Seen in enough consecutive frames; reported while observed.
+    Confirmed,
+    /// Confirmed once, now coasting without detections.
+    Lost,
+    /// Finished; never matched again.
+    Deleted,
+}
+
+/// A detection in one frame: a box, its detector score, and an optional
+/// appearance embedding (for [`Cosine`](crate::cost::Cosine) costs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Detection {
+    /// The box.
+    pub bbox: BBox,
+    /// The detector's confidence.
+    pub score: f64,
+    /// An appearance embedding, if the detector gives one.
+    pub embedding: Option<Vec<f32>>,
+}
+
+impl Detection {
+    /// A detection without an embedding.
+    pub fn new(bbox: BBox, score: f64) -> Self {
+        Detection { bbox, score, embedding: None }
+    }
+}
+
+/// One object being tracked: filter `F` (from a [`BoxModel`](crate::BoxModel))
+/// plus its lifecycle counters and recent observations.
+#[derive(Clone, Debug)]
+pub struct Track<F> {
+    /// The id reported in results (1-based, stable for the track's life).
+    pub id: u64,
+    /// The object's Kalman filter.
+    pub filter: F,
+    /// Where the track is in its life.
+    pub status: TrackStatus,
+    /// The box predicted for the current frame (after the predict step;
+    /// `None` when the state no longer describes a box).
+    pub predicted: Option<BBox>,
+    /// Detections fused so far.
+    pub hits: u32,
+    /// Consecutive frames with a detection, up to now.
+    pub hit_streak: u32,
+    /// Frames since the track was born (its predict count).
+    pub age: u32,
+    /// Frames since the last detection (0 when updated this frame).
+    pub time_since_update: u32,
+    /// The frame the track was born in.
+    pub start_frame: u32,
+    /// The last frame with a detection.
+    pub last_frame: u32,
+    /// The score of the last detection.
+    pub score: f64,
+    /// The last observed box, with the track's age when it was seen, most
+    /// recent last; at most [`OBSERVATION_MEMORY`].
+    pub observations: VecDeque<(u32, BBox)>,
+    /// OC-SORT's motion direction: the unit vector `(dy, dx)` from an
+    /// observation a few frames back to the latest one.
+    pub direction: Option<(f64, f64)>,
+    /// A running appearance embedding (exponential average of the
+    /// detections'), if detections carry them.
+    pub embedding: Option<Vec<f32>>,
+}
+
+impl<F> Track<F> {
+    /// A tentative track born at `frame` from detection `det`.
+    pub fn new(id: u64, filter: F, det: &Detection, frame: u32) -> Self {
+        let mut observations = VecDeque::with_capacity(OBSERVATION_MEMORY);
+        observations.push_back((0, det.bbox));
+        Track {
+            id,
+            filter,
+            status: TrackStatus::Tentative,
+            predicted: Some(det.bbox),
+            hits: 1,
+            hit_streak: 1,
+            age: 0,
+            time_since_update: 0,
+            start_frame: frame,
+            last_frame: frame,
+            score: det.score,
+            observations,
+            direction: None,
+            embedding: det.embedding.clone(),
+        }
+    }
+
+    /// The last observed box.
+    pub fn last_observation(&self) -> Option<BBox> {
+        self.observations.back().map(|o| o.1)
+    }
+
+    /// The observation `k` frames before the track's current age, or the
+    /// nearest one after that which exists, or the latest (OC-SORT's
+    /// `k_previous_obs`).
+    pub fn observation_before(&self, k: u32) -> Option<BBox> {
+        for dt in (1..=k).rev() {
+            if let Some(target) = self.age.checked_sub(dt) {
+                if let Some(o) = self.observations.iter().find(|o| o.0 == target) {
+                    return Some(o.1);
+                }
+            }
+        }
+        self.last_observation()
+    }
+
+    /// Books a detection: counters, memory, direction and embedding (the
+    /// filter update is the tracker's job). `delta_t` is how far back the
+    /// direction is measured.
+    pub fn record(&mut self, det: &Detection, frame: u32, delta_t: u32) {
+        if self.last_observation().is_some() {
+            let before = self.observation_before(delta_t).unwrap_or(det.bbox);
+            let (x0, y0) = before.centre();
+            let (x1, y1) = det.bbox.centre();
+            let norm = (x1 - x0).hypot(y1 - y0) + 1e-6;
+            self.direction = Some(((y1 - y0) / norm, (x1 - x0) / norm));
+        }
+        if self.observations.len() == OBSERVATION_MEMORY {
+            self.observations.pop_front();
+        }
+        self.observations.push_back((self.age, det.bbox));
+        self.time_since_update = 0;
+        self.hits += 1;
+        self.hit_streak += 1;
+        self.last_frame = frame;
+        self.score = det.score;
+        if let Some(e) = &det.embedding {
+            self.embedding = Some(match self.embedding.take() {
+                // the smoothing of StrongSORT / BoT-SORT, alpha 0.9, then unit length
+                Some(old) if old.len() == e.len() => {
+                    let mixed: Vec<f32> = old.iter().zip(e).map(|(a, b)| 0.9 * a + 0.1 * b).collect();
+                    let n = mixed.iter().map(|v| v * v).sum::<f32>().sqrt().max(f32::MIN_POSITIVE);
+                    mixed.into_iter().map(|v| v / n).collect()
+                }
+                _ => e.clone(),
+            });
+        }
+    }
+
+    /// Books a predict step: age and coasting counters.
+    pub fn aged(&mut self) {
+        self.age += 1;
+        if self.time_since_update > 0 {
+            self.hit_streak = 0;
+        }
+        self.time_since_update += 1;
+    }
+}

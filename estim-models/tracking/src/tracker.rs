@@ -1,0 +1,1 @@
+//! Trackers: SORT, ByteTrack and OC-SORT, built from the same parts.
