@@ -59,9 +59,10 @@ pub struct Track<F> {
     /// The box predicted for the current frame (after the predict step;
     /// `None` when the state no longer describes a box).
     pub predicted: Option<BBox>,
-    /// Detections fused so far.
+    /// Detections fused since birth (the detection a track is born from does
+    /// not count, as in `sort.py`).
     pub hits: u32,
-    /// Consecutive frames with a detection, up to now.
+    /// Consecutive frames with a detection, up to now (birth not counted).
     pub hit_streak: u32,
     /// Frames since the track was born (its predict count).
     pub age: u32,
@@ -82,6 +83,9 @@ pub struct Track<F> {
     /// A running appearance embedding (exponential average of the
     /// detections'), if detections carry them.
     pub embedding: Option<Vec<f32>>,
+    /// The filter as it was when observations stopped (OC-SORT's freeze),
+    /// to re-update from once the object is seen again.
+    pub frozen: Option<F>,
 }
 
 impl<F> Track<F> {
@@ -94,8 +98,8 @@ impl<F> Track<F> {
             filter,
             status: TrackStatus::Tentative,
             predicted: Some(det.bbox),
-            hits: 1,
-            hit_streak: 1,
+            hits: 0,
+            hit_streak: 0,
             age: 0,
             time_since_update: 0,
             start_frame: frame,
@@ -104,6 +108,7 @@ impl<F> Track<F> {
             observations,
             direction: None,
             embedding: det.embedding.clone(),
+            frozen: None,
         }
     }
 
