@@ -5,12 +5,12 @@
 //! lifecycle ([`Track`]) are shared. They differ only in the rules that
 //! glue those parts, which are what their papers define.
 
-// mod bytetrack;
-// mod ocsort;
+mod bytetrack;
+mod ocsort;
 mod sort;
 
-// pub use bytetrack::{ByteTrack, ByteTrackParams};
-// pub use ocsort::{OcSort, OcSortParams};
+pub use bytetrack::{ByteTrack, ByteTrackParams};
+pub use ocsort::{OcSort, OcSortParams};
 pub use sort::{Sort, SortParams};
 
 use crate::assignment::{Assignment, CostMatrix, assign_sparse, solve};

@@ -46,3 +46,28 @@ fn sort_reproduces_the_original() {
     assert!((100.0 * s.identity.idf1 - 60.6).abs() <= 1.0, "IDF1 {}", s.identity.idf1);
     assert!((s.clear.motp - 0.273).abs() <= 0.01, "MOTP {}", s.clear.motp);
 }
+
+#[test]
+fn every_tracker_is_scored() {
+    use estim_tracking::tracker::{ByteTrack, OcSort};
+    let Some(dir) = sequence() else { return };
+    for (name, mut t) in [
+        ("SORT", Box::new(Sort::original()) as Box<dyn Tracker>),
+        ("ByteTrack", Box::new(ByteTrack::original())),
+        ("OC-SORT", Box::new(OcSort::original())),
+    ] {
+        let s = score(t.as_mut(), &dir);
+        println!(
+            "{name:10} MOTA {:5.1} %  IDF1 {:5.1} %  HOTA {:5.1} %  MOTP {:.3}  FP {:3} FN {:3} IDSW {:2}",
+            100.0 * s.clear.mota,
+            100.0 * s.identity.idf1,
+            100.0 * s.hota.hota,
+            s.clear.motp,
+            s.clear.false_positives,
+            s.clear.false_negatives,
+            s.clear.id_switches
+        );
+        // a floor, not a target: any of them far below SORT is broken
+        assert!(s.clear.mota > 0.5 && s.identity.idf1 > 0.5, "{name}");
+    }
+}
