@@ -316,7 +316,9 @@ pub fn assign_sparse(
     }
     // group the kept pairs by component, giving rows and columns local indices
     let mut group_of_root = vec![NONE; rows + cols];
-    let mut groups: Vec<(Vec<usize>, Vec<usize>, Vec<(usize, usize, f64)>)> = Vec::new();
+    /// A connected group: its rows, its columns and its pairs in local indices.
+    type Group = (Vec<usize>, Vec<usize>, Vec<(usize, usize, f64)>);
+    let mut groups: Vec<Group> = Vec::new();
     let mut local = vec![NONE; rows + cols];
     for &(i, j, c) in &kept {
         let root = find(&mut parent, i);

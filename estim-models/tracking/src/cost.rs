@@ -43,7 +43,12 @@ pub trait Cost<M: BoxModel> {
     /// # Errors
     ///
     /// [`TrackingError::InvalidCost`] when the cost returned NaN.
-    fn matrix(&self, model: &M, tracks: &[&Track<M::Filter>], dets: &[&Detection]) -> Result<CostMatrix, TrackingError> {
+    fn matrix(
+        &self,
+        model: &M,
+        tracks: &[&Track<M::Filter>],
+        dets: &[&Detection],
+    ) -> Result<CostMatrix, TrackingError> {
         CostMatrix::from_fn(tracks.len(), dets.len(), |i, j| self.cost(model, tracks[i], dets[j]))
     }
 }

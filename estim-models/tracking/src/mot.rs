@@ -47,7 +47,9 @@ fn field<T: std::str::FromStr>(parts: &[&str], k: usize, name: &str, line: usize
         line,
         reason: format!("{} fields, expected at least 6 (missing {name})", parts.len()),
     })?;
-    s.trim().parse::<T>().map_err(|_| TrackingError::Malformed { line, reason: format!("{name} {s:?} is not a number") })
+    s.trim()
+        .parse::<T>()
+        .map_err(|_| TrackingError::Malformed { line, reason: format!("{name} {s:?} is not a number") })
 }
 
 /// Reads MOTChallenge text.
@@ -83,7 +85,10 @@ pub fn parse(text: &str, order: FrameOrder) -> Result<Vec<MotRow>, TrackingError
         }
         let frame_f: f64 = field(&parts, 0, "frame", line)?;
         if !(frame_f >= 1.0 && frame_f <= f64::from(u32::MAX) && frame_f.fract().abs() < 1e-9) {
-            return Err(TrackingError::Malformed { line, reason: format!("frame {frame_f} is not a positive integer") });
+            return Err(TrackingError::Malformed {
+                line,
+                reason: format!("frame {frame_f} is not a positive integer"),
+            });
         }
         let frame = frame_f as u32;
         let id_f: f64 = field(&parts, 1, "id", line)?;
@@ -101,12 +106,11 @@ pub fn parse(text: &str, order: FrameOrder) -> Result<Vec<MotRow>, TrackingError
         if !(w > 0.0 && h > 0.0) {
             return Err(TrackingError::BadBox { line, reason: "the box width and height must be positive" });
         }
-        if order == FrameOrder::Sorted {
-            if let Some((p, _)) = previous {
-                if frame < p {
-                    return Err(TrackingError::FrameOrder { line, frame, previous: p });
-                }
-            }
+        if order == FrameOrder::Sorted
+            && let Some((p, _)) = previous
+            && frame < p
+        {
+            return Err(TrackingError::FrameOrder { line, frame, previous: p });
         }
         previous = Some((frame, line));
         rows.push(MotRow { frame, id: id_f as i64, bbox: BBox { x, y, w, h }, conf });

@@ -108,9 +108,10 @@ pub(crate) fn mahalanobis_sq<const D: usize, const M: usize>(
 ) -> Result<f64, TrackingError> {
     let s = h * p * h.transpose() + r;
     let chol = s.cholesky().ok_or(estim_core::Error::NotPositiveDefinite { what: "innovation covariance S" })?;
-    let w = chol.l().solve_lower_triangular(y).ok_or(estim_core::Error::NotPositiveDefinite {
-        what: "innovation covariance S",
-    })?;
+    let w = chol
+        .l()
+        .solve_lower_triangular(y)
+        .ok_or(estim_core::Error::NotPositiveDefinite { what: "innovation covariance S" })?;
     let d2 = w.norm_squared();
     if d2.is_finite() { Ok(d2) } else { Err(estim_core::Error::NonFinite { what: "Mahalanobis distance" }.into()) }
 }

@@ -122,10 +122,10 @@ impl<F> Track<F> {
     /// `k_previous_obs`).
     pub fn observation_before(&self, k: u32) -> Option<BBox> {
         for dt in (1..=k).rev() {
-            if let Some(target) = self.age.checked_sub(dt) {
-                if let Some(o) = self.observations.iter().find(|o| o.0 == target) {
-                    return Some(o.1);
-                }
+            if let Some(target) = self.age.checked_sub(dt)
+                && let Some(o) = self.observations.iter().find(|o| o.0 == target)
+            {
+                return Some(o.1);
             }
         }
         self.last_observation()

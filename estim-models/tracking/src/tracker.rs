@@ -186,7 +186,10 @@ pub fn associate<M: BoxModel, C: Cost<M>>(
     let edges: Vec<(usize, usize, f64)> = if cost.overlap_only() {
         let pred: Vec<Option<BBox>> = tracks.iter().map(|t| t.predicted).collect();
         let boxes: Vec<BBox> = dets.iter().map(|d| d.bbox).collect();
-        overlapping_pairs(&pred, &boxes).into_iter().map(|(i, j)| (i, j, cost.cost(model, tracks[i], dets[j]))).collect()
+        overlapping_pairs(&pred, &boxes)
+            .into_iter()
+            .map(|(i, j)| (i, j, cost.cost(model, tracks[i], dets[j])))
+            .collect()
     } else {
         let mut e = Vec::with_capacity(n * m);
         for (i, t) in tracks.iter().enumerate() {
@@ -210,7 +213,7 @@ pub fn associate<M: BoxModel, C: Cost<M>>(
                 col_count[j] += 1;
             }
             if within.is_empty() {
-                return Ok(assign_sparse(n, m, &[], 0.0)?);
+                return assign_sparse(n, m, &[], 0.0);
             }
             if row_count.iter().all(|&c| c <= 1) && col_count.iter().all(|&c| c <= 1) {
                 return assign_sparse(n, m, &within.iter().map(|&(i, j)| (i, j, 0.0)).collect::<Vec<_>>(), 0.0);
@@ -238,11 +241,8 @@ pub fn associate<M: BoxModel, C: Cost<M>>(
                 solve(&c)?.iter().enumerate().filter_map(|(i, j)| j.map(|j| (i, j))).collect()
             };
             let allowed: std::collections::HashSet<(usize, usize)> = within.into_iter().collect();
-            let kept: Vec<(usize, usize, f64)> = best
-                .into_iter()
-                .filter(|p| allowed.contains(p))
-                .map(|(i, j)| (i, j, 0.0))
-                .collect();
+            let kept: Vec<(usize, usize, f64)> =
+                best.into_iter().filter(|p| allowed.contains(p)).map(|(i, j)| (i, j, 0.0)).collect();
             assign_sparse(n, m, &kept, 0.0)
         }
     }

@@ -16,7 +16,10 @@ fn sequence() -> Option<PathBuf> {
     if dir.join("det.txt").exists() && dir.join("gt.txt").exists() {
         Some(dir)
     } else {
-        println!("skipped: {} not found (the MOT15 data live in ../shared/data relative to the repository)", dir.display());
+        println!(
+            "skipped: {} not found (the MOT15 data live in ../shared/data relative to the repository)",
+            dir.display()
+        );
         None
     }
 }

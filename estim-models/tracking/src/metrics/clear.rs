@@ -40,15 +40,14 @@ pub(crate) fn clear(seq: &Sequence, threshold: f64) -> Result<Clear, TrackingErr
         let mut hyp_done = vec![false; m];
         // 1. keep last frame's correspondences that are still valid
         for i in 0..n {
-            if let Some(h) = last_match[f.gt[i]] {
-                if let Some(j) = (0..m).find(|&j| !hyp_done[j] && f.hyp[j] == h) {
-                    if f.iou(i, j) >= threshold {
-                        gt_done[i] = true;
-                        hyp_done[j] = true;
-                        matches += 1;
-                        dist += 1.0 - f.iou(i, j);
-                    }
-                }
+            if let Some(h) = last_match[f.gt[i]]
+                && let Some(j) = (0..m).find(|&j| !hyp_done[j] && f.hyp[j] == h)
+                && f.iou(i, j) >= threshold
+            {
+                gt_done[i] = true;
+                hyp_done[j] = true;
+                matches += 1;
+                dist += 1.0 - f.iou(i, j);
             }
         }
         // 2. the rest: most pairs, then least distance. Leaving a row out
@@ -80,13 +79,5 @@ pub(crate) fn clear(seq: &Sequence, threshold: f64) -> Result<Clear, TrackingErr
     }
     let mota = if num_gt > 0 { 1.0 - (fneg + fp + sw) as f64 / num_gt as f64 } else { f64::NAN };
     let motp = if matches > 0 { dist / matches as f64 } else { f64::NAN };
-    Ok(Clear {
-        mota,
-        motp,
-        num_gt,
-        matches,
-        false_negatives: fneg,
-        false_positives: fp,
-        id_switches: sw,
-    })
+    Ok(Clear { mota, motp, num_gt, matches, false_negatives: fneg, false_positives: fp, id_switches: sw })
 }

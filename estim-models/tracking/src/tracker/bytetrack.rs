@@ -67,7 +67,13 @@ pub struct ByteTrack<M: BoxModel = XyahBox> {
 impl ByteTrack<XyahBox> {
     /// ByteTrack with its own filter and defaults.
     pub fn original() -> Self {
-        ByteTrack { model: XyahBox::bytetrack(), params: ByteTrackParams::default(), tracks: Vec::new(), frame: 0, next_id: 1 }
+        ByteTrack {
+            model: XyahBox::bytetrack(),
+            params: ByteTrackParams::default(),
+            tracks: Vec::new(),
+            frame: 0,
+            next_id: 1,
+        }
     }
 }
 
@@ -123,8 +129,7 @@ impl<M: BoxModel> Tracker for ByteTrack<M> {
         self.frame += 1;
         let p = self.params;
         let high: Vec<&Detection> = dets.iter().filter(|d| d.score > p.track_thresh).collect();
-        let low: Vec<&Detection> =
-            dets.iter().filter(|d| d.score > p.low_thresh && d.score < p.track_thresh).collect();
+        let low: Vec<&Detection> = dets.iter().filter(|d| d.score > p.low_thresh && d.score < p.track_thresh).collect();
         // the pool (confirmed and lost) is predicted; tracks born last frame
         // are not (byte_tracker.py predicts only the pool)
         let model = &self.model;
@@ -149,7 +154,8 @@ impl<M: BoxModel> Tracker for ByteTrack<M> {
             (0..self.tracks.len()).filter(|&i| self.tracks[i].status == TrackStatus::Tentative).collect();
         // 1. pool against high detections, IoU fused with the score
         let refs: Vec<&Track<M::Filter>> = pool.iter().map(|&i| &self.tracks[i]).collect();
-        let first = associate(&self.model, &ScoreFused(Iou), &refs, &high, Matching::Limited { max_cost: p.match_thresh })?;
+        let first =
+            associate(&self.model, &ScoreFused(Iou), &refs, &high, Matching::Limited { max_cost: p.match_thresh })?;
         let mut updated = vec![false; self.tracks.len()];
         for &(a, b) in &first.pairs {
             self.matched(pool[a], high[b]);
@@ -211,9 +217,8 @@ impl<M: BoxModel> Tracker for ByteTrack<M> {
             }
         }
         // duplicates between tracked and lost: the younger one goes
-        let tracked: Vec<usize> = (0..self.tracks.len())
-            .filter(|&i| updated[i] && self.tracks[i].status == TrackStatus::Confirmed)
-            .collect();
+        let tracked: Vec<usize> =
+            (0..self.tracks.len()).filter(|&i| updated[i] && self.tracks[i].status == TrackStatus::Confirmed).collect();
         let lost: Vec<usize> = (0..self.tracks.len()).filter(|&i| self.tracks[i].status == TrackStatus::Lost).collect();
         let mut drop = Vec::new();
         for &i in &tracked {
@@ -230,10 +235,11 @@ impl<M: BoxModel> Tracker for ByteTrack<M> {
         }
         let mut out = Vec::new();
         for (i, t) in self.tracks.iter().enumerate() {
-            if updated[i] && t.status == TrackStatus::Confirmed {
-                if let Some(b) = self.model.bbox(&t.filter) {
-                    out.push(TrackedBox { id: t.id, bbox: b });
-                }
+            if updated[i]
+                && t.status == TrackStatus::Confirmed
+                && let Some(b) = self.model.bbox(&t.filter)
+            {
+                out.push(TrackedBox { id: t.id, bbox: b });
             }
         }
         self.tracks.retain(|t| t.status != TrackStatus::Deleted);

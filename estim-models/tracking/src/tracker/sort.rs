@@ -62,7 +62,14 @@ impl Sort<SortBox, Iou> {
     /// The original SORT: its box model and noise, IoU, `max_age 1,
     /// min_hits 3, IoU 0.3`.
     pub fn original() -> Self {
-        Sort { model: SortBox::original(), cost: Iou, params: SortParams::ORIGINAL, tracks: Vec::new(), frame: 0, next_id: 1 }
+        Sort {
+            model: SortBox::original(),
+            cost: Iou,
+            params: SortParams::ORIGINAL,
+            tracks: Vec::new(),
+            frame: 0,
+            next_id: 1,
+        }
     }
 }
 
@@ -127,10 +134,8 @@ impl<M: BoxModel, C: Cost<M>> Tracker for Sort<M, C> {
             } else if t.time_since_update > 0 && t.status == TrackStatus::Confirmed {
                 t.status = TrackStatus::Lost;
             }
-            if reported {
-                if let Some(b) = self.model.bbox(&t.filter) {
-                    out.push(TrackedBox { id: t.id, bbox: b });
-                }
+            if reported && let Some(b) = self.model.bbox(&t.filter) {
+                out.push(TrackedBox { id: t.id, bbox: b });
             }
         }
         self.tracks.retain(|t| t.time_since_update <= p.max_age);
