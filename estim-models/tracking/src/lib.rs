@@ -11,7 +11,8 @@
 //! - [`track`]: the track lifecycle (tentative, confirmed, lost, deleted);
 //! - [`tracker`]: SORT, ByteTrack and OC-SORT built from those parts;
 //! - [`mot`]: MOTChallenge files in and out, with typed errors by line;
-//! - [`metrics`]: MOTA, MOTP, IDF1 and HOTA (with DetA, AssA).
+//! - [`metrics`]: MOTA, MOTP, IDF1 and HOTA (with DetA, AssA);
+//! - [`synthetic`]: seeded scenes with known truth (an occluded crossing, crowds).
 #![deny(missing_docs)]
 #![deny(clippy::float_cmp)]
 
@@ -21,6 +22,7 @@ pub mod cost;
 pub mod error;
 pub mod metrics;
 pub mod mot;
+pub mod synthetic;
 pub mod motion;
 pub mod track;
 pub mod tracker;
