@@ -1,0 +1,120 @@
+//! Runs a tracker over a MOTChallenge detection file and writes its results.
+//!
+//! ```text
+//! cargo run --release --example mot -- --tracker sort|bytetrack|ocsort \
+//!     --det DET.txt --out RESULT.txt [--gt GT.txt]
+//! ```
+//!
+//! Works on any MOT15-format sequence (`frame,id,x,y,w,h,conf,...`, frames in
+//! order). The results are written in MOTChallenge format
+//! (`frame,id,x,y,w,h,1,-1,-1,-1`); with `--gt` the run is scored at IoU 0.5
+//! (ground-truth rows with conf 0 ignored) and MOTA, MOTP, IDF1 and HOTA
+//! are printed. For example, on the data beside the repository:
+//!
+//! ```text
+//! cargo run --release --example mot -- --tracker sort \
+//!     --det ../shared/data/mot15/TUD-Campus/det.txt --out target/sort.txt \
+//!     --gt ../shared/data/mot15/TUD-Campus/gt.txt
+//! ```
+
+use estim::tracking::metrics::evaluate;
+use estim::tracking::mot::{detections_by_frame, read_detections, read_ground_truth, write_results};
+use estim::tracking::tracker::{ByteTrack, OcSort, Sort, Tracker, run};
+use std::error::Error;
+use std::time::Instant;
+
+const USAGE: &str = "usage: mot --tracker sort|bytetrack|ocsort --det DET.txt --out RESULT.txt [--gt GT.txt]";
+
+struct Args {
+    tracker: String,
+    det: String,
+    out: String,
+    gt: Option<String>,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let mut it = std::env::args().skip(1);
+    let (mut tracker, mut det, mut out, mut gt) = (None, None, None, None);
+    while let Some(flag) = it.next() {
+        let slot = match flag.as_str() {
+            "--tracker" => &mut tracker,
+            "--det" => &mut det,
+            "--out" => &mut out,
+            "--gt" => &mut gt,
+            "-h" | "--help" => return Err(USAGE.to_string()),
+            other => return Err(format!("unknown argument {other:?}\n{USAGE}")),
+        };
+        *slot = Some(it.next().ok_or_else(|| format!("{flag} needs a value\n{USAGE}"))?);
+    }
+    let need = |v: Option<String>, name: &str| v.ok_or_else(|| format!("missing {name}\n{USAGE}"));
+    Ok(Args { tracker: need(tracker, "--tracker")?, det: need(det, "--det")?, out: need(out, "--out")?, gt })
+}
+
+fn main() {
+    if let Err(e) = run_cli() {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn run_cli() -> Result<(), Box<dyn Error>> {
+    let args = match parse_args() {
+        Ok(a) => a,
+        Err(message) => {
+            eprintln!("{message}");
+            std::process::exit(2);
+        }
+    };
+    let mut tracker: Box<dyn Tracker> = match args.tracker.as_str() {
+        "sort" => Box::new(Sort::original()),
+        "bytetrack" => Box::new(ByteTrack::original()),
+        "ocsort" => Box::new(OcSort::original()),
+        other => {
+            eprintln!("unknown tracker {other:?}: sort, bytetrack or ocsort\n{USAGE}");
+            std::process::exit(2);
+        }
+    };
+    let det = read_detections(&args.det)?;
+    let frames = detections_by_frame(&det);
+    let started = Instant::now();
+    let rows = run(tracker.as_mut(), &frames)?;
+    let seconds = started.elapsed().as_secs_f64();
+    write_results(&args.out, &rows)?;
+    let ids = rows.iter().map(|r| r.id).collect::<std::collections::BTreeSet<_>>().len();
+    println!("{} on {}", args.tracker, args.det);
+    println!(
+        "  frames {:>6}   detections {:>7}   result rows {:>7}   ids {:>5}",
+        frames.len(),
+        det.len(),
+        rows.len(),
+        ids
+    );
+    println!(
+        "  time {:.2} ms ({:.0} frames/s); results written to {}",
+        seconds * 1e3,
+        frames.len() as f64 / seconds,
+        args.out
+    );
+    if let Some(gt) = &args.gt {
+        let s = evaluate(&read_ground_truth(gt)?, &rows)?;
+        println!();
+        println!(
+            "  {:>6}  {:>6}  {:>6}  {:>6}  {:>6}  {:>6}  {:>5}  {:>5}  {:>5}",
+            "MOTA", "IDF1", "HOTA", "DetA", "AssA", "MOTP", "FP", "FN", "IDSW"
+        );
+        println!(
+            "  {:>6.1}  {:>6.1}  {:>6.1}  {:>6.1}  {:>6.1}  {:>6.3}  {:>5}  {:>5}  {:>5}",
+            100.0 * s.clear.mota,
+            100.0 * s.identity.idf1,
+            100.0 * s.hota.hota,
+            100.0 * s.hota.deta,
+            100.0 * s.hota.assa,
+            s.clear.motp,
+            s.clear.false_positives,
+            s.clear.false_negatives,
+            s.clear.id_switches
+        );
+        println!("  (MOTA, IDF1, HOTA, DetA, AssA in %; MOTP is the mean 1 - IoU of matches, lower is better)");
+    }
+    Ok(())
+}
