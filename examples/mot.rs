@@ -9,7 +9,9 @@
 //! order). The results are written in MOTChallenge format
 //! (`frame,id,x,y,w,h,1,-1,-1,-1`); with `--gt` the run is scored at IoU 0.5
 //! (ground-truth rows with conf 0 ignored) and MOTA, MOTP, IDF1 and HOTA
-//! are printed. For example, on the data beside the repository:
+//! are printed. `--interpolate 20` fills track gaps of up to 20 frames
+//! linearly afterwards (offline; what the OC-SORT and ByteTrack papers do
+//! to their results). For example, on the data beside the repository:
 //!
 //! ```text
 //! cargo run --release --example mot -- --tracker sort \
@@ -17,37 +19,53 @@
 //!     --gt ../shared/data/mot15/TUD-Campus/gt.txt
 //! ```
 
+use estim::tracking::interpolation::interpolate;
 use estim::tracking::metrics::evaluate;
 use estim::tracking::mot::{detections_by_frame, read_detections, read_ground_truth, write_results};
 use estim::tracking::tracker::{ByteTrack, OcSort, Sort, Tracker, run};
 use std::error::Error;
 use std::time::Instant;
 
-const USAGE: &str = "usage: mot --tracker sort|bytetrack|ocsort --det DET.txt --out RESULT.txt [--gt GT.txt]";
+const USAGE: &str =
+    "usage: mot --tracker sort|bytetrack|ocsort --det DET.txt --out RESULT.txt [--gt GT.txt] [--interpolate MAX_GAP]";
 
 struct Args {
     tracker: String,
     det: String,
     out: String,
     gt: Option<String>,
+    interpolate: Option<u32>,
 }
 
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
-    let (mut tracker, mut det, mut out, mut gt) = (None, None, None, None);
+    let (mut tracker, mut det, mut out, mut gt, mut gap) = (None, None, None, None, None);
     while let Some(flag) = it.next() {
         let slot = match flag.as_str() {
             "--tracker" => &mut tracker,
             "--det" => &mut det,
             "--out" => &mut out,
             "--gt" => &mut gt,
+            "--interpolate" => &mut gap,
             "-h" | "--help" => return Err(USAGE.to_string()),
             other => return Err(format!("unknown argument {other:?}\n{USAGE}")),
         };
         *slot = Some(it.next().ok_or_else(|| format!("{flag} needs a value\n{USAGE}"))?);
     }
     let need = |v: Option<String>, name: &str| v.ok_or_else(|| format!("missing {name}\n{USAGE}"));
-    Ok(Args { tracker: need(tracker, "--tracker")?, det: need(det, "--det")?, out: need(out, "--out")?, gt })
+    let interpolate = match gap {
+        Some(g) => {
+            Some(g.parse::<u32>().map_err(|_| format!("--interpolate needs a frame count, not {g:?}\n{USAGE}"))?)
+        }
+        None => None,
+    };
+    Ok(Args {
+        tracker: need(tracker, "--tracker")?,
+        det: need(det, "--det")?,
+        out: need(out, "--out")?,
+        gt,
+        interpolate,
+    })
 }
 
 fn main() {
@@ -77,8 +95,13 @@ fn run_cli() -> Result<(), Box<dyn Error>> {
     let det = read_detections(&args.det)?;
     let frames = detections_by_frame(&det);
     let started = Instant::now();
-    let rows = run(tracker.as_mut(), &frames)?;
+    let mut rows = run(tracker.as_mut(), &frames)?;
     let seconds = started.elapsed().as_secs_f64();
+    if let Some(gap) = args.interpolate {
+        // offline: gaps of up to `gap` frames filled linearly (the OC-SORT and
+        // ByteTrack papers use 20)
+        rows = interpolate(&rows, gap);
+    }
     write_results(&args.out, &rows)?;
     let ids = rows.iter().map(|r| r.id).collect::<std::collections::BTreeSet<_>>().len();
     println!("{} on {}", args.tracker, args.det);

@@ -20,10 +20,11 @@ pub mod assignment;
 pub mod bbox;
 pub mod cost;
 pub mod error;
+pub mod interpolation;
 pub mod metrics;
 pub mod mot;
-pub mod synthetic;
 pub mod motion;
+pub mod synthetic;
 pub mod track;
 pub mod tracker;
 

@@ -122,7 +122,8 @@ pub fn crowd(n: usize, frames: usize, seed: u64) -> Scene {
             if rng.uniform() < 0.02 {
                 continue;
             }
-            let noisy = BBox { x: b.x + rng.normal(), y: b.y + rng.normal(), w: b.w + rng.normal(), h: b.h + rng.normal() };
+            let noisy =
+                BBox { x: b.x + rng.normal(), y: b.y + rng.normal(), w: b.w + rng.normal(), h: b.h + rng.normal() };
             dets.push(Detection::new(noisy, 0.7 + 0.3 * rng.uniform()));
         }
         out.frames.push(dets);

@@ -74,3 +74,28 @@ fn every_tracker_is_scored() {
         assert!(s.clear.mota > 0.5 && s.identity.idf1 > 0.5, "{name}");
     }
 }
+
+/// The goal: one of ours above the best reference on both MOTA
+/// (SORT's 62.7 %) and IDF1 (OC-SORT's 68.7 %). OC-SORT with the authors'
+/// defaults plus the linear interpolation of gaps up to 20 frames that the
+/// OC-SORT and ByteTrack papers apply to their own results; nothing tuned
+/// on this sequence. (Tried and not kept: `use_byte`, `det_thresh 0.5`,
+/// `min_hits 1`; none did better.)
+#[test]
+fn ocsort_with_the_papers_interpolation_beats_both_references() {
+    use estim_tracking::interpolation::{PAPER_MAX_GAP, interpolate};
+    use estim_tracking::tracker::OcSort;
+    let Some(dir) = sequence() else { return };
+    let det = read_detections(dir.join("det.txt")).unwrap();
+    let gt = read_ground_truth(dir.join("gt.txt")).unwrap();
+    let rows = run(&mut OcSort::original(), &detections_by_frame(&det)).unwrap();
+    let s = evaluate(&gt, &interpolate(&rows, PAPER_MAX_GAP)).unwrap();
+    println!(
+        "OC-SORT + interpolation: MOTA {:.1} % IDF1 {:.1} % HOTA {:.1} % MOTP {:.3}",
+        100.0 * s.clear.mota,
+        100.0 * s.identity.idf1,
+        100.0 * s.hota.hota,
+        s.clear.motp
+    );
+    assert!(100.0 * s.clear.mota > 62.7 && 100.0 * s.identity.idf1 > 68.7);
+}

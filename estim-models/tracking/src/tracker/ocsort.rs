@@ -10,7 +10,7 @@ use crate::track::{Detection, Track, TrackStatus};
 
 /// Scenes with at most this many track-detection pairs are associated
 /// exactly as `ocsort.py` does, on the dense matrix.
-pub const DENSE_LIMIT: usize = 40_000;
+pub const DENSE_LIMIT: usize = 2_500;
 
 /// OC-SORT's parameters (defaults of the authors' `ocsort.py`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -27,11 +27,26 @@ pub struct OcSortParams {
     pub delta_t: u32,
     /// Weight of the velocity-direction consistency term (0.2).
     pub inertia: f64,
+    /// ByteTrack's second stage: match the tracks left after the first
+    /// round to detections scoring in `(low_thresh, det_thresh]` by IoU
+    /// (`ocsort.py --use_byte`; off by default there).
+    pub use_byte: bool,
+    /// The floor of the low-score detections (0.1).
+    pub low_thresh: f64,
 }
 
 impl Default for OcSortParams {
     fn default() -> Self {
-        OcSortParams { det_thresh: 0.6, max_age: 30, min_hits: 3, iou_threshold: 0.3, delta_t: 3, inertia: 0.2 }
+        OcSortParams {
+            det_thresh: 0.6,
+            max_age: 30,
+            min_hits: 3,
+            iou_threshold: 0.3,
+            delta_t: 3,
+            inertia: 0.2,
+            use_byte: false,
+            low_thresh: 0.1,
+        }
     }
 }
 
@@ -200,6 +215,24 @@ impl<M: BoxModel> Tracker for OcSort<M> {
             track_done[i] = true;
             det_done[j] = true;
             self.observe(i, dets[j]);
+        }
+        // BYTE: tracks left against the low-score detections, by predicted IoU
+        let low: Vec<&Detection> =
+            all.iter().filter(|d| p.use_byte && d.score > p.low_thresh && d.score <= p.det_thresh).collect();
+        if !low.is_empty() {
+            let left_t: Vec<usize> = (0..n).filter(|&i| !track_done[i]).collect();
+            let refs: Vec<&Track<M::Filter>> = left_t.iter().map(|&i| &self.tracks[i]).collect();
+            let byte = associate(
+                &self.model,
+                &Iou,
+                &refs,
+                &low,
+                Matching::BestThenFilter { max_cost: 1.0 - p.iou_threshold },
+            )?;
+            for &(a, b) in &byte.pairs {
+                track_done[left_t[a]] = true;
+                self.observe(left_t[a], low[b]);
+            }
         }
         // second round: leftovers against the last observations (OCR)
         let left_t: Vec<usize> = (0..n).filter(|&i| !track_done[i]).collect();
