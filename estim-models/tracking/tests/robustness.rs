@@ -1,0 +1,70 @@
+//! Bad input never panics: trackers take arbitrary frames (empty, huge,
+//! tiny, far away, overlapping) and either track or return a typed error
+//! that leaves them unchanged; metrics and I/O take arbitrary text.
+
+use estim_tracking::BBox;
+use estim_tracking::TrackingError;
+use estim_tracking::metrics::evaluate;
+use estim_tracking::mot::{FrameOrder, parse};
+use estim_tracking::track::Detection;
+use estim_tracking::tracker::{ByteTrack, OcSort, Sort, Tracker};
+use proptest::prelude::*;
+
+fn detection() -> impl Strategy<Value = Detection> {
+    (-1e4f64..1e4, -1e4f64..1e4, 1e-3f64..1e4, 1e-3f64..1e4, 0.0f64..1.0)
+        .prop_map(|(x, y, w, h, s)| Detection::new(BBox { x, y, w, h }, s))
+}
+
+fn frames() -> impl Strategy<Value = Vec<Vec<Detection>>> {
+    proptest::collection::vec(proptest::collection::vec(detection(), 0..12), 1..25)
+}
+
+fn all_trackers() -> Vec<Box<dyn Tracker>> {
+    vec![Box::new(Sort::original()), Box::new(ByteTrack::original()), Box::new(OcSort::original())]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn trackers_never_panic_and_report_finite_boxes(frames in frames()) {
+        for mut t in all_trackers() {
+            for dets in &frames {
+                let out = t.update(dets).unwrap();
+                for b in out {
+                    prop_assert!(b.bbox.validate().is_ok());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn mot_text_never_panics(text in "[0-9,.\\-e\\nNa ]{0,200}") {
+        let _ = parse(&text, FrameOrder::Sorted);
+        if let Ok(rows) = parse(&text, FrameOrder::Any) {
+            let _ = evaluate(&rows, &rows);
+        }
+    }
+}
+
+#[test]
+fn a_bad_detection_is_an_error_and_changes_nothing() {
+    for mut t in all_trackers() {
+        let good = [Detection::new(BBox::new(10.0, 10.0, 20.0, 40.0).unwrap(), 0.9)];
+        t.update(&good).unwrap();
+        let before = t.live();
+        for bad in [
+            Detection::new(BBox { x: f64::NAN, y: 0.0, w: 1.0, h: 1.0 }, 0.9),
+            Detection::new(BBox { x: 0.0, y: 0.0, w: -1.0, h: 1.0 }, 0.9),
+            Detection::new(BBox { x: 0.0, y: 0.0, w: 1.0, h: 1.0 }, f64::INFINITY),
+        ] {
+            let e = t.update(&[good[0].clone(), bad]).unwrap_err();
+            assert!(matches!(e, TrackingError::InvalidBox { .. }), "{e}");
+            assert_eq!(t.frame(), 1);
+            assert_eq!(t.live(), before);
+        }
+        // an empty frame is a frame
+        t.update(&[]).unwrap();
+        assert_eq!(t.frame(), 2);
+    }
+}
