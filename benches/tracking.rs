@@ -61,6 +61,67 @@ fn bench_frames(c: &mut Criterion) {
     frame_bench(c, "ocsort", OcSort::original);
 }
 
+/// One track's filter step (predict + update) on each box model: the
+/// framework's `Kf` cost that every tracker pays per object.
+fn bench_filters(c: &mut Criterion) {
+    use estim::tracking::{BBox, BoxModel, CvBox, SortBox, XyahBox};
+    fn step<M: BoxModel>(c: &mut Criterion, name: &str, m: M) {
+        let b0 = BBox::new(100.0, 50.0, 40.0, 100.0).unwrap();
+        let z = BBox::new(101.0, 50.5, 40.5, 100.5).unwrap();
+        let f0 = m.initiate(&b0).unwrap();
+        c.bench_function(&format!("filter/{name}"), |b| {
+            b.iter(|| {
+                let mut f = f0.clone();
+                m.advance(&mut f).unwrap();
+                m.update(&mut f, black_box(&z)).unwrap();
+                let out = m.bbox(&f).unwrap();
+                assert!(out.w.is_finite());
+                black_box(out)
+            })
+        });
+    }
+    step(c, "sort-7", SortBox::original());
+    step(c, "xyah-8", XyahBox::bytetrack());
+    step(c, "cv-6", CvBox::new(1.0, 1.0, 2.0).unwrap());
+}
+
+/// The assignment on SORT-like cost matrices of n tracks by n detections,
+/// where gating leaves each track 2 or 3 candidate detections among its
+/// neighbours (groups of 4, as objects near each other in a scene): dense
+/// Jonker-Volgenant on the full matrix (non-candidates cost 1) against the
+/// sparse solver, which splits the candidates into independent groups.
+fn bench_assignment(c: &mut Criterion) {
+    use estim::tracking::assignment::{CostMatrix, assign, assign_sparse};
+    use estim::tracking::synthetic::SplitMix64;
+    let mut g = c.benchmark_group("assignment");
+    for n in [10usize, 100, 1000] {
+        let mut rng = SplitMix64::new(5);
+        let mut edges = Vec::new();
+        for i in 0..n {
+            let group = i / 4 * 4;
+            for d in 0..4 {
+                let j = group + d;
+                if j < n && (j == i || rng.uniform() < 0.5) {
+                    edges.push((i, j, 0.7 * rng.uniform()));
+                }
+            }
+        }
+        let mut dense = vec![1.0; n * n];
+        for &(i, j, cst) in &edges {
+            dense[i * n + j] = cst;
+        }
+        let m = CostMatrix::new(n, n, dense).unwrap();
+        if n <= 1000 {
+            g.sample_size(10);
+            g.bench_with_input(BenchmarkId::new("dense", n), &n, |b, _| b.iter(|| black_box(assign(&m, 0.7).unwrap())));
+        }
+        g.bench_with_input(BenchmarkId::new("sparse", n), &n, |b, _| {
+            b.iter(|| black_box(assign_sparse(n, n, black_box(&edges), 0.7).unwrap()))
+        });
+    }
+    g.finish();
+}
+
 fn bench_venice(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/mot15/Venice-2/det.txt");
     let Ok(rows) = read_detections(&path) else {
@@ -90,6 +151,6 @@ fn bench_venice(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2));
-    targets = bench_frames, bench_venice
+    targets = bench_filters, bench_assignment, bench_frames, bench_venice
 }
 criterion_main!(benches);

@@ -339,8 +339,10 @@ pub fn assign_sparse(
     }
     let mut pairs = Vec::new();
     for (grows, gcols, gedges) in groups {
-        if gedges.len() == 1 {
-            pairs.push((grows[0], gcols[0]));
+        if grows.len() == 1 || gcols.len() == 1 {
+            // one row (or one column): its cheapest pair is the optimum
+            let best = gedges.iter().min_by(|a, b| a.2.total_cmp(&b.2)).map(|e| (grows[e.0], gcols[e.1]));
+            pairs.extend(best);
             continue;
         }
         let mut data = vec![f64::INFINITY; grows.len() * gcols.len()];
