@@ -29,5 +29,10 @@ pub mod track;
 pub mod tracker;
 
 pub use bbox::BBox;
+
+/// The README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
 pub use error::TrackingError;
 pub use motion::{BoxModel, CvBox, SortBox, XyahBox};
