@@ -80,6 +80,19 @@ fn bench_filters(c: &mut Criterion) {
             })
         });
     }
+    {
+        // the predict alone, to split the step's cost
+        let m = SortBox::original();
+        let f0 = m.initiate(&BBox::new(100.0, 50.0, 40.0, 100.0).unwrap()).unwrap();
+        c.bench_function("filter/sort-7/predict", |b| {
+            b.iter(|| {
+                let mut f = f0.clone();
+                m.advance(&mut f).unwrap();
+                assert!(m.bbox(&f).is_some());
+                black_box(f)
+            })
+        });
+    }
     step(c, "sort-7", SortBox::original());
     step(c, "xyah-8", XyahBox::bytetrack());
     step(c, "cv-6", CvBox::new(1.0, 1.0, 2.0).unwrap());

@@ -1,7 +1,8 @@
 //! ByteTrack (Zhang et al., ECCV 2022): two-stage association that also
 //! uses the low-score detections.
 
-use super::{Matching, TrackView, TrackedBox, Tracker, associate, check_detections, view};
+use super::{Matching, TrackView, TrackedBox, Tracker, associate, check_detections, overlapping_pairs, view};
+use crate::bbox::BBox;
 use crate::cost::{Iou, ScoreFused};
 use crate::error::TrackingError;
 use crate::motion::{BoxModel, XyahBox};
@@ -220,14 +221,21 @@ impl<M: BoxModel> Tracker for ByteTrack<M> {
         let tracked: Vec<usize> =
             (0..self.tracks.len()).filter(|&i| updated[i] && self.tracks[i].status == TrackStatus::Confirmed).collect();
         let lost: Vec<usize> = (0..self.tracks.len()).filter(|&i| self.tracks[i].status == TrackStatus::Lost).collect();
+        // only overlapping boxes can be that close: look at those pairs alone
+        let boxes_of = |ids: &[usize]| -> Vec<Option<BBox>> {
+            ids.iter().map(|&i| self.model.bbox(&self.tracks[i].filter)).collect()
+        };
+        let (tracked_boxes, lost_boxes) = (boxes_of(&tracked), boxes_of(&lost));
+        let lost_present: Vec<(usize, BBox)> =
+            lost_boxes.iter().enumerate().filter_map(|(k, b)| b.map(|b| (k, b))).collect();
+        let lost_flat: Vec<BBox> = lost_present.iter().map(|p| p.1).collect();
         let mut drop = Vec::new();
-        for &i in &tracked {
-            for &j in &lost {
-                if iou_distance(&self.model, &self.tracks[i], &self.tracks[j]) < p.duplicate_thresh {
-                    let (ti, tj) = (&self.tracks[i], &self.tracks[j]);
-                    let age = |t: &Track<M::Filter>| t.last_frame - t.start_frame;
-                    drop.push(if age(ti) > age(tj) { j } else { i });
-                }
+        for (a, b) in overlapping_pairs(&tracked_boxes, &lost_flat) {
+            let (i, j) = (tracked[a], lost[lost_present[b].0]);
+            if iou_distance(&self.model, &self.tracks[i], &self.tracks[j]) < p.duplicate_thresh {
+                let (ti, tj) = (&self.tracks[i], &self.tracks[j]);
+                let age = |t: &Track<M::Filter>| t.last_frame - t.start_frame;
+                drop.push(if age(ti) > age(tj) { j } else { i });
             }
         }
         for k in drop {
