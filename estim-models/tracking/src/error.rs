@@ -70,13 +70,15 @@ pub enum TrackingError {
         /// The frame on the line before.
         previous: u32,
     },
-    /// Frames given to a tracker out of order.
-    #[error("frame {frame} given after frame {previous}")]
-    FrameNotIncreasing {
-        /// The frame given.
+    /// An id that appears twice in one frame of ground truth or results.
+    #[error("{what}: id {id} appears twice in frame {frame}")]
+    DuplicateId {
+        /// Which input ("ground truth" or "results").
+        what: &'static str,
+        /// The id.
+        id: i64,
+        /// The frame.
         frame: u32,
-        /// The last frame seen.
-        previous: u32,
     },
     /// Reading or writing a file failed.
     #[error("{path}: {source}")]

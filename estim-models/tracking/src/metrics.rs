@@ -81,10 +81,7 @@ impl Sequence {
                 let mut seen: Vec<i64> = rows.iter().map(|r| r.id).collect();
                 seen.sort_unstable();
                 if let Some(w) = seen.windows(2).find(|w| w[0] == w[1]) {
-                    return Err(TrackingError::Malformed {
-                        line: 0,
-                        reason: format!("{what}: id {} appears twice in frame {}", w[0], rows[0].frame),
-                    });
+                    return Err(TrackingError::DuplicateId { what, id: w[0], frame: rows[0].frame });
                 }
             }
             let mut iou = Vec::with_capacity(g.len() * h.len());
@@ -117,7 +114,7 @@ impl Sequence {
 /// # Errors
 ///
 /// [`TrackingError::InvalidBox`] for a box that is not finite and positive,
-/// [`TrackingError::Malformed`] for an id repeated within a frame.
+/// [`TrackingError::DuplicateId`] for an id repeated within a frame.
 pub fn evaluate(gt: &[MotRow], hyp: &[MotRow]) -> Result<Scores, TrackingError> {
     let seq = Sequence::new(gt, hyp)?;
     Ok(Scores { clear: clear::clear(&seq, 0.5)?, identity: identity::identity(&seq, 0.5)?, hota: hota::hota(&seq)? })

@@ -201,6 +201,21 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
+    /// ByteTrack's `predict` noise at height 80: position std 80/20 = 4,
+    /// velocity std 80/160 = 0.5, aspect 1e-2 and 1e-5.
+    #[test]
+    fn process_noise_scales_with_height() {
+        let m = XyahBox::bytetrack();
+        let x = XyahState { x: 0.0, y: 0.0, a: 0.5, h: 80.0, vx: 0.0, vy: 0.0, va: 0.0, vh: 0.0 };
+        let q = Process::noise(&m, &x, &(), 1.0);
+        assert_relative_eq!(q[(0, 0)], 16.0, epsilon = 1e-12);
+        assert_relative_eq!(q[(2, 2)], 1e-4, epsilon = 1e-18);
+        assert_relative_eq!(q[(5, 5)], 0.25, epsilon = 1e-12);
+        assert_relative_eq!(q[(6, 6)], 1e-10, epsilon = 1e-22);
+        let r = Measurement::noise(m.sensor(), &x);
+        assert_relative_eq!(r[(3, 3)], 16.0, epsilon = 1e-12);
+    }
+
     /// ByteTrack's `initiate` for a box of height 100: position std
     /// `2 * 100 / 20 = 10`, velocity std `10 * 100 / 160 = 6.25`.
     #[test]
