@@ -144,27 +144,6 @@ impl LinearMeasurement<CvBoxState<f64>> for CvBoxSensor {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use approx::assert_relative_eq;
-
-    /// The discrete white-noise acceleration model (Bar-Shalom et al. 2001,
-    /// eq. 6.3.2-4): per axis `Q = σ² [[dt⁴/4, dt³/2], [dt³/2, dt²]]`; at
-    /// dt = 2, σ = 3: 36, 36, 36 on (p, p), (p, v), (v, v).
-    #[test]
-    fn process_noise_is_the_textbook_matrix() {
-        let m = CvBox::new(3.0, 0.5, 1.0).unwrap();
-        let x = CvBoxState { cx: 0.0, cy: 0.0, w: 1.0, h: 1.0, vx: 0.0, vy: 0.0 };
-        let q = Process::noise(&m, &x, &(), 2.0);
-        assert_relative_eq!(q[(0, 0)], 9.0 * 16.0 / 4.0);
-        assert_relative_eq!(q[(0, 4)], 9.0 * 8.0 / 2.0);
-        assert_relative_eq!(q[(4, 4)], 9.0 * 4.0);
-        assert_relative_eq!(q[(2, 2)], 0.25 * 2.0);
-        assert!(CvBox::new(0.0, 1.0, 1.0).is_err());
-    }
-}
-
 impl BoxModel for CvBox {
     type Filter = Kf<CvBoxState<f64>>;
 
@@ -203,5 +182,26 @@ impl BoxModel for CvBox {
 
     fn centre_covariance(&self, f: &Self::Filter) -> Matrix2<f64> {
         centre_block(f.covariance(), &self.sensor.observation(), &self.sensor.noise(f.state()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    /// The discrete white-noise acceleration model (Bar-Shalom et al. 2001,
+    /// eq. 6.3.2-4): per axis `Q = σ² [[dt⁴/4, dt³/2], [dt³/2, dt²]]`; at
+    /// dt = 2, σ = 3: 36, 36, 36 on (p, p), (p, v), (v, v).
+    #[test]
+    fn process_noise_is_the_textbook_matrix() {
+        let m = CvBox::new(3.0, 0.5, 1.0).unwrap();
+        let x = CvBoxState { cx: 0.0, cy: 0.0, w: 1.0, h: 1.0, vx: 0.0, vy: 0.0 };
+        let q = Process::noise(&m, &x, &(), 2.0);
+        assert_relative_eq!(q[(0, 0)], 9.0 * 16.0 / 4.0);
+        assert_relative_eq!(q[(0, 4)], 9.0 * 8.0 / 2.0);
+        assert_relative_eq!(q[(4, 4)], 9.0 * 4.0);
+        assert_relative_eq!(q[(2, 2)], 0.25 * 2.0);
+        assert!(CvBox::new(0.0, 1.0, 1.0).is_err());
     }
 }
