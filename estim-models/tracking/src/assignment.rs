@@ -314,14 +314,40 @@ pub fn assign_sparse(
             }
         }
     }
-    // group the kept pairs by component, giving rows and columns local indices
+    // size every component; most (one track, one detection, or one side
+    // alone) are solved by their cheapest pair without building a matrix
+    let mut row_count = vec![0u32; rows + cols];
+    let mut col_count = vec![0u32; rows + cols];
+    let mut row_seen = vec![false; rows];
+    let mut col_seen = vec![false; cols];
+    let mut root_of_edge = Vec::with_capacity(kept.len());
+    for &(i, j, _) in &kept {
+        let root = find(&mut parent, i);
+        root_of_edge.push(root);
+        if !row_seen[i] {
+            row_seen[i] = true;
+            row_count[root] += 1;
+        }
+        if !col_seen[j] {
+            col_seen[j] = true;
+            col_count[root] += 1;
+        }
+    }
+    let mut best: Vec<Option<(usize, usize, f64)>> = vec![None; rows + cols];
+    // bigger components, with rows and columns given local indices
     let mut group_of_root = vec![NONE; rows + cols];
     /// A connected group: its rows, its columns and its pairs in local indices.
     type Group = (Vec<usize>, Vec<usize>, Vec<(usize, usize, f64)>);
     let mut groups: Vec<Group> = Vec::new();
     let mut local = vec![NONE; rows + cols];
-    for &(i, j, c) in &kept {
-        let root = find(&mut parent, i);
+    for (&(i, j, c), &root) in kept.iter().zip(&root_of_edge) {
+        if row_count[root] == 1 || col_count[root] == 1 {
+            let b = &mut best[root];
+            if b.is_none_or(|(_, _, bc)| c < bc) {
+                *b = Some((i, j, c));
+            }
+            continue;
+        }
         if group_of_root[root] == NONE {
             group_of_root[root] = groups.len();
             groups.push((Vec::new(), Vec::new(), Vec::new()));
@@ -337,14 +363,8 @@ pub fn assign_sparse(
         }
         g.2.push((local[i], local[rows + j], c));
     }
-    let mut pairs = Vec::new();
+    let mut pairs: Vec<(usize, usize)> = best.into_iter().flatten().map(|(i, j, _)| (i, j)).collect();
     for (grows, gcols, gedges) in groups {
-        if grows.len() == 1 || gcols.len() == 1 {
-            // one row (or one column): its cheapest pair is the optimum
-            let best = gedges.iter().min_by(|a, b| a.2.total_cmp(&b.2)).map(|e| (grows[e.0], gcols[e.1]));
-            pairs.extend(best);
-            continue;
-        }
         let mut data = vec![f64::INFINITY; grows.len() * gcols.len()];
         for &(a, b, c) in &gedges {
             let e = &mut data[a * gcols.len() + b];

@@ -133,9 +133,9 @@ impl<F> Track<F> {
 
     /// Books a detection: counters, memory, direction and embedding (the
     /// filter update is the tracker's job). `delta_t` is how far back the
-    /// direction is measured.
+    /// direction is measured; 0 skips it (trackers that do not use it).
     pub fn record(&mut self, det: &Detection, frame: u32, delta_t: u32) {
-        if self.last_observation().is_some() {
+        if delta_t > 0 && self.last_observation().is_some() {
             let before = self.observation_before(delta_t).unwrap_or(det.bbox);
             let (x0, y0) = before.centre();
             let (x1, y1) = det.bbox.centre();

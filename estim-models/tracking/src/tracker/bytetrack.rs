@@ -118,7 +118,7 @@ impl<M: BoxModel> ByteTrack<M> {
         let frame = self.frame;
         let t = &mut self.tracks[i];
         if self.model.update(&mut t.filter, &det.bbox).is_ok() {
-            t.record(det, frame, 1);
+            t.record(det, frame, 0);
             t.status = TrackStatus::Confirmed;
         }
     }

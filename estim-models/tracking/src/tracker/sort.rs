@@ -117,7 +117,7 @@ impl<M: BoxModel, C: Cost<M>> Tracker for Sort<M, C> {
         for &(i, j) in &a.pairs {
             let t = &mut self.tracks[i];
             if self.model.update(&mut t.filter, &dets[j].bbox).is_ok() {
-                t.record(&dets[j], self.frame, 1);
+                t.record(&dets[j], self.frame, 0);
             }
         }
         for &j in &a.unmatched_cols {
