@@ -247,3 +247,33 @@ pub fn associate<M: BoxModel, C: Cost<M>>(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn boxes(n: usize) -> impl Strategy<Value = Vec<BBox>> {
+        proptest::collection::vec((0.0f64..200.0, 0.0f64..200.0, 0.5f64..60.0, 0.5f64..60.0), 0..n)
+            .prop_map(|v| v.into_iter().map(|(x, y, w, h)| BBox { x, y, w, h }).collect())
+    }
+
+    proptest! {
+        /// The sweep finds exactly the pairs a brute-force double loop finds.
+        #[test]
+        fn overlapping_pairs_equal_brute_force(a in boxes(20), b in boxes(20)) {
+            let wrapped: Vec<Option<BBox>> = a.iter().copied().map(Some).collect();
+            let mut fast = overlapping_pairs(&wrapped, &b);
+            fast.sort_unstable();
+            let mut slow = Vec::new();
+            for (i, p) in a.iter().enumerate() {
+                for (j, q) in b.iter().enumerate() {
+                    if p.intersection(q) > 0.0 {
+                        slow.push((i, j));
+                    }
+                }
+            }
+            prop_assert_eq!(fast, slow);
+        }
+    }
+}
