@@ -141,7 +141,7 @@ fn bench_venice(c: &mut Criterion) {
         println!("venice2 skipped: {} not found", path.display());
         return;
     };
-    let frames = detections_by_frame(&rows);
+    let frames = detections_by_frame(&rows).unwrap();
     let mut g = c.benchmark_group("venice2");
     g.throughput(Throughput::Elements(frames.len() as u64));
     g.sample_size(20);

@@ -93,7 +93,7 @@ fn run_cli() -> Result<(), Box<dyn Error>> {
         }
     };
     let det = read_detections(&args.det)?;
-    let frames = detections_by_frame(&det);
+    let frames = detections_by_frame(&det)?;
     let started = Instant::now();
     let mut rows = run(tracker.as_mut(), &frames)?;
     let seconds = started.elapsed().as_secs_f64();

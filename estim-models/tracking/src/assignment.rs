@@ -73,8 +73,12 @@ impl CostMatrix {
         self.cols
     }
 
-    /// Entry `(i, j)`.
-    pub fn get(&self, i: usize, j: usize) -> f64 {
+    /// Entry `(i, j)`, or `None` outside the matrix.
+    pub fn get(&self, i: usize, j: usize) -> Option<f64> {
+        (i < self.rows && j < self.cols).then(|| self.at(i, j))
+    }
+
+    fn at(&self, i: usize, j: usize) -> f64 {
         self.data[i * self.cols + j]
     }
 
@@ -82,7 +86,7 @@ impl CostMatrix {
         let mut data = Vec::with_capacity(self.data.len());
         for j in 0..self.cols {
             for i in 0..self.rows {
-                data.push(self.get(i, j));
+                data.push(self.at(i, j));
             }
         }
         CostMatrix { rows: self.cols, cols: self.rows, data }
@@ -263,7 +267,7 @@ pub fn assign(costs: &CostMatrix, max_cost: f64) -> Result<Assignment, TrackingE
     let pairs = col4row
         .iter()
         .enumerate()
-        .filter_map(|(i, j)| j.filter(|&j| costs.get(i, j) <= max_cost).map(|j| (i, j)))
+        .filter_map(|(i, j)| j.filter(|&j| costs.at(i, j) <= max_cost).map(|j| (i, j)))
         .collect();
     Ok(Assignment::from_pairs(costs.rows, costs.cols, pairs))
 }
@@ -395,7 +399,7 @@ mod tests {
             for j in 0..c.cols() {
                 if !used[j] {
                     used[j] = true;
-                    go(c, i + 1, used, acc + c.get(i, j), best);
+                    go(c, i + 1, used, acc + c.at(i, j), best);
                     used[j] = false;
                 }
             }
@@ -416,9 +420,9 @@ mod tests {
             }
             go(c, lambda, i + 1, used, acc, best);
             for j in 0..c.cols() {
-                if !used[j] && c.get(i, j) <= lambda {
+                if !used[j] && c.at(i, j) <= lambda {
                     used[j] = true;
-                    go(c, lambda, i + 1, used, acc + c.get(i, j) - lambda, best);
+                    go(c, lambda, i + 1, used, acc + c.at(i, j) - lambda, best);
                     used[j] = false;
                 }
             }
@@ -438,7 +442,7 @@ mod tests {
         #[test]
         fn solve_equals_brute_force(c in matrix()) {
             let col4row = solve(&c).unwrap();
-            let total: f64 = col4row.iter().enumerate().filter_map(|(i, j)| j.map(|j| c.get(i, j))).sum();
+            let total: f64 = col4row.iter().enumerate().filter_map(|(i, j)| j.map(|j| c.at(i, j))).sum();
             prop_assert_eq!(col4row.iter().flatten().count(), c.rows().min(c.cols()));
             let mut seen = col4row.iter().flatten().collect::<Vec<_>>();
             seen.sort();
@@ -450,15 +454,15 @@ mod tests {
         #[test]
         fn assign_equals_brute_force_and_sparse_equals_dense(c in matrix(), lambda in 0.5f64..9.0) {
             let a = assign(&c, lambda).unwrap();
-            let objective: f64 = a.pairs.iter().map(|&(i, j)| c.get(i, j) - lambda).sum();
+            let objective: f64 = a.pairs.iter().map(|&(i, j)| c.at(i, j) - lambda).sum();
             prop_assert!((objective - brute_force_partial(&c, lambda)).abs() < 1e-9);
             let edges: Vec<_> = (0..c.rows())
                 .flat_map(|i| (0..c.cols()).map(move |j| (i, j)))
-                .map(|(i, j)| (i, j, c.get(i, j)))
+                .map(|(i, j)| (i, j, c.at(i, j)))
                 .filter(|e| e.2 <= lambda)
                 .collect();
             let s = assign_sparse(c.rows(), c.cols(), &edges, lambda).unwrap();
-            let sparse_objective: f64 = s.pairs.iter().map(|&(i, j)| c.get(i, j) - lambda).sum();
+            let sparse_objective: f64 = s.pairs.iter().map(|&(i, j)| c.at(i, j) - lambda).sum();
             prop_assert!((sparse_objective - objective).abs() < 1e-9);
             prop_assert_eq!(s.pairs.len() + s.unmatched_rows.len(), c.rows());
         }
@@ -469,7 +473,7 @@ mod tests {
         // the 3 x 3 example of scipy's linear_sum_assignment docs: optimum 5
         let c = CostMatrix::new(3, 3, vec![4.0, 1.0, 3.0, 2.0, 0.0, 5.0, 3.0, 2.0, 2.0]).unwrap();
         let col4row = solve(&c).unwrap();
-        let total: f64 = col4row.iter().enumerate().map(|(i, j)| c.get(i, j.unwrap())).sum();
+        let total: f64 = col4row.iter().enumerate().map(|(i, j)| c.at(i, j.unwrap())).sum();
         assert_relative_eq!(total, 5.0);
         assert!(CostMatrix::new(2, 2, vec![1.0; 3]).is_err());
         assert!(CostMatrix::new(1, 1, vec![f64::NAN]).is_err());

@@ -26,8 +26,8 @@ impl BBox {
     ///
     /// # Errors
     ///
-    /// [`TrackingError::InvalidBox`] for a non-finite value or a width or
-    /// height that is not positive.
+    /// [`TrackingError::InvalidBox`] for a non-finite value, a width or
+    /// height that is not positive, or a box so large its area overflows.
     pub fn new(x: f64, y: f64, w: f64, h: f64) -> Result<Self, TrackingError> {
         let b = BBox { x, y, w, h };
         b.validate()?;
@@ -55,6 +55,9 @@ impl BBox {
         // written so that NaN could not pass either
         if !(self.w > 0.0 && self.h > 0.0) {
             return Err(TrackingError::InvalidBox { reason: "width and height must be positive" });
+        }
+        if !((self.w * self.h).is_finite() && self.right().is_finite() && self.bottom().is_finite()) {
+            return Err(TrackingError::InvalidBox { reason: "the box is too large: its area or edges overflow" });
         }
         Ok(())
     }

@@ -72,6 +72,8 @@ impl Sequence {
         for r in gt.iter().chain(hyp) {
             r.bbox.validate()?;
         }
+        crate::mot::check_frames(gt)?;
+        crate::mot::check_frames(hyp)?;
         let last = gt.iter().chain(hyp).map(|r| r.frame).max().unwrap_or(0);
         let (gt_frames, hyp_frames) = (rows_by_frame(gt, last), rows_by_frame(hyp, last));
         let (mut gt_ids, mut hyp_ids) = (HashMap::new(), HashMap::new());
@@ -114,6 +116,8 @@ impl Sequence {
 /// # Errors
 ///
 /// [`TrackingError::InvalidBox`] for a box that is not finite and positive,
+/// [`TrackingError::InvalidParameter`] for a frame outside
+/// `1..=`[`MAX_FRAME`](crate::mot::MAX_FRAME),
 /// [`TrackingError::DuplicateId`] for an id repeated within a frame.
 pub fn evaluate(gt: &[MotRow], hyp: &[MotRow]) -> Result<Scores, TrackingError> {
     let seq = Sequence::new(gt, hyp)?;

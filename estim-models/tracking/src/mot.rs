@@ -84,10 +84,10 @@ pub fn parse(text: &str, order: FrameOrder) -> Result<Vec<MotRow>, TrackingError
             });
         }
         let frame_f: f64 = field(&parts, 0, "frame", line)?;
-        if !(frame_f >= 1.0 && frame_f <= f64::from(u32::MAX) && frame_f.fract().abs() < 1e-9) {
+        if !(frame_f >= 1.0 && frame_f <= f64::from(MAX_FRAME) && frame_f.fract().abs() < 1e-9) {
             return Err(TrackingError::Malformed {
                 line,
-                reason: format!("frame {frame_f} is not a positive integer"),
+                reason: format!("frame {frame_f} is not an integer from 1 to {MAX_FRAME}"),
             });
         }
         let frame = frame_f as u32;
@@ -175,15 +175,36 @@ pub fn write_results(path: impl AsRef<Path>, rows: &[MotRow]) -> Result<(), Trac
         .map_err(|source| TrackingError::Io { path: path.display().to_string(), source })
 }
 
+/// The largest frame number accepted (a sanity bound: MOTChallenge
+/// sequences have a few thousand frames, and frames are stored densely).
+pub const MAX_FRAME: u32 = 10_000_000;
+
 /// The detections of every frame from 1 to the last one in `rows` (frames
 /// with none give an empty list): the input a tracker steps through.
-pub fn detections_by_frame(rows: &[MotRow]) -> Vec<Vec<Detection>> {
+///
+/// # Errors
+///
+/// [`TrackingError::InvalidParameter`] for a row with frame 0 or above
+/// [`MAX_FRAME`].
+pub fn detections_by_frame(rows: &[MotRow]) -> Result<Vec<Vec<Detection>>, TrackingError> {
+    check_frames(rows)?;
     let last = rows.iter().map(|r| r.frame).max().unwrap_or(0) as usize;
     let mut frames = vec![Vec::new(); last];
     for r in rows {
         frames[r.frame as usize - 1].push(Detection::new(r.bbox, r.conf));
     }
-    frames
+    Ok(frames)
+}
+
+pub(crate) fn check_frames(rows: &[MotRow]) -> Result<(), TrackingError> {
+    match rows.iter().find(|r| r.frame == 0 || r.frame > MAX_FRAME) {
+        Some(r) => Err(TrackingError::InvalidParameter {
+            what: "frame",
+            value: f64::from(r.frame),
+            expected: "from 1 to MAX_FRAME",
+        }),
+        None => Ok(()),
+    }
 }
 
 /// Rows grouped by frame, from frame 1 to `last` (empty frames included).
@@ -240,7 +261,7 @@ mod tests {
         let rows = parse("1,3,1.25,2,3,4,1\n3,3,2,2,3,4,1\n", FrameOrder::Sorted).unwrap();
         let back = parse(&format_results(&rows), FrameOrder::Sorted).unwrap();
         assert_eq!(back, rows);
-        let frames = detections_by_frame(&rows);
+        let frames = detections_by_frame(&rows).unwrap();
         assert_eq!(frames.iter().map(Vec::len).collect::<Vec<_>>(), vec![1, 0, 1]);
         assert!(parse("", FrameOrder::Sorted).unwrap().is_empty());
     }

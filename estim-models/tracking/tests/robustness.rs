@@ -57,6 +57,7 @@ fn a_bad_detection_is_an_error_and_changes_nothing() {
             Detection::new(BBox { x: f64::NAN, y: 0.0, w: 1.0, h: 1.0 }, 0.9),
             Detection::new(BBox { x: 0.0, y: 0.0, w: -1.0, h: 1.0 }, 0.9),
             Detection::new(BBox { x: 0.0, y: 0.0, w: 1.0, h: 1.0 }, f64::INFINITY),
+            Detection::new(BBox { x: 0.0, y: 0.0, w: 1e300, h: 1e300 }, 0.9),
         ] {
             let e = t.update(&[good[0].clone(), bad]).unwrap_err();
             assert!(matches!(e, TrackingError::InvalidBox { .. }), "{e}");

@@ -27,7 +27,7 @@ fn sequence() -> Option<PathBuf> {
 fn score(tracker: &mut dyn Tracker, dir: &std::path::Path) -> Scores {
     let det = read_detections(dir.join("det.txt")).unwrap();
     let gt = read_ground_truth(dir.join("gt.txt")).unwrap();
-    let rows = run(tracker, &detections_by_frame(&det)).unwrap();
+    let rows = run(tracker, &detections_by_frame(&det).unwrap()).unwrap();
     evaluate(&gt, &rows).unwrap()
 }
 
@@ -88,7 +88,7 @@ fn ocsort_with_the_papers_interpolation_beats_both_references() {
     let Some(dir) = sequence() else { return };
     let det = read_detections(dir.join("det.txt")).unwrap();
     let gt = read_ground_truth(dir.join("gt.txt")).unwrap();
-    let rows = run(&mut OcSort::original(), &detections_by_frame(&det)).unwrap();
+    let rows = run(&mut OcSort::original(), &detections_by_frame(&det).unwrap()).unwrap();
     let s = evaluate(&gt, &interpolate(&rows, PAPER_MAX_GAP)).unwrap();
     println!(
         "OC-SORT + interpolation: MOTA {:.1} % IDF1 {:.1} % HOTA {:.1} % MOTP {:.3}",
