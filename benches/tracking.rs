@@ -102,9 +102,11 @@ fn bench_filters(c: &mut Criterion) {
 /// where gating leaves each track 2 or 3 candidate detections among its
 /// neighbours (groups of 4, as objects near each other in a scene): dense
 /// Jonker-Volgenant on the full matrix (non-candidates cost 1) against the
-/// sparse solver, which splits the candidates into independent groups.
+/// sparse solver, which splits the candidates into independent groups, and
+/// the classical Munkres method (and JV's plain `solve`) on the same full
+/// matrix.
 fn bench_assignment(c: &mut Criterion) {
-    use estim::tracking::assignment::{CostMatrix, assign, assign_sparse};
+    use estim::tracking::assignment::{CostMatrix, assign, assign_sparse, solve, solve_munkres};
     use estim::tracking::synthetic::SplitMix64;
     let mut g = c.benchmark_group("assignment");
     for n in [10usize, 100, 1000] {
@@ -127,6 +129,13 @@ fn bench_assignment(c: &mut Criterion) {
         if n <= 1000 {
             g.sample_size(10);
             g.bench_with_input(BenchmarkId::new("dense", n), &n, |b, _| b.iter(|| black_box(assign(&m, 0.7).unwrap())));
+        }
+        g.bench_with_input(BenchmarkId::new("dense-solve", n), &n, |b, _| b.iter(|| black_box(solve(&m).unwrap())));
+        if n <= 100 {
+            // the classical Hungarian method on the same (complete) matrix
+            g.bench_with_input(BenchmarkId::new("munkres", n), &n, |b, _| {
+                b.iter(|| black_box(solve_munkres(&m).unwrap()))
+            });
         }
         g.bench_with_input(BenchmarkId::new("sparse", n), &n, |b, _| {
             b.iter(|| black_box(assign_sparse(n, n, black_box(&edges), 0.7).unwrap()))

@@ -382,6 +382,125 @@ pub fn assign_sparse(
     Ok(Assignment::from_pairs(rows, cols, pairs))
 }
 
+/// The classical Hungarian method (Munkres' starred and primed zeros, on
+/// the matrix padded to square with zeros), the same optimum as [`solve`]
+/// by an independent route. Kept as the benchmark's alternative and as a
+/// second method in the tests: it is `O(n⁴)` as written and far slower than
+/// [`solve`] beyond a few dozen rows, which is why the trackers use the
+/// shortest-augmenting-path solver.
+///
+/// # References
+///
+/// J. Munkres, "Algorithms for the Assignment and Transportation
+/// Problems", J. SIAM 5(1) (1957); F. Bourgeois and J.-C. Lassalle, "An
+/// extension of the Munkres algorithm for the assignment problem to
+/// rectangular matrices", Comm. ACM 14(12) (1971).
+///
+/// # Errors
+///
+/// [`TrackingError::InvalidParameter`] for a `+inf` entry (the method
+/// needs every cost finite).
+pub fn solve_munkres(costs: &CostMatrix) -> Result<Vec<Option<usize>>, TrackingError> {
+    if costs.data.iter().any(|v| !v.is_finite()) {
+        return Err(TrackingError::InvalidParameter {
+            what: "cost matrix",
+            value: f64::INFINITY,
+            expected: "finite costs for the Munkres method",
+        });
+    }
+    let k = costs.rows.max(costs.cols);
+    let mut c = vec![0.0; k * k];
+    for i in 0..costs.rows {
+        for j in 0..costs.cols {
+            c[i * k + j] = costs.at(i, j);
+        }
+    }
+    // step 1: subtract each row's minimum (then each column's)
+    for i in 0..k {
+        let m = c[i * k..(i + 1) * k].iter().copied().fold(f64::INFINITY, f64::min);
+        c[i * k..(i + 1) * k].iter_mut().for_each(|v| *v -= m);
+    }
+    for j in 0..k {
+        let m = (0..k).map(|i| c[i * k + j]).fold(f64::INFINITY, f64::min);
+        (0..k).for_each(|i| c[i * k + j] -= m);
+    }
+    // step 2: star independent zeros
+    let mut star_in_row = vec![NONE; k];
+    let mut star_in_col = vec![NONE; k];
+    for i in 0..k {
+        for j in 0..k {
+            if c[i * k + j] <= 0.0 && star_in_row[i] == NONE && star_in_col[j] == NONE {
+                star_in_row[i] = j;
+                star_in_col[j] = i;
+            }
+        }
+    }
+    let mut prime_in_row = vec![NONE; k];
+    let mut row_cov = vec![false; k];
+    let mut col_cov = vec![false; k];
+    loop {
+        // step 3: cover the columns of starred zeros; done when all are
+        row_cov.fill(false);
+        prime_in_row.fill(NONE);
+        for j in 0..k {
+            col_cov[j] = star_in_col[j] != NONE;
+        }
+        if col_cov.iter().all(|&c| c) {
+            break;
+        }
+        // steps 4 and 6: prime uncovered zeros until one starts a path
+        let (mut zi, mut zj) = loop {
+            let found = (0..k).find_map(|i| {
+                if row_cov[i] {
+                    return None;
+                }
+                (0..k).find(|&j| !col_cov[j] && c[i * k + j] <= 0.0).map(|j| (i, j))
+            });
+            match found {
+                Some((i, j)) => {
+                    prime_in_row[i] = j;
+                    if star_in_row[i] == NONE {
+                        break (i, j);
+                    }
+                    row_cov[i] = true;
+                    col_cov[star_in_row[i]] = false;
+                }
+                None => {
+                    let mut m = f64::INFINITY;
+                    for i in (0..k).filter(|&i| !row_cov[i]) {
+                        for j in (0..k).filter(|&j| !col_cov[j]) {
+                            m = m.min(c[i * k + j]);
+                        }
+                    }
+                    for i in 0..k {
+                        for j in 0..k {
+                            if row_cov[i] {
+                                c[i * k + j] += m;
+                            }
+                            if !col_cov[j] {
+                                c[i * k + j] -= m;
+                            }
+                        }
+                    }
+                }
+            }
+        };
+        // step 5: flip the alternating path of primes and stars
+        loop {
+            let starred_row = star_in_col[zj];
+            star_in_row[zi] = zj;
+            star_in_col[zj] = zi;
+            if starred_row == NONE {
+                break;
+            }
+            zi = starred_row;
+            zj = prime_in_row[zi];
+            star_in_row[zi] = NONE;
+        }
+    }
+    Ok((0..costs.rows).map(|i| Some(star_in_row[i]).filter(|&j| j < costs.cols)).collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -465,6 +584,23 @@ mod tests {
             let sparse_objective: f64 = s.pairs.iter().map(|&(i, j)| c.at(i, j) - lambda).sum();
             prop_assert!((sparse_objective - objective).abs() < 1e-9);
             prop_assert_eq!(s.pairs.len() + s.unmatched_rows.len(), c.rows());
+        }
+    }
+
+    fn total(c: &CostMatrix, col4row: &[Option<usize>]) -> f64 {
+        col4row.iter().enumerate().filter_map(|(i, j)| j.map(|j| c.at(i, j))).sum()
+    }
+
+    proptest! {
+        /// A second method on matrices too big for brute force: the
+        /// classical Munkres reaches the same optimum.
+        #[test]
+        fn solve_equals_munkres(r in 1usize..16, k in 1usize..16, seed in any::<u64>()) {
+            let mut rng = crate::synthetic::SplitMix64::new(seed);
+            let c = CostMatrix::from_fn(r, k, |_, _| (rng.uniform() * 20.0).floor()).unwrap();
+            let (a, b) = (solve(&c).unwrap(), solve_munkres(&c).unwrap());
+            prop_assert_eq!(b.iter().flatten().count(), r.min(k));
+            prop_assert!((total(&c, &a) - total(&c, &b)).abs() < 1e-9);
         }
     }
 
