@@ -4,9 +4,9 @@
 //! cargo run --release --example tour
 //! ```
 //!
-//! Runs `battery`, `sonar_velocity`, `robot_beacons` and `custom_model` in
-//! their quick form (shorter runs, fewer Monte-Carlo trials; the same seeds,
-//! so the same numbers every time) and prints, for each, its headline result
+//! Runs `battery`, `sonar_velocity`, `robot_beacons`, `custom_model` and
+//! `tracking_lab` in their quick form (shorter runs, fewer Monte-Carlo
+//! trials; the same seeds, so the same numbers every time) and prints, for each, its headline result
 //! and the plots it wrote under `target/plots/`. Each example on its own
 //! (`cargo run --release --example NAME`) prints its full table.
 //!
@@ -28,6 +28,8 @@ mod robot_beacons;
 mod sonar_velocity;
 #[path = "plot/svg.rs"]
 mod svg;
+#[path = "lab/tracking_lab.rs"]
+mod tracking_lab;
 
 use report::{Report, Table};
 use std::error::Error;
@@ -36,7 +38,8 @@ use std::time::Instant;
 type Example = fn(bool) -> Result<Report, Box<dyn Error>>;
 
 fn main() -> Result<(), Box<dyn Error>> {
-    let examples: [Example; 4] = [battery::run, sonar_velocity::run, robot_beacons::run, custom_model::run];
+    let examples: [Example; 5] =
+        [battery::run, sonar_velocity::run, robot_beacons::run, custom_model::run, tracking_lab::run];
     let started = Instant::now();
     let mut table = Table::new(&["example", "headline (quick run)", "plots"]);
     let mut dir = None;
