@@ -173,3 +173,49 @@ impl<F> Track<F> {
         self.time_since_update += 1;
     }
 }
+
+/// SORT's lifecycle rules, shared by [`Sort`](crate::tracker::Sort) and
+/// [`OcSort`](crate::tracker::OcSort): a track is confirmed after
+/// `min_hits` consecutive hits, lost (coasting) from its first miss,
+/// deleted after more than `max_age` misses, and reported in the frames it
+/// is matched once confirmed, or in any of the sequence's first `min_hits`
+/// frames (as `sort.py` and `ocsort.py` do).
+///
+/// ```
+/// use estim_tracking::track::{Detection, Lifecycle, Track, TrackStatus};
+/// use estim_tracking::BBox;
+/// let life = Lifecycle { max_age: 1, min_hits: 3 };
+/// let det = Detection::new(BBox::new(0.0, 0.0, 1.0, 1.0).unwrap(), 1.0);
+/// let mut t = Track::new(1, (), &det, 10);
+/// assert!(!life.settle(&mut t, 10)); // frame 10: too late to report early, no hits yet
+/// t.aged();
+/// t.aged(); // two misses
+/// life.settle(&mut t, 12);
+/// assert_eq!(t.status, TrackStatus::Deleted);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Lifecycle {
+    /// Misses after which a track is deleted (it is kept while
+    /// `time_since_update <= max_age`).
+    pub max_age: u32,
+    /// Consecutive hits before a track is confirmed and reported.
+    pub min_hits: u32,
+}
+
+impl Lifecycle {
+    /// Moves `track` to its status after frame `frame`'s matching and says
+    /// whether it is reported in that frame.
+    pub fn settle<F>(&self, track: &mut Track<F>, frame: u32) -> bool {
+        let seen = track.time_since_update == 0;
+        if track.time_since_update > self.max_age {
+            track.status = TrackStatus::Deleted;
+            return false;
+        }
+        if seen && track.hit_streak >= self.min_hits {
+            track.status = TrackStatus::Confirmed;
+        } else if !seen && track.status == TrackStatus::Confirmed {
+            track.status = TrackStatus::Lost;
+        }
+        seen && (track.hit_streak >= self.min_hits || frame <= self.min_hits)
+    }
+}

@@ -6,7 +6,7 @@ use crate::bbox::BBox;
 use crate::cost::Iou;
 use crate::error::TrackingError;
 use crate::motion::{BoxModel, SortBox};
-use crate::track::{Detection, Track, TrackStatus};
+use crate::track::{Detection, Lifecycle, Track, TrackStatus};
 
 /// Scenes with at most this many track-detection pairs are associated
 /// exactly as `ocsort.py` does, on the dense matrix.
@@ -274,18 +274,16 @@ impl<M: BoxModel> Tracker for OcSort<M> {
             }
         }
         let mut out = Vec::new();
+        let life = Lifecycle { max_age: p.max_age, min_hits: p.min_hits };
         for t in &mut self.tracks {
-            if t.time_since_update == 0 && (t.hit_streak >= p.min_hits || self.frame <= p.min_hits) {
-                t.status = TrackStatus::Confirmed;
-                let b = t.last_observation().or_else(|| self.model.bbox(&t.filter));
-                if let Some(b) = b {
-                    out.push(TrackedBox { id: t.id, bbox: b });
-                }
-            } else if t.time_since_update > 0 && t.status == TrackStatus::Confirmed {
-                t.status = TrackStatus::Lost;
+            // OC-SORT reports the latest observation, not the filter's box
+            if life.settle(t, self.frame)
+                && let Some(b) = t.last_observation().or_else(|| self.model.bbox(&t.filter))
+            {
+                out.push(TrackedBox { id: t.id, bbox: b });
             }
         }
-        self.tracks.retain(|t| t.time_since_update <= p.max_age);
+        self.tracks.retain(|t| t.status != TrackStatus::Deleted);
         Ok(out)
     }
 

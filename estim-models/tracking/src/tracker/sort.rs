@@ -4,7 +4,7 @@ use super::{Matching, TrackView, TrackedBox, Tracker, associate, check_detection
 use crate::cost::{Cost, Iou};
 use crate::error::TrackingError;
 use crate::motion::{BoxModel, SortBox};
-use crate::track::{Detection, Track, TrackStatus};
+use crate::track::{Detection, Lifecycle, Track, TrackStatus};
 
 /// SORT's three parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -126,19 +126,15 @@ impl<M: BoxModel, C: Cost<M>> Tracker for Sort<M, C> {
             self.next_id += 1;
         }
         let mut out = Vec::new();
-        let p = self.params;
+        let life = Lifecycle { max_age: self.params.max_age, min_hits: self.params.min_hits };
         for t in &mut self.tracks {
-            let reported = t.time_since_update < 1 && (t.hit_streak >= p.min_hits || self.frame <= p.min_hits);
-            if t.hit_streak >= p.min_hits {
-                t.status = TrackStatus::Confirmed;
-            } else if t.time_since_update > 0 && t.status == TrackStatus::Confirmed {
-                t.status = TrackStatus::Lost;
-            }
-            if reported && let Some(b) = self.model.bbox(&t.filter) {
+            if life.settle(t, self.frame)
+                && let Some(b) = self.model.bbox(&t.filter)
+            {
                 out.push(TrackedBox { id: t.id, bbox: b });
             }
         }
-        self.tracks.retain(|t| t.time_since_update <= p.max_age);
+        self.tracks.retain(|t| t.status != TrackStatus::Deleted);
         Ok(out)
     }
 
