@@ -190,9 +190,13 @@ impl BoxModel for XyahBox {
 
     fn hold_size(&self, f: &mut Self::Filter) {
         let x = *f.state();
-        // the covariance is the filter's own and valid, so the reset's checks
-        // pass; were they to fail the filter would keep its state unchanged
-        let _ = f.reset(XyahState { vh: 0.0, ..x }, *f.covariance());
+        // once held, the rate stays zero while the track coasts: skip the
+        // reset (it re-factorises P) when there is nothing to change. The
+        // covariance is the filter's own and valid, so the reset's checks
+        // pass; were they to fail the filter would keep its state unchanged.
+        if x.vh.abs() > 0.0 {
+            let _ = f.reset(XyahState { vh: 0.0, ..x }, *f.covariance());
+        }
     }
 }
 
