@@ -5,10 +5,11 @@
 //! ```
 //!
 //! Runs `battery`, `filters_compare`, `gyro_accel_fusion`, `sonar_velocity`,
-//! `robot_beacons`, `custom_model`, `attitude_eskf`, `compare` and, when
-//! `../shared/data/plaza` is there, `plaza` (the whole run) in their quick
-//! form (shorter runs, fewer Monte-Carlo trials; the same seeds,
-//! so the same numbers every time) and prints, for each, its headline result
+//! `robot_beacons`, `custom_model`, `attitude_eskf`, `compare`,
+//! `drone_flight`, `tracking_lab` and, when `../shared/data/plaza` is there,
+//! `plaza` (the whole run) in their quick form (shorter runs, fewer
+//! Monte-Carlo trials; the same seeds, so the same numbers every time) and
+//! prints, for each, its headline result
 //! and the plots it wrote under `target/plots/`. Each example on its own
 //! (`cargo run --release --example NAME`) prints its full table.
 //!
@@ -19,9 +20,11 @@
 //! position alone; a robot whose pose one model set tracks under dead
 //! reckoning, EKF and UKF; a model written from scratch that runs under
 //! both non-linear back-ends unchanged; a 3-D attitude where the
-//! error-state filter's reset earns its keep; and every back-end, with its
-//! smoother, scored in one table; and a real robot's range-only run,
-//! where the innovation check finds what the textbook model misses.
+//! error-state filter's reset earns its keep; every back-end, with its
+//! smoother, scored in one table; a drone INS that fuses late GPS at its
+//! time, rejects a glitch and switches away from a failing IMU; trackers
+//! keeping identities through an occlusion; and a real robot's range-only
+//! run, where the innovation check finds what the textbook model misses.
 
 #[path = "lab/attitude_eskf.rs"]
 mod attitude_eskf;
@@ -31,6 +34,8 @@ mod battery;
 mod compare;
 #[path = "lab/custom_model.rs"]
 mod custom_model;
+#[path = "lab/drone_flight.rs"]
+mod drone_flight;
 #[path = "lab/filters_compare.rs"]
 mod filters_compare;
 #[path = "lab/gyro_accel_fusion.rs"]
@@ -45,6 +50,8 @@ mod robot_beacons;
 mod sonar_velocity;
 #[path = "plot/svg.rs"]
 mod svg;
+#[path = "lab/tracking_lab.rs"]
+mod tracking_lab;
 
 use report::{Report, Table};
 use std::error::Error;
@@ -62,6 +69,8 @@ fn main() -> Result<(), Box<dyn Error>> {
         custom_model::run,
         attitude_eskf::run,
         compare::run,
+        drone_flight::run,
+        tracking_lab::run,
     ];
     // plaza reads recorded data, which may not be there
     let plaza_data = std::path::Path::new(plaza::DEFAULT_DIR).is_dir();
