@@ -126,7 +126,7 @@ pub struct Summary {
     pub nis: Option<Banded>,
     /// Wall time per recorded step.
     pub time_per_step: Option<Duration>,
-    /// Trials recorded ([`Scorecard::trial`] calls, or estimates at step 0).
+    /// Trials recorded (estimates recorded at step 0).
     pub trials: usize,
     /// Failures recorded with [`Scorecard::failure`].
     pub failures: usize,

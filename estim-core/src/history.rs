@@ -55,7 +55,7 @@ use std::collections::VecDeque;
 const SAME_TIME: f64 = 1e-9;
 
 /// What a fused measurement reports through a [`History`], whatever its
-/// type: the scalar parts of its [`Innovation`].
+/// type: the scalar parts of its [`Innovation`](crate::Innovation).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Fused {
     /// `yᵀ S⁻¹ y`.

@@ -11,7 +11,7 @@
 //! On manifolds the smoother works in tangent coordinates: the correction
 //! is `x ⊞ G (xₛ ⊟ x̂)`, and on curved spaces (rotations) each covariance is
 //! carried to the tangent space of the estimate it describes (see
-//! [`transport_jacobian`] and [`reset_jacobian`](crate::filter::reset_jacobian)).
+//! [`transport_jacobian`] and [`reset_jacobian`]).
 //!
 //! # References
 //!
