@@ -7,24 +7,117 @@
 //! exact to rounding, for any model written over [`Real`].
 
 use crate::model::{Measurement, Process};
-use crate::scalar::{Dual, Real, derivatives, seed};
-use crate::space::{Manifold, Space};
+use crate::scalar::{Jet, Real};
+use crate::space::{Manifold, Space, With};
 use nalgebra::{SMatrix, SVector};
 
-/// The seeded tangent perturbation `δ = 0` with `∂δ_i/∂δ_j = [i = j]`.
-#[inline(always)]
-fn seeded_delta<const D: usize>() -> SVector<Dual<D>, D> {
-    SVector::<Dual<D>, D>::from_fn(|i, _| seed::<D>(0.0, i))
+/// A map between spaces written once over any scalar: what the Jacobian
+/// machinery differentiates (a process with its input and step fixed, or a
+/// measurement).
+trait TangentMap<S: Space, O: Space> {
+    fn eval<T: Real>(&self, x: &S::With<T>) -> O::With<T>;
 }
 
-/// The derivative rows of a dual-valued tangent vector as a matrix.
-#[inline(always)]
-fn jacobian_of<const R: usize, const D: usize>(r: &SVector<Dual<D>, R>) -> SMatrix<f64, R, D> {
-    let mut j = SMatrix::<f64, R, D>::zeros();
-    for i in 0..R {
-        j.set_row(i, &derivatives(&r[i]).transpose());
+struct ProcessMap<'a, P: Process> {
+    process: &'a P,
+    u: &'a P::Input,
+    dt: f64,
+}
+
+impl<P: Process> TangentMap<P::State, P::State> for ProcessMap<'_, P> {
+    #[inline(always)]
+    fn eval<T: Real>(&self, x: &With<P::State, T>) -> With<P::State, T> {
+        self.process.predict::<T>(x, self.u, self.dt)
     }
-    j
+}
+
+struct MeasurementMap<'a, M>(&'a M);
+
+impl<S: Space<Scalar = f64, With<f64> = S>, M: Measurement<S>> TangentMap<S, M::Output> for MeasurementMap<'_, M> {
+    #[inline(always)]
+    fn eval<T: Real>(&self, x: &With<S, T>) -> With<M::Output, T> {
+        self.0.measure::<T>(x)
+    }
+}
+
+/// `g(x)` and `∂[g(x ⊞ δ) ⊟ g(x)]/∂δ` in one forward pass carrying all `D`
+/// derivatives.
+#[inline(always)]
+fn single_pass<S, O, G, const D: usize, const MD: usize>(g: &G, x: &S) -> (O, SMatrix<f64, MD, D>)
+where
+    S: Manifold<D>,
+    O: Manifold<MD>,
+    G: TangentMap<S, O>,
+{
+    let delta = SVector::<Jet<D>, D>::from_fn(|i, _| Jet::variable(0.0, i));
+    let yd = g.eval::<Jet<D>>(&x.lift::<Jet<D>>().oplus(&delta));
+    let gx: O = yd.lift::<f64>();
+    let y = yd.ominus(&gx.lift::<Jet<D>>());
+    (gx, SMatrix::<f64, MD, D>::from_fn(|i, k| y[i].eps[k]))
+}
+
+/// The same in passes of `K` derivatives each (chunked forward mode).
+#[doc(hidden)]
+#[inline(always)]
+fn chunked<S, O, G, const D: usize, const MD: usize, const K: usize>(g: &G, x: &S) -> (O, SMatrix<f64, MD, D>)
+where
+    S: Manifold<D>,
+    O: Manifold<MD>,
+    G: TangentMap<S, O>,
+{
+    let xl = x.lift::<Jet<K>>();
+    let mut j = SMatrix::<f64, MD, D>::zeros();
+    let mut gx: Option<(O, O::With<Jet<K>>)> = None;
+    let mut start = 0;
+    while start < D {
+        let width = K.min(D - start);
+        let delta = SVector::<Jet<K>, D>::from_fn(|i, _| {
+            if i >= start && i < start + width { Jet::variable(0.0, i - start) } else { Jet::constant(0.0) }
+        });
+        let yd = g.eval::<Jet<K>>(&xl.oplus(&delta));
+        let (_, gxl) = gx.get_or_insert_with(|| {
+            let v: O = yd.lift::<f64>();
+            let l = v.lift::<Jet<K>>();
+            (v, l)
+        });
+        let y = yd.ominus(gxl);
+        for i in 0..MD {
+            for c in 0..width {
+                j[(i, start + c)] = y[i].eps[c];
+            }
+        }
+        start += width;
+    }
+    (gx.map(|(v, _)| v).unwrap_or_else(|| g.eval::<f64>(x)), j)
+}
+
+/// Experiment hook: the process Jacobian in chunks of `K`.
+#[doc(hidden)]
+pub fn derive_process_chunked<P, const D: usize, const K: usize>(
+    process: &P,
+    x: &P::State,
+    u: &P::Input,
+    dt: f64,
+) -> (P::State, SMatrix<f64, D, D>)
+where
+    P: Process,
+    P::State: Manifold<D>,
+{
+    chunked::<_, _, _, D, D, K>(&ProcessMap { process, u, dt }, x)
+}
+
+/// Experiment hook: the measurement Jacobian in chunks of `K`.
+#[doc(hidden)]
+pub fn derive_measurement_chunked<S, M, const D: usize, const MD: usize, const K: usize>(
+    sensor: &M,
+    x: &S,
+) -> (M::Output, SMatrix<f64, MD, D>)
+where
+    S: Manifold<D>,
+    M: Measurement<S>,
+    M::Output: Manifold<MD>,
+{
+    chunked::<_, _, _, D, MD, K>(&MeasurementMap(sensor), x)
 }
 
 /// `f(x)` and its derived tangent-space Jacobian `F`.
@@ -38,10 +131,7 @@ where
     P: Process,
     P::State: Manifold<D>,
 {
-    let fx = process.predict::<f64>(x, u, dt);
-    let xd = x.lift::<Dual<D>>().oplus(&seeded_delta::<D>());
-    let y = process.predict::<Dual<D>>(&xd, u, dt).ominus(&fx.lift::<Dual<D>>());
-    (fx, jacobian_of(&y))
+    single_pass::<_, _, _, D, D>(&ProcessMap { process, u, dt }, x)
 }
 
 /// `h(x)` and its derived tangent-space Jacobian `H`.
@@ -51,11 +141,7 @@ where
     M: Measurement<S>,
     M::Output: Manifold<MD>,
 {
-    let xd = x.lift::<Dual<D>>().oplus(&seeded_delta::<D>());
-    let yd = sensor.measure::<Dual<D>>(&xd);
-    let hx: M::Output = yd.lift::<f64>();
-    let y = yd.ominus(&hx.lift::<Dual<D>>());
-    (hx, jacobian_of(&y))
+    single_pass::<_, _, _, D, MD>(&MeasurementMap(sensor), x)
 }
 
 /// `f(x)` and `F`: the model's analytic Jacobian when it supplies one, the

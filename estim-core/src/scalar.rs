@@ -1,6 +1,10 @@
 //! The scalar a model is written over: `f64` for simulation and the UKF, dual
 //! numbers for derived Jacobians.
 
+mod jet;
+
+pub use jet::Jet;
+
 use nalgebra::RealField;
 use num_dual::{Dual64, DualSVec64};
 use std::fmt::Debug;
@@ -69,21 +73,14 @@ impl Real for Dual64 {
     }
 }
 
-/// The dual number that carries `N` directional derivatives.
-pub type Dual<const N: usize> = DualSVec64<N>;
-
-/// Seeds dual variable `index` of `N`: value `re`, derivative the unit vector.
-#[inline(always)]
-pub(crate) fn seed<const N: usize>(re: f64, index: usize) -> Dual<N> {
-    Dual::<N>::from(re).derivative(index)
-}
-
-/// The derivative part of a dual number as a plain array (zeros when the
-/// number was constant).
-#[inline(always)]
-pub(crate) fn derivatives<const N: usize>(x: &Dual<N>) -> nalgebra::SVector<f64, N> {
-    match &x.eps.0 {
-        Some(e) => *e,
-        None => nalgebra::SVector::<f64, N>::zeros(),
+impl<const N: usize> Real for Jet<N> {
+    #[inline(always)]
+    fn re(&self) -> f64 {
+        self.re
     }
 }
+
+/// num-dual's dual number that carries `N` directional derivatives (the
+/// derived Jacobians use [`Jet`], which is faster; this one remains for
+/// models and tests that want num-dual).
+pub type Dual<const N: usize> = DualSVec64<N>;

@@ -18,7 +18,13 @@ const SMALL_ANGLE_SQUARED: f64 = 1e-10;
 #[inline]
 pub fn exp_rotation<T: Real>(d: &Vector3<T>) -> UnitQuaternion<T> {
     let theta2 = d.dot(d);
-    let (w, s) = if theta2.re() < SMALL_ANGLE_SQUARED {
+    let (w, s) = if theta2.re() == 0.0 {
+        // δ = 0 (the point every derived Jacobian seeds): the series below
+        // with its θ² terms dropped, which are zero in value and, for a
+        // first-order dual δ with zero real part, in derivative too
+        // (∂θ² = 2 δ·∂δ = 0); skipping them keeps `w` a constant
+        (T::one(), T::from(0.5))
+    } else if theta2.re() < SMALL_ANGLE_SQUARED {
         // cos(θ/2) ≈ 1 - θ²/8 + θ⁴/384 ; sin(θ/2)/θ ≈ 1/2 - θ²/48
         (-theta2 * 0.125 + theta2 * theta2 / 384.0 + 1.0, -theta2 / 48.0 + 0.5)
     } else {
