@@ -49,8 +49,7 @@ where
     O: Manifold<MD>,
     G: TangentMap<S, O>,
 {
-    let delta = SVector::<Jet<D>, D>::from_fn(|i, _| Jet::variable(0.0, i));
-    let yd = g.eval::<Jet<D>>(&x.lift::<Jet<D>>().oplus(&delta));
+    let yd = g.eval::<Jet<D>>(&x.seed::<D>(0));
     let gx: O = yd.lift::<f64>();
     let y = yd.ominus(&gx.lift::<Jet<D>>());
     (gx, SMatrix::<f64, MD, D>::from_fn(|i, k| y[i].eps[k]))

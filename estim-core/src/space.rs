@@ -19,7 +19,7 @@ mod vector;
 pub use angle::{Angle, wrap_angle};
 
 use crate::error::Error;
-use crate::scalar::Real;
+use crate::scalar::{Jet, Real};
 use nalgebra::{Const, SMatrix, SVector};
 use std::fmt::Debug;
 
@@ -46,6 +46,9 @@ pub trait Dimension: 'static {
     fn square_elements(v: &Self::Vector<f64>) -> Self::Vector<f64>;
     /// The square root of the diagonal of `m` (negative entries read as 0).
     fn sqrt_diagonal(m: &Self::Square) -> Self::Vector<f64>;
+    /// The tangent vector `δ = 0` over [`Jet`]s with component `i` seeded as
+    /// derivative `first + i` ([`Jet::seeded`]).
+    fn seeded<const N: usize>(first: usize) -> Self::Vector<Jet<N>>;
 }
 
 impl<const N: usize> Dimension for Const<N> {
@@ -63,6 +66,10 @@ impl<const N: usize> Dimension for Const<N> {
     }
     fn sqrt_diagonal(m: &SMatrix<f64, N, N>) -> SVector<f64, N> {
         m.diagonal().map(|v| v.max(0.0).sqrt())
+    }
+    #[inline(always)]
+    fn seeded<const J: usize>(first: usize) -> SVector<Jet<J>, N> {
+        SVector::<Jet<J>, N>::from_fn(|i, _| Jet::seeded(0.0, first + i))
     }
 }
 
@@ -159,6 +166,20 @@ pub trait Space: Clone + Debug + Sized {
 
     /// `self ⊟ other`: the tangent vector that takes `other` to `self`.
     fn ominus(&self, other: &Self) -> Tangent<Self>;
+
+    /// `self ⊞ δ` over [`Jet`]s at `δ = 0`, tangent direction `i` seeded as
+    /// derivative `first + i` (directions from `N` on stay constant): the
+    /// point derived Jacobians push through a model.
+    ///
+    /// The default lifts `self` and adds the seeded `δ` with `oplus`, in
+    /// jet arithmetic. The spaces of estim-core and `#[derive(State)]`
+    /// override it with the same value and derivatives written down
+    /// directly: a rotation's `q ⊗ Exp(δ)` costs 16 jet products otherwise,
+    /// about a third of a GPS fix's derived Jacobian.
+    #[inline(always)]
+    fn seed<const N: usize>(&self, first: usize) -> Self::With<Jet<N>> {
+        self.lift::<Jet<N>>().oplus(&<Self::Dim as Dimension>::seeded::<N>(first))
+    }
 
     /// The origin of the chart used by [`Space::to_tangent`]: zero for
     /// vectors and angles, the identity rotation.

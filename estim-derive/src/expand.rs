@@ -38,12 +38,20 @@ struct Locals {
     out: Ident,
     v: Ident,
     n: Ident,
+    first: Ident,
 }
 
 impl Locals {
     fn new() -> Self {
         let ident = |name| Ident::new(name, Span::mixed_site());
-        Locals { d: ident("d"), other: ident("other"), out: ident("out"), v: ident("v"), n: ident("n") }
+        Locals {
+            d: ident("d"),
+            other: ident("other"),
+            out: ident("out"),
+            v: ident("v"),
+            n: ident("n"),
+            first: ident("first"),
+        }
     }
 }
 
@@ -119,7 +127,9 @@ fn expand(input: &Input) -> TokenStream {
     let layout = Layout::new(input, fields);
     let total = &layout.total;
     let u = other_scalar(scalar);
-    let Locals { d, other, out, v, n } = Locals::new();
+    let Locals { d, other, out, v, n, first } = Locals::new();
+    // the number of jet derivatives in `seed`
+    let jets = Ident::new("JETS", Span::mixed_site());
 
     let mut generics = input.generics.clone();
     generics.make_where_clause().predicates.push(syn::parse_quote!(#scalar: #krate::Real));
@@ -140,6 +150,7 @@ fn expand(input: &Input) -> TokenStream {
     let mut lift = Vec::new();
     let mut oplus = Vec::new();
     let mut ominus = Vec::new();
+    let mut seed = Vec::new();
     let mut origin = Vec::new();
     let mut normalize = Vec::new();
     let mut finite = Vec::new();
@@ -182,6 +193,16 @@ fn expand(input: &Input) -> TokenStream {
                 #out.fixed_rows_mut::<{ #k }>(#off)
                     .copy_from(&<#ty64 as #krate::Space>::unname(&#n.#f));
             });
+        }
+        let jet = quote!(#krate::Jet::<#jets>);
+        match field.kind {
+            Kind::Scalar => seed.push(quote!(#f: #jet::seeded(#krate::Real::re(&self.#f), #first + #off))),
+            Kind::Angle => {
+                seed.push(quote!(#f: #krate::wrap_angle(#jet::seeded(#krate::Real::re(&self.#f), #first + #off))))
+            }
+            Kind::Vector | Kind::Rotation | Kind::Nested => {
+                seed.push(quote_spanned!(span=> #f: #krate::Space::seed::<#jets>(&self.#f, #first + #off)))
+            }
         }
         match field.kind {
             Kind::Scalar => {
@@ -238,6 +259,13 @@ fn expand(input: &Input) -> TokenStream {
                 let mut #out = <#krate::Tangent<Self>>::zeros();
                 #(#ominus)*
                 #out
+            }
+
+            /// Field by field, so that each field seeds its own directions
+            /// without jet arithmetic on the others.
+            #[inline]
+            fn seed<const #jets: usize>(&self, #first: usize) -> #ident<#krate::Jet<#jets>> {
+                #ident { #(#seed),* }
             }
 
             fn origin() -> Self {

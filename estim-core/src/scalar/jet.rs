@@ -74,6 +74,18 @@ impl<const N: usize> Jet<N> {
         Jet { re, eps }
     }
 
+    /// Value `re` with derivative `e_index` when `index < N`, a constant
+    /// otherwise: tangent direction `index` of a state seeded into `N`
+    /// derivatives ([`Space::seed`](crate::Space::seed)).
+    #[inline(always)]
+    pub fn seeded(re: f64, index: usize) -> Self {
+        let mut eps = [0.0; N];
+        if index < N {
+            eps[index] = 1.0;
+        }
+        Jet { re, eps }
+    }
+
     /// `g(self)` by the chain rule, given `g(re)` and `g'(re)`.
     #[inline(always)]
     fn chain(self, value: f64, slope: f64) -> Self {

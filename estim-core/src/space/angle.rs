@@ -1,7 +1,7 @@
 //! Wrapped angles: SO(2) with 1 DOF.
 
 use super::{Field, FieldKind, Space};
-use crate::scalar::Real;
+use crate::scalar::{Jet, Real};
 use nalgebra::{Const, SVector};
 use serde::{Deserialize, Serialize};
 
@@ -72,6 +72,10 @@ impl<T: Real> Space for Angle<T> {
     #[inline(always)]
     fn ominus(&self, other: &Self) -> SVector<T, 1> {
         SVector::<T, 1>::new(wrap_angle(self.0 - other.0))
+    }
+    #[inline(always)]
+    fn seed<const J: usize>(&self, first: usize) -> Angle<Jet<J>> {
+        Angle(wrap_angle(Jet::seeded(self.0.re(), first)))
     }
     fn origin() -> Self {
         Angle(T::zero())

@@ -7,7 +7,7 @@
 //! dual numbers differentiate them at δ = 0 without dividing by zero.
 
 use super::{Field, FieldKind, Space};
-use crate::scalar::Real;
+use crate::scalar::{Jet, Real};
 use nalgebra::{Const, Quaternion, SVector, UnitQuaternion, Vector3};
 
 /// Below this squared angle the series forms are used (their truncation error
@@ -76,6 +76,29 @@ impl<T: Real> Space for UnitQuaternion<T> {
     #[inline]
     fn ominus(&self, other: &Self) -> SVector<T, 3> {
         log_rotation(&(other.inverse() * self))
+    }
+    /// `q ⊗ Exp(δ)` at `δ = 0`: the value `q`, and along `δ_a` the
+    /// derivative `q ⊗ ∂Exp/∂δ_a = q ⊗ (0, e_a / 2) = ½ (-v_a, w e_a + v × e_a)`
+    /// for `q = (w, v)`, written down instead of taken through 16 jet
+    /// products.
+    #[inline]
+    fn seed<const J: usize>(&self, first: usize) -> UnitQuaternion<Jet<J>> {
+        let q = self.as_ref();
+        let (w, v) = (q.w.re(), Vector3::new(q.i.re(), q.j.re(), q.k.re()));
+        let mut c = [Jet::<J>::constant(w), Jet::constant(v.x), Jet::constant(v.y), Jet::constant(v.z)];
+        for a in 0..3 {
+            let k = first + a;
+            if k >= J {
+                break;
+            }
+            let e = Vector3::<f64>::ith(a, 1.0);
+            let d = e * w + v.cross(&e);
+            c[0].eps[k] = -0.5 * v[a];
+            c[1].eps[k] = 0.5 * d.x;
+            c[2].eps[k] = 0.5 * d.y;
+            c[3].eps[k] = 0.5 * d.z;
+        }
+        UnitQuaternion::new_unchecked(Quaternion::new(c[0], c[1], c[2], c[3]))
     }
     fn origin() -> Self {
         UnitQuaternion::identity()

@@ -1,7 +1,7 @@
 //! Plain real scalars and fixed-size vectors: the flat spaces.
 
 use super::{Field, FieldKind, Space};
-use crate::scalar::Real;
+use crate::scalar::{Jet, Real};
 use nalgebra::{Const, SVector};
 
 const SCALAR_FIELDS: &[Field] = &[Field { name: "value", offset: 0, dim: 1, kind: FieldKind::Scalar }];
@@ -25,6 +25,10 @@ impl<T: Real> Space for T {
     #[inline(always)]
     fn ominus(&self, other: &T) -> SVector<T, 1> {
         SVector::<T, 1>::new(*self - *other)
+    }
+    #[inline(always)]
+    fn seed<const J: usize>(&self, first: usize) -> Jet<J> {
+        Jet::seeded(self.re(), first)
     }
     fn origin() -> T {
         T::zero()
@@ -59,6 +63,10 @@ impl<T: Real, const N: usize> Space for SVector<T, N> {
     #[inline(always)]
     fn ominus(&self, other: &Self) -> SVector<T, N> {
         self - other
+    }
+    #[inline(always)]
+    fn seed<const J: usize>(&self, first: usize) -> SVector<Jet<J>, N> {
+        SVector::<Jet<J>, N>::from_fn(|i, _| Jet::seeded(self[i].re(), first + i))
     }
     fn origin() -> Self {
         SVector::<T, N>::zeros()
