@@ -51,7 +51,7 @@ where
 {
     let yd = g.eval::<Jet<D>>(&x.seed::<D>(0));
     let gx: O = yd.lift::<f64>();
-    let y = yd.ominus(&gx.lift::<Jet<D>>());
+    let y = O::tangent_jets(&yd, &gx);
     (gx, SMatrix::<f64, MD, D>::from_fn(|i, k| y[i].eps[k]))
 }
 

@@ -181,6 +181,18 @@ pub trait Space: Clone + Debug + Sized {
         self.lift::<Jet<N>>().oplus(&<Self::Dim as Dimension>::seeded::<N>(first))
     }
 
+    /// `y ⊟ at` over [`Jet`]s, where `at` is the value of `y` (its real
+    /// parts): the tangent-space derivatives of a model's output, the other
+    /// end of [`Space::seed`].
+    ///
+    /// The default lifts `at` and takes `ominus` in jet arithmetic; a
+    /// rotation overrides it with `Log`'s derivative at the identity,
+    /// `2 vec(at⁻¹ ⊗ ∂y)`, instead of a jet product and a jet `Log`.
+    #[inline(always)]
+    fn tangent_jets<const N: usize>(y: &Self::With<Jet<N>>, at: &Self) -> Tangent<Self::With<Jet<N>>> {
+        y.ominus(&at.lift::<Jet<N>>())
+    }
+
     /// The origin of the chart used by [`Space::to_tangent`]: zero for
     /// vectors and angles, the identity rotation.
     fn origin() -> Self;

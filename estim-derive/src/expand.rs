@@ -151,6 +151,7 @@ fn expand(input: &Input) -> TokenStream {
     let mut oplus = Vec::new();
     let mut ominus = Vec::new();
     let mut seed = Vec::new();
+    let mut tangent_jets = Vec::new();
     let mut origin = Vec::new();
     let mut normalize = Vec::new();
     let mut finite = Vec::new();
@@ -196,12 +197,22 @@ fn expand(input: &Input) -> TokenStream {
         }
         let jet = quote!(#krate::Jet::<#jets>);
         match field.kind {
-            Kind::Scalar => seed.push(quote!(#f: #jet::seeded(#krate::Real::re(&self.#f), #first + #off))),
+            Kind::Scalar => {
+                seed.push(quote!(#f: #jet::seeded(#krate::Real::re(&self.#f), #first + #off)));
+                tangent_jets.push(quote!(#out[#off] = #d.#f - #jet::constant(#krate::Real::re(&#other.#f));));
+            }
             Kind::Angle => {
-                seed.push(quote!(#f: #krate::wrap_angle(#jet::seeded(#krate::Real::re(&self.#f), #first + #off))))
+                seed.push(quote!(#f: #krate::wrap_angle(#jet::seeded(#krate::Real::re(&self.#f), #first + #off))));
+                tangent_jets.push(quote! {
+                    #out[#off] = #krate::wrap_angle(#d.#f - #jet::constant(#krate::Real::re(&#other.#f)));
+                });
             }
             Kind::Vector | Kind::Rotation | Kind::Nested => {
-                seed.push(quote_spanned!(span=> #f: #krate::Space::seed::<#jets>(&self.#f, #first + #off)))
+                seed.push(quote_spanned!(span=> #f: #krate::Space::seed::<#jets>(&self.#f, #first + #off)));
+                tangent_jets.push(quote_spanned! {span=>
+                    #out.fixed_rows_mut::<{ #k }>(#off)
+                        .copy_from(&#krate::Space::tangent_jets::<#jets>(&#d.#f, &#other.#f));
+                });
             }
         }
         match field.kind {
@@ -266,6 +277,17 @@ fn expand(input: &Input) -> TokenStream {
             #[inline]
             fn seed<const #jets: usize>(&self, #first: usize) -> #ident<#krate::Jet<#jets>> {
                 #ident { #(#seed),* }
+            }
+
+            /// Field by field, each through its own space.
+            #[inline]
+            fn tangent_jets<const #jets: usize>(
+                #d: &#ident<#krate::Jet<#jets>>,
+                #other: &Self,
+            ) -> #krate::Tangent<#ident<#krate::Jet<#jets>>> {
+                let mut #out = <#krate::Tangent<#ident<#krate::Jet<#jets>>>>::zeros();
+                #(#tangent_jets)*
+                #out
             }
 
             fn origin() -> Self {

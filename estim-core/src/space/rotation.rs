@@ -100,6 +100,39 @@ impl<T: Real> Space for UnitQuaternion<T> {
         }
         UnitQuaternion::new_unchecked(Quaternion::new(c[0], c[1], c[2], c[3]))
     }
+    /// With `r = at⁻¹ ⊗ y` at the identity, `Log(r) = 2 r_v / r_w` to first
+    /// order (the terms in `|r_v|²` of [`log_rotation`] vanish with their
+    /// derivatives there), so the derivatives are `2 vec(at⁻¹ ⊗ ∂y) / r_w`:
+    /// one constant quaternion times each derivative, no jet products. When
+    /// `at` is not the value of `y` this falls back to the jet `⊟`.
+    #[inline]
+    fn tangent_jets<const J: usize>(y: &UnitQuaternion<Jet<J>>, at: &Self) -> Vector3<Jet<J>> {
+        let q = at.as_ref();
+        // at⁻¹ = conj(at) for a unit quaternion: (w, -v)
+        let (w, v) = (q.w.re(), -Vector3::new(q.i.re(), q.j.re(), q.k.re()));
+        let y = y.as_ref();
+        let mul = |a: [f64; 4]| -> [f64; 4] {
+            // (w, v) ⊗ (a0, a1..3)
+            let b = Vector3::new(a[1], a[2], a[3]);
+            let u = b * w + v * a[0] + v.cross(&b);
+            [w * a[0] - v.dot(&b), u.x, u.y, u.z]
+        };
+        let r = mul([y.w.re, y.i.re, y.j.re, y.k.re]);
+        // `at` is y's value when r is the identity to rounding (|r_v|² ~ 1e-32);
+        // anywhere farther the neglected |r_v|² terms would show
+        if !(r[0] > 0.0 && r[1] * r[1] + r[2] * r[2] + r[3] * r[3] < 1e-24) {
+            return log_rotation(&(at.lift::<Jet<J>>().inverse() * UnitQuaternion::new_unchecked(*y)));
+        }
+        let scale = 2.0 / r[0];
+        let mut out = Vector3::from_fn(|a, _| Jet::<J>::constant(r[a + 1] * scale));
+        for k in 0..J {
+            let d = mul([y.w.eps[k], y.i.eps[k], y.j.eps[k], y.k.eps[k]]);
+            for a in 0..3 {
+                out[a].eps[k] = d[a + 1] * scale;
+            }
+        }
+        out
+    }
     fn origin() -> Self {
         UnitQuaternion::identity()
     }
