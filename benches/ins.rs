@@ -69,27 +69,6 @@ fn bench_ins(c: &mut Criterion) {
     }
     jac!("analytic", model.clone(), gps.clone());
     jac!("derived", Derived(model.clone()), Derived(gps.clone()));
-    macro_rules! exp {
-        ($k:expr) => {{
-            g.bench_function(format!("ins-15/process/chunk{}", $k), |b| {
-                b.iter(|| {
-                    let (fx, f) = estim::jacobian::derive_process_chunked::<_, 15, $k>(black_box(&model), black_box(&x0), black_box(&u), dt);
-                    assert!(fx.is_finite() && f[(0, 0)].is_finite());
-                    black_box(f)
-                })
-            });
-            g.bench_function(format!("ins-15/gps/chunk{}", $k), |b| {
-                b.iter(|| {
-                    let (hx, f) = estim::jacobian::derive_measurement_chunked::<_, _, 15, 6, $k>(black_box(&gps), black_box(&x0));
-                    assert!(hx.is_finite() && f[(0, 0)].is_finite());
-                    black_box(f)
-                })
-            });
-        }};
-    }
-    exp!(3);
-    exp!(5);
-    exp!(8);
     g.finish();
 }
 

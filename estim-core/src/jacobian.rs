@@ -5,6 +5,38 @@
 //! lifted to dual numbers carrying `D` derivatives, perturbed by a seeded
 //! `δ`, pushed through the model and measured back with `⊟`. The result is
 //! exact to rounding, for any model written over [`Real`].
+//!
+//! # How it is made fast
+//!
+//! One forward pass carrying all `D` derivatives, on [`Jet`], with the two
+//! manifold ends of the pass written down instead of differentiated:
+//!
+//! - **The dual number.** [`Jet`] is a plain `re + [f64; D]` with every
+//!   operation inlined; num-dual's `DualSVec64` wraps its derivatives in an
+//!   `Option` and pays a branch, a copy and often a call per operation.
+//!   On the 15-DOF strapdown INS of `benches/ins.rs` that alone took the
+//!   process Jacobian from about 27k to 10k instructions.
+//! - **Seeding** ([`Space::seed`]): `x ⊞ δ` at `δ = 0` is `x` with known
+//!   derivatives (the unit vectors for flat fields, `½ q ⊗ (0, e_a)` for a
+//!   rotation), so no jet arithmetic is spent on it; a rotation's
+//!   `q ⊗ Exp(δ)` in jets was a third of the GPS fix's Jacobian.
+//! - **Reading back** ([`Space::tangent_jets`]): `y ⊟ f(x)` where `f(x)` is
+//!   the value of `y` needs only `Log`'s derivative at the identity for a
+//!   rotation. Together the two took the INS step from 1.4x to about 1.2x
+//!   the analytic one (10k to 6.3k instructions for `F`).
+//! - **The value** `f(x)` is the real part of the same pass, not a second
+//!   evaluation in `f64`.
+//!
+//! What was measured and not kept: chunked forward mode (several passes of
+//! `K < D` derivatives) was slower for every `K` on both dual types, because
+//! each pass repeats the whole model and, with dense derivatives, saves no
+//! arithmetic; with num-dual's optional derivatives it saves some but the
+//! per-operation overhead, paid once per pass, dominates. Compressing
+//! columns by a sparsity pattern (Curtis-Powell-Reid) would need the
+//! pattern to hold at every point; a pattern detected once misses
+//! dependencies a branch turns on later (a saturation, a clamp), and the
+//! INS's 15 columns only compress to 12 colours anyway, its biases'
+//! identity rows conflicting with everything.
 
 use crate::model::{Measurement, Process};
 use crate::scalar::{Jet, Real};
@@ -41,7 +73,9 @@ impl<S: Space<Scalar = f64, With<f64> = S>, M: Measurement<S>> TangentMap<S, M::
 }
 
 /// `g(x)` and `∂[g(x ⊞ δ) ⊟ g(x)]/∂δ` in one forward pass carrying all `D`
-/// derivatives.
+/// derivatives: seeded without jet arithmetic ([`Space::seed`]), read back
+/// the same way ([`Space::tangent_jets`]), the value `g(x)` the real part of
+/// the pass.
 #[inline(always)]
 fn single_pass<S, O, G, const D: usize, const MD: usize>(g: &G, x: &S) -> (O, SMatrix<f64, MD, D>)
 where
@@ -53,70 +87,6 @@ where
     let gx: O = yd.lift::<f64>();
     let y = O::tangent_jets(&yd, &gx);
     (gx, SMatrix::<f64, MD, D>::from_fn(|i, k| y[i].eps[k]))
-}
-
-/// The same in passes of `K` derivatives each (chunked forward mode).
-#[doc(hidden)]
-#[inline(always)]
-fn chunked<S, O, G, const D: usize, const MD: usize, const K: usize>(g: &G, x: &S) -> (O, SMatrix<f64, MD, D>)
-where
-    S: Manifold<D>,
-    O: Manifold<MD>,
-    G: TangentMap<S, O>,
-{
-    let xl = x.lift::<Jet<K>>();
-    let mut j = SMatrix::<f64, MD, D>::zeros();
-    let mut gx: Option<(O, O::With<Jet<K>>)> = None;
-    let mut start = 0;
-    while start < D {
-        let width = K.min(D - start);
-        let delta = SVector::<Jet<K>, D>::from_fn(|i, _| {
-            if i >= start && i < start + width { Jet::variable(0.0, i - start) } else { Jet::constant(0.0) }
-        });
-        let yd = g.eval::<Jet<K>>(&xl.oplus(&delta));
-        let (_, gxl) = gx.get_or_insert_with(|| {
-            let v: O = yd.lift::<f64>();
-            let l = v.lift::<Jet<K>>();
-            (v, l)
-        });
-        let y = yd.ominus(gxl);
-        for i in 0..MD {
-            for c in 0..width {
-                j[(i, start + c)] = y[i].eps[c];
-            }
-        }
-        start += width;
-    }
-    (gx.map(|(v, _)| v).unwrap_or_else(|| g.eval::<f64>(x)), j)
-}
-
-/// Experiment hook: the process Jacobian in chunks of `K`.
-#[doc(hidden)]
-pub fn derive_process_chunked<P, const D: usize, const K: usize>(
-    process: &P,
-    x: &P::State,
-    u: &P::Input,
-    dt: f64,
-) -> (P::State, SMatrix<f64, D, D>)
-where
-    P: Process,
-    P::State: Manifold<D>,
-{
-    chunked::<_, _, _, D, D, K>(&ProcessMap { process, u, dt }, x)
-}
-
-/// Experiment hook: the measurement Jacobian in chunks of `K`.
-#[doc(hidden)]
-pub fn derive_measurement_chunked<S, M, const D: usize, const MD: usize, const K: usize>(
-    sensor: &M,
-    x: &S,
-) -> (M::Output, SMatrix<f64, MD, D>)
-where
-    S: Manifold<D>,
-    M: Measurement<S>,
-    M::Output: Manifold<MD>,
-{
-    chunked::<_, _, _, D, MD, K>(&MeasurementMap(sensor), x)
 }
 
 /// `f(x)` and its derived tangent-space Jacobian `F`.

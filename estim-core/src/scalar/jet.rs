@@ -18,6 +18,10 @@
 //! Constants carry zero derivatives and pay `N` multiply-adds where num-dual
 //! paid a branch; on the models measured that trade wins by a wide margin.
 //!
+//! Its real part is computed by the same `f64` operations as a plain `f64`
+//! evaluation, so the value a derived Jacobian's pass returns is the model's
+//! `f64` result to the bit.
+//!
 //! It is first-order only, like num-dual's `DualSVec64`: the derivative of
 //! every operation is the chain rule of its first derivative, and the
 //! functions that are piecewise constant (`floor`, `round`, `signum`, ...)
@@ -173,9 +177,10 @@ impl<const N: usize> Div for Jet<N> {
     type Output = Self;
     #[inline(always)]
     fn div(self, o: Self) -> Self {
-        // (a/b)' = (a' - (a/b) b') / b
+        // (a/b)' = (a' - (a/b) b') / b; the value by a true division, so that
+        // it is the f64 evaluation's to the bit
         let inv = 1.0 / o.re;
-        let re = self.re * inv;
+        let re = self.re / o.re;
         Jet { re, eps: Self::combine(inv, &self.eps, -re * inv, &o.eps) }
     }
 }
@@ -241,8 +246,7 @@ impl<const N: usize> Div<f64> for Jet<N> {
     type Output = Self;
     #[inline(always)]
     fn div(self, o: f64) -> Self {
-        let inv = 1.0 / o;
-        self.chain(self.re * inv, inv)
+        self.chain(self.re / o, 1.0 / o)
     }
 }
 
@@ -469,7 +473,8 @@ impl<const N: usize> ComplexField for Jet<N> {
     }
     #[inline(always)]
     fn mul_add(self, a: Self, b: Self) -> Self {
-        self * a + b
+        // fused in the value, as f64's
+        Jet { re: self.re.mul_add(a.re, b.re), ..self * a + b }
     }
     #[inline(always)]
     fn abs(self) -> Self {
