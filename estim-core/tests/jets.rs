@@ -84,7 +84,7 @@ fn check_all_unary(x: f64) {
     check_unary("exp2", unit, f64::exp2, ComplexField::exp2);
     check_unary("exp_m1", unit, f64::exp_m1, ComplexField::exp_m1);
     check_unary("recip", pos, f64::recip, ComplexField::recip);
-    check_unary("abs", x, f64::abs, |j| ComplexField::abs(j));
+    check_unary("abs", x, f64::abs, ComplexField::abs);
     check_unary("powi 3", x, |x| x.powi(3), |j| j.powi(3));
     check_unary("powi -2", pos, |x| x.powi(-2), |j| j.powi(-2));
     check_unary("powf 1.7", pos, |x| x.powf(1.7), |j| j.powf(Jet::constant(1.7)));
@@ -267,7 +267,7 @@ fn steps_and_comparisons() {
     assert_relative_eq!(x.floor().re(), 2.0);
     assert_relative_eq!(x.fract().eps[0], 1.0);
     let y = Jet::<1>::constant(2.7);
-    assert!(x == y && !(x < y) && x.max(Jet::constant(3.0)).re() > 2.9);
+    assert!(x == y && x >= y && x.max(Jet::constant(3.0)).re() > 2.9);
     assert_relative_eq!(RealField::max(x, Jet::constant(1.0)).eps[0], 1.0);
     assert!(nalgebra::ComplexField::try_sqrt(Jet::<1>::constant(-1.0)).is_none());
 }

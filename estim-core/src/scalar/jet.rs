@@ -146,8 +146,8 @@ impl<const N: usize> Add for Jet<N> {
     #[inline(always)]
     fn add(self, o: Self) -> Self {
         let mut eps = self.eps;
-        for i in 0..N {
-            eps[i] += o.eps[i];
+        for (e, d) in eps.iter_mut().zip(&o.eps) {
+            *e += d;
         }
         Jet { re: self.re + o.re, eps }
     }
@@ -158,8 +158,8 @@ impl<const N: usize> Sub for Jet<N> {
     #[inline(always)]
     fn sub(self, o: Self) -> Self {
         let mut eps = self.eps;
-        for i in 0..N {
-            eps[i] -= o.eps[i];
+        for (e, d) in eps.iter_mut().zip(&o.eps) {
+            *e -= d;
         }
         Jet { re: self.re - o.re, eps }
     }
