@@ -101,7 +101,7 @@ impl<T: Real> Space for UnitQuaternion<T> {
         UnitQuaternion::new_unchecked(Quaternion::new(c[0], c[1], c[2], c[3]))
     }
     /// With `r = at⁻¹ ⊗ y` at the identity, `Log(r) = 2 r_v / r_w` to first
-    /// order (the terms in `|r_v|²` of [`log_rotation`] vanish with their
+    /// order (the terms in `|r_v|²` of the series `Log` vanish with their
     /// derivatives there), so the derivatives are `2 vec(at⁻¹ ⊗ ∂y) / r_w`:
     /// one constant quaternion times each derivative, no jet products. When
     /// `at` is not the value of `y` this falls back to the jet `⊟`.
