@@ -3,7 +3,7 @@
 //! against estim-core's `Space` impls alone.
 #![deny(missing_docs)]
 
-use estim_core::{Dual, Field, FieldKind, Manifold, Named, Real, Space, Tangent, cov_from_std};
+use estim_core::{Dual, Field, FieldKind, Jet, Manifold, Named, Real, Space, Tangent, cov_from_std};
 use estim_derive::State;
 use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector3};
 use std::f64::consts::{PI, TAU};
@@ -374,4 +374,45 @@ fn fields_named_like_locals() {
     let n: LocalsTangent = Locals::<f64>::name(&d);
     assert!(close(n.n, 0.5) && close(n.out[2], 0.03) && close(n.v, 0.1));
     assert!((Locals::<f64>::unname(&n) - d).norm() < TOL);
+}
+
+/// The generated `seed` and `tangent_jets` (field by field, no jet
+/// arithmetic) against the trait's defaults they override, `lift` + `oplus`
+/// of a seeded `δ = 0` and `lift` + `ominus`: the same values and
+/// derivatives, on a struct with every kind of field and on a nested one,
+/// seeding from several first directions and into more jets than DOF.
+#[test]
+fn seed_and_tangent_jets_match_the_defaults() {
+    fn check<S: Manifold<D>, const D: usize>(x: &S) {
+        for first in [0, 2, D - 1] {
+            let fast = x.seed::<16>(first);
+            let delta = SVector::<Jet<16>, D>::from_fn(|i, _| Jet::seeded(0.0, first + i));
+            let slow = x.lift::<Jet<16>>().oplus(&delta);
+            let fast_t = S::tangent_jets(&fast, x);
+            let slow_t = slow.ominus(&x.lift::<Jet<16>>());
+            for (a, b) in fast_t.iter().zip(slow_t.iter()) {
+                assert!(close(a.re, b.re), "value {a} vs {b}");
+                for (p, q) in a.eps.iter().zip(&b.eps) {
+                    assert!(close(*p, *q), "derivative {a} vs {b}");
+                }
+            }
+            // direction i of the tangent is derivative first + i, and only that
+            for (i, t) in fast_t.iter().enumerate() {
+                for (k, e) in t.eps.iter().enumerate() {
+                    assert!(close(*e, if k == first + i { 1.0 } else { 0.0 }), "d{i}/d{k} = {e}");
+                }
+            }
+        }
+    }
+    check::<Full<f64>, 8>(&full());
+    check::<Outer<f64>, 14>(&Outer {
+        pose: Pose { x: 1.0, y: 2.0, heading: 3.1 },
+        z: -1.0,
+        att: Attitude {
+            q: UnitQuaternion::from_euler_angles(2.1, -0.2, 2.9),
+            bias: SVector::<f64, 3>::new(0.1, 0.0, -0.1),
+            yaw: -3.1,
+            v: Vector3::new(1.0, 0.0, 0.0),
+        },
+    });
 }
