@@ -1,5 +1,6 @@
 //! The scalar a model is written over: `f64` for simulation and the UKF, dual
-//! numbers for derived Jacobians.
+//! numbers for derived Jacobians ([`Jet`], this crate's own; num-dual's
+//! work too).
 
 mod jet;
 
@@ -12,9 +13,9 @@ use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Sub, SubAssign};
 
 /// A real scalar that models are generic over.
 ///
-/// Both `f64` and num-dual's forward-mode dual numbers implement it, so one
-/// model definition is evaluated in plain floats (UKF, simulation) and in
-/// duals (EKF Jacobians). All of nalgebra's [`RealField`] is available
+/// `f64`, [`Jet`] (the dual number the derived Jacobians use) and num-dual's
+/// forward-mode dual numbers implement it, so one model definition is
+/// evaluated in plain floats (UKF, simulation) and in duals (EKF Jacobians). All of nalgebra's [`RealField`] is available
 /// (`sin_cos`, `atan2`, `sqrt`, `T::pi()` ...), plus arithmetic with plain
 /// `f64` on the right: write `x * 2.0` and `-x + 1.0`, not `2.0 * x`.
 ///
