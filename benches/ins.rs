@@ -6,6 +6,10 @@
 //!
 //! `cargo bench --bench ins`. Every benchmark checks that its filter stayed
 //! finite.
+//!
+//! The derived side is the framework's generic path, nothing special to this
+//! model: one forward pass on `Jet` with the manifold ends written down
+//! (`estim-core/src/jacobian.rs` explains the choice and what was rejected).
 
 #[path = "../estim-core/tests/support/ins.rs"]
 mod ins;
