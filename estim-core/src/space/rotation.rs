@@ -126,7 +126,12 @@ impl<T: Real> Space for UnitQuaternion<T> {
         let scale = 2.0 / r[0];
         let mut out = Vector3::from_fn(|a, _| Jet::<J>::constant(r[a + 1] * scale));
         for k in 0..J {
-            let d = mul([y.w.eps[k], y.i.eps[k], y.j.eps[k], y.k.eps[k]]);
+            let dy = [y.w.eps[k], y.i.eps[k], y.j.eps[k], y.k.eps[k]];
+            if dy == [0.0; 4] {
+                // a direction the rotation does not depend on (already 0)
+                continue;
+            }
+            let d = mul(dy);
             for a in 0..3 {
                 out[a].eps[k] = d[a + 1] * scale;
             }
