@@ -127,7 +127,7 @@ impl<T: Real> Space for UnitQuaternion<T> {
         let mut out = Vector3::from_fn(|a, _| Jet::<J>::constant(r[a + 1] * scale));
         for k in 0..J {
             let dy = [y.w.eps[k], y.i.eps[k], y.j.eps[k], y.k.eps[k]];
-            if dy == [0.0; 4] {
+            if dy.iter().all(|d| *d == 0.0) {
                 // a direction the rotation does not depend on (already 0)
                 continue;
             }
