@@ -37,7 +37,10 @@ use syn::{DeriveInput, parse_macro_input};
 /// - `impl<T: Real> Space for Pose<T>`: `Dim` is the sum of the fields'
 ///   DOF, `With<U> = Pose<U>`, `FIELDS` lists each field's offset, DOF and
 ///   kind; `oplus`, `ominus`, `normalize` (angles wrapped, quaternions
-///   renormalised), `lift`, `origin`, `is_finite` act field by field.
+///   renormalised), `lift`, `origin`, `is_finite` act field by field, and
+///   so do `seed` and `tangent_jets`, the derived Jacobians' entry and exit
+///   (each field seeds and reads back its own tangent directions, without
+///   dual-number arithmetic on the others).
 /// - `Pose::<T>::DIM: usize`, the tangent dimension, and one
 ///   `Range<usize>` constant per field, named after it in UPPER_SNAKE_CASE
 ///   (`Pose::<f64>::HEADING`), for covariance blocks.
