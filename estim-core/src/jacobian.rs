@@ -22,8 +22,8 @@
 //!   `q ⊗ Exp(δ)` in jets was a third of the GPS fix's Jacobian.
 //! - **Reading back** ([`Space::tangent_jets`]): `y ⊟ f(x)` where `f(x)` is
 //!   the value of `y` needs only `Log`'s derivative at the identity for a
-//!   rotation. Together the two took the INS step from 1.4x to about 1.2x
-//!   the analytic one (10k to 6.3k instructions for `F`).
+//!   rotation. Together the two took `F` from 10k to 5.9k instructions
+//!   and the INS step from 1.40x to about 1.18x the analytic one.
 //! - **The value** `f(x)` is the real part of the same pass, not a second
 //!   evaluation in `f64`.
 //!
@@ -47,9 +47,11 @@ use nalgebra::{SMatrix, SVector};
 /// machinery differentiates (a process with its input and step fixed, or a
 /// measurement).
 trait TangentMap<S: Space, O: Space> {
+    /// The map over scalar `T`.
     fn eval<T: Real>(&self, x: &S::With<T>) -> O::With<T>;
 }
 
+/// A process at a fixed input and step.
 struct ProcessMap<'a, P: Process> {
     process: &'a P,
     u: &'a P::Input,
@@ -63,6 +65,7 @@ impl<P: Process> TangentMap<P::State, P::State> for ProcessMap<'_, P> {
     }
 }
 
+/// A measurement model.
 struct MeasurementMap<'a, M>(&'a M);
 
 impl<S: Space<Scalar = f64, With<f64> = S>, M: Measurement<S>> TangentMap<S, M::Output> for MeasurementMap<'_, M> {
