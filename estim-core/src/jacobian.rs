@@ -5,26 +5,91 @@
 //! lifted to dual numbers carrying `D` derivatives, perturbed by a seeded
 //! `δ`, pushed through the model and measured back with `⊟`. The result is
 //! exact to rounding, for any model written over [`Real`].
+//!
+//! # How it is made fast
+//!
+//! One forward pass carrying all `D` derivatives, on [`Jet`], with the two
+//! manifold ends of the pass written down instead of differentiated:
+//!
+//! - **The dual number.** [`Jet`] is a plain `re + [f64; D]` with every
+//!   operation inlined; num-dual's `DualSVec64` wraps its derivatives in an
+//!   `Option` and pays a branch, a copy and often a call per operation.
+//!   On the 15-DOF strapdown INS of `benches/ins.rs` that alone took the
+//!   process Jacobian from about 27k to 10k instructions.
+//! - **Seeding** ([`Space::seed`]): `x ⊞ δ` at `δ = 0` is `x` with known
+//!   derivatives (the unit vectors for flat fields, `½ q ⊗ (0, e_a)` for a
+//!   rotation), so no jet arithmetic is spent on it; a rotation's
+//!   `q ⊗ Exp(δ)` in jets was a third of the GPS fix's Jacobian.
+//! - **Reading back** ([`Space::tangent_jets`]): `y ⊟ f(x)` where `f(x)` is
+//!   the value of `y` needs only `Log`'s derivative at the identity for a
+//!   rotation. Together the two took `F` from 10k to 5.9k instructions
+//!   and the INS step from 1.40x to about 1.18x the analytic one.
+//! - **The value** `f(x)` is the real part of the same pass, not a second
+//!   evaluation in `f64`.
+//!
+//! What was measured and not kept: chunked forward mode (several passes of
+//! `K < D` derivatives) was slower for every `K` on both dual types, because
+//! each pass repeats the whole model and, with dense derivatives, saves no
+//! arithmetic; with num-dual's optional derivatives it saves some but the
+//! per-operation overhead, paid once per pass, dominates. Compressing
+//! columns by a sparsity pattern (Curtis-Powell-Reid) would need the
+//! pattern to hold at every point; a pattern detected once misses
+//! dependencies a branch turns on later (a saturation, a clamp), and the
+//! INS's 15 columns only compress to 12 colours anyway, its biases'
+//! identity rows conflicting with everything.
 
 use crate::model::{Measurement, Process};
-use crate::scalar::{Dual, Real, derivatives, seed};
-use crate::space::{Manifold, Space};
+use crate::scalar::{Jet, Real};
+use crate::space::{Manifold, Space, With};
 use nalgebra::{SMatrix, SVector};
 
-/// The seeded tangent perturbation `δ = 0` with `∂δ_i/∂δ_j = [i = j]`.
-#[inline(always)]
-fn seeded_delta<const D: usize>() -> SVector<Dual<D>, D> {
-    SVector::<Dual<D>, D>::from_fn(|i, _| seed::<D>(0.0, i))
+/// A map between spaces written once over any scalar: what the Jacobian
+/// machinery differentiates (a process with its input and step fixed, or a
+/// measurement).
+trait TangentMap<S: Space, O: Space> {
+    /// The map over scalar `T`.
+    fn eval<T: Real>(&self, x: &S::With<T>) -> O::With<T>;
 }
 
-/// The derivative rows of a dual-valued tangent vector as a matrix.
-#[inline(always)]
-fn jacobian_of<const R: usize, const D: usize>(r: &SVector<Dual<D>, R>) -> SMatrix<f64, R, D> {
-    let mut j = SMatrix::<f64, R, D>::zeros();
-    for i in 0..R {
-        j.set_row(i, &derivatives(&r[i]).transpose());
+/// A process at a fixed input and step.
+struct ProcessMap<'a, P: Process> {
+    process: &'a P,
+    u: &'a P::Input,
+    dt: f64,
+}
+
+impl<P: Process> TangentMap<P::State, P::State> for ProcessMap<'_, P> {
+    #[inline(always)]
+    fn eval<T: Real>(&self, x: &With<P::State, T>) -> With<P::State, T> {
+        self.process.predict::<T>(x, self.u, self.dt)
     }
-    j
+}
+
+/// A measurement model.
+struct MeasurementMap<'a, M>(&'a M);
+
+impl<S: Space<Scalar = f64, With<f64> = S>, M: Measurement<S>> TangentMap<S, M::Output> for MeasurementMap<'_, M> {
+    #[inline(always)]
+    fn eval<T: Real>(&self, x: &With<S, T>) -> With<M::Output, T> {
+        self.0.measure::<T>(x)
+    }
+}
+
+/// `g(x)` and `∂[g(x ⊞ δ) ⊟ g(x)]/∂δ` in one forward pass carrying all `D`
+/// derivatives: seeded without jet arithmetic ([`Space::seed`]), read back
+/// the same way ([`Space::tangent_jets`]), the value `g(x)` the real part of
+/// the pass.
+#[inline(always)]
+fn single_pass<S, O, G, const D: usize, const MD: usize>(g: &G, x: &S) -> (O, SMatrix<f64, MD, D>)
+where
+    S: Manifold<D>,
+    O: Manifold<MD>,
+    G: TangentMap<S, O>,
+{
+    let yd = g.eval::<Jet<D>>(&x.seed::<D>(0));
+    let gx: O = yd.lift::<f64>();
+    let y = O::tangent_jets(&yd, &gx);
+    (gx, SMatrix::<f64, MD, D>::from_fn(|i, k| y[i].eps[k]))
 }
 
 /// `f(x)` and its derived tangent-space Jacobian `F`.
@@ -38,10 +103,7 @@ where
     P: Process,
     P::State: Manifold<D>,
 {
-    let fx = process.predict::<f64>(x, u, dt);
-    let xd = x.lift::<Dual<D>>().oplus(&seeded_delta::<D>());
-    let y = process.predict::<Dual<D>>(&xd, u, dt).ominus(&fx.lift::<Dual<D>>());
-    (fx, jacobian_of(&y))
+    single_pass::<_, _, _, D, D>(&ProcessMap { process, u, dt }, x)
 }
 
 /// `h(x)` and its derived tangent-space Jacobian `H`.
@@ -51,11 +113,7 @@ where
     M: Measurement<S>,
     M::Output: Manifold<MD>,
 {
-    let xd = x.lift::<Dual<D>>().oplus(&seeded_delta::<D>());
-    let yd = sensor.measure::<Dual<D>>(&xd);
-    let hx: M::Output = yd.lift::<f64>();
-    let y = yd.ominus(&hx.lift::<Dual<D>>());
-    (hx, jacobian_of(&y))
+    single_pass::<_, _, _, D, MD>(&MeasurementMap(sensor), x)
 }
 
 /// `f(x)` and `F`: the model's analytic Jacobian when it supplies one, the

@@ -36,7 +36,7 @@ pub use model::{LinearMeasurement, LinearModel, LinearProcess, LinearSensor, Mea
 /// The linear algebra crate estim is built on, re-exported so generated code
 /// and users share one version.
 pub use nalgebra;
-pub use scalar::{Dual, Real};
+pub use scalar::{Dual, Jet, Real};
 pub use smoother::{PredictStep, Rts, Step, transport_jacobian};
 pub use space::{
     Angle, Cov, Dimension, Field, FieldKind, Jacobian, Manifold, Named, Space, Tangent, With, cov_from_std,

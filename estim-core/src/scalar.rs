@@ -1,5 +1,10 @@
 //! The scalar a model is written over: `f64` for simulation and the UKF, dual
-//! numbers for derived Jacobians.
+//! numbers for derived Jacobians ([`Jet`], this crate's own; num-dual's
+//! work too).
+
+mod jet;
+
+pub use jet::Jet;
 
 use nalgebra::RealField;
 use num_dual::{Dual64, DualSVec64};
@@ -8,9 +13,9 @@ use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Sub, SubAssign};
 
 /// A real scalar that models are generic over.
 ///
-/// Both `f64` and num-dual's forward-mode dual numbers implement it, so one
-/// model definition is evaluated in plain floats (UKF, simulation) and in
-/// duals (EKF Jacobians). All of nalgebra's [`RealField`] is available
+/// `f64`, [`Jet`] (the dual number the derived Jacobians use) and num-dual's
+/// forward-mode dual numbers implement it, so one model definition is
+/// evaluated in plain floats (UKF, simulation) and in duals (EKF Jacobians). All of nalgebra's [`RealField`] is available
 /// (`sin_cos`, `atan2`, `sqrt`, `T::pi()` ...), plus arithmetic with plain
 /// `f64` on the right: write `x * 2.0` and `-x + 1.0`, not `2.0 * x`.
 ///
@@ -69,21 +74,14 @@ impl Real for Dual64 {
     }
 }
 
-/// The dual number that carries `N` directional derivatives.
-pub type Dual<const N: usize> = DualSVec64<N>;
-
-/// Seeds dual variable `index` of `N`: value `re`, derivative the unit vector.
-#[inline(always)]
-pub(crate) fn seed<const N: usize>(re: f64, index: usize) -> Dual<N> {
-    Dual::<N>::from(re).derivative(index)
-}
-
-/// The derivative part of a dual number as a plain array (zeros when the
-/// number was constant).
-#[inline(always)]
-pub(crate) fn derivatives<const N: usize>(x: &Dual<N>) -> nalgebra::SVector<f64, N> {
-    match &x.eps.0 {
-        Some(e) => *e,
-        None => nalgebra::SVector::<f64, N>::zeros(),
+impl<const N: usize> Real for Jet<N> {
+    #[inline(always)]
+    fn re(&self) -> f64 {
+        self.re
     }
 }
+
+/// num-dual's dual number that carries `N` directional derivatives (the
+/// derived Jacobians use [`Jet`], which is faster; this one remains for
+/// models and tests that want num-dual).
+pub type Dual<const N: usize> = DualSVec64<N>;

@@ -25,7 +25,7 @@ use crate::error::Error;
 use crate::filter::eskf::dual_rows;
 use crate::filter::{Belief, Predict, congruence, reset_jacobian, symmetrize};
 use crate::model::Process;
-use crate::scalar::{Dual, seed};
+use crate::scalar::Jet;
 use crate::space::{Cov, Manifold, Space, is_curved};
 use nalgebra::{Const, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -218,6 +218,6 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Rts<
 /// assert_eq!(transport_jacobian(&Vector2::new(1.0, 2.0), &Vector2::new(0.0, 5.0)), Matrix2::identity());
 /// ```
 pub fn transport_jacobian<S: Manifold<D>, const D: usize>(a: &S, b: &S) -> SMatrix<f64, D, D> {
-    let seeded = SVector::<Dual<D>, D>::from_fn(|i, _| seed::<D>(0.0, i));
-    dual_rows(&a.lift::<Dual<D>>().oplus(&seeded).ominus(&b.lift::<Dual<D>>()))
+    let seeded = SVector::<Jet<D>, D>::from_fn(|i, _| Jet::variable(0.0, i));
+    dual_rows(&a.lift::<Jet<D>>().oplus(&seeded).ominus(&b.lift::<Jet<D>>()))
 }

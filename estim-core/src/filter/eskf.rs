@@ -5,7 +5,7 @@ use crate::filter::ekf::{linearized_predict, linearized_update};
 use crate::filter::{Belief, Estimator, Predict, Update, congruence};
 use crate::innovation::Innovation;
 use crate::model::{Measurement, Process};
-use crate::scalar::{Dual, derivatives, seed};
+use crate::scalar::Jet;
 use crate::smoother::{PredictStep, Step};
 use crate::space::{Cov, Manifold, Space, Tangent, is_curved};
 use nalgebra::{Const, SMatrix, SVector};
@@ -165,15 +165,11 @@ where
 /// ```
 pub fn reset_jacobian<S: Manifold<D>, const D: usize>(x: &S, delta: &Tangent<S>) -> SMatrix<f64, D, D> {
     let moved = x.oplus(delta);
-    let seeded = SVector::<Dual<D>, D>::from_fn(|i, _| seed::<D>(delta[i], i));
-    dual_rows(&x.lift::<Dual<D>>().oplus(&seeded).ominus(&moved.lift::<Dual<D>>()))
+    let seeded = SVector::<Jet<D>, D>::from_fn(|i, _| Jet::variable(delta[i], i));
+    dual_rows(&x.lift::<Jet<D>>().oplus(&seeded).ominus(&moved.lift::<Jet<D>>()))
 }
 
 /// The derivative parts of a dual tangent vector, as the rows of a matrix.
-pub(crate) fn dual_rows<const R: usize, const D: usize>(v: &SVector<Dual<D>, R>) -> SMatrix<f64, R, D> {
-    let mut j = SMatrix::<f64, R, D>::zeros();
-    for i in 0..R {
-        j.set_row(i, &derivatives(&v[i]).transpose());
-    }
-    j
+pub(crate) fn dual_rows<const R: usize, const D: usize>(v: &SVector<Jet<D>, R>) -> SMatrix<f64, R, D> {
+    SMatrix::<f64, R, D>::from_fn(|i, k| v[i].eps[k])
 }

@@ -7,7 +7,7 @@
 //! dual numbers differentiate them at δ = 0 without dividing by zero.
 
 use super::{Field, FieldKind, Space};
-use crate::scalar::Real;
+use crate::scalar::{Jet, Real};
 use nalgebra::{Const, Quaternion, SVector, UnitQuaternion, Vector3};
 
 /// Below this squared angle the series forms are used (their truncation error
@@ -18,7 +18,13 @@ const SMALL_ANGLE_SQUARED: f64 = 1e-10;
 #[inline]
 pub fn exp_rotation<T: Real>(d: &Vector3<T>) -> UnitQuaternion<T> {
     let theta2 = d.dot(d);
-    let (w, s) = if theta2.re() < SMALL_ANGLE_SQUARED {
+    let (w, s) = if theta2.re() == 0.0 {
+        // δ = 0 (the point every derived Jacobian seeds): the series below
+        // with its θ² terms dropped, which are zero in value and, for a
+        // first-order dual δ with zero real part, in derivative too
+        // (∂θ² = 2 δ·∂δ = 0); skipping them keeps `w` a constant
+        (T::one(), T::from(0.5))
+    } else if theta2.re() < SMALL_ANGLE_SQUARED {
         // cos(θ/2) ≈ 1 - θ²/8 + θ⁴/384 ; sin(θ/2)/θ ≈ 1/2 - θ²/48
         (-theta2 * 0.125 + theta2 * theta2 / 384.0 + 1.0, -theta2 / 48.0 + 0.5)
     } else {
@@ -70,6 +76,67 @@ impl<T: Real> Space for UnitQuaternion<T> {
     #[inline]
     fn ominus(&self, other: &Self) -> SVector<T, 3> {
         log_rotation(&(other.inverse() * self))
+    }
+    /// `q ⊗ Exp(δ)` at `δ = 0`: the value `q`, and along `δ_a` the
+    /// derivative `q ⊗ ∂Exp/∂δ_a = q ⊗ (0, e_a / 2) = ½ (-v_a, w e_a + v × e_a)`
+    /// for `q = (w, v)`, written down instead of taken through 16 jet
+    /// products.
+    #[inline]
+    fn seed<const J: usize>(&self, first: usize) -> UnitQuaternion<Jet<J>> {
+        let q = self.as_ref();
+        let (w, v) = (q.w.re(), Vector3::new(q.i.re(), q.j.re(), q.k.re()));
+        let mut c = [Jet::<J>::constant(w), Jet::constant(v.x), Jet::constant(v.y), Jet::constant(v.z)];
+        for a in 0..3 {
+            let k = first + a;
+            if k >= J {
+                break;
+            }
+            let e = Vector3::<f64>::ith(a, 1.0);
+            let d = e * w + v.cross(&e);
+            c[0].eps[k] = -0.5 * v[a];
+            c[1].eps[k] = 0.5 * d.x;
+            c[2].eps[k] = 0.5 * d.y;
+            c[3].eps[k] = 0.5 * d.z;
+        }
+        UnitQuaternion::new_unchecked(Quaternion::new(c[0], c[1], c[2], c[3]))
+    }
+    /// With `r = at⁻¹ ⊗ y` at the identity, `Log(r) = 2 r_v / r_w` to first
+    /// order (the terms in `|r_v|²` of the series `Log` vanish with their
+    /// derivatives there), so the derivatives are `2 vec(at⁻¹ ⊗ ∂y) / r_w`:
+    /// one constant quaternion times each derivative, no jet products. When
+    /// `at` is not the value of `y` this falls back to the jet `⊟`.
+    #[inline]
+    fn tangent_jets<const J: usize>(y: &UnitQuaternion<Jet<J>>, at: &Self) -> Vector3<Jet<J>> {
+        let q = at.as_ref();
+        // at⁻¹ = conj(at) for a unit quaternion: (w, -v)
+        let (w, v) = (q.w.re(), -Vector3::new(q.i.re(), q.j.re(), q.k.re()));
+        let y = y.as_ref();
+        let mul = |a: [f64; 4]| -> [f64; 4] {
+            // (w, v) ⊗ (a0, a1..3)
+            let b = Vector3::new(a[1], a[2], a[3]);
+            let u = b * w + v * a[0] + v.cross(&b);
+            [w * a[0] - v.dot(&b), u.x, u.y, u.z]
+        };
+        let r = mul([y.w.re, y.i.re, y.j.re, y.k.re]);
+        // `at` is y's value when r is the identity to rounding (|r_v|² ~ 1e-32);
+        // anywhere farther the neglected |r_v|² terms would show
+        if !(r[0] > 0.0 && r[1] * r[1] + r[2] * r[2] + r[3] * r[3] < 1e-24) {
+            return log_rotation(&(at.lift::<Jet<J>>().inverse() * UnitQuaternion::new_unchecked(*y)));
+        }
+        let scale = 2.0 / r[0];
+        let mut out = Vector3::from_fn(|a, _| Jet::<J>::constant(r[a + 1] * scale));
+        for k in 0..J {
+            let dy = [y.w.eps[k], y.i.eps[k], y.j.eps[k], y.k.eps[k]];
+            if dy.iter().all(|d| *d == 0.0) {
+                // a direction the rotation does not depend on (already 0)
+                continue;
+            }
+            let d = mul(dy);
+            for a in 0..3 {
+                out[a].eps[k] = d[a + 1] * scale;
+            }
+        }
+        out
     }
     fn origin() -> Self {
         UnitQuaternion::identity()
