@@ -108,6 +108,34 @@ impl Strapdown {
         }
     }
 
+    /// PX4 EKF2's default noise parameters as EKF2 itself applies them, for
+    /// IMU samples `dt` apart. EKF2 takes each parameter as the deviation of
+    /// the rate (or of a bias's change) over one IMU step: its covariance
+    /// prediction adds `(σ dt)²` per step to the delta angle (`d_ang_var`
+    /// in its `covariance.cpp`), `σ² dt²` in rate terms, not the `σ² dt` of
+    /// a density. The densities that add the same per step are `σ √dt`:
+    /// at 250 Hz (`dt` = 4 ms) `EKF2_GYR_NOISE` 0.015 rad/s is 9.5e-4
+    /// rad/s/√Hz, `EKF2_ACC_NOISE` 0.35 m/s² is 0.022 m/s²/√Hz, 16 times
+    /// less than [`Strapdown::px4`], which reads the parameters as
+    /// densities. A non-positive or non-finite `dt` gives [`Strapdown::px4`].
+    pub fn px4_per_step(dt: f64) -> Self {
+        let d = Self::px4();
+        if !(dt > 0.0 && dt.is_finite()) {
+            return d;
+        }
+        let s = dt.sqrt();
+        Self {
+            gyro_noise: d.gyro_noise * s,
+            accel_noise: d.accel_noise * s,
+            gyro_bias_walk: d.gyro_bias_walk * s,
+            accel_bias_walk: d.accel_bias_walk * s,
+            mag_earth_walk: d.mag_earth_walk * s,
+            mag_bias_walk: d.mag_bias_walk * s,
+            wind_walk: d.wind_walk * s,
+            learning: d.learning,
+        }
+    }
+
     /// The same with other learning flags.
     pub fn with_learning(self, learning: Learning) -> Self {
         Self { learning, ..self }

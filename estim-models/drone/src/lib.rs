@@ -6,7 +6,8 @@
 //! - [`Strapdown`]: the prediction from IMU delta-angle / delta-velocity
 //!   samples with noise from the sensors' densities.
 //! - [`sensors`]: GPS position (with lever arm) and velocity, baro,
-//!   magnetometer, magnetic heading, airspeed, zero velocity, fake position,
+//!   magnetometer, magnetic heading, airspeed, zero velocity, zero rotation,
+//!   fake position,
 //!   each a `Measurement` with PX4's default noise and gate.
 //! - [`sim`]: a flight simulator (trajectories, MEMS IMU, delayed GPS,
 //!   baro, magnetometer, airspeed) that records the truth.
@@ -23,5 +24,6 @@ pub mod state;
 
 pub use imu::{Imu, Learning, Strapdown, right_jacobian, skew};
 pub use ins::{Counts, Fix, Ins, Output, Sensor};
-pub use sensors::{Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroVelocity};
+pub use sensors::{Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroRotation, ZeroVelocity,
+};
 pub use state::{GRAVITY, NavState, NavStateTangent};

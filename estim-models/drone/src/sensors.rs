@@ -238,6 +238,33 @@ impl Measurement<NavState<f64>> for ZeroVelocity {
     }
 }
 
+/// A zero-rotation update for a vehicle known to be still: the gyro's mean
+/// reading over a stretch at rest is its bias, `h = b_g`, measured as that
+/// mean (rad/s). PX4 EKF2's `ZeroGyroUpdate` fuses it every 0.2 s at rest
+/// with the gyro noise `EKF2_GYR_NOISE` (0.015 rad/s) as its deviation.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ZeroRotation {
+    /// Noise of the mean rate, rad/s.
+    pub std: f64,
+}
+
+impl ZeroRotation {
+    /// PX4's default: 0.015 rad/s.
+    pub fn px4() -> Self {
+        Self { std: 0.015 }
+    }
+}
+
+impl Measurement<NavState<f64>> for ZeroRotation {
+    type Output = Vector3<f64>;
+    fn measure<T: Real>(&self, x: &NavState<T>) -> Vector3<T> {
+        x.gyro_bias
+    }
+    fn noise(&self, _x: &NavState<f64>) -> Cov<Vector3<f64>> {
+        Matrix3::identity() * (self.std * self.std)
+    }
+}
+
 /// A loose horizontal position constraint for flight without position
 /// aiding (PX4's "fake position", `EKF2_NOAID_NOISE` 10 m): `h = (p_n, p_e)`
 /// measured at the last known position. It keeps the velocity from

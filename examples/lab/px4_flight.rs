@@ -1,0 +1,972 @@
+//! A real PX4 flight: attitude from the IMU and magnetometer (and the baro
+//! when the log has one) with the drone crate's error-state filter and with
+//! a fixed-gain complementary filter, both against PX4 EKF2's own
+//! `vehicle_attitude`. See `examples/px4_flight.rs` for the story.
+//!
+//! Reading the log ([`Flight::load`]), PX4's at-rest test ([`AtRest`]), the
+//! start from the first second ([`Start::from_still`]), the two filters
+//! ([`error_state`], [`Complementary`]), the comparison with PX4
+//! ([`compare`]) and the table and plots ([`run_on`]).
+#![allow(dead_code)] // the test uses the evaluation, the example the report too
+
+use crate::report::{Report, Table, rms};
+use crate::svg::{self, BLACK, BLUE, GRAY, ORANGE, Plot};
+use estim::diagnostics::{InnovationCheck, InnovationSummary, NoiseEstimate};
+use estim::drone::{
+    Baro, FakePosition, Imu, Learning, MagHeading, NavState, Strapdown, ZeroRotation, ZeroVelocity,
+};
+use estim::prelude::*;
+use nalgebra::Quaternion;
+use std::error::Error;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+// ------------------------------------------------------------------ parameters
+
+/// Where the example looks when given no folder.
+pub const DEFAULT_DIR: &str = "../shared/data/px4";
+/// PX4 marks a `*_timestamp_relative` with no sample behind it by
+/// `INT32_MAX` (`sensor_combined_s::RELATIVE_TIMESTAMP_INVALID`).
+const RELATIVE_INVALID: f64 = 2_147_483_647.0;
+/// The start: attitude, gyro bias and sensor noise from the first second,
+/// when PX4's at-rest test says the vehicle was still through it.
+const START_SECONDS: f64 = 1.0;
+/// PX4 EKF2's at-rest test (`checkIfVehicleAtRest`): moving while the
+/// filtered change of the delta angle exceeds 1/4e4 rad or of the delta
+/// velocity 1/210 m/s, or the rate exceeds 0.05 rad/s; at rest after 1 s
+/// without movement.
+const MOVING_DANG: f64 = 1.0 / 4.0e4;
+const MOVING_DVEL: f64 = 1.0 / 210.0;
+const MOVING_RATE: f64 = 0.05;
+const REST_AFTER: f64 = 1.0;
+/// PX4 fuses fake position, zero velocity and zero rotation every 0.2 s.
+const AIDING_INTERVAL: f64 = 0.2;
+/// Fake position noise (PX4 `controlFakePosFusion`): 0.01 m at rest, and
+/// `EKF2_NOAID_NOISE` (10 m) otherwise — the in-air figure, since without a
+/// land detector a moving vehicle may be flying.
+const FAKE_POSITION_AT_REST: f64 = 0.01;
+const FAKE_POSITION_MOVING: f64 = 10.0;
+/// Zero velocity at rest (PX4 `ZeroVelocityUpdate`): 0.2 m/s.
+const ZERO_VELOCITY_STD: f64 = 0.2;
+/// PX4's initial deviations: `EKF2_ANGERR_INIT` 0.1 rad, `EKF2_ABIAS_INIT`
+/// 0.2 m/s², `EKF2_GBIAS_INIT` 0.1 rad/s (used when the start was not still),
+/// and 0.5 m, 0.5 m/s for position and velocity.
+const ANGLE_INIT: f64 = 0.1;
+const ACCEL_BIAS_INIT: f64 = 0.2;
+const GYRO_BIAS_INIT: f64 = 0.1;
+const POSITION_INIT: f64 = 0.5;
+const VELOCITY_INIT: f64 = 0.5;
+/// The earth's rotation, rad/s: a still gyro reads it besides its bias.
+const EARTH_RATE: f64 = 7.292e-5;
+/// Magnetic declination: no GPS, so no position to look it up at; PX4's
+/// `EKF2_MAG_DECL` default.
+const DECLINATION: f64 = 0.0;
+/// A logging gap: consecutive IMU rows further apart than this many times
+/// their integration interval.
+const GAP_FACTOR: f64 = 1.5;
+/// The complementary filter's gains, 1/s: tilt pulled towards the
+/// accelerometer with a 2 s time constant, heading towards the
+/// magnetometer with 10 s (round figures of the usual size).
+const CF_TILT_GAIN: f64 = 0.5;
+const CF_HEADING_GAIN: f64 = 0.1;
+/// The innovation check's lags and probability.
+const LAGS: usize = 10;
+const PROBABILITY: f64 = 0.95;
+
+// ------------------------------------------------------------------- the data
+
+/// What went wrong reading a PX4 log.
+#[derive(Debug)]
+pub enum DataError {
+    /// A file could not be read.
+    Io { path: PathBuf, source: std::io::Error },
+    /// A file's header lacks a column.
+    MissingColumn { path: PathBuf, column: String },
+    /// A cell is not a finite number.
+    Parse { path: PathBuf, line: usize, column: String, text: String },
+    /// A line has too few cells.
+    ShortLine { path: PathBuf, line: usize, found: usize, expected: usize },
+    /// Time went backwards.
+    TimeBackwards { path: PathBuf, line: usize, t: f64, previous: f64 },
+    /// A value outside what it can be (an integration interval that is not
+    /// positive, a quaternion that is not unit).
+    Invalid { path: PathBuf, line: usize, column: String, value: f64, expected: &'static str },
+    /// A file has no header or no data lines.
+    Empty { path: PathBuf },
+    /// The log does not hold enough to run on.
+    TooShort { what: &'static str },
+}
+
+impl fmt::Display for DataError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DataError::Io { path, source } => write!(f, "{}: {source}", path.display()),
+            DataError::MissingColumn { path, column } => {
+                write!(f, "{}: no column `{column}` in the header", path.display())
+            }
+            DataError::Parse { path, line, column, text } => {
+                write!(f, "{}:{line}: column `{column}`: `{text}` is not a finite number", path.display())
+            }
+            DataError::ShortLine { path, line, found, expected } => {
+                write!(f, "{}:{line}: {found} cells, expected at least {expected}", path.display())
+            }
+            DataError::TimeBackwards { path, line, t, previous } => {
+                write!(f, "{}:{line}: time {t} is before the previous line's {previous}", path.display())
+            }
+            DataError::Invalid { path, line, column, value, expected } => {
+                write!(f, "{}:{line}: column `{column}`: {value} is not {expected}", path.display())
+            }
+            DataError::Empty { path } => write!(f, "{}: no data lines", path.display()),
+            DataError::TooShort { what } => write!(f, "the log is too short: {what}"),
+        }
+    }
+}
+
+impl Error for DataError {
+    fn source(&self) -> Option<&(dyn Error + 'static)> {
+        match self {
+            DataError::Io { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
+
+/// A CSV file's wanted columns: `(line number, values)` per data line, in
+/// the order asked; `optional` columns the header lacks read as `None`.
+struct Columns {
+    path: PathBuf,
+    rows: Vec<(usize, Vec<Option<f64>>)>,
+}
+
+/// Reads `columns` (by header name, any order, extra columns ignored) of
+/// the CSV file at `path`; the ones in `optional` may be missing from the
+/// header. Blank lines are skipped.
+fn read_columns(path: &Path, columns: &[&str], optional: &[&str]) -> Result<Columns, DataError> {
+    let text = std::fs::read_to_string(path).map_err(|source| DataError::Io { path: path.into(), source })?;
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let header: Vec<&str> = match lines.next() {
+        Some((_, h)) => h.split(',').map(str::trim).collect(),
+        None => return Err(DataError::Empty { path: path.into() }),
+    };
+    let mut index = Vec::with_capacity(columns.len());
+    for c in columns {
+        match header.iter().position(|h| h == c) {
+            Some(i) => index.push(Some(i)),
+            None if optional.contains(c) => index.push(None),
+            None => return Err(DataError::MissingColumn { path: path.into(), column: c.to_string() }),
+        }
+    }
+    let needed = index.iter().flatten().max().map_or(0, |m| m + 1);
+    let mut rows = Vec::new();
+    for (i, line) in lines {
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        if cells.len() < needed {
+            return Err(DataError::ShortLine { path: path.into(), line: i + 1, found: cells.len(), expected: needed });
+        }
+        let mut values = Vec::with_capacity(columns.len());
+        for (j, column) in index.iter().zip(columns) {
+            values.push(match j {
+                None => None,
+                Some(j) => match cells[*j].parse::<f64>() {
+                    Ok(v) if v.is_finite() => Some(v),
+                    _ => {
+                        return Err(DataError::Parse {
+                            path: path.into(),
+                            line: i + 1,
+                            column: column.to_string(),
+                            text: cells[*j].to_string(),
+                        });
+                    }
+                },
+            });
+        }
+        rows.push((i + 1, values));
+    }
+    if rows.is_empty() {
+        return Err(DataError::Empty { path: path.into() });
+    }
+    Ok(Columns { path: path.into(), rows })
+}
+
+impl Columns {
+    /// Checks that column 0 (time) never decreases.
+    fn check_time(&self) -> Result<(), DataError> {
+        for w in self.rows.windows(2) {
+            let (t0, t1) = (w[0].1[0].unwrap_or(0.0), w[1].1[0].unwrap_or(0.0));
+            if t1 < t0 {
+                return Err(DataError::TimeBackwards { path: self.path.clone(), line: w[1].0, t: t1, previous: t0 });
+            }
+        }
+        Ok(())
+    }
+
+    fn invalid(&self, line: usize, column: &str, value: f64, expected: &'static str) -> DataError {
+        DataError::Invalid { path: self.path.clone(), line, column: column.to_string(), value, expected }
+    }
+}
+
+/// One IMU row of `sensor_combined`.
+#[derive(Clone, Copy, Debug)]
+pub struct ImuRow {
+    /// Time, s from the first IMU row.
+    pub t: f64,
+    /// Mean rate over the interval, rad/s (FRD).
+    pub rate: Vector3<f64>,
+    /// The gyro's integration interval, s.
+    pub gyro_dt: f64,
+    /// Mean specific force over the interval, m/s² (FRD).
+    pub accel: Vector3<f64>,
+    /// The accelerometer's integration interval, s.
+    pub accel_dt: f64,
+}
+
+impl ImuRow {
+    /// The delta-angle / delta-velocity sample, each over its own interval.
+    pub fn sample(&self) -> Imu {
+        Imu { delta_angle: self.rate * self.gyro_dt, delta_velocity: self.accel * self.accel_dt }
+    }
+}
+
+/// A PX4 flight log: IMU rows, the new magnetometer and baro samples, and
+/// PX4 EKF2's attitude for comparison.
+pub struct Flight {
+    /// The IMU rows, in time order.
+    pub imu: Vec<ImuRow>,
+    /// New magnetometer samples `(t, gauss FRD)` (repeats dropped).
+    pub mag: Vec<(f64, Vector3<f64>)>,
+    /// Magnetometer rows that repeated the previous sample.
+    pub mag_repeats: usize,
+    /// New baro samples `(t, altitude m)`; empty when the log has none.
+    pub baro: Vec<(f64, f64)>,
+    /// PX4 EKF2's `vehicle_attitude`: `(t, body FRD to NED)`.
+    pub px4: Vec<(f64, UnitQuaternion<f64>)>,
+    /// The first IMU row's time stamp, µs (the zero of every `t`).
+    pub t0_us: f64,
+}
+
+impl Flight {
+    /// Reads `DIR/sample_sensor_combined_0.csv` and
+    /// `DIR/sample_vehicle_attitude_0.csv`.
+    ///
+    /// A magnetometer (or baro) sample is new when its time (`timestamp` +
+    /// `*_timestamp_relative`) moved on and its reading changed: the log
+    /// repeats the last sample on every IMU row, and now and then with its
+    /// time shifted by a fraction of a millisecond, the three numbers bit
+    /// for bit the same.
+    pub fn load(dir: &Path) -> Result<Self, DataError> {
+        let combined = dir.join("sample_sensor_combined_0.csv");
+        let names = [
+            "timestamp",
+            "gyro_rad[0]",
+            "gyro_rad[1]",
+            "gyro_rad[2]",
+            "gyro_integral_dt",
+            "accelerometer_m_s2[0]",
+            "accelerometer_m_s2[1]",
+            "accelerometer_m_s2[2]",
+            "accelerometer_integral_dt",
+            "magnetometer_timestamp_relative",
+            "magnetometer_ga[0]",
+            "magnetometer_ga[1]",
+            "magnetometer_ga[2]",
+            "baro_timestamp_relative",
+            "baro_alt_meter",
+        ];
+        let c = read_columns(&combined, &names, &["baro_timestamp_relative", "baro_alt_meter"])?;
+        c.check_time()?;
+        let t0_us = c.rows[0].1[0].unwrap_or(0.0);
+        let seconds = |us: f64| (us - t0_us) * 1e-6;
+        let mut imu = Vec::with_capacity(c.rows.len());
+        let mut mag: Vec<(f64, Vector3<f64>)> = Vec::new();
+        let mut baro: Vec<(f64, f64)> = Vec::new();
+        let (mut mag_repeats, mut last_mag_us, mut last_baro_us) = (0, f64::NAN, f64::NAN);
+        let mut last_baro = f64::NAN;
+        for (line, v) in &c.rows {
+            let get = |k: usize| v[k].unwrap_or(0.0);
+            let us = get(0);
+            for (k, name) in [(4, "gyro_integral_dt"), (8, "accelerometer_integral_dt")] {
+                if !(get(k) > 0.0 && get(k) < 1.0) {
+                    return Err(c.invalid(*line, name, get(k), "an interval in (0, 1) s"));
+                }
+            }
+            imu.push(ImuRow {
+                t: seconds(us),
+                rate: Vector3::new(get(1), get(2), get(3)),
+                gyro_dt: get(4),
+                accel: Vector3::new(get(5), get(6), get(7)),
+                accel_dt: get(8),
+            });
+            if get(9) != RELATIVE_INVALID {
+                let at = us + get(9);
+                let field = Vector3::new(get(10), get(11), get(12));
+                let last = mag.last().map(|m| m.1);
+                if at != last_mag_us && last != Some(field) {
+                    mag.push((seconds(at), field));
+                } else if at != last_mag_us {
+                    mag_repeats += 1;
+                }
+                last_mag_us = at;
+            }
+            if let (Some(rel), Some(alt)) = (v[13], v[14])
+                && rel != RELATIVE_INVALID
+            {
+                let at = us + rel;
+                if at != last_baro_us && alt != last_baro {
+                    baro.push((seconds(at), alt));
+                }
+                last_baro_us = at;
+                last_baro = alt;
+            }
+        }
+        let path = dir.join("sample_vehicle_attitude_0.csv");
+        let a = read_columns(&path, &["timestamp", "q[0]", "q[1]", "q[2]", "q[3]"], &[])?;
+        a.check_time()?;
+        let mut px4 = Vec::with_capacity(a.rows.len());
+        for (line, v) in &a.rows {
+            let get = |k: usize| v[k].unwrap_or(0.0);
+            let q = Quaternion::new(get(1), get(2), get(3), get(4));
+            if (q.norm() - 1.0).abs() > 0.01 {
+                return Err(a.invalid(*line, "q", q.norm(), "a unit quaternion's norm (1 within 0.01)"));
+            }
+            px4.push((seconds(get(0)), UnitQuaternion::from_quaternion(q)));
+        }
+        // the magnetometer's relative times can step back across rows
+        mag.sort_by(|x, y| x.0.total_cmp(&y.0));
+        baro.sort_by(|x, y| x.0.total_cmp(&y.0));
+        Ok(Self { imu, mag, mag_repeats, baro, px4, t0_us })
+    }
+
+    /// The duration of the IMU log, s.
+    pub fn duration(&self) -> f64 {
+        self.imu.last().map_or(0.0, |r| r.t) - self.imu.first().map_or(0.0, |r| r.t)
+    }
+}
+
+// ------------------------------------------------------------------ at rest
+
+/// PX4 EKF2's at-rest test on the IMU (`checkIfVehicleAtRest`, for a
+/// vehicle on the ground): the vehicle moves while the low-passed change of
+/// the delta angle from one sample to the next exceeds 1/4e4 rad, that of
+/// the delta velocity 1/210 m/s (both averaged with weight 0.01 per sample),
+/// or the rate exceeds 0.05 rad/s; it is at rest once 1 s has passed
+/// without movement. The IMU decides, not the reference attitude.
+#[derive(Clone, Debug)]
+pub struct AtRest {
+    dang_vibration: f64,
+    dvel_vibration: f64,
+    previous: Option<Imu>,
+    last_move: f64,
+    at_rest: bool,
+}
+
+impl AtRest {
+    /// A test that starts at time `t`, moving (so at rest from `t + 1`).
+    pub fn new(t: f64) -> Self {
+        Self { dang_vibration: 0.0, dvel_vibration: 0.0, previous: None, last_move: t, at_rest: false }
+    }
+
+    /// Takes the IMU sample ending at `t`; returns whether at rest.
+    pub fn step(&mut self, t: f64, imu: &Imu, dt: f64) -> bool {
+        if let Some(p) = self.previous {
+            self.dang_vibration = 0.99 * self.dang_vibration + 0.01 * (imu.delta_angle - p.delta_angle).norm();
+            self.dvel_vibration = 0.99 * self.dvel_vibration + 0.01 * (imu.delta_velocity - p.delta_velocity).norm();
+        }
+        self.previous = Some(*imu);
+        if self.dang_vibration > MOVING_DANG
+            || self.dvel_vibration > MOVING_DVEL
+            || imu.delta_angle.norm() / dt > MOVING_RATE
+        {
+            self.last_move = t;
+        }
+        self.at_rest = t - self.last_move > REST_AFTER;
+        self.at_rest
+    }
+
+    /// The last verdict.
+    pub fn at_rest(&self) -> bool {
+        self.at_rest
+    }
+
+    /// When movement was last detected (the start time if never).
+    pub fn last_move(&self) -> f64 {
+        self.last_move
+    }
+}
+
+// ------------------------------------------------------------------ the start
+
+/// The start both filters share, from the IMU rows and magnetometer samples
+/// of the first [`START_SECONDS`]: levelling and magnetic heading.
+#[derive(Clone, Debug)]
+pub struct Start {
+    /// Index of the first IMU row after the window.
+    pub index: usize,
+    /// Its time, s.
+    pub t: f64,
+    /// Body to NED: roll and pitch from the mean specific force, yaw the
+    /// magnetic heading of the mean field levelled by them.
+    pub attitude: UnitQuaternion<f64>,
+    /// Whether PX4's at-rest test held through the window.
+    pub still: bool,
+    /// The gyro's mean reading (the bias, when still), rad/s.
+    pub gyro_bias: Vector3<f64>,
+    /// Its deviation: the mean's standard error with the earth's rate
+    /// (when still), else `EKF2_GBIAS_INIT`.
+    pub gyro_bias_std: f64,
+    /// Sample deviations of the gyro (rad/s), accelerometer (m/s²) and
+    /// magnetic heading (rad) in the window, when still (`NoiseEstimate`):
+    /// for the report.
+    pub noise: Option<StillNoise>,
+}
+
+/// Sensor noise seen in a still window.
+#[derive(Clone, Debug)]
+pub struct StillNoise {
+    /// Per-axis gyro deviation, rad/s, with the 95 % interval of the worst axis.
+    pub gyro: (Vector3<f64>, (f64, f64)),
+    /// Per-axis accelerometer deviation, m/s².
+    pub accel: Vector3<f64>,
+    /// Magnetic heading deviation, rad, with its 95 % interval.
+    pub heading: (f64, (f64, f64)),
+    /// The IMU interval, s.
+    pub dt: f64,
+}
+
+impl Start {
+    /// Levels and heads from the window `[0, START_SECONDS]`.
+    pub fn from_still(flight: &Flight) -> Result<Self, Box<dyn Error>> {
+        let t_first = flight.imu.first().ok_or(DataError::TooShort { what: "no IMU rows" })?.t;
+        let end = t_first + START_SECONDS;
+        let index = flight.imu.iter().position(|r| r.t > end).ok_or(DataError::TooShort {
+            what: "less than the one-second start window of IMU rows",
+        })?;
+        let window = &flight.imu[..index];
+        // still: the test saw no movement anywhere in the window
+        let mut rest = AtRest::new(t_first - REST_AFTER);
+        for r in window {
+            rest.step(r.t, &r.sample(), r.gyro_dt);
+        }
+        let still = rest.last_move() < t_first;
+        let n = window.len() as f64;
+        let accel = window.iter().fold(Vector3::zeros(), |a, r| a + r.accel) / n;
+        let rate = window.iter().fold(Vector3::zeros(), |a, r| a + r.rate) / n;
+        let mags: Vec<Vector3<f64>> = flight.mag.iter().filter(|m| m.0 <= end).map(|m| m.1).collect();
+        if mags.is_empty() {
+            return Err(Box::new(DataError::TooShort { what: "no magnetometer sample in the first second" }));
+        }
+        let field = mags.iter().fold(Vector3::zeros(), |a, m| a + m) / mags.len() as f64;
+        // at rest the specific force is -g: f = Rᵀ (0, 0, -g)
+        let roll = (-accel.y).atan2(-accel.z);
+        let pitch = accel.x.atan2((accel.y * accel.y + accel.z * accel.z).sqrt());
+        let level = UnitQuaternion::from_euler_angles(roll, pitch, 0.0);
+        let yaw = MagHeading::heading_of(&level, &field, DECLINATION);
+        let attitude = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+        let mut noise = None;
+        let (mut gyro_bias, mut gyro_bias_std) = (Vector3::zeros(), GYRO_BIAS_INIT);
+        if still && window.len() > 2 && mags.len() > 2 {
+            let g = NoiseEstimate::<3>::from_samples(&window.iter().map(|r| r.rate).collect::<Vec<_>>(), PROBABILITY)?;
+            let a = NoiseEstimate::<3>::from_samples(&window.iter().map(|r| r.accel).collect::<Vec<_>>(), PROBABILITY)?;
+            let h = NoiseEstimate::from_scalars(
+                &mags.iter().map(|m| MagHeading::heading_of(&attitude, m, DECLINATION)).collect::<Vec<_>>(),
+                PROBABILITY,
+            )?;
+            let gyro_std = g.covariance.diagonal().map(f64::sqrt);
+            let worst = gyro_std.imax();
+            let (lo, hi) = g.variance_interval[worst];
+            noise = Some(StillNoise {
+                gyro: (gyro_std, (lo.sqrt(), hi.sqrt())),
+                accel: a.covariance.diagonal().map(f64::sqrt),
+                heading: (h.covariance[(0, 0)].sqrt(), (h.variance_interval[0].0.sqrt(), h.variance_interval[0].1.sqrt())),
+                dt: window.iter().map(|r| r.gyro_dt).sum::<f64>() / n,
+            });
+            gyro_bias = rate;
+            gyro_bias_std = (gyro_std.max().powi(2) / n + EARTH_RATE * EARTH_RATE).sqrt();
+        }
+        Ok(Self { index, t: flight.imu[index].t, attitude, still, gyro_bias, gyro_bias_std, noise })
+    }
+}
+
+// ------------------------------------------------------------- the filters
+
+/// Roll, pitch and yaw (ZYX Euler, rad) of a body-to-NED attitude.
+pub fn euler(q: &UnitQuaternion<f64>) -> [f64; 3] {
+    let (r, p, y) = q.euler_angles();
+    [r, p, y]
+}
+
+/// The IMU rows after the start, each with the interval to predict over:
+/// the row's own integration interval, and when the log dropped rows
+/// before it (a gap over [`GAP_FACTOR`] intervals), the rest of the gap
+/// with the row's rates held (zero-order hold).
+fn steps(flight: &Flight, start: &Start) -> impl Iterator<Item = (ImuRow, Option<(Imu, f64)>)> {
+    let rows = &flight.imu;
+    (start.index..rows.len()).map(move |k| {
+        let r = rows[k];
+        let gap = r.t - rows[k - 1].t;
+        let hold = (gap > GAP_FACTOR * r.gyro_dt).then(|| {
+            let extra = gap - r.gyro_dt;
+            (Imu::from_rates(r.rate, r.accel, extra), extra)
+        });
+        (r, hold)
+    })
+}
+
+/// What the error-state filter produced.
+pub struct ErrorStateRun {
+    /// `(t, attitude)` after every IMU row from the start on.
+    pub track: Vec<(f64, UnitQuaternion<f64>)>,
+    /// Its 1σ roll, pitch, yaw deviation (rad, approximately: the body-frame
+    /// attitude error's deviation per axis).
+    pub sigma: Vec<[f64; 3]>,
+    /// Whether the vehicle was at rest at each.
+    pub at_rest: Vec<bool>,
+    /// The magnetic heading's innovation check.
+    pub heading_check: InnovationCheck,
+    /// Heading updates fused and rejected by the gate.
+    pub heading_fused: usize,
+    /// Heading updates the gate rejected.
+    pub heading_rejected: usize,
+    /// Baro heights fused and rejected.
+    pub baro: (usize, usize),
+    /// Zero velocity, zero rotation and fake position updates fused.
+    pub aiding: (usize, usize, usize),
+    /// Logging gaps bridged, and the longest, s.
+    pub gaps: (usize, f64),
+    /// The final gyro and accelerometer biases.
+    pub biases: (Vector3<f64>, Vector3<f64>),
+    /// The process noise used.
+    pub process: Strapdown,
+    /// The magnetic heading model used.
+    pub heading: MagHeading,
+}
+
+/// Runs the drone crate's error-state filter (`Eskf` over `NavState` with
+/// the `Strapdown` process) on the flight from `start`:
+///
+/// - **predict** on every IMU row with its delta angle and delta velocity
+///   over their integral intervals, with PX4's default IMU noise as EKF2
+///   applies it (`Strapdown::px4_per_step` at the log's interval);
+/// - **magnetometer**: each new sample as a magnetic heading (PX4's choice
+///   on the ground, `EKF2_MAG_TYPE` automatic), levelled by the filter's
+///   roll and pitch, `EKF2_HEAD_NOISE` 0.3 rad, 3σ gate; the earth field,
+///   magnetometer bias and wind states are inhibited (frozen with
+///   `Eskf::freeze` and without process noise): nothing here observes them;
+/// - **baro** heights relative to the first, when the log has them
+///   (`Baro::px4`);
+/// - **no aiding** (no GPS), PX4's way, every 0.2 s: fake position at the
+///   last known position (0.01 m at rest, 10 m moving, the last known
+///   position reset to the estimate when the at-rest verdict changes); at
+///   rest also zero velocity (0.2 m/s) and zero rotation (the mean gyro
+///   over those 0.2 s is its bias, 0.015 rad/s).
+pub fn error_state(flight: &Flight, start: &Start) -> Result<ErrorStateRun, Box<dyn Error>> {
+    let first = &flight.imu[start.index];
+    let process = Strapdown::px4_per_step(first.gyro_dt)
+        .with_learning(Learning { gyro_bias: true, accel_bias: true, magnetic: false, wind: false });
+    let heading = MagHeading::px4();
+    let baro_model = Baro::px4();
+    let mut x0 = NavState::at_rest(start.attitude, start.attitude * flight.mag[0].1);
+    x0.gyro_bias = start.gyro_bias;
+    let mut p0 = SVector::<f64, 23>::zeros();
+    let mut set = |range: std::ops::Range<usize>, std: f64| range.for_each(|i| p0[i] = std * std);
+    set(NavState::<f64>::ATTITUDE, ANGLE_INIT);
+    set(NavState::<f64>::VELOCITY, VELOCITY_INIT);
+    set(NavState::<f64>::POSITION, POSITION_INIT);
+    set(NavState::<f64>::GYRO_BIAS, start.gyro_bias_std);
+    set(NavState::<f64>::ACCEL_BIAS, ACCEL_BIAS_INIT);
+    set(NavState::<f64>::MAG_EARTH, 0.01);
+    set(NavState::<f64>::MAG_BIAS, 0.01);
+    set(NavState::<f64>::WIND, 1.0);
+    let mut f = Eskf::new(x0, SMatrix::from_diagonal(&p0))?;
+    f.freeze(NavState::<f64>::MAG_EARTH);
+    f.freeze(NavState::<f64>::MAG_BIAS);
+    f.freeze(NavState::<f64>::WIND);
+
+    let mut rest = AtRest::new(start.t - REST_AFTER);
+    // the test ran through the start window too
+    for r in &flight.imu[..start.index] {
+        rest.step(r.t, &r.sample(), r.gyro_dt);
+    }
+    let mut was_at_rest = rest.at_rest();
+    let mut last_known = Vector2::zeros();
+    let mut next_aiding = start.t + AIDING_INTERVAL;
+    let (mut rate_sum, mut rate_time) = (Vector3::zeros(), 0.0);
+    let mut mag = flight.mag.iter().skip_while(|m| m.0 <= start.t).peekable();
+    let mut baro = flight.baro.iter().peekable();
+    let baro_zero = flight.baro.first().map(|b| b.1);
+    while baro.peek().is_some_and(|b| b.0 <= start.t) {
+        baro.next();
+    }
+    let mut run = ErrorStateRun {
+        track: Vec::new(),
+        sigma: Vec::new(),
+        at_rest: Vec::new(),
+        heading_check: InnovationCheck::new(),
+        heading_fused: 0,
+        heading_rejected: 0,
+        baro: (0, 0),
+        aiding: (0, 0, 0),
+        gaps: (0, 0.0),
+        biases: (Vector3::zeros(), Vector3::zeros()),
+        process,
+        heading,
+    };
+    for (row, hold) in steps(flight, start) {
+        if let Some((imu, dt)) = hold {
+            f.predict(&process, &imu, dt)?;
+            run.gaps.0 += 1;
+            run.gaps.1 = run.gaps.1.max(dt + row.gyro_dt);
+        }
+        let imu = row.sample();
+        f.predict(&process, &imu, row.gyro_dt)?;
+        let at_rest = rest.step(row.t, &imu, row.gyro_dt);
+        if at_rest != was_at_rest {
+            let p = f.state().position;
+            last_known = Vector2::new(p.x, p.y);
+            (rate_sum, rate_time) = (Vector3::zeros(), 0.0);
+            was_at_rest = at_rest;
+        }
+        if at_rest {
+            rate_sum += imu.delta_angle;
+            rate_time += row.gyro_dt;
+        }
+        // every magnetometer sample up to now, as a heading
+        while let Some(&&(t, field)) = mag.peek() {
+            if t > row.t {
+                break;
+            }
+            mag.next();
+            let z = MagHeading::heading_of(&f.state().attitude, &field, DECLINATION);
+            let report = f.update(&heading, &Angle(z))?;
+            run.heading_check.record(&report)?;
+            if report.accepted {
+                run.heading_fused += 1;
+            } else {
+                run.heading_rejected += 1;
+            }
+        }
+        while let Some(&&(t, alt)) = baro.peek() {
+            if t > row.t {
+                break;
+            }
+            baro.next();
+            let report = f.update(&baro_model, &(alt - baro_zero.unwrap_or(alt)))?;
+            if report.accepted {
+                run.baro.0 += 1;
+            } else {
+                run.baro.1 += 1;
+            }
+        }
+        if row.t >= next_aiding {
+            next_aiding += AIDING_INTERVAL;
+            let std = if at_rest { FAKE_POSITION_AT_REST } else { FAKE_POSITION_MOVING };
+            f.update(&FakePosition { std }, &last_known)?;
+            run.aiding.2 += 1;
+            if at_rest {
+                f.update(&ZeroVelocity { std: ZERO_VELOCITY_STD }, &Vector3::zeros())?;
+                run.aiding.0 += 1;
+                if rate_time > 0.5 * AIDING_INTERVAL {
+                    f.update(&ZeroRotation::px4(), &(rate_sum / rate_time))?;
+                    run.aiding.1 += 1;
+                }
+                (rate_sum, rate_time) = (Vector3::zeros(), 0.0);
+            }
+        }
+        let p = f.covariance();
+        let a = NavState::<f64>::ATTITUDE.start;
+        run.track.push((row.t, f.state().attitude));
+        run.sigma.push([p[(a, a)].sqrt(), p[(a + 1, a + 1)].sqrt(), p[(a + 2, a + 2)].sqrt()]);
+        run.at_rest.push(at_rest);
+    }
+    run.biases = (f.state().gyro_bias, f.state().accel_bias);
+    Ok(run)
+}
+
+/// The reference fixed-gain complementary filter: the gyro integrated, the
+/// tilt pulled towards the accelerometer's gravity direction with gain
+/// `tilt_gain` (1/s), the heading towards the magnetometer's (levelled by
+/// the filter's roll and pitch) with `heading_gain` (1/s). No bias
+/// estimate: a constant gyro bias `b` leaves a steady error `b / gain`.
+#[derive(Clone, Debug)]
+pub struct Complementary {
+    /// Body to NED.
+    pub attitude: UnitQuaternion<f64>,
+    /// Tilt gain, 1/s.
+    pub tilt_gain: f64,
+    /// Heading gain, 1/s.
+    pub heading_gain: f64,
+    last_mag: Option<f64>,
+}
+
+impl Complementary {
+    /// A filter at `attitude` with the example's gains.
+    pub fn new(attitude: UnitQuaternion<f64>) -> Self {
+        Self { attitude, tilt_gain: CF_TILT_GAIN, heading_gain: CF_HEADING_GAIN, last_mag: None }
+    }
+
+    /// One IMU row: integrate the rate, pull the tilt towards the
+    /// accelerometer's.
+    pub fn imu(&mut self, rate: &Vector3<f64>, accel: &Vector3<f64>, dt: f64) {
+        self.attitude *= UnitQuaternion::from_scaled_axis(rate * dt);
+        // the measured and predicted "up" in the body (specific force at rest)
+        let (measured, predicted) = (-accel, self.attitude.inverse_transform_vector(&Vector3::z()));
+        if let (Some(m), Some(p)) = (measured.try_normalize(1e-9), (-predicted).try_normalize(1e-9)) {
+            // q Exp(δθ) turns p to p + δθ × ... : δθ along m × p moves p onto m
+            let correction = m.cross(&p) * (self.tilt_gain * dt);
+            self.attitude *= UnitQuaternion::from_scaled_axis(-correction);
+        }
+    }
+
+    /// One magnetometer sample at `t`: pull the yaw towards its heading.
+    pub fn mag(&mut self, t: f64, field: &Vector3<f64>) {
+        let dt = self.last_mag.map_or(0.0, |l| (t - l).clamp(0.0, 1.0));
+        self.last_mag = Some(t);
+        let heading = MagHeading::heading_of(&self.attitude, field, DECLINATION);
+        let error = wrap_angle(heading - euler(&self.attitude)[2]);
+        let turn = UnitQuaternion::from_scaled_axis(Vector3::z() * (error * self.heading_gain * dt));
+        self.attitude = turn * self.attitude;
+    }
+}
+
+/// Runs the complementary filter from `start`; `(t, attitude)` per IMU row.
+pub fn complementary(flight: &Flight, start: &Start) -> Vec<(f64, UnitQuaternion<f64>)> {
+    let mut cf = Complementary::new(start.attitude);
+    let mut mag = flight.mag.iter().skip_while(|m| m.0 <= start.t).peekable();
+    let mut track = Vec::with_capacity(flight.imu.len() - start.index);
+    for (row, hold) in steps(flight, start) {
+        if let Some((_, dt)) = hold {
+            cf.imu(&row.rate, &row.accel, dt);
+        }
+        cf.imu(&row.rate, &row.accel, row.gyro_dt);
+        while let Some(&&(t, field)) = mag.peek() {
+            if t > row.t {
+                break;
+            }
+            mag.next();
+            cf.mag(t, &field);
+        }
+        track.push((row.t, cf.attitude));
+    }
+    track
+}
+
+// -------------------------------------------------------------- the comparison
+
+/// PX4's attitude at `t`, interpolated by slerp between the two samples
+/// around it (the shorter way round: `q` and `-q` are one rotation); `None`
+/// outside PX4's log.
+pub fn px4_at(px4: &[(f64, UnitQuaternion<f64>)], t: f64) -> Option<UnitQuaternion<f64>> {
+    let k = px4.partition_point(|s| s.0 <= t);
+    if k == 0 || k >= px4.len() {
+        return (k > 0 && (px4[k - 1].0 - t).abs() < 1e-9).then(|| px4[k - 1].1);
+    }
+    let ((t0, a), (t1, b)) = (px4[k - 1], px4[k]);
+    let s = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
+    let b = if a.coords.dot(&b.coords) < 0.0 { UnitQuaternion::new_unchecked(-b.into_inner()) } else { b };
+    Some(a.try_slerp(&b, s, 1e-12).unwrap_or_else(|| a.nlerp(&b, s)))
+}
+
+/// One filter against PX4: per compared time `(t, [roll, pitch, yaw]
+/// difference)` in degrees, each wrapped to (-180, 180], and the RMS of
+/// each.
+pub struct Comparison {
+    /// `(t, ours - PX4 per axis, deg)`.
+    pub difference: Vec<(f64, [f64; 3])>,
+    /// RMS of each axis, deg.
+    pub rms: [f64; 3],
+}
+
+/// Compares `track` with PX4's attitude interpolated to its times.
+pub fn compare(track: &[(f64, UnitQuaternion<f64>)], px4: &[(f64, UnitQuaternion<f64>)]) -> Comparison {
+    let difference: Vec<(f64, [f64; 3])> = track
+        .iter()
+        .filter_map(|(t, q)| {
+            let r = px4_at(px4, *t)?;
+            let (a, b) = (euler(q), euler(&r));
+            Some((*t, [0, 1, 2].map(|i| wrap_angle(a[i] - b[i]).to_degrees())))
+        })
+        .collect();
+    let rms = [0, 1, 2].map(|i| rms(difference.iter().map(|d| d.1[i])));
+    Comparison { difference, rms }
+}
+
+/// Everything the run found: the test checks it, the example prints it.
+pub struct Outcome {
+    /// The log.
+    pub flight: Flight,
+    /// The shared start.
+    pub start: Start,
+    /// The error-state filter's run.
+    pub ours: ErrorStateRun,
+    /// The complementary filter's track.
+    pub cf: Vec<(f64, UnitQuaternion<f64>)>,
+    /// Ours against PX4.
+    pub ours_vs_px4: Comparison,
+    /// The complementary filter against PX4.
+    pub cf_vs_px4: Comparison,
+    /// The heading innovation check's summary (`None` with too few updates).
+    pub heading_summary: Option<InnovationSummary>,
+}
+
+/// Reads the flight in `dir` and runs both filters against PX4.
+pub fn evaluate(dir: &Path) -> Result<Outcome, Box<dyn Error>> {
+    let flight = Flight::load(dir)?;
+    if flight.mag.is_empty() {
+        return Err(Box::new(DataError::TooShort { what: "no magnetometer samples" }));
+    }
+    let start = Start::from_still(&flight)?;
+    let ours = error_state(&flight, &start)?;
+    let cf = complementary(&flight, &start);
+    let ours_vs_px4 = compare(&ours.track, &flight.px4);
+    let cf_vs_px4 = compare(&cf, &flight.px4);
+    let heading_summary = ours.heading_check.summary(LAGS, PROBABILITY).ok();
+    Ok(Outcome { flight, start, ours, cf, ours_vs_px4, cf_vs_px4, heading_summary })
+}
+
+// ------------------------------------------------------------------ the report
+
+/// Runs the example on [`DEFAULT_DIR`]. The quick form (the tour's) is the
+/// whole flight: it takes a fraction of a second.
+pub fn run(_quick: bool) -> Result<Report, Box<dyn Error>> {
+    run_on(Path::new(DEFAULT_DIR))
+}
+
+fn deg3(v: &[f64; 3]) -> [String; 3] {
+    v.map(|x| format!("{x:.3}"))
+}
+
+/// Runs the example on the flight in `dir`: table, notes and plots.
+pub fn run_on(dir: &Path) -> Result<Report, Box<dyn Error>> {
+    let o = evaluate(dir)?;
+    let mut out = Report::new("px4_flight");
+    let f = &o.flight;
+    out.line(format!(
+        "px4_flight {}: {} IMU rows over {:.1} s, {} magnetometer samples ({} repeats skipped), {}, {} PX4 attitudes",
+        dir.display(),
+        f.imu.len(),
+        f.duration(),
+        f.mag.len(),
+        f.mag_repeats,
+        if f.baro.is_empty() { "no baro (every baro time stamp invalid)".to_string() } else { format!("{} baro samples", f.baro.len()) },
+        f.px4.len()
+    ));
+    let (roll, pitch, yaw) = o.start.attitude.euler_angles();
+    out.line(format!(
+        "start at {:.2} s from the first {START_SECONDS:.0} s ({}): roll {:.2}, pitch {:.2}, yaw {:.2} deg from levelling and magnetic heading (declination 0)",
+        o.start.t,
+        if o.start.still { "still by PX4's at-rest test" } else { "NOT still: PX4's initial deviations used" },
+        roll.to_degrees(),
+        pitch.to_degrees(),
+        yaw.to_degrees()
+    ));
+    if let Some(n) = &o.start.noise {
+        let root = n.dt.sqrt();
+        out.line(format!(
+            "still-window noise (NoiseEstimate): gyro {:.1e} rad/s per sample (worst axis 95 % {:.1e}..{:.1e}; {:.1e} rad/s/sqrt(Hz)), accel {:.1e} m/s^2 ({:.1e} m/s^2/sqrt(Hz)), heading {:.2} deg ({:.2}..{:.2}); PX4's, as EKF2 applies them at this rate: {:.1e} and {:.1e} /sqrt(Hz), heading 17.2 deg",
+            n.gyro.0.max(),
+            n.gyro.1.0,
+            n.gyro.1.1,
+            n.gyro.0.max() * root,
+            n.accel.max(),
+            n.accel.max() * root,
+            n.heading.0.to_degrees(),
+            n.heading.1.0.to_degrees(),
+            n.heading.1.1.to_degrees(),
+            o.ours.process.gyro_noise,
+            o.ours.process.accel_noise,
+        ));
+    }
+    out.line(String::new());
+    let mut t = Table::new(&["method vs PX4 EKF2", "roll RMS deg", "pitch RMS deg", "yaw RMS deg", "target"]);
+    let ours = &o.ours_vs_px4.rms;
+    let cf = &o.cf_vs_px4.rms;
+    let meets = ours[0] <= 0.2 && ours[1] <= 0.2 && ours[2] <= 1.5 && (0..3).all(|i| ours[i] < cf[i]);
+    t.row(["error-state (Eskf, NavState, Strapdown)".to_string()].into_iter().chain(deg3(ours)).chain([format!(
+        "0.2 / 0.2 / 1.5 and below the CF: {}",
+        if meets { "met" } else { "NOT met" }
+    )]));
+    t.row(
+        [format!("complementary (tilt {CF_TILT_GAIN}/s, heading {CF_HEADING_GAIN}/s)")]
+            .into_iter()
+            .chain(deg3(cf))
+            .chain(["issue 4: 0.22 / 0.29 / 2.57".to_string()]),
+    );
+    out.table(&t);
+    out.line(format!(
+        "compared at every IMU row after the start ({} times): PX4's attitude slerped to our time stamps (both logs on the same microsecond clock); roll, pitch, yaw are ZYX Euler angles, each difference wrapped to (-180, 180] deg",
+        o.ours_vs_px4.difference.len()
+    ));
+    let r = &o.ours;
+    out.line(format!(
+        "error-state: {} heading updates fused, {} rejected by the 3-sigma gate; {} zero-velocity, {} zero-rotation, {} fake-position updates; {} logging gaps bridged (longest {:.0} ms); baro {} fused / {} rejected",
+        r.heading_fused,
+        r.heading_rejected,
+        r.aiding.0,
+        r.aiding.1,
+        r.aiding.2,
+        r.gaps.0,
+        r.gaps.1 * 1e3,
+        r.baro.0,
+        r.baro.1
+    ));
+    out.line(format!(
+        "final gyro bias {:.2e} {:.2e} {:.2e} rad/s, accel bias {:.3} {:.3} {:.3} m/s^2",
+        r.biases.0.x, r.biases.0.y, r.biases.0.z, r.biases.1.x, r.biases.1.y, r.biases.1.z
+    ));
+    match &o.heading_summary {
+        Some(s) => out.line(format!(
+            "magnetic heading innovation check (InnovationCheck, {} updates): average NIS {:.3} (95 % band {:.3}..{:.3}), lag-1 autocorrelation {:+.3} (band +-{:.3}), mean {:+.3} sigma (band +-{:.3}): {}",
+            s.samples,
+            s.average_nis,
+            s.nis_band.0,
+            s.nis_band.1,
+            s.autocorrelation[0],
+            s.correlation_band,
+            s.mean[0],
+            s.mean_band[0],
+            s.verdict
+        )),
+        None => out.line("magnetic heading innovation check: too few updates"),
+    }
+    out.headline = format!(
+        "RMS vs PX4 EKF2 roll/pitch/yaw: error-state {:.2} / {:.2} / {:.2} deg, complementary {:.2} / {:.2} / {:.2}",
+        ours[0], ours[1], ours[2], cf[0], cf[1], cf[2]
+    );
+    out.plots = plots(&o)?;
+    Ok(out)
+}
+
+fn plots(o: &Outcome) -> Result<Vec<PathBuf>, Box<dyn Error>> {
+    let names = ["roll", "pitch", "yaw"];
+    let series = |track: &[(f64, UnitQuaternion<f64>)], i: usize| -> Vec<(f64, f64)> {
+        track.iter().map(|(t, q)| (*t, euler(q)[i].to_degrees())).collect()
+    };
+    let px4: Vec<(f64, UnitQuaternion<f64>)> =
+        o.flight.px4.iter().filter(|(t, _)| *t >= o.start.t).copied().collect();
+    let mut panels = Vec::new();
+    for (i, name) in names.iter().enumerate() {
+        panels.push(
+            Plot::new(&format!("{name}: PX4 EKF2, error-state, complementary"))
+                .x_label("time (s)")
+                .y_label("deg")
+                .line("PX4 EKF2", BLACK, series(&px4, i))
+                .line("complementary", ORANGE, series(&o.cf, i))
+                .line("error-state", BLUE, series(&o.ours.track, i)),
+        );
+    }
+    let attitude = svg::save_panels("px4_flight_attitude", panels)?;
+    let mut panels = Vec::new();
+    for (i, name) in names.iter().enumerate() {
+        let sigma: Vec<(f64, f64)> =
+            o.ours.track.iter().zip(&o.ours.sigma).map(|((t, _), s)| (*t, s[i].to_degrees())).collect();
+        panels.push(
+            Plot::new(&format!("{name} minus PX4 EKF2"))
+                .x_label("time (s)")
+                .y_label("deg")
+                .sigma_band("error-state ±2σ (attitude error, body axis)", GRAY, 2.0, sigma.into_iter().map(|(t, s)| (t, 0.0, s)))
+                .line("complementary", ORANGE, o.cf_vs_px4.difference.iter().map(|(t, d)| (*t, d[i])))
+                .line("error-state", BLUE, o.ours_vs_px4.difference.iter().map(|(t, d)| (*t, d[i]))),
+        );
+    }
+    let difference = svg::save_panels("px4_flight_difference", panels)?;
+    Ok(vec![attitude, difference])
+}

@@ -1,0 +1,89 @@
+//! A real PX4 flight: attitude from the IMU and magnetometer (and the baro
+//! when there is one) with the drone crate's error-state filter, and with a
+//! fixed-gain complementary filter, each against PX4 EKF2's own
+//! `vehicle_attitude` on the same flight.
+//!
+//! ```text
+//! cargo run --release --example px4_flight -- DIR
+//! ```
+//!
+//! reads `DIR/sample_sensor_combined_0.csv` and
+//! `DIR/sample_vehicle_attitude_0.csv` (PX4 uORB topics as pyulog writes
+//! them); with no argument `../shared/data/px4` if that folder exists.
+//! Columns are found by their header names; a missing file or column, a
+//! cell that is not a finite number, a short line, time going back, an
+//! integration interval that is not positive or a quaternion that is not
+//! unit is reported with the file and line. The logic is in
+//! `examples/lab/px4_flight.rs`.
+//!
+//! # What runs
+//!
+//! - **The start**, shared by both filters, from the first second of the
+//!   log and not from PX4's answer: roll and pitch from the mean specific
+//!   force, yaw the magnetic heading of the mean field (declination 0: no
+//!   GPS, PX4's `EKF2_MAG_DECL` default); when PX4's at-rest test says the
+//!   vehicle was still through that second, the mean gyro reading is the
+//!   initial gyro bias, its deviation the mean's standard error with the
+//!   earth's rate. Both filters are scored from the end of that second.
+//! - **The error-state filter** is `Eskf<NavState>` with the `Strapdown`
+//!   process of `estim-drone`, predicting on every IMU row with its delta
+//!   angle and delta velocity over the rows' integral intervals. Noise is
+//!   PX4 EKF2's defaults as EKF2 applies them (per IMU step, not as
+//!   densities: `Strapdown::px4_per_step`), not fitted to this flight; the
+//!   still window's own noise (`NoiseEstimate`) is printed beside them.
+//!   Each new magnetometer sample is fused as a magnetic heading (PX4's
+//!   choice on the ground), levelled by the filter's roll and pitch, with
+//!   `EKF2_HEAD_NOISE` and a 3σ gate; the earth field, magnetometer bias
+//!   and wind states are frozen (`Eskf::freeze`), nothing here observes
+//!   them. Without GPS the filter does what EKF2 does without aiding, every
+//!   0.2 s: fake position at the last known position (0.01 m at rest, 10 m
+//!   when moving), and at rest zero velocity (0.2 m/s) and zero rotation
+//!   (the mean gyro reading is the bias). At rest is PX4's own test on the
+//!   IMU (the delta angle's and delta velocity's sample-to-sample change
+//!   and the rate below thresholds for a second), so the accelerometer's
+//!   tilt reaches the attitude through the velocity states. A baro, when
+//!   the log has one, is fused as height above its first sample.
+//! - **The complementary filter** integrates the gyro and pulls the tilt
+//!   towards the accelerometer's with gain 0.5/s and the yaw towards the
+//!   magnetic heading with 0.1/s; it has no bias estimate.
+//!
+//! Time stamps: `sensor_combined` and `vehicle_attitude` share PX4's
+//! microsecond clock; PX4's quaternion is slerped to each of our IMU-row
+//! times. Roll, pitch and yaw are ZYX Euler angles; each difference is
+//! wrapped to (-180, 180] degrees, so a yaw near ±180 does not count 360.
+//!
+//! Plots: `target/plots/px4_flight_attitude.svg` (roll, pitch, yaw of PX4,
+//! ours and the complementary filter) and `px4_flight_difference.svg`
+//! (each minus PX4, with our filter's ±2σ).
+
+#[path = "lab/px4_flight.rs"]
+mod px4_flight;
+#[path = "lab/report.rs"]
+mod report;
+#[path = "plot/svg.rs"]
+mod svg;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let result = match args.as_slice() {
+        [dir] => px4_flight::run_on(&PathBuf::from(dir)),
+        [] if std::path::Path::new(px4_flight::DEFAULT_DIR).is_dir() => px4_flight::run(false),
+        _ => {
+            eprintln!("usage: cargo run --release --example px4_flight -- DIR   (reads DIR/sample_*_0.csv)");
+            return ExitCode::from(2);
+        }
+    };
+    match result {
+        Ok(report) => {
+            report.print();
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("px4_flight: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
