@@ -21,16 +21,17 @@
 //! - **The start**, shared by both filters, from the first second of the
 //!   log and not from PX4's answer: roll and pitch from the mean specific
 //!   force, yaw the magnetic heading of the mean field (declination 0: no
-//!   GPS, PX4's `EKF2_MAG_DECL` default); when PX4's at-rest test says the
-//!   vehicle was still through that second, the mean gyro reading is the
-//!   initial gyro bias, its deviation the mean's standard error with the
-//!   earth's rate. Both filters are scored from the end of that second.
+//!   GPS, PX4's `EKF2_MAG_DECL` default). Both filters are scored from the
+//!   end of that second. The biases start at zero with PX4's initial
+//!   deviations (`EKF2_GBIAS_INIT` 0.1 rad/s, `EKF2_ABIAS_INIT` 0.2 m/s²).
+//!   When PX4's at-rest test says that second was still, its sensor noise
+//!   is estimated (`NoiseEstimate`) and printed beside PX4's figures.
 //! - **The error-state filter** is `Eskf<NavState>` with the `Strapdown`
 //!   process of `estim-drone`, predicting on every IMU row with its delta
-//!   angle and delta velocity over the rows' integral intervals. Noise is
+//!   angle and delta velocity over the rows' integral intervals (a row after
+//!   a logging gap also predicts over the gap, its rates held). Noise is
 //!   PX4 EKF2's defaults as EKF2 applies them (per IMU step, not as
-//!   densities: `Strapdown::px4_per_step`), not fitted to this flight; the
-//!   still window's own noise (`NoiseEstimate`) is printed beside them.
+//!   densities: `Strapdown::px4_per_step`), not fitted to this flight.
 //!   Each new magnetometer sample is fused as a magnetic heading (PX4's
 //!   choice on the ground), levelled by the filter's roll and pitch, with
 //!   `EKF2_HEAD_NOISE` and a 3σ gate; the earth field, magnetometer bias
@@ -51,6 +52,20 @@
 //! microsecond clock; PX4's quaternion is slerped to each of our IMU-row
 //! times. Roll, pitch and yaw are ZYX Euler angles; each difference is
 //! wrapped to (-180, 180] degrees, so a yaw near ±180 does not count 360.
+//!
+//! # What it found (`../shared/data/px4`)
+//!
+//! RMS difference from PX4 EKF2, roll / pitch / yaw: error-state 0.15 /
+//! 0.14 / 0.30 deg, complementary 0.22 / 0.30 / 2.15 deg (issue 4 quotes
+//! 0.22 / 0.29 / 2.57 for its complementary filter). The vehicle stands
+//! still but for about 4 s of handling (tilts of 20 deg, rates to 2.6
+//! rad/s) near the start; during those seconds both filters differ from
+//! PX4 by about 0.4 deg in roll, and the complementary filter's missing
+//! bias estimate costs it its yaw at rest (a 0.003 rad/s gyro bias over a
+//! 10 s heading time constant is 1.7 deg). The heading innovation check
+//! says R too large (average NIS 0.01): `EKF2_HEAD_NOISE` 0.3 rad is ten
+//! times the 1.8 deg this magnetometer shows at rest, a deliberate
+//! robustness margin of PX4's, kept.
 //!
 //! Plots: `target/plots/px4_flight_attitude.svg` (roll, pitch, yaw of PX4,
 //! ours and the complementary filter) and `px4_flight_difference.svg`

@@ -49,15 +49,13 @@ const FAKE_POSITION_MOVING: f64 = 10.0;
 /// Zero velocity at rest (PX4 `ZeroVelocityUpdate`): 0.2 m/s.
 const ZERO_VELOCITY_STD: f64 = 0.2;
 /// PX4's initial deviations: `EKF2_ANGERR_INIT` 0.1 rad, `EKF2_ABIAS_INIT`
-/// 0.2 m/s², `EKF2_GBIAS_INIT` 0.1 rad/s (used when the start was not still),
-/// and 0.5 m, 0.5 m/s for position and velocity.
+/// 0.2 m/s², `EKF2_GBIAS_INIT` 0.1 rad/s (the biases start at zero), and
+/// 0.5 m, 0.5 m/s for position and velocity.
 const ANGLE_INIT: f64 = 0.1;
 const ACCEL_BIAS_INIT: f64 = 0.2;
 const GYRO_BIAS_INIT: f64 = 0.1;
 const POSITION_INIT: f64 = 0.5;
 const VELOCITY_INIT: f64 = 0.5;
-/// The earth's rotation, rad/s: a still gyro reads it besides its bias.
-const EARTH_RATE: f64 = 7.292e-5;
 /// Magnetic declination: no GPS, so no position to look it up at; PX4's
 /// `EKF2_MAG_DECL` default.
 const DECLINATION: f64 = 0.0;
@@ -408,11 +406,6 @@ pub struct Start {
     pub attitude: UnitQuaternion<f64>,
     /// Whether PX4's at-rest test held through the window.
     pub still: bool,
-    /// The gyro's mean reading (the bias, when still), rad/s.
-    pub gyro_bias: Vector3<f64>,
-    /// Its deviation: the mean's standard error with the earth's rate
-    /// (when still), else `EKF2_GBIAS_INIT`.
-    pub gyro_bias_std: f64,
     /// Sample deviations of the gyro (rad/s), accelerometer (m/s²) and
     /// magnetic heading (rad) in the window, when still (`NoiseEstimate`):
     /// for the report.
@@ -449,7 +442,6 @@ impl Start {
         let still = rest.last_move() < t_first;
         let n = window.len() as f64;
         let accel = window.iter().fold(Vector3::zeros(), |a, r| a + r.accel) / n;
-        let rate = window.iter().fold(Vector3::zeros(), |a, r| a + r.rate) / n;
         let mags: Vec<Vector3<f64>> = flight.mag.iter().filter(|m| m.0 <= end).map(|m| m.1).collect();
         if mags.is_empty() {
             return Err(Box::new(DataError::TooShort { what: "no magnetometer sample in the first second" }));
@@ -462,7 +454,6 @@ impl Start {
         let yaw = MagHeading::heading_of(&level, &field, DECLINATION);
         let attitude = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
         let mut noise = None;
-        let (mut gyro_bias, mut gyro_bias_std) = (Vector3::zeros(), GYRO_BIAS_INIT);
         if still && window.len() > 2 && mags.len() > 2 {
             let g = NoiseEstimate::<3>::from_samples(&window.iter().map(|r| r.rate).collect::<Vec<_>>(), PROBABILITY)?;
             let a = NoiseEstimate::<3>::from_samples(&window.iter().map(|r| r.accel).collect::<Vec<_>>(), PROBABILITY)?;
@@ -479,10 +470,8 @@ impl Start {
                 heading: (h.covariance[(0, 0)].sqrt(), (h.variance_interval[0].0.sqrt(), h.variance_interval[0].1.sqrt())),
                 dt: window.iter().map(|r| r.gyro_dt).sum::<f64>() / n,
             });
-            gyro_bias = rate;
-            gyro_bias_std = (gyro_std.max().powi(2) / n + EARTH_RATE * EARTH_RATE).sqrt();
         }
-        Ok(Self { index, t: flight.imu[index].t, attitude, still, gyro_bias, gyro_bias_std, noise })
+        Ok(Self { index, t: flight.imu[index].t, attitude, still, noise })
     }
 }
 
@@ -564,14 +553,13 @@ pub fn error_state(flight: &Flight, start: &Start) -> Result<ErrorStateRun, Box<
         .with_learning(Learning { gyro_bias: true, accel_bias: true, magnetic: false, wind: false });
     let heading = MagHeading::px4();
     let baro_model = Baro::px4();
-    let mut x0 = NavState::at_rest(start.attitude, start.attitude * flight.mag[0].1);
-    x0.gyro_bias = start.gyro_bias;
+    let x0 = NavState::at_rest(start.attitude, start.attitude * flight.mag[0].1);
     let mut p0 = SVector::<f64, 23>::zeros();
     let mut set = |range: std::ops::Range<usize>, std: f64| range.for_each(|i| p0[i] = std * std);
     set(NavState::<f64>::ATTITUDE, ANGLE_INIT);
     set(NavState::<f64>::VELOCITY, VELOCITY_INIT);
     set(NavState::<f64>::POSITION, POSITION_INIT);
-    set(NavState::<f64>::GYRO_BIAS, start.gyro_bias_std);
+    set(NavState::<f64>::GYRO_BIAS, GYRO_BIAS_INIT);
     set(NavState::<f64>::ACCEL_BIAS, ACCEL_BIAS_INIT);
     set(NavState::<f64>::MAG_EARTH, 0.01);
     set(NavState::<f64>::MAG_BIAS, 0.01);
@@ -891,6 +879,22 @@ pub fn run_on(dir: &Path) -> Result<Report, Box<dyn Error>> {
             .chain(["issue 4: 0.22 / 0.29 / 2.57".to_string()]),
     );
     out.table(&t);
+    let split = |c: &Comparison, rest: bool| -> [f64; 3] {
+        [0, 1, 2].map(|i| {
+            rms(c.difference.iter().zip(&o.ours.at_rest).filter(|(_, r)| **r == rest).map(|(d, _)| d.1[i]))
+        })
+    };
+    let moving_time = o.ours.at_rest.iter().filter(|r| !**r).count() as f64 * o.flight.duration()
+        / o.flight.imu.len().max(1) as f64;
+    let mut t = Table::new(&["RMS deg by segment", "roll", "pitch", "yaw"]);
+    for (name, c) in [("error-state", &o.ours_vs_px4), ("complementary", &o.cf_vs_px4)] {
+        for rest in [true, false] {
+            let label = format!("{name}, {}", if rest { "at rest" } else { "moving (and 1 s after)" });
+            t.row([label].into_iter().chain(deg3(&split(c, rest))));
+        }
+    }
+    out.table(&t);
+    out.line(format!("moving or within 1 s of moving: {moving_time:.1} s of the flight, by PX4's at-rest test on the IMU"));
     out.line(format!(
         "compared at every IMU row after the start ({} times): PX4's attitude slerped to our time stamps (both logs on the same microsecond clock); roll, pitch, yaw are ZYX Euler angles, each difference wrapped to (-180, 180] deg",
         o.ours_vs_px4.difference.len()
