@@ -56,7 +56,7 @@
 //! # What it found (`../shared/data/px4`)
 //!
 //! RMS difference from PX4 EKF2, roll / pitch / yaw: error-state 0.15 /
-//! 0.14 / 0.30 deg, complementary 0.22 / 0.30 / 2.15 deg (issue 4 quotes
+//! 0.14 / 0.30 deg, complementary 0.22 / 0.29 / 2.15 deg (issue 4 quotes
 //! 0.22 / 0.29 / 2.57 for its complementary filter). The vehicle stands
 //! still but for about 4 s of handling (tilts of 20 deg, rates to 2.6
 //! rad/s) near the start; during those seconds both filters differ from

@@ -6,7 +6,8 @@
 //!
 //! Runs `battery`, `filters_compare`, `gyro_accel_fusion`, `sonar_velocity`,
 //! `robot_beacons`, `custom_model`, `attitude_eskf`, `compare` and, when
-//! `../shared/data/plaza` is there, `plaza` (the whole run) in their quick
+//! `../shared/data/plaza` is there, `plaza` (the whole run), and when
+//! `../shared/data/px4` is there, `px4_flight` (the whole flight) in their quick
 //! form (shorter runs, fewer Monte-Carlo trials; the same seeds,
 //! so the same numbers every time) and prints, for each, its headline result
 //! and the plots it wrote under `target/plots/`. Each example on its own
@@ -21,7 +22,9 @@
 //! both non-linear back-ends unchanged; a 3-D attitude where the
 //! error-state filter's reset earns its keep; and every back-end, with its
 //! smoother, scored in one table; and a real robot's range-only run,
-//! where the innovation check finds what the textbook model misses.
+//! where the innovation check finds what the textbook model misses; and a
+//! real PX4 flight, where the error-state INS follows EKF2's attitude
+//! closer than a complementary filter on every axis.
 
 #[path = "lab/attitude_eskf.rs"]
 mod attitude_eskf;
@@ -37,6 +40,8 @@ mod filters_compare;
 mod gyro_accel_fusion;
 #[path = "lab/plaza.rs"]
 mod plaza;
+#[path = "lab/px4_flight.rs"]
+mod px4_flight;
 #[path = "lab/report.rs"]
 mod report;
 #[path = "lab/robot_beacons.rs"]
@@ -68,6 +73,10 @@ fn main() -> Result<(), Box<dyn Error>> {
     if plaza_data {
         examples.push(plaza::run);
     }
+    let px4_data = std::path::Path::new(px4_flight::DEFAULT_DIR).is_dir();
+    if px4_data {
+        examples.push(px4_flight::run);
+    }
     let started = Instant::now();
     let mut table = Table::new(&["example", "headline (quick run)", "plots"]);
     let mut dir = None;
@@ -86,6 +95,12 @@ fn main() -> Result<(), Box<dyn Error>> {
     println!();
     if !plaza_data {
         println!("plaza skipped: no data at {} (run it with `--example plaza -- DIR NAME`)", plaza::DEFAULT_DIR);
+    }
+    if !px4_data {
+        println!(
+            "px4_flight skipped: no data at {} (run it with `--example px4_flight -- DIR`)",
+            px4_flight::DEFAULT_DIR
+        );
     }
     if let Some(dir) = dir {
         println!("plots in {}", dir.display());

@@ -12,9 +12,7 @@
 use crate::report::{Report, Table, rms};
 use crate::svg::{self, BLACK, BLUE, GRAY, ORANGE, Plot};
 use estim::diagnostics::{InnovationCheck, InnovationSummary, NoiseEstimate};
-use estim::drone::{
-    Baro, FakePosition, Imu, Learning, MagHeading, NavState, Strapdown, ZeroRotation, ZeroVelocity,
-};
+use estim::drone::{Baro, FakePosition, Imu, Learning, MagHeading, NavState, Strapdown, ZeroRotation, ZeroVelocity};
 use estim::prelude::*;
 use nalgebra::Quaternion;
 use std::error::Error;
@@ -430,9 +428,11 @@ impl Start {
     pub fn from_still(flight: &Flight) -> Result<Self, Box<dyn Error>> {
         let t_first = flight.imu.first().ok_or(DataError::TooShort { what: "no IMU rows" })?.t;
         let end = t_first + START_SECONDS;
-        let index = flight.imu.iter().position(|r| r.t > end).ok_or(DataError::TooShort {
-            what: "less than the one-second start window of IMU rows",
-        })?;
+        let index = flight
+            .imu
+            .iter()
+            .position(|r| r.t > end)
+            .ok_or(DataError::TooShort { what: "less than the one-second start window of IMU rows" })?;
         let window = &flight.imu[..index];
         // still: the test saw no movement anywhere in the window
         let mut rest = AtRest::new(t_first - REST_AFTER);
@@ -467,7 +467,10 @@ impl Start {
             noise = Some(StillNoise {
                 gyro: (gyro_std, (lo.sqrt(), hi.sqrt())),
                 accel: a.covariance.diagonal().map(f64::sqrt),
-                heading: (h.covariance[(0, 0)].sqrt(), (h.variance_interval[0].0.sqrt(), h.variance_interval[0].1.sqrt())),
+                heading: (
+                    h.covariance[(0, 0)].sqrt(),
+                    (h.variance_interval[0].0.sqrt(), h.variance_interval[0].1.sqrt()),
+                ),
                 dt: window.iter().map(|r| r.gyro_dt).sum::<f64>() / n,
             });
         }
@@ -549,8 +552,12 @@ pub struct ErrorStateRun {
 ///   over those 0.2 s is its bias, 0.015 rad/s).
 pub fn error_state(flight: &Flight, start: &Start) -> Result<ErrorStateRun, Box<dyn Error>> {
     let first = &flight.imu[start.index];
-    let process = Strapdown::px4_per_step(first.gyro_dt)
-        .with_learning(Learning { gyro_bias: true, accel_bias: true, magnetic: false, wind: false });
+    let process = Strapdown::px4_per_step(first.gyro_dt).with_learning(Learning {
+        gyro_bias: true,
+        accel_bias: true,
+        magnetic: false,
+        wind: false,
+    });
     let heading = MagHeading::px4();
     let baro_model = Baro::px4();
     let x0 = NavState::at_rest(start.attitude, start.attitude * flight.mag[0].1);
@@ -834,7 +841,11 @@ pub fn run_on(dir: &Path) -> Result<Report, Box<dyn Error>> {
         f.duration(),
         f.mag.len(),
         f.mag_repeats,
-        if f.baro.is_empty() { "no baro (every baro time stamp invalid)".to_string() } else { format!("{} baro samples", f.baro.len()) },
+        if f.baro.is_empty() {
+            "no baro (every baro time stamp invalid)".to_string()
+        } else {
+            format!("{} baro samples", f.baro.len())
+        },
         f.px4.len()
     ));
     let (roll, pitch, yaw) = o.start.attitude.euler_angles();
@@ -868,10 +879,12 @@ pub fn run_on(dir: &Path) -> Result<Report, Box<dyn Error>> {
     let ours = &o.ours_vs_px4.rms;
     let cf = &o.cf_vs_px4.rms;
     let meets = ours[0] <= 0.2 && ours[1] <= 0.2 && ours[2] <= 1.5 && (0..3).all(|i| ours[i] < cf[i]);
-    t.row(["error-state (Eskf, NavState, Strapdown)".to_string()].into_iter().chain(deg3(ours)).chain([format!(
-        "0.2 / 0.2 / 1.5 and below the CF: {}",
-        if meets { "met" } else { "NOT met" }
-    )]));
+    t.row(
+        ["error-state (Eskf, NavState, Strapdown)".to_string()]
+            .into_iter()
+            .chain(deg3(ours))
+            .chain([format!("0.2 / 0.2 / 1.5 and below the CF: {}", if meets { "met" } else { "NOT met" })]),
+    );
     t.row(
         [format!("complementary (tilt {CF_TILT_GAIN}/s, heading {CF_HEADING_GAIN}/s)")]
             .into_iter()
@@ -880,12 +893,11 @@ pub fn run_on(dir: &Path) -> Result<Report, Box<dyn Error>> {
     );
     out.table(&t);
     let split = |c: &Comparison, rest: bool| -> [f64; 3] {
-        [0, 1, 2].map(|i| {
-            rms(c.difference.iter().zip(&o.ours.at_rest).filter(|(_, r)| **r == rest).map(|(d, _)| d.1[i]))
-        })
+        [0, 1, 2]
+            .map(|i| rms(c.difference.iter().zip(&o.ours.at_rest).filter(|(_, r)| **r == rest).map(|(d, _)| d.1[i])))
     };
-    let moving_time = o.ours.at_rest.iter().filter(|r| !**r).count() as f64 * o.flight.duration()
-        / o.flight.imu.len().max(1) as f64;
+    let moving_time =
+        o.ours.at_rest.iter().filter(|r| !**r).count() as f64 * o.flight.duration() / o.flight.imu.len().max(1) as f64;
     let mut t = Table::new(&["RMS deg by segment", "roll", "pitch", "yaw"]);
     for (name, c) in [("error-state", &o.ours_vs_px4), ("complementary", &o.cf_vs_px4)] {
         for rest in [true, false] {
@@ -894,7 +906,9 @@ pub fn run_on(dir: &Path) -> Result<Report, Box<dyn Error>> {
         }
     }
     out.table(&t);
-    out.line(format!("moving or within 1 s of moving: {moving_time:.1} s of the flight, by PX4's at-rest test on the IMU"));
+    out.line(format!(
+        "moving or within 1 s of moving: {moving_time:.1} s of the flight, by PX4's at-rest test on the IMU"
+    ));
     out.line(format!(
         "compared at every IMU row after the start ({} times): PX4's attitude slerped to our time stamps (both logs on the same microsecond clock); roll, pitch, yaw are ZYX Euler angles, each difference wrapped to (-180, 180] deg",
         o.ours_vs_px4.difference.len()
@@ -944,8 +958,7 @@ fn plots(o: &Outcome) -> Result<Vec<PathBuf>, Box<dyn Error>> {
     let series = |track: &[(f64, UnitQuaternion<f64>)], i: usize| -> Vec<(f64, f64)> {
         track.iter().map(|(t, q)| (*t, euler(q)[i].to_degrees())).collect()
     };
-    let px4: Vec<(f64, UnitQuaternion<f64>)> =
-        o.flight.px4.iter().filter(|(t, _)| *t >= o.start.t).copied().collect();
+    let px4: Vec<(f64, UnitQuaternion<f64>)> = o.flight.px4.iter().filter(|(t, _)| *t >= o.start.t).copied().collect();
     let mut panels = Vec::new();
     for (i, name) in names.iter().enumerate() {
         panels.push(
@@ -966,7 +979,12 @@ fn plots(o: &Outcome) -> Result<Vec<PathBuf>, Box<dyn Error>> {
             Plot::new(&format!("{name} minus PX4 EKF2"))
                 .x_label("time (s)")
                 .y_label("deg")
-                .sigma_band("error-state ±2σ (attitude error, body axis)", GRAY, 2.0, sigma.into_iter().map(|(t, s)| (t, 0.0, s)))
+                .sigma_band(
+                    "error-state ±2σ (attitude error, body axis)",
+                    GRAY,
+                    2.0,
+                    sigma.into_iter().map(|(t, s)| (t, 0.0, s)),
+                )
                 .line("complementary", ORANGE, o.cf_vs_px4.difference.iter().map(|(t, d)| (*t, d[i])))
                 .line("error-state", BLUE, o.ours_vs_px4.difference.iter().map(|(t, d)| (*t, d[i]))),
         );

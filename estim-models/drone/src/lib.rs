@@ -24,6 +24,7 @@ pub mod state;
 
 pub use imu::{Imu, Learning, Strapdown, right_jacobian, skew};
 pub use ins::{Counts, Fix, Ins, Output, Sensor};
-pub use sensors::{Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroRotation, ZeroVelocity,
+pub use sensors::{
+    Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroRotation, ZeroVelocity,
 };
 pub use state::{GRAVITY, NavState, NavStateTangent};
