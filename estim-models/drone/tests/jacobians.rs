@@ -55,6 +55,7 @@ proptest! {
         check::<_, 3>(&Magnetometer::px4(), &x);
         check::<_, 2>(&FakePosition { std: 10.0 }, &x);
         check::<_, 3>(&ZeroVelocity { std: 0.1 }, &x);
+        check::<_, 3>(&ZeroRotation::px4(), &x);
         let air = Vector3::new(x.velocity.x - x.wind.x, x.velocity.y - x.wind.y, x.velocity.z);
         if air.norm() > 0.5 {
             check::<_, 1>(&Airspeed::px4(), &x);
@@ -85,4 +86,22 @@ fn heading_is_yaw() {
 
 fn x_is_finite() -> bool {
     NavState::at_rest(UnitQuaternion::identity(), Vector3::zeros()).is_finite()
+}
+
+/// `Strapdown::px4_per_step(dt)` adds what PX4 EKF2's covariance prediction
+/// adds per IMU step (`covariance.cpp`: `d_ang_var = (dt σ_gyro)²`, the
+/// same for the delta velocity), expressed on our rate-based states: the
+/// attitude gets `(σ_gyro dt)²`, the velocity `(σ_accel dt)²`.
+#[test]
+fn px4_per_step_matches_ekf2s_step_variance() {
+    use estim_core::Process;
+    let dt = 0.004;
+    let x = NavState::at_rest(UnitQuaternion::identity(), Vector3::new(0.2, 0.0, 0.4));
+    let q = Strapdown::px4_per_step(dt).noise(&x, &Imu::default(), dt);
+    let px4 = Strapdown::px4();
+    assert_relative_eq!(q[(0, 0)], (px4.gyro_noise * dt).powi(2), max_relative = 1e-12);
+    assert_relative_eq!(q[(3, 3)], (px4.accel_noise * dt).powi(2), max_relative = 1e-12);
+    assert_relative_eq!(q[(9, 9)], (px4.gyro_bias_walk * dt).powi(2), max_relative = 1e-12);
+    // a bad interval falls back to the density reading, never NaN
+    assert_eq!(Strapdown::px4_per_step(f64::NAN), px4);
 }
