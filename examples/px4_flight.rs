@@ -67,6 +67,14 @@
 //! times the 1.8 deg this magnetometer shows at rest, a deliberate
 //! robustness margin of PX4's, kept.
 //!
+//! One sensitivity worth knowing: starting the gyro bias at the still
+//! second's mean reading with its standard error (7e-5 rad/s) as its
+//! deviation, rather than at zero with PX4's 0.1 rad/s, gives 0.35 / 0.21 /
+//! 0.76 deg. The handling then leaves a 0.36 deg roll offset that the still
+//! remainder of the flight cannot remove (at rest, tilt and the horizontal
+//! accelerometer bias are one unknown); PX4's loose start lets the zero
+//! rotation updates and the tilt share the correction.
+//!
 //! Plots: `target/plots/px4_flight_attitude.svg` (roll, pitch, yaw of PX4,
 //! ours and the complementary filter) and `px4_flight_difference.svg`
 //! (each minus PX4, with our filter's ±2σ).

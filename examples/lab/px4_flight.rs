@@ -514,7 +514,7 @@ pub struct ErrorStateRun {
     pub at_rest: Vec<bool>,
     /// The magnetic heading's innovation check.
     pub heading_check: InnovationCheck,
-    /// Heading updates fused and rejected by the gate.
+    /// Heading updates fused.
     pub heading_fused: usize,
     /// Heading updates the gate rejected.
     pub heading_rejected: usize,
@@ -560,7 +560,10 @@ pub fn error_state(flight: &Flight, start: &Start) -> Result<ErrorStateRun, Box<
     });
     let heading = MagHeading::px4();
     let baro_model = Baro::px4();
-    let x0 = NavState::at_rest(start.attitude, start.attitude * flight.mag[0].1);
+    // the earth field is frozen and no model here reads it; the first
+    // sample's, seen from the start attitude, is its natural value
+    let field = flight.mag.first().map_or(Vector3::zeros(), |m| m.1);
+    let x0 = NavState::at_rest(start.attitude, start.attitude * field);
     let mut p0 = SVector::<f64, 23>::zeros();
     let mut set = |range: std::ops::Range<usize>, std: f64| range.for_each(|i| p0[i] = std * std);
     set(NavState::<f64>::ATTITUDE, ANGLE_INIT);
