@@ -97,3 +97,32 @@ fn malformed_logs_give_typed_errors_with_file_and_line() {
     let dir = scratch("short-log", &format!("{HEADER}\n{}", row(0, "0", "0.004")), ATTITUDE);
     assert!(evaluate(&dir).is_err());
 }
+
+/// A still vehicle, level and facing north, with a baro: a synthetic log in
+/// the same format. The baro is fused, the magnetometer's repeated rows are
+/// not, and both filters stay on PX4's (here: the identity) attitude.
+#[test]
+fn a_still_synthetic_log_with_a_baro_runs_level() {
+    let mut combined = format!("{HEADER}\n");
+    for k in 0..750u64 {
+        let t = k * 4000;
+        // a new magnetometer sample every 3rd row, a new baro every 5th
+        let (mag_rel, mag_k) = (-((k % 3) as i64) * 4000, k / 3);
+        let (baro_rel, baro_k) = (-((k % 5) as i64) * 4000, k / 5);
+        let mx = 0.2 + 1e-4 * (mag_k % 7) as f64;
+        let alt = 100.0 + 0.01 * (baro_k % 3) as f64;
+        combined.push_str(&format!("{t},0,0,0,0.004,0,0,0,-9.80665,0.004,{mag_rel},{mx},0,0.4,{baro_rel},{alt},20\n"));
+    }
+    let attitude = "timestamp,q[0],q[1],q[2],q[3]\n0,1,0,0,0\n3000000,1,0,0,0\n";
+    let dir = scratch("synthetic", &combined, attitude);
+    let o = evaluate(&dir).expect("a well-formed log runs");
+    assert_eq!(o.flight.mag.len(), 250, "one sample per three rows");
+    assert_eq!(o.flight.baro.len(), 150, "one sample per five rows");
+    assert!(o.start.still);
+    // every baro sample after the start is fused, none rejected
+    let after_start = o.flight.baro.iter().filter(|b| b.0 > o.start.t).count();
+    assert_eq!(o.ours.baro, (after_start, 0));
+    for rms in [o.ours_vs_px4.rms, o.cf_vs_px4.rms] {
+        assert!(rms.iter().all(|r| *r < 0.05), "{rms:?} deg");
+    }
+}

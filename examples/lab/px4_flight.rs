@@ -958,8 +958,11 @@ pub fn run_on(dir: &Path) -> Result<Report, Box<dyn Error>> {
 
 fn plots(o: &Outcome) -> Result<Vec<PathBuf>, Box<dyn Error>> {
     let names = ["roll", "pitch", "yaw"];
+    // every k-th time, some 3000 a line: the plot's resolution, a smaller file
+    let k = (o.ours.track.len() / 3000).max(1);
     let series = |track: &[(f64, UnitQuaternion<f64>)], i: usize| -> Vec<(f64, f64)> {
-        track.iter().map(|(t, q)| (*t, euler(q)[i].to_degrees())).collect()
+        let k = if track.len() > 3000 { k } else { 1 };
+        track.iter().step_by(k).map(|(t, q)| (*t, euler(q)[i].to_degrees())).collect()
     };
     let px4: Vec<(f64, UnitQuaternion<f64>)> = o.flight.px4.iter().filter(|(t, _)| *t >= o.start.t).copied().collect();
     let mut panels = Vec::new();
@@ -977,19 +980,20 @@ fn plots(o: &Outcome) -> Result<Vec<PathBuf>, Box<dyn Error>> {
     let mut panels = Vec::new();
     for (i, name) in names.iter().enumerate() {
         let sigma: Vec<(f64, f64)> =
-            o.ours.track.iter().zip(&o.ours.sigma).map(|((t, _), s)| (*t, s[i].to_degrees())).collect();
+            o.ours.track.iter().zip(&o.ours.sigma).step_by(k).map(|((t, _), s)| (*t, s[i].to_degrees())).collect();
         panels.push(
-            Plot::new(&format!("{name} minus PX4 EKF2"))
+            Plot::new(&format!("{name} minus PX4 EKF2 (zoom to ±3 deg)"))
                 .x_label("time (s)")
                 .y_label("deg")
+                .y_range(-3.0, 3.0)
                 .sigma_band(
                     "error-state ±2σ (attitude error, body axis)",
                     GRAY,
                     2.0,
                     sigma.into_iter().map(|(t, s)| (t, 0.0, s)),
                 )
-                .line("complementary", ORANGE, o.cf_vs_px4.difference.iter().map(|(t, d)| (*t, d[i])))
-                .line("error-state", BLUE, o.ours_vs_px4.difference.iter().map(|(t, d)| (*t, d[i]))),
+                .line("complementary", ORANGE, o.cf_vs_px4.difference.iter().step_by(k).map(|(t, d)| (*t, d[i])))
+                .line("error-state", BLUE, o.ours_vs_px4.difference.iter().step_by(k).map(|(t, d)| (*t, d[i]))),
         );
     }
     let difference = svg::save_panels("px4_flight_difference", panels)?;
