@@ -73,7 +73,10 @@
 //! 0.76 deg. The handling then leaves a 0.36 deg roll offset that the still
 //! remainder of the flight cannot remove (at rest, tilt and the horizontal
 //! accelerometer bias are one unknown); PX4's loose start lets the zero
-//! rotation updates and the tilt share the correction.
+//! rotation updates and the tilt share the correction. Other choices move
+//! the figures less and keep the targets: the same PX4 parameters read as
+//! densities (`Strapdown::px4`, 16 times the noise) give 0.15 / 0.07 / 0.23
+//! deg, a half-second start window 0.14 / 0.17 / 0.31.
 //!
 //! Plots: `target/plots/px4_flight_attitude.svg` (roll, pitch, yaw of PX4,
 //! ours and the complementary filter) and `px4_flight_difference.svg`

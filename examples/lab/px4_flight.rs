@@ -853,7 +853,7 @@ pub fn run_on(dir: &Path) -> Result<Report, Box<dyn Error>> {
     ));
     let (roll, pitch, yaw) = o.start.attitude.euler_angles();
     out.line(format!(
-        "start at {:.2} s from the first {START_SECONDS:.0} s ({}): roll {:.2}, pitch {:.2}, yaw {:.2} deg from levelling and magnetic heading (declination 0)",
+        "start at {:.2} s from the first {START_SECONDS} s ({}): roll {:.2}, pitch {:.2}, yaw {:.2} deg from levelling and magnetic heading (declination 0)",
         o.start.t,
         if o.start.still { "still by PX4's at-rest test" } else { "NOT still: PX4's initial deviations used" },
         roll.to_degrees(),
