@@ -50,7 +50,13 @@
 //!
 //! Time stamps: `sensor_combined` and `vehicle_attitude` share PX4's
 //! microsecond clock; PX4's quaternion is slerped to each of our IMU-row
-//! times. Roll, pitch and yaw are ZYX Euler angles; each difference is
+//! times, the stamps taken as they are (the headline table). EKF2's stamp
+//! is not the time of the IMU sample its state belongs to, though: the body
+//! rates `vehicle_attitude` carries match the gyro's best 8 ms later
+//! (`publication_lag`, from the rates alone), and with that lag taken out a
+//! second table shows most of the handling seconds' difference go (0.09,
+//! 0.13, 0.29 deg for ours; 0.19 / 0.29 / 2.15 for the
+//! complementary filter). Roll, pitch and yaw are ZYX Euler angles; each difference is
 //! wrapped to (-180, 180] degrees, so a yaw near ±180 does not count 360.
 //!
 //! # What it found (`../shared/data/px4`)

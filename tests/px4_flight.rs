@@ -9,8 +9,10 @@
 //! 0.29 and 2.57 deg for its complementary filter; ours reproduces that to
 //! within 0.05 deg in roll and pitch and 0.6 deg in yaw (its gains are not
 //! given), which the test holds loosely so it checks the reference is the
-//! same kind of filter. Our run's figures (0.15 / 0.14 / 0.30 deg) are not
-//! asserted beyond the targets.
+//! same kind of filter. Our run's figures (0.15 / 0.14 / 0.30 deg; 0.09 /
+//! 0.13 / 0.29 with EKF2's 8 ms publication lag out) are not asserted
+//! beyond the targets. The 8 ms lag is this log's, from matching EKF2's
+//! published body rates to the gyro's; the test allows 4 to 12 ms.
 
 #[path = "../examples/lab/px4_flight.rs"]
 mod px4_flight;
@@ -43,6 +45,11 @@ fn error_state_beats_the_complementary_filter_and_meets_the_targets() {
     assert!(o.flight.mag_repeats > 0 && o.flight.mag.len() < o.flight.imu.len());
     assert!(o.start.still, "the first second is still");
     assert_eq!(o.ours.heading_rejected, 0);
+    // EKF2's stamps lag its IMU samples (found from its rates alone, 8 ms
+    // here); with the lag out, the targets hold too
+    let (lag, ours, cf) = o.lagged.as_ref().expect("vehicle_attitude has body rates");
+    assert!((0.004..=0.012).contains(lag), "lag {lag} s");
+    assert!((0..3).all(|i| ours.rms[i] < cf.rms[i]) && ours.rms[0] <= 0.2 && ours.rms[1] <= 0.2 && ours.rms[2] <= 1.5);
 }
 
 /// A scratch folder with the two files the example reads.

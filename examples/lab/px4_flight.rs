@@ -236,6 +236,9 @@ pub struct Flight {
     pub baro: Vec<(f64, f64)>,
     /// PX4 EKF2's `vehicle_attitude`: `(t, body FRD to NED)`.
     pub px4: Vec<(f64, UnitQuaternion<f64>)>,
+    /// PX4's body rates published with each attitude (`rollspeed`,
+    /// `pitchspeed`, `yawspeed`, rad/s); empty when the file lacks them.
+    pub px4_rates: Vec<(f64, Vector3<f64>)>,
     /// The first IMU row's time stamp, µs (the zero of every `t`).
     pub t0_us: f64,
 }
@@ -315,7 +318,10 @@ impl Flight {
             }
         }
         let path = dir.join("sample_vehicle_attitude_0.csv");
-        let a = read_columns(&path, &["timestamp", "q[0]", "q[1]", "q[2]", "q[3]"], &[])?;
+        let rates = ["rollspeed", "pitchspeed", "yawspeed"];
+        let a =
+            read_columns(&path, &["timestamp", "q[0]", "q[1]", "q[2]", "q[3]", rates[0], rates[1], rates[2]], &rates)?;
+        let mut px4_rates = Vec::new();
         a.check_time()?;
         let mut px4 = Vec::with_capacity(a.rows.len());
         for (line, v) in &a.rows {
@@ -325,11 +331,14 @@ impl Flight {
                 return Err(a.invalid(*line, "q", q.norm(), "a unit quaternion's norm (1 within 0.01)"));
             }
             px4.push((seconds(get(0)), UnitQuaternion::from_quaternion(q)));
+            if let (Some(x), Some(y), Some(z)) = (v[5], v[6], v[7]) {
+                px4_rates.push((seconds(get(0)), Vector3::new(x, y, z)));
+            }
         }
         // the magnetometer's relative times can step back across rows
         mag.sort_by(|x, y| x.0.total_cmp(&y.0));
         baro.sort_by(|x, y| x.0.total_cmp(&y.0));
-        Ok(Self { imu, mag, mag_repeats, baro, px4, t0_us })
+        Ok(Self { imu, mag, mag_repeats, baro, px4, px4_rates, t0_us })
     }
 
     /// The duration of the IMU log, s.
@@ -763,6 +772,40 @@ pub fn px4_at(px4: &[(f64, UnitQuaternion<f64>)], t: f64) -> Option<UnitQuaterni
     Some(a.try_slerp(&b, s, 1e-12).unwrap_or_else(|| a.nlerp(&b, s)))
 }
 
+/// How late PX4 stamps its attitude: the lag (s, 0 to 50 ms by 1 ms) at
+/// which the body rates `vehicle_attitude` publishes with each attitude,
+/// interpolated to `t + lag`, best match the gyro's `sensor_combined` rates
+/// at `t` (least squares over the rows turning faster than 0.3 rad/s). It
+/// uses the rates only, never the attitudes compared. `None` without rates
+/// or with fewer than 50 such rows.
+pub fn publication_lag(flight: &Flight) -> Option<f64> {
+    let rates = &flight.px4_rates;
+    if rates.len() < 2 {
+        return None;
+    }
+    let at = |t: f64| -> Option<Vector3<f64>> {
+        let k = rates.partition_point(|s| s.0 <= t);
+        if k == 0 || k >= rates.len() {
+            return None;
+        }
+        let ((t0, a), (t1, b)) = (rates[k - 1], rates[k]);
+        let s = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
+        Some(a * (1.0 - s) + b * s)
+    };
+    let turning: Vec<&ImuRow> = flight.imu.iter().filter(|r| r.rate.norm() > 0.3).collect();
+    if turning.len() < 50 {
+        return None;
+    }
+    let cost = |lag: f64| -> f64 {
+        let (sum, n) = turning
+            .iter()
+            .filter_map(|r| at(r.t + lag).map(|p| (p - r.rate).norm_squared()))
+            .fold((0.0, 0usize), |(s, n), e| (s + e, n + 1));
+        if n < 50 { f64::INFINITY } else { sum / n as f64 }
+    };
+    (0..=50).map(|ms| ms as f64 * 1e-3).map(|lag| (lag, cost(lag))).min_by(|a, b| a.1.total_cmp(&b.1)).map(|b| b.0)
+}
+
 /// One filter against PX4: per compared time `(t, [roll, pitch, yaw]
 /// difference)` in degrees, each wrapped to (-180, 180], and the RMS of
 /// each.
@@ -773,12 +816,13 @@ pub struct Comparison {
     pub rms: [f64; 3],
 }
 
-/// Compares `track` with PX4's attitude interpolated to its times.
-pub fn compare(track: &[(f64, UnitQuaternion<f64>)], px4: &[(f64, UnitQuaternion<f64>)]) -> Comparison {
+/// Compares `track` with PX4's attitude interpolated to its times plus
+/// `lag` (s; 0 takes the two logs' stamps as they are).
+pub fn compare(track: &[(f64, UnitQuaternion<f64>)], px4: &[(f64, UnitQuaternion<f64>)], lag: f64) -> Comparison {
     let difference: Vec<(f64, [f64; 3])> = track
         .iter()
         .filter_map(|(t, q)| {
-            let r = px4_at(px4, *t)?;
+            let r = px4_at(px4, *t + lag)?;
             let (a, b) = (euler(q), euler(&r));
             Some((*t, [0, 1, 2].map(|i| wrap_angle(a[i] - b[i]).to_degrees())))
         })
@@ -803,6 +847,9 @@ pub struct Outcome {
     pub cf_vs_px4: Comparison,
     /// The heading innovation check's summary (`None` with too few updates).
     pub heading_summary: Option<InnovationSummary>,
+    /// PX4's publication lag ([`publication_lag`]) and both filters against
+    /// PX4 with it taken out, when it could be estimated.
+    pub lagged: Option<(f64, Comparison, Comparison)>,
 }
 
 /// Reads the flight in `dir` and runs both filters against PX4.
@@ -814,10 +861,12 @@ pub fn evaluate(dir: &Path) -> Result<Outcome, Box<dyn Error>> {
     let start = Start::from_still(&flight)?;
     let ours = error_state(&flight, &start)?;
     let cf = complementary(&flight, &start);
-    let ours_vs_px4 = compare(&ours.track, &flight.px4);
-    let cf_vs_px4 = compare(&cf, &flight.px4);
+    let ours_vs_px4 = compare(&ours.track, &flight.px4, 0.0);
+    let cf_vs_px4 = compare(&cf, &flight.px4, 0.0);
+    let lagged = publication_lag(&flight)
+        .map(|lag| (lag, compare(&ours.track, &flight.px4, lag), compare(&cf, &flight.px4, lag)));
     let heading_summary = ours.heading_check.summary(LAGS, PROBABILITY).ok();
-    Ok(Outcome { flight, start, ours, cf, ours_vs_px4, cf_vs_px4, heading_summary })
+    Ok(Outcome { flight, start, ours, cf, ours_vs_px4, cf_vs_px4, heading_summary, lagged })
 }
 
 // ------------------------------------------------------------------ the report
@@ -916,6 +965,20 @@ pub fn run_on(dir: &Path) -> Result<Report, Box<dyn Error>> {
         "compared at every IMU row after the start ({} times): PX4's attitude slerped to our time stamps (both logs on the same microsecond clock); roll, pitch, yaw are ZYX Euler angles, each difference wrapped to (-180, 180] deg",
         o.ours_vs_px4.difference.len()
     ));
+    match &o.lagged {
+        Some((lag, ours, cf)) => {
+            let mut t =
+                Table::new(&["PX4 stamps moved back by its lag", "roll RMS deg", "pitch RMS deg", "yaw RMS deg"]);
+            t.row(["error-state".to_string()].into_iter().chain(deg3(&ours.rms)));
+            t.row(["complementary".to_string()].into_iter().chain(deg3(&cf.rms)));
+            out.line(format!(
+                "PX4's vehicle_attitude rates match sensor_combined's gyro best {:.0} ms after its IMU rows (least squares over the rows turning faster than 0.3 rad/s; the attitudes play no part): EKF2's stamp comes that long after the IMU sample its state belongs to (its publication time, presumably). With that lag taken out:",
+                lag * 1e3
+            ));
+            out.table(&t);
+        }
+        None => out.line("no publication lag estimated (no body rates in vehicle_attitude, or too little turning)"),
+    }
     let r = &o.ours;
     out.line(format!(
         "error-state: {} heading updates fused, {} rejected by the 3-sigma gate; {} zero-velocity, {} zero-rotation, {} fake-position updates; {} logging gaps bridged (longest {:.0} ms); baro {} fused / {} rejected",
