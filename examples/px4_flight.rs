@@ -71,7 +71,9 @@
 //! 10 s heading time constant is 1.7 deg). The heading innovation check
 //! says R too large (average NIS 0.01): `EKF2_HEAD_NOISE` 0.3 rad is ten
 //! times the 1.8 deg this magnetometer shows at rest, a deliberate
-//! robustness margin of PX4's, kept.
+//! robustness margin of PX4's, kept. Fusing all three magnetometer axes
+//! instead (`Magnetometer::px4`, the field frozen as measured at the start,
+//! PX4's in-flight mode) is printed beside: 0.16 / 0.17 / 0.37 deg.
 //!
 //! One sensitivity worth knowing: starting the gyro bias at the still
 //! second's mean reading with its standard error (7e-5 rad/s) as its

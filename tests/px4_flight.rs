@@ -44,7 +44,7 @@ fn error_state_beats_the_complementary_filter_and_meets_the_targets() {
     assert!(o.flight.baro.is_empty());
     assert!(o.flight.mag_repeats > 0 && o.flight.mag.len() < o.flight.imu.len());
     assert!(o.start.still, "the first second is still");
-    assert_eq!(o.ours.heading_rejected, 0);
+    assert_eq!(o.ours.mag_rejected, 0);
     // EKF2's stamps lag its IMU samples (found from its rates alone, 8 ms
     // here); with the lag out, the targets hold too
     let (lag, ours, cf) = o.lagged.as_ref().expect("vehicle_attitude has body rates");

@@ -12,7 +12,9 @@
 use crate::report::{Report, Table, rms};
 use crate::svg::{self, BLACK, BLUE, GRAY, ORANGE, Plot};
 use estim::diagnostics::{InnovationCheck, InnovationSummary, NoiseEstimate};
-use estim::drone::{Baro, FakePosition, Imu, Learning, MagHeading, NavState, Strapdown, ZeroRotation, ZeroVelocity};
+use estim::drone::{
+    Baro, FakePosition, Imu, Learning, MagHeading, Magnetometer, NavState, Strapdown, ZeroRotation, ZeroVelocity,
+};
 use estim::prelude::*;
 use nalgebra::Quaternion;
 use std::error::Error;
@@ -411,6 +413,8 @@ pub struct Start {
     /// Body to NED: roll and pitch from the mean specific force, yaw the
     /// magnetic heading of the mean field levelled by them.
     pub attitude: UnitQuaternion<f64>,
+    /// The mean magnetometer reading, gauss (body).
+    pub field: Vector3<f64>,
     /// Whether PX4's at-rest test held through the window.
     pub still: bool,
     /// Sample deviations of the gyro (rad/s), accelerometer (m/s²) and
@@ -483,7 +487,7 @@ impl Start {
                 dt: window.iter().map(|r| r.gyro_dt).sum::<f64>() / n,
             });
         }
-        Ok(Self { index, t: flight.imu[index].t, attitude, still, noise })
+        Ok(Self { index, t: flight.imu[index].t, attitude, field, still, noise })
     }
 }
 
@@ -521,12 +525,15 @@ pub struct ErrorStateRun {
     pub sigma: Vec<[f64; 3]>,
     /// Whether the vehicle was at rest at each.
     pub at_rest: Vec<bool>,
-    /// The magnetic heading's innovation check.
-    pub heading_check: InnovationCheck,
-    /// Heading updates fused.
-    pub heading_fused: usize,
-    /// Heading updates the gate rejected.
-    pub heading_rejected: usize,
+    /// How the magnetometer was fused.
+    pub fusion: MagFusion,
+    /// The magnetometer's innovation check (1-D for the heading, 3-D for
+    /// the three axes).
+    pub mag_check: InnovationCheck,
+    /// Magnetometer updates fused.
+    pub mag_fused: usize,
+    /// Magnetometer updates the gate rejected.
+    pub mag_rejected: usize,
     /// Baro heights fused and rejected.
     pub baro: (usize, usize),
     /// Zero velocity, zero rotation and fake position updates fused.
@@ -539,6 +546,20 @@ pub struct ErrorStateRun {
     pub process: Strapdown,
     /// The magnetic heading model used.
     pub heading: MagHeading,
+}
+
+/// How the error-state filter fuses the magnetometer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MagFusion {
+    /// As a magnetic heading, levelled by the filter's roll and pitch: PX4's
+    /// choice on the ground (`EKF2_MAG_TYPE` automatic), and the example's.
+    Heading,
+    /// All three axes (`Magnetometer::px4`, `EKF2_MAG_NOISE` 0.05 gauss,
+    /// 3σ gate), the earth field the start's mean reading seen from the
+    /// start attitude and the bias zero, both frozen: at rest they cannot
+    /// be told apart (only `R(q)ᵀ m + b` is seen), so the field is defined
+    /// as measured. PX4's in-flight mode, printed beside for comparison.
+    ThreeAxis,
 }
 
 /// Runs the drone crate's error-state filter (`Eskf` over `NavState` with
@@ -559,7 +580,7 @@ pub struct ErrorStateRun {
 ///   position reset to the estimate when the at-rest verdict changes); at
 ///   rest also zero velocity (0.2 m/s) and zero rotation (the mean gyro
 ///   over those 0.2 s is its bias, 0.015 rad/s).
-pub fn error_state(flight: &Flight, start: &Start) -> Result<ErrorStateRun, Box<dyn Error>> {
+pub fn error_state(flight: &Flight, start: &Start, fusion: MagFusion) -> Result<ErrorStateRun, Box<dyn Error>> {
     let first = &flight.imu[start.index];
     let process = Strapdown::px4_per_step(first.gyro_dt).with_learning(Learning {
         gyro_bias: true,
@@ -568,11 +589,11 @@ pub fn error_state(flight: &Flight, start: &Start) -> Result<ErrorStateRun, Box<
         wind: false,
     });
     let heading = MagHeading::px4();
+    let magnetometer = Magnetometer::px4();
     let baro_model = Baro::px4();
-    // the earth field is frozen and no model here reads it; the first
-    // sample's, seen from the start attitude, is its natural value
-    let field = flight.mag.first().map_or(Vector3::zeros(), |m| m.1);
-    let x0 = NavState::at_rest(start.attitude, start.attitude * field);
+    // the earth field is frozen: the start's mean reading seen from the
+    // start attitude (only the three-axis fusion reads it)
+    let x0 = NavState::at_rest(start.attitude, start.attitude * start.field);
     let mut p0 = SVector::<f64, 23>::zeros();
     let mut set = |range: std::ops::Range<usize>, std: f64| range.for_each(|i| p0[i] = std * std);
     set(NavState::<f64>::ATTITUDE, ANGLE_INIT);
@@ -580,8 +601,9 @@ pub fn error_state(flight: &Flight, start: &Start) -> Result<ErrorStateRun, Box<
     set(NavState::<f64>::POSITION, POSITION_INIT);
     set(NavState::<f64>::GYRO_BIAS, GYRO_BIAS_INIT);
     set(NavState::<f64>::ACCEL_BIAS, ACCEL_BIAS_INIT);
-    set(NavState::<f64>::MAG_EARTH, 0.01);
-    set(NavState::<f64>::MAG_BIAS, 0.01);
+    // known by definition (see MagFusion::ThreeAxis): a floor, not a doubt
+    set(NavState::<f64>::MAG_EARTH, 1e-4);
+    set(NavState::<f64>::MAG_BIAS, 1e-4);
     set(NavState::<f64>::WIND, 1.0);
     let mut f = Eskf::new(x0, SMatrix::from_diagonal(&p0))?;
     f.freeze(NavState::<f64>::MAG_EARTH);
@@ -607,15 +629,16 @@ pub fn error_state(flight: &Flight, start: &Start) -> Result<ErrorStateRun, Box<
         track: Vec::new(),
         sigma: Vec::new(),
         at_rest: Vec::new(),
-        heading_check: InnovationCheck::new(),
-        heading_fused: 0,
-        heading_rejected: 0,
+        mag_check: InnovationCheck::new(),
+        mag_fused: 0,
+        mag_rejected: 0,
         baro: (0, 0),
         aiding: (0, 0, 0),
         gaps: (0, 0.0),
         biases: (Vector3::zeros(), Vector3::zeros()),
         process,
         heading,
+        fusion,
     };
     for (row, hold) in steps(flight, start) {
         if let Some((imu, dt)) = hold {
@@ -642,13 +665,23 @@ pub fn error_state(flight: &Flight, start: &Start) -> Result<ErrorStateRun, Box<
                 break;
             }
             mag.next();
-            let z = MagHeading::heading_of(&f.state().attitude, &field, DECLINATION);
-            let report = f.update(&heading, &Angle(z))?;
-            run.heading_check.record(&report)?;
-            if report.accepted {
-                run.heading_fused += 1;
+            let accepted = match fusion {
+                MagFusion::Heading => {
+                    let z = MagHeading::heading_of(&f.state().attitude, &field, DECLINATION);
+                    let report = f.update(&heading, &Angle(z))?;
+                    run.mag_check.record(&report)?;
+                    report.accepted
+                }
+                MagFusion::ThreeAxis => {
+                    let report = f.update(&magnetometer, &field)?;
+                    run.mag_check.record(&report)?;
+                    report.accepted
+                }
+            };
+            if accepted {
+                run.mag_fused += 1;
             } else {
-                run.heading_rejected += 1;
+                run.mag_rejected += 1;
             }
         }
         while let Some(&&(t, alt)) = baro.peek() {
@@ -850,6 +883,9 @@ pub struct Outcome {
     /// PX4's publication lag ([`publication_lag`]) and both filters against
     /// PX4 with it taken out, when it could be estimated.
     pub lagged: Option<(f64, Comparison, Comparison)>,
+    /// The same filter with the three-axis magnetometer, its comparison and
+    /// innovation check.
+    pub three_axis: (ErrorStateRun, Comparison, Option<InnovationSummary>),
 }
 
 /// Reads the flight in `dir` and runs both filters against PX4.
@@ -859,14 +895,27 @@ pub fn evaluate(dir: &Path) -> Result<Outcome, Box<dyn Error>> {
         return Err(Box::new(DataError::TooShort { what: "no magnetometer samples" }));
     }
     let start = Start::from_still(&flight)?;
-    let ours = error_state(&flight, &start)?;
+    let ours = error_state(&flight, &start, MagFusion::Heading)?;
+    let three_axis = error_state(&flight, &start, MagFusion::ThreeAxis)?;
+    let three_axis_vs_px4 = compare(&three_axis.track, &flight.px4, 0.0);
+    let three_axis_summary = three_axis.mag_check.summary(LAGS, PROBABILITY).ok();
     let cf = complementary(&flight, &start);
     let ours_vs_px4 = compare(&ours.track, &flight.px4, 0.0);
     let cf_vs_px4 = compare(&cf, &flight.px4, 0.0);
     let lagged = publication_lag(&flight)
         .map(|lag| (lag, compare(&ours.track, &flight.px4, lag), compare(&cf, &flight.px4, lag)));
-    let heading_summary = ours.heading_check.summary(LAGS, PROBABILITY).ok();
-    Ok(Outcome { flight, start, ours, cf, ours_vs_px4, cf_vs_px4, heading_summary, lagged })
+    let heading_summary = ours.mag_check.summary(LAGS, PROBABILITY).ok();
+    Ok(Outcome {
+        flight,
+        start,
+        ours,
+        cf,
+        ours_vs_px4,
+        cf_vs_px4,
+        heading_summary,
+        lagged,
+        three_axis: (three_axis, three_axis_vs_px4, three_axis_summary),
+    })
 }
 
 // ------------------------------------------------------------------ the report
@@ -982,8 +1031,8 @@ pub fn run_on(dir: &Path) -> Result<Report, Box<dyn Error>> {
     let r = &o.ours;
     out.line(format!(
         "error-state: {} heading updates fused, {} rejected by the 3-sigma gate; {} zero-velocity, {} zero-rotation, {} fake-position updates; {} logging gaps bridged (longest {:.0} ms); baro {} fused / {} rejected",
-        r.heading_fused,
-        r.heading_rejected,
+        r.mag_fused,
+        r.mag_rejected,
         r.aiding.0,
         r.aiding.1,
         r.aiding.2,
@@ -1011,6 +1060,24 @@ pub fn run_on(dir: &Path) -> Result<Report, Box<dyn Error>> {
         )),
         None => out.line("magnetic heading innovation check: too few updates"),
     }
+    let (run3, vs3, summary3) = &o.three_axis;
+    out.line(format!(
+        "for comparison, the three-axis magnetometer (EKF2_MAG_NOISE 0.05 gauss, field and bias frozen as measured at the start): RMS {} / {} / {} deg, {} fused, {} rejected{}",
+        deg3(&vs3.rms)[0],
+        deg3(&vs3.rms)[1],
+        deg3(&vs3.rms)[2],
+        run3.mag_fused,
+        run3.mag_rejected,
+        summary3.as_ref().map_or(String::new(), |s| format!(
+            "; innovation check: average NIS {:.3} (band {:.3}..{:.3}), lag-1 autocorrelation {:+.3}, largest component mean {:+.3} sigma: {}",
+            s.average_nis,
+            s.nis_band.0,
+            s.nis_band.1,
+            s.autocorrelation[0],
+            s.mean.iter().copied().fold(0.0, |a: f64, m| if m.abs() > a.abs() { m } else { a }),
+            s.verdict
+        ))
+    ));
     out.headline = format!(
         "RMS vs PX4 EKF2 roll/pitch/yaw: error-state {:.2} / {:.2} / {:.2} deg, complementary {:.2} / {:.2} / {:.2}",
         ours[0], ours[1], ours[2], cf[0], cf[1], cf[2]
