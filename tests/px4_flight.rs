@@ -31,7 +31,7 @@ fn error_state_beats_the_complementary_filter_and_meets_the_targets() {
         println!("skipped: no PX4 log at {}", dir.display());
         return;
     }
-    let o = evaluate(dir).expect("the shared PX4 log reads and runs");
+    let o = evaluate(dir, false).expect("the shared PX4 log reads and runs");
     let (ours, cf) = (o.ours_vs_px4.rms, o.cf_vs_px4.rms);
     println!("error-state {ours:?} deg, complementary {cf:?} deg");
     for (axis, name) in ["roll", "pitch", "yaw"].iter().enumerate() {
@@ -102,7 +102,7 @@ fn malformed_logs_give_typed_errors_with_file_and_line() {
     assert!(matches!(Flight::load(&missing), Err(DataError::Io { .. })));
     // a log too short to start from is an error, not a panic
     let dir = scratch("short-log", &format!("{HEADER}\n{}", row(0, "0", "0.004")), ATTITUDE);
-    assert!(evaluate(&dir).is_err());
+    assert!(evaluate(&dir, false).is_err());
 }
 
 /// A still vehicle, level and facing north, with a baro: a synthetic log in
@@ -122,7 +122,7 @@ fn a_still_synthetic_log_with_a_baro_runs_level() {
     }
     let attitude = "timestamp,q[0],q[1],q[2],q[3]\n0,1,0,0,0\n3000000,1,0,0,0\n";
     let dir = scratch("synthetic", &combined, attitude);
-    let o = evaluate(&dir).expect("a well-formed log runs");
+    let o = evaluate(&dir, false).expect("a well-formed log runs");
     assert_eq!(o.flight.mag.len(), 250, "one sample per three rows");
     assert_eq!(o.flight.baro.len(), 150, "one sample per five rows");
     assert!(o.start.still);

@@ -884,38 +884,35 @@ pub struct Outcome {
     /// PX4 with it taken out, when it could be estimated.
     pub lagged: Option<(f64, Comparison, Comparison)>,
     /// The same filter with the three-axis magnetometer, its comparison and
-    /// innovation check.
-    pub three_axis: (ErrorStateRun, Comparison, Option<InnovationSummary>),
+    /// innovation check, when asked for.
+    pub three_axis: Option<(ErrorStateRun, Comparison, Option<InnovationSummary>)>,
 }
 
-/// Reads the flight in `dir` and runs both filters against PX4.
-pub fn evaluate(dir: &Path) -> Result<Outcome, Box<dyn Error>> {
+/// Reads the flight in `dir` and runs both filters against PX4; with
+/// `three_axis` also the error-state filter fusing all three magnetometer
+/// axes.
+pub fn evaluate(dir: &Path, three_axis: bool) -> Result<Outcome, Box<dyn Error>> {
     let flight = Flight::load(dir)?;
     if flight.mag.is_empty() {
         return Err(Box::new(DataError::TooShort { what: "no magnetometer samples" }));
     }
     let start = Start::from_still(&flight)?;
     let ours = error_state(&flight, &start, MagFusion::Heading)?;
-    let three_axis = error_state(&flight, &start, MagFusion::ThreeAxis)?;
-    let three_axis_vs_px4 = compare(&three_axis.track, &flight.px4, 0.0);
-    let three_axis_summary = three_axis.mag_check.summary(LAGS, PROBABILITY).ok();
+    let three_axis = if three_axis {
+        let run = error_state(&flight, &start, MagFusion::ThreeAxis)?;
+        let vs = compare(&run.track, &flight.px4, 0.0);
+        let summary = run.mag_check.summary(LAGS, PROBABILITY).ok();
+        Some((run, vs, summary))
+    } else {
+        None
+    };
     let cf = complementary(&flight, &start);
     let ours_vs_px4 = compare(&ours.track, &flight.px4, 0.0);
     let cf_vs_px4 = compare(&cf, &flight.px4, 0.0);
     let lagged = publication_lag(&flight)
         .map(|lag| (lag, compare(&ours.track, &flight.px4, lag), compare(&cf, &flight.px4, lag)));
     let heading_summary = ours.mag_check.summary(LAGS, PROBABILITY).ok();
-    Ok(Outcome {
-        flight,
-        start,
-        ours,
-        cf,
-        ours_vs_px4,
-        cf_vs_px4,
-        heading_summary,
-        lagged,
-        three_axis: (three_axis, three_axis_vs_px4, three_axis_summary),
-    })
+    Ok(Outcome { flight, start, ours, cf, ours_vs_px4, cf_vs_px4, heading_summary, lagged, three_axis })
 }
 
 // ------------------------------------------------------------------ the report
@@ -932,7 +929,7 @@ fn deg3(v: &[f64; 3]) -> [String; 3] {
 
 /// Runs the example on the flight in `dir`: table, notes and plots.
 pub fn run_on(dir: &Path) -> Result<Report, Box<dyn Error>> {
-    let o = evaluate(dir)?;
+    let o = evaluate(dir, true)?;
     let mut out = Report::new("px4_flight");
     let f = &o.flight;
     out.line(format!(
@@ -1060,8 +1057,8 @@ pub fn run_on(dir: &Path) -> Result<Report, Box<dyn Error>> {
         )),
         None => out.line("magnetic heading innovation check: too few updates"),
     }
-    let (run3, vs3, summary3) = &o.three_axis;
-    out.line(format!(
+    if let Some((run3, vs3, summary3)) = &o.three_axis {
+        out.line(format!(
         "for comparison, the three-axis magnetometer (EKF2_MAG_NOISE 0.05 gauss, field and bias frozen as measured at the start): RMS {} / {} / {} deg, {} fused, {} rejected{}",
         deg3(&vs3.rms)[0],
         deg3(&vs3.rms)[1],
@@ -1078,6 +1075,7 @@ pub fn run_on(dir: &Path) -> Result<Report, Box<dyn Error>> {
             s.verdict
         ))
     ));
+    }
     out.headline = format!(
         "RMS vs PX4 EKF2 roll/pitch/yaw: error-state {:.2} / {:.2} / {:.2} deg, complementary {:.2} / {:.2} / {:.2}",
         ours[0], ours[1], ours[2], cf[0], cf[1], cf[2]
