@@ -77,22 +77,76 @@ const PROBABILITY: f64 = 0.95;
 #[derive(Debug)]
 pub enum DataError {
     /// A file could not be read.
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
     /// A file's header lacks a column.
-    MissingColumn { path: PathBuf, column: String },
+    MissingColumn {
+        /// The file.
+        path: PathBuf,
+        /// The column's header name.
+        column: String,
+    },
     /// A cell is not a finite number.
-    Parse { path: PathBuf, line: usize, column: String, text: String },
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// The line, from 1 (the header is line 1).
+        line: usize,
+        /// The column's header name.
+        column: String,
+        /// The cell as written.
+        text: String,
+    },
     /// A line has too few cells.
-    ShortLine { path: PathBuf, line: usize, found: usize, expected: usize },
+    ShortLine {
+        /// The file.
+        path: PathBuf,
+        /// The line, from 1.
+        line: usize,
+        /// Cells on it.
+        found: usize,
+        /// Cells the wanted columns need.
+        expected: usize,
+    },
     /// Time went backwards.
-    TimeBackwards { path: PathBuf, line: usize, t: f64, previous: f64 },
+    TimeBackwards {
+        /// The file.
+        path: PathBuf,
+        /// The line, from 1.
+        line: usize,
+        /// Its time stamp.
+        t: f64,
+        /// The previous line's.
+        previous: f64,
+    },
     /// A value outside what it can be (an integration interval that is not
     /// positive, a quaternion that is not unit).
-    Invalid { path: PathBuf, line: usize, column: String, value: f64, expected: &'static str },
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// The line, from 1.
+        line: usize,
+        /// The column (`q` for the quaternion as a whole).
+        column: String,
+        /// The value (the norm, for a quaternion).
+        value: f64,
+        /// What it should be.
+        expected: &'static str,
+    },
     /// A file has no header or no data lines.
-    Empty { path: PathBuf },
+    Empty {
+        /// The file.
+        path: PathBuf,
+    },
     /// The log does not hold enough to run on.
-    TooShort { what: &'static str },
+    TooShort {
+        /// What is missing.
+        what: &'static str,
+    },
 }
 
 impl fmt::Display for DataError {
