@@ -6,10 +6,10 @@
 //!
 //! Runs `battery`, `filters_compare`, `gyro_accel_fusion`, `sonar_velocity`,
 //! `robot_beacons`, `custom_model`, `attitude_eskf`, `compare`,
-//! `drone_flight`, `tracking_lab` and, when `../shared/data/plaza` is there,
-//! `plaza` (the whole run) in their quick form (shorter runs, fewer
-//! Monte-Carlo trials; the same seeds, so the same numbers every time) and
-//! prints, for each, its headline result
+//! `drone_flight`, `tracking_lab` and, when their data is in `../shared/data`,
+//! `plaza` (the whole run) and `px4_flight` (the whole flight) in their quick
+//! form (shorter runs, fewer Monte-Carlo trials; the same seeds, so the same
+//! numbers every time) and prints, for each, its headline result
 //! and the plots it wrote under `target/plots/`. Each example on its own
 //! (`cargo run --release --example NAME`) prints its full table.
 //!
@@ -23,8 +23,10 @@
 //! error-state filter's reset earns its keep; every back-end, with its
 //! smoother, scored in one table; a drone INS that fuses late GPS at its
 //! time, rejects a glitch and switches away from a failing IMU; trackers
-//! keeping identities through an occlusion; and a real robot's range-only
-//! run, where the innovation check finds what the textbook model misses.
+//! keeping identities through an occlusion; a real robot's range-only run,
+//! where the innovation check finds what the textbook model misses; and a
+//! real PX4 flight, where the error-state INS follows EKF2's attitude closer
+//! than a complementary filter on every axis.
 
 #[path = "lab/attitude_eskf.rs"]
 mod attitude_eskf;
@@ -42,6 +44,8 @@ mod filters_compare;
 mod gyro_accel_fusion;
 #[path = "lab/plaza.rs"]
 mod plaza;
+#[path = "lab/px4_flight.rs"]
+mod px4_flight;
 #[path = "lab/report.rs"]
 mod report;
 #[path = "lab/robot_beacons.rs"]
@@ -77,6 +81,10 @@ fn main() -> Result<(), Box<dyn Error>> {
     if plaza_data {
         examples.push(plaza::run);
     }
+    let px4_data = std::path::Path::new(px4_flight::DEFAULT_DIR).is_dir();
+    if px4_data {
+        examples.push(px4_flight::run);
+    }
     let started = Instant::now();
     let mut table = Table::new(&["example", "headline (quick run)", "plots"]);
     let mut dir = None;
@@ -95,6 +103,12 @@ fn main() -> Result<(), Box<dyn Error>> {
     println!();
     if !plaza_data {
         println!("plaza skipped: no data at {} (run it with `--example plaza -- DIR NAME`)", plaza::DEFAULT_DIR);
+    }
+    if !px4_data {
+        println!(
+            "px4_flight skipped: no data at {} (run it with `--example px4_flight -- DIR`)",
+            px4_flight::DEFAULT_DIR
+        );
     }
     if let Some(dir) = dir {
         println!("plots in {}", dir.display());
