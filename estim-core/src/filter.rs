@@ -17,7 +17,7 @@ mod ukf;
 
 pub use bounded::Bounded;
 pub use ekf::Ekf;
-pub use eskf::{Eskf, reset_jacobian};
+pub use eskf::{Eskf, derived_reset_jacobian, reset_jacobian};
 pub use kf::Kf;
 pub use ukf::Ukf;
 

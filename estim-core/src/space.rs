@@ -17,6 +17,7 @@ mod rotation;
 mod vector;
 
 pub use angle::{Angle, wrap_angle};
+pub use rotation::right_jacobian;
 
 use crate::error::Error;
 use crate::scalar::{Jet, Real};

@@ -7,7 +7,7 @@ use crate::innovation::Innovation;
 use crate::model::{Measurement, Process};
 use crate::scalar::Jet;
 use crate::smoother::{PredictStep, Step};
-use crate::space::{Cov, Manifold, Space, Tangent, is_curved};
+use crate::space::{Cov, FieldKind, Manifold, Space, Tangent, is_curved, right_jacobian};
 use nalgebra::{Const, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
@@ -164,6 +164,25 @@ where
 /// assert!((g - first_order).amax() < 0.01);
 /// ```
 pub fn reset_jacobian<S: Manifold<D>, const D: usize>(x: &S, delta: &Tangent<S>) -> SMatrix<f64, D, D> {
+    // field by field when every field is one of the core's spaces: the
+    // identity on flat fields and angles, the right Jacobian `J_r(δθ̂)` on
+    // rotations (right perturbation). The same matrix the derivation below
+    // gives (tests/jacobians in estim-attitude hold the two together), in a
+    // few dozen operations instead of a dual pass over the whole state.
+    if S::FIELDS.iter().all(|f| !matches!(f.kind, FieldKind::Nested)) {
+        let mut g = SMatrix::<f64, D, D>::identity();
+        for f in S::FIELDS.iter().filter(|f| matches!(f.kind, FieldKind::Rotation)) {
+            let phi = nalgebra::Vector3::new(delta[f.offset], delta[f.offset + 1], delta[f.offset + 2]);
+            g.fixed_view_mut::<3, 3>(f.offset, f.offset).copy_from(&right_jacobian(&phi));
+        }
+        return g;
+    }
+    derived_reset_jacobian(x, delta)
+}
+
+/// [`reset_jacobian`] by a dual pass through `⊞` and `⊟`: for any state,
+/// nested ones included.
+pub fn derived_reset_jacobian<S: Manifold<D>, const D: usize>(x: &S, delta: &Tangent<S>) -> SMatrix<f64, D, D> {
     let moved = x.oplus(delta);
     let seeded = SVector::<Jet<D>, D>::from_fn(|i, _| Jet::variable(delta[i], i));
     dual_rows(&x.lift::<Jet<D>>().oplus(&seeded).ominus(&moved.lift::<Jet<D>>()))

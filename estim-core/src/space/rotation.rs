@@ -35,6 +35,31 @@ pub fn exp_rotation<T: Real>(d: &Vector3<T>) -> UnitQuaternion<T> {
     UnitQuaternion::new_unchecked(Quaternion::new(w, d[0] * s, d[1] * s, d[2] * s))
 }
 
+/// The right Jacobian of SO(3), `J_r(φ)`, with
+/// `Exp(φ + ε) ≈ Exp(φ) Exp(J_r(φ) ε)`:
+/// `J_r = I - (1 - cos θ)/θ² [φ]× + (θ - sin θ)/θ³ [φ]×²` (Solà 2017,
+/// eq. 183), by its series for small angles. With the right perturbation
+/// it is also the ESKF's reset Jacobian of a rotation,
+/// `(q ⊞ (δ̂ + ε)) ⊟ (q ⊞ δ̂) ≈ J_r(δ̂) ε`.
+///
+/// ```
+/// use estim_core::space::right_jacobian;
+/// use nalgebra::{Matrix3, Vector3};
+/// assert_eq!(right_jacobian(&Vector3::zeros()), Matrix3::identity());
+/// ```
+pub fn right_jacobian(phi: &Vector3<f64>) -> nalgebra::Matrix3<f64> {
+    let t2 = phi.norm_squared();
+    let k = nalgebra::Matrix3::new(0.0, -phi.z, phi.y, phi.z, 0.0, -phi.x, -phi.y, phi.x, 0.0);
+    let (a, b) = if t2 < 1e-8 {
+        // (1 - cos θ)/θ² = 1/2 - θ²/24, (θ - sin θ)/θ³ = 1/6 - θ²/120
+        (0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0)
+    } else {
+        let t = t2.sqrt();
+        ((1.0 - t.cos()) / t2, (t - t.sin()) / (t2 * t))
+    };
+    nalgebra::Matrix3::identity() - k * a + k * k * b
+}
+
 /// `Log(q)`: the rotation vector of unit quaternion `q`, angle in [0, pi].
 #[inline]
 pub fn log_rotation<T: Real>(q: &UnitQuaternion<T>) -> Vector3<T> {

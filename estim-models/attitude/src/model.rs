@@ -28,22 +28,8 @@ pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
-/// The right Jacobian of SO(3), `J_r(φ)`, with
-/// `Exp(φ + ε) ≈ Exp(φ) Exp(J_r(φ) ε)`:
-/// `J_r = I - (1 - cos θ)/θ² [φ]× + (θ - sin θ)/θ³ [φ]×²`
-/// (Solà 2017, eq. 183), by its series for small angles.
-pub fn right_jacobian(phi: &Vector3<f64>) -> Matrix3<f64> {
-    let t2 = phi.norm_squared();
-    let k = skew(phi);
-    let (a, b) = if t2 < 1e-8 {
-        // series: (1 - cos θ)/θ² = 1/2 - θ²/24, (θ - sin θ)/θ³ = 1/6 - θ²/120
-        (0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0)
-    } else {
-        let t = t2.sqrt();
-        ((1.0 - t.cos()) / t2, (t - t.sin()) / (t2 * t))
-    };
-    Matrix3::identity() - k * a + k * k * b
-}
+/// The right Jacobian of SO(3) (estim-core's, re-exported).
+pub use estim_core::space::right_jacobian;
 
 /// The attitude integrated from gyro readings, the bias a random walk:
 /// `q⁺ = q Exp((ω_m - b) dt)`, `b⁺ = b`.

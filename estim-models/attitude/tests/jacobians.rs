@@ -5,7 +5,7 @@
 use approx::assert_relative_eq;
 use estim_attitude::{Attitude, GyroDriven, VectorSensor, right_jacobian};
 use estim_core::Space;
-use estim_core::filter::reset_jacobian;
+use estim_core::filter::{derived_reset_jacobian, reset_jacobian};
 use estim_core::jacobian::{central_difference, three_way_measurement, three_way_process};
 use nalgebra::{Matrix3, Matrix6, UnitQuaternion, Vector3};
 use proptest::prelude::*;
@@ -38,7 +38,9 @@ proptest! {
         assert_relative_eq!(derived, numeric, epsilon = 1e-5, max_relative = 1e-5);
     }
 
-    /// The reset Jacobian of an attitude state is `blockdiag(J_r(δθ), I)`:
+    /// The reset Jacobian of an attitude state is `blockdiag(J_r(δθ), I)`
+/// (derived through ⊞ and ⊟ by autodiff, and field by field as the filter
+/// computes it):
     /// `(q Exp(δθ̂ + ε))⊟(q Exp(δθ̂)) = Log(Exp(δθ̂)⁻¹ Exp(δθ̂ + ε)) ≈ J_r(δθ̂) ε`
     /// (the closed form of `right_jacobian`, Solà 2017 eq. 183), and finite
     /// differences agree.
@@ -47,10 +49,13 @@ proptest! {
         let mut delta = nalgebra::SVector::<f64, 6>::zeros();
         delta.fixed_rows_mut::<3>(0).copy_from(&dtheta);
         delta.fixed_rows_mut::<3>(3).copy_from(&db);
-        let g = reset_jacobian(&x, &delta);
+        // the field-by-field closed form the filter uses, and the dual pass
+        // through ⊞ and ⊟ it replaces
+        let g = derived_reset_jacobian(&x, &delta);
         let mut closed = Matrix6::identity();
         closed.fixed_view_mut::<3, 3>(0, 0).copy_from(&right_jacobian(&dtheta));
         assert_relative_eq!(g, closed, epsilon = 1e-12);
+        assert_relative_eq!(reset_jacobian(&x, &delta), closed, epsilon = 1e-15);
         let moved = x.oplus(&delta);
         let numeric = central_difference(&Vector3::zeros(), 1e-6, |e: &Vector3<f64>| {
             let mut d = delta;

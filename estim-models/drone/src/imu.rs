@@ -147,19 +147,8 @@ pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
-/// The right Jacobian of SO(3), `Exp(φ + ε) ≈ Exp(φ) Exp(J_r(φ) ε)`
-/// (Solà 2017, eq. 183), by its series for small angles.
-pub fn right_jacobian(phi: &Vector3<f64>) -> Matrix3<f64> {
-    let t2 = phi.norm_squared();
-    let k = skew(phi);
-    let (a, b) = if t2 < 1e-8 {
-        (0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0)
-    } else {
-        let t = t2.sqrt();
-        ((1.0 - t.cos()) / t2, (t - t.sin()) / (t2 * t))
-    };
-    Matrix3::identity() - k * a + k * k * b
-}
+/// The right Jacobian of SO(3) (estim-core's, re-exported).
+pub use estim_core::space::right_jacobian;
 
 fn rotation(phi: &Vector3<f64>) -> Matrix3<f64> {
     *UnitQuaternion::from_scaled_axis(*phi).to_rotation_matrix().matrix()
