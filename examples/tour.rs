@@ -7,7 +7,8 @@
 //! Runs `battery`, `filters_compare`, `gyro_accel_fusion`, `sonar_velocity`,
 //! `robot_beacons`, `custom_model`, `attitude_eskf`, `compare`,
 //! `drone_flight`, `tracking_lab` and, when their data is in `../shared/data`,
-//! `plaza` (the whole run) and `px4_flight` (the whole flight) in their quick
+//! `plaza` (the whole run), `px4_flight` and `attitude_quaternion_kf` (the
+//! whole flight) in their quick
 //! form (shorter runs, fewer Monte-Carlo trials; the same seeds, so the same
 //! numbers every time) and prints, for each, its headline result
 //! and the plots it wrote under `target/plots/`. Each example on its own
@@ -30,6 +31,8 @@
 
 #[path = "lab/attitude_eskf.rs"]
 mod attitude_eskf;
+#[path = "lab/attitude_quaternion_kf.rs"]
+mod attitude_quaternion_kf;
 #[path = "lab/battery.rs"]
 mod battery;
 #[path = "lab/compare.rs"]
@@ -84,6 +87,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     let px4_data = std::path::Path::new(px4_flight::DEFAULT_DIR).is_dir();
     if px4_data {
         examples.push(px4_flight::run);
+        examples.push(attitude_quaternion_kf::run);
     }
     let started = Instant::now();
     let mut table = Table::new(&["example", "headline (quick run)", "plots"]);
