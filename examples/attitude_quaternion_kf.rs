@@ -19,7 +19,6 @@
 #[allow(dead_code)] // `run` is the tour's entry
 mod attitude_quaternion_kf;
 #[path = "lab/px4_flight.rs"]
-#[allow(dead_code)] // the quaternion KF uses px4_flight's data and comparison, not its report
 mod px4_flight;
 #[path = "lab/report.rs"]
 mod report;

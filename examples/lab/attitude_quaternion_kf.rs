@@ -60,8 +60,11 @@ fn noise(start: &Start) -> (f64, f64) {
     }
 }
 
+/// An attitude per IMU row: `(t, body to NED)`.
+type Track = Vec<(f64, UnitQuaternion<f64>)>;
+
 /// Runs the quaternion KF over the flight from the shared start.
-fn quaternion_kf(flight: &Flight, start: &Start) -> Result<Vec<(f64, UnitQuaternion<f64>)>, Box<dyn Error>> {
+fn quaternion_kf(flight: &Flight, start: &Start) -> Result<Track, Box<dyn Error>> {
     let (q_var, r_var) = noise(start);
     let mut model = LinearModel::<4, 0>::without_control(Matrix4::identity(), Matrix4::identity() * q_var)?;
     let sensor = LinearSensor::<4, 4>::new(Matrix4::identity(), Matrix4::identity() * r_var)?;
