@@ -113,6 +113,35 @@ where
     }
 }
 
+/// A back-end the INS can run: it predicts with [`Strapdown`] and fuses
+/// every aiding sensor. Implemented for every filter that can (`Eskf`,
+/// `Ekf`, `Ukf` and `Bounded` around them all qualify).
+pub trait NavFilter:
+    Predict<Strapdown, State = NavState<f64>>
+    + Update<GpsPosition>
+    + Update<GpsVelocity>
+    + Update<Baro>
+    + Update<Magnetometer>
+    + Update<MagHeading>
+    + Update<Airspeed>
+    + Update<ZeroVelocity>
+    + Update<FakePosition>
+{
+}
+
+impl<F> NavFilter for F where
+    F: Predict<Strapdown, State = NavState<f64>>
+        + Update<GpsPosition>
+        + Update<GpsVelocity>
+        + Update<Baro>
+        + Update<Magnetometer>
+        + Update<MagHeading>
+        + Update<Airspeed>
+        + Update<ZeroVelocity>
+        + Update<FakePosition>
+{
+}
+
 /// Fused and rejected counts per sensor, and the largest test ratio seen.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Counts {
@@ -202,15 +231,7 @@ pub struct Ins<F: Estimator<State = NavState<f64>>> {
 
 impl<F> Ins<F>
 where
-    F: Predict<Strapdown, State = NavState<f64>>
-        + Update<GpsPosition>
-        + Update<GpsVelocity>
-        + Update<Baro>
-        + Update<Magnetometer>
-        + Update<MagHeading>
-        + Update<Airspeed>
-        + Update<ZeroVelocity>
-        + Update<FakePosition>,
+    F: NavFilter,
 {
     /// An INS around `filter` (estimate valid at time `now`), predicting
     /// with `process` and keeping `window` seconds of history (at least the

@@ -20,11 +20,9 @@
 //! deltas a controller needs to avoid a transient).
 
 use crate::imu::Imu;
-use crate::imu::Strapdown;
-use crate::ins::{Fix, Ins};
-use crate::sensors::{Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroVelocity};
+use crate::ins::{Fix, Ins, NavFilter};
 use crate::state::NavState;
-use estim_core::{Error, Predict, Space, Update};
+use estim_core::{Error, Space};
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
@@ -87,15 +85,7 @@ pub struct Lanes<F: estim_core::Estimator<State = NavState<f64>>> {
 
 impl<F> Lanes<F>
 where
-    F: Predict<Strapdown, State = NavState<f64>>
-        + Update<GpsPosition>
-        + Update<GpsVelocity>
-        + Update<Baro>
-        + Update<Magnetometer>
-        + Update<MagHeading>
-        + Update<Airspeed>
-        + Update<ZeroVelocity>
-        + Update<FakePosition>,
+    F: NavFilter,
 {
     /// Lanes from INS instances (one per IMU); lane 0 starts as primary.
     ///

@@ -24,7 +24,7 @@ pub mod sim;
 pub mod state;
 
 pub use imu::{Imu, Learning, Strapdown, right_jacobian, skew};
-pub use ins::{Counts, Fix, Ins, Output, Sensor};
+pub use ins::{Counts, Fix, Ins, NavFilter, Output, Sensor};
 pub use lanes::{LaneConfig, Lanes, Switch};
 pub use sensors::{
     Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroRotation, ZeroVelocity,

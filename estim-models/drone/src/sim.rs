@@ -11,10 +11,10 @@
 //! multicopter needs for that acceleration, and a yaw.
 
 use crate::imu::{Imu, Strapdown};
-use crate::ins::{Fix, Ins};
-use crate::sensors::{Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroVelocity};
+use crate::ins::{Fix, Ins, NavFilter};
+use crate::sensors::{Airspeed, Baro, GpsPosition, GpsVelocity, Magnetometer};
 use crate::state::{GRAVITY, NavState, NavStateTangent};
-use estim_core::{Error, Predict, Process, Space, Update};
+use estim_core::{Error, Process, Space};
 use nalgebra::{Matrix3, Rotation3, SVector, UnitQuaternion, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -232,15 +232,7 @@ pub fn feed<F>(
     mut each: impl FnMut(usize, &Ins<F>),
 ) -> Result<(), Error>
 where
-    F: Predict<Strapdown, State = NavState<f64>>
-        + Update<GpsPosition>
-        + Update<GpsVelocity>
-        + Update<Baro>
-        + Update<Magnetometer>
-        + Update<MagHeading>
-        + Update<Airspeed>
-        + Update<ZeroVelocity>
-        + Update<FakePosition>,
+    F: NavFilter,
 {
     let (mut g, mut b, mut mg, mut a) = (0, 0, 0, 0);
     for (k, s) in imu.iter().enumerate() {
