@@ -6,7 +6,7 @@
 //!
 //! Runs `battery`, `filters_compare`, `gyro_accel_fusion`, `sonar_velocity`,
 //! `robot_beacons`, `custom_model`, `attitude_eskf`, `compare`,
-//! `drone_flight`, `tracking_lab` and, when their data is in `../shared/data`,
+//! `drone_ins`, `tracking_lab` and, when their data is in `../shared/data`,
 //! `plaza` (the whole run), `px4_flight` and `attitude_quaternion_kf` (the
 //! whole flight) in their quick
 //! form (shorter runs, fewer Monte-Carlo trials; the same seeds, so the same
@@ -39,8 +39,8 @@ mod battery;
 mod compare;
 #[path = "lab/custom_model.rs"]
 mod custom_model;
-#[path = "lab/drone_flight.rs"]
-mod drone_flight;
+#[path = "lab/drone_ins.rs"]
+mod drone_ins;
 #[path = "lab/filters_compare.rs"]
 mod filters_compare;
 #[path = "lab/gyro_accel_fusion.rs"]
@@ -76,7 +76,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         custom_model::run,
         attitude_eskf::run,
         compare::run,
-        drone_flight::run,
+        drone_ins::run,
         tracking_lab::run,
     ];
     // plaza reads recorded data, which may not be there

@@ -1,7 +1,7 @@
 //! The drone INS (estim::drone) on simulated flights.
 //!
 //! ```text
-//! cargo run --release --example drone_flight
+//! cargo run --release --example drone_ins
 //! ```
 //!
 //! A multicopter flies four trajectories (hover, climb, a circle, an
@@ -15,18 +15,21 @@
 //! bias steps by 5 °/s (the lanes switch to a healthy one). Seeds 4000 + run,
 //! so the same numbers every time.
 //!
-//! Plots: `target/plots/drone_flight_track.svg` (the figure-eight, output over
-//! the truth) and `drone_flight_faults.svg` (lane attitude errors around the
-//! IMU fault; position error through the GPS glitch).
+//! Plots, under `target/plots/`: `drone_ins_track.svg` (the figure-eight,
+//! output position over the truth), `drone_ins_detail.svg` (one figure-eight:
+//! attitude error per axis inside the filter's ±3σ, gyro bias estimates over
+//! the truth, GPS and magnetometer innovation test ratios against their
+//! gates) and `drone_ins_faults.svg` (lane attitude errors around the IMU
+//! fault and the switch; position error through the GPS glitch).
 
-#[path = "lab/drone_flight.rs"]
-mod drone_flight;
+#[path = "lab/drone_ins.rs"]
+mod drone_ins;
 #[path = "lab/report.rs"]
 mod report;
 #[path = "plot/svg.rs"]
 mod svg;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    drone_flight::run(false)?.print();
+    drone_ins::run(false)?.print();
     Ok(())
 }

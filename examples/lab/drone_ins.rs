@@ -38,7 +38,7 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
     let imu = ImuErrors::mems();
     let sensors = Sensors::default();
     let models = sensors.models();
-    let mut out = Report::new("drone_flight");
+    let mut out = Report::new("drone_ins");
     out.line(format!(
         "The 23-DOF error-state INS (estim::drone) on simulated flights: MEMS IMU at {:.0} Hz, GPS at {:.0} Hz \
          arriving {:.0} ms late (fused at its time through the history), baro and magnetometer at 50 Hz. {runs} \
@@ -217,6 +217,68 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
         None => out.line(format!("Three IMUs, one failing: no switch (output error peaked at {worst_output:.2}°).")),
     }
 
+    // ---- one aggressive flight in detail: attitude error against the
+    // filter's own 3σ, the bias estimates, and every GPS and magnetometer
+    // innovation's test ratio against its gate (1 is the gate's edge)
+    let (start, f) = flight(SEED, &Trajectory::aggressive(), &imu, &sensors, seconds);
+    let mut ins = new_ins(imu.noise, start)?;
+    let (mut attitude, mut bias, mut ratios) = (Vec::new(), Vec::new(), (Vec::new(), Vec::new()));
+    let (mut g, mut mg, mut b) = (0, 0, 0);
+    for (k, s) in f.imu.iter().enumerate() {
+        ins.imu(&s.imu, s.dt)?;
+        while g < f.gps.len() && f.gps[g].arrives <= s.time + 1e-9 {
+            let fix = &f.gps[g];
+            let (p, _) = ins.gps(&models.gps_position, &models.gps_velocity, fix.valid, fix.value.0, fix.value.1)?;
+            ratios.0.push((fix.valid, p.test_ratio));
+            g += 1;
+        }
+        while b < f.baro.len() && f.baro[b].arrives <= s.time + 1e-9 {
+            ins.baro(&models.baro, f.baro[b].valid, f.baro[b].value)?;
+            b += 1;
+        }
+        while mg < f.mag.len() && f.mag[mg].arrives <= s.time + 1e-9 {
+            let r = ins.mag(&models.mag, f.mag[mg].valid, f.mag[mg].value)?;
+            ratios.1.push((f.mag[mg].valid, r.test_ratio));
+            mg += 1;
+        }
+        if k % 10 == 0 {
+            let e = f.truth[k].attitude.ominus(&ins.filter().state().attitude);
+            let p = ins.filter().covariance();
+            let sigma = [0, 1, 2].map(|i| p[(i, i)].sqrt().to_degrees());
+            attitude.push((s.time, [0, 1, 2].map(|i| e[i].to_degrees()), sigma));
+            bias.push((s.time, ins.filter().state().gyro_bias, f.truth[k].gyro_bias));
+        }
+    }
+    let mut detail = Vec::new();
+    for (axis, name) in ["x (roll)", "y (pitch)", "z (yaw)"].iter().enumerate() {
+        detail.push(
+            Plot::new(&format!("Figure-eight: attitude error about body {name}, with the filter's ±3σ"))
+                .x_label("time [s]")
+                .y_label("error [deg]")
+                .sigma_band("±3σ", GRAY, 3.0, attitude.iter().map(|(t, _, s)| (*t, 0.0, s[axis])))
+                .line("error", BLUE, attitude.iter().map(|(t, e, _)| (*t, e[axis]))),
+        );
+    }
+    let mut bias_plot =
+        Plot::new("Figure-eight: gyro bias, estimate (dashed) and truth").x_label("time [s]").y_label("bias [deg/s]");
+    for (axis, colour) in [(0, RED), (1, GREEN), (2, BLUE)] {
+        let name = ["x", "y", "z"][axis];
+        bias_plot = bias_plot
+            .line(&format!("truth {name}"), colour, bias.iter().map(|(t, _, b)| (*t, b[axis].to_degrees())))
+            .dashed(&format!("estimate {name}"), colour, bias.iter().map(|(t, e, _)| (*t, e[axis].to_degrees())));
+    }
+    detail.push(bias_plot);
+    detail.push(
+        Plot::new("Figure-eight: innovation test ratios (above 1 the gate rejects)")
+            .x_label("time [s]")
+            .y_label("test ratio")
+            .log_y()
+            .points("GPS position (5σ gate)", BLUE, ratios.0.iter().copied())
+            .points("magnetometer (3σ gate)", ORANGE, ratios.1.iter().copied())
+            .dashed("gate", RED, [(0.0, 1.0), (seconds, 1.0)]),
+    );
+    out.plots.push(svg::save_panels("drone_ins_detail", detail)?);
+
     // ---- plots
     if let Some(track) = aggressive_track {
         let plot = Plot::new("Figure-eight, first flight: output position over the truth (north-east)")
@@ -225,7 +287,7 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
             .equal_axes()
             .line("truth", BLACK, track.iter().map(|(_, t)| (t.y, t.x)))
             .dashed("INS output", BLUE, track.iter().map(|(o, _)| (o.y, o.x)));
-        out.plots.push(plot.save("drone_flight_track")?);
+        out.plots.push(plot.save("drone_ins_track")?);
     }
     let mut lanes_plot = Plot::new("Three IMUs, lane 0's gyro bias steps by 5 °/s at 15 s: attitude error")
         .x_label("time [s]")
@@ -238,7 +300,7 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
         .x_label("time [s]")
         .y_label("position error [m]")
         .line("output", GRAY, glitch_error.iter().copied());
-    out.plots.push(svg::save_panels("drone_flight_faults", vec![lanes_plot, glitch_plot])?);
+    out.plots.push(svg::save_panels("drone_ins_faults", vec![lanes_plot, glitch_plot])?);
 
     out.headline = format!(
         "delayed GPS at its time {good:.2} m vs on arrival {bad:.1} m; glitch rejected (≤ {worst:.2} m); IMU fault \
