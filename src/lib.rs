@@ -12,6 +12,12 @@ pub use estim_robot as robot;
 #[cfg(feature = "attitude")]
 pub use estim_attitude as attitude;
 
+/// The error-state INS: 23-DOF navigation state, strapdown prediction,
+/// GPS / baro / magnetometer / airspeed, a flight simulator (crate
+/// `estim-drone`).
+#[cfg(feature = "drone")]
+pub use estim_drone as drone;
+
 /// Everything a model or a filter loop needs: `use estim::prelude::*;`.
 pub mod prelude {
     pub use estim_core::sigma_points::SigmaPoints;
