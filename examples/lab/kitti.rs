@@ -11,7 +11,7 @@
 use crate::report::{Report, Table};
 use crate::svg::{self, BLACK, BLUE, GRAY, GREEN, ORANGE, Plot, RED};
 use estim::diagnostics::InnovationCheck;
-use estim::drone::{GpsPosition, Imu, Learning, NavState, Strapdown};
+use estim::drone::{GpsPosition, Imu, Learning, NavState, NonHolonomic, Strapdown};
 use estim::prelude::*;
 use estim::smoother::Step;
 use std::error::Error;
@@ -61,6 +61,16 @@ const NOISE_TOLERANCE: f64 = 0.01;
 const NOISE_ROUNDS: usize = 40;
 /// The GPS gate, PX4's: 5 σ per axis.
 const GPS_GATE: f64 = 5.0;
+/// The non-holonomic constraint (the car's wheels neither slip sideways nor
+/// leave the road): lateral velocity 0.2 m/s (sideslip below 1° at this
+/// drive's 8 m/s is 0.14 m/s; the yaw rate seen at an IMU some decimetres
+/// off the rear axle adds about as much in turns), vertical 0.1 m/s
+/// (suspension and road); errors correlated over 1 s, fused every 0.1 s.
+/// Figures for an ordinary car, fixed before the run.
+const NHC_LATERAL_STD: f64 = 0.2;
+const NHC_VERTICAL_STD: f64 = 0.1;
+const NHC_TAU: f64 = 1.0;
+const NHC_PERIOD: f64 = 0.1;
 /// Innovation check lags and probability.
 const LAGS: usize = 10;
 const PROBABILITY: f64 = 0.95;
@@ -558,6 +568,8 @@ pub struct Fusion {
     pub rejected: usize,
     /// Kept fixes fused past the gate after `MAX_REJECTED_RUN` rejections.
     pub forced: usize,
+    /// Non-holonomic constraint updates fused.
+    pub constraints: usize,
     /// IMU gaps crossed.
     pub gaps: usize,
 }
@@ -570,7 +582,7 @@ pub struct Fusion {
 /// product of their transitions `Φ`, and the step's cross-covariance is
 /// `P Φᵀ` (exact for the linearised model). One step per IMU sample would
 /// hold three 23×23 matrices each, 600 MB for this drive.
-pub fn fuse(data: &Kitti, gps_std: (f64, f64)) -> Result<Fusion, Box<dyn Error>> {
+pub fn fuse(data: &Kitti, gps_std: (f64, f64), nhc: Option<&NonHolonomic>) -> Result<Fusion, Box<dyn Error>> {
     let process = strapdown(&data.noise);
     let filled = strapdown_filled(data);
     let (start, x0, p0) = initial_state(data, gps_std)?;
@@ -585,6 +597,8 @@ pub fn fuse(data: &Kitti, gps_std: (f64, f64)) -> Result<Fusion, Box<dyn Error>>
         gate: Gate::sigma(GPS_GATE)?,
     };
     let mut rts = Rts::new();
+    // the fix each recorded step ends at (None: a constraint update)
+    let mut marks: Vec<Option<usize>> = Vec::new();
     let mut from = filter.belief().clone();
     let mut phi = SMatrix::<f64, 23, 23>::identity();
     let mut out = Fusion {
@@ -595,10 +609,11 @@ pub fn fuse(data: &Kitti, gps_std: (f64, f64)) -> Result<Fusion, Box<dyn Error>>
         track: vec![(start, filter.state().position)],
         rejected: 0,
         forced: 0,
+        constraints: 0,
         gaps: 0,
     };
-    let mut fixes = Vec::new();
     let mut now = start;
+    let mut next_constraint = start + NHC_PERIOD;
     let mut run_rejected = 0;
     let (drive, gaps) = pieces(data, start);
     for (k, piece) in drive.iter().enumerate() {
@@ -612,9 +627,22 @@ pub fn fuse(data: &Kitti, gps_std: (f64, f64)) -> Result<Fusion, Box<dyn Error>>
                 if k % 10 == 0 {
                     out.track.push((now, filter.state().position));
                 }
+                if let Some(constraint) = nhc.filter(|_| now >= next_constraint) {
+                    while next_constraint <= now {
+                        next_constraint += NHC_PERIOD;
+                    }
+                    rts.push(Step::linearized(from.clone(), &phi, filter.belief().clone()));
+                    marks.push(None);
+                    if filter.update(constraint, &Vector2::zeros())?.accepted {
+                        out.constraints += 1;
+                    }
+                    from = filter.belief().clone();
+                    phi = SMatrix::identity();
+                }
             }
             Piece::Fix(fix) => {
                 rts.push(Step::linearized(from.clone(), &phi, filter.belief().clone()));
+                marks.push(Some(fix));
                 let (t, z) = data.gps[fix];
                 if !held_out(fix) {
                     let model = if run_rejected >= MAX_REJECTED_RUN {
@@ -632,7 +660,6 @@ pub fn fuse(data: &Kitti, gps_std: (f64, f64)) -> Result<Fusion, Box<dyn Error>>
                         out.rejected += 1;
                     }
                 }
-                fixes.push(fix);
                 out.filtered.push((fix, *filter.state(), *filter.covariance()));
                 from = filter.belief().clone();
                 phi = SMatrix::identity();
@@ -641,11 +668,11 @@ pub fn fuse(data: &Kitti, gps_std: (f64, f64)) -> Result<Fusion, Box<dyn Error>>
     }
     out.gaps = gaps;
     let smoothed = rts.smooth(filter.belief())?;
-    // smoothed[0] is the start; smoothed[k] the fix of the k-th step
-    out.smoothed = fixes
+    // smoothed[0] is the start; smoothed[k] where the k-th step ends
+    out.smoothed = marks
         .iter()
         .zip(smoothed.iter().skip(1))
-        .map(|(&fix, b)| (fix, *b.state(), *b.covariance()))
+        .filter_map(|(mark, b)| mark.map(|fix| (fix, *b.state(), *b.covariance())))
         .collect();
     Ok(out)
 }
@@ -658,12 +685,12 @@ pub fn fuse(data: &Kitti, gps_std: (f64, f64)) -> Result<Fusion, Box<dyn Error>>
 /// likelihood never decreases. From PX4's defaults until it moves by less
 /// than `NOISE_TOLERANCE`. Only kept fixes enter it: the held-out fixes
 /// are never looked at.
-pub fn gps_noise(data: &Kitti) -> Result<((f64, f64), Vec<(f64, f64)>), Box<dyn Error>> {
+pub fn gps_noise(data: &Kitti, nhc: Option<&NonHolonomic>) -> Result<((f64, f64), Vec<(f64, f64)>), Box<dyn Error>> {
     let px4 = GpsPosition::px4();
     let mut std = (px4.horizontal_std, px4.vertical_std);
     let mut rounds = vec![std];
     for _ in 0..NOISE_ROUNDS {
-        let run = fuse(data, std)?;
+        let run = fuse(data, std, nhc)?;
         let kept: Vec<_> = run.smoothed.iter().filter(|(i, _, _)| !held_out(*i)).collect();
         if kept.len() < 10 {
             return Err(format!("only {} kept GPS fixes to estimate their noise from", kept.len()).into());
@@ -779,6 +806,10 @@ pub struct Outcome {
     pub filtered: Score,
     /// The RTS smoother (uses the future).
     pub smoothed: Score,
+    /// The causal filter with the non-holonomic constraint.
+    pub nhc_filtered: Score,
+    /// Its RTS smoother.
+    pub nhc_smoothed: Score,
     /// IMU-only dead reckoning.
     pub dead_reckoning: Score,
     /// Linear interpolation on the same fixes.
@@ -827,7 +858,25 @@ pub fn run_on(dir: &Path) -> Result<(Report, Outcome), Box<dyn Error>> {
         process.accel_bias_walk
     ));
 
-    let (gps_std, rounds) = gps_noise(&data)?;
+    let runs = fills(&data.imu);
+    match fill_error(&data.imu, data.noise.average_dt) {
+        Some((dv, dtheta, seconds)) => {
+            let filled = strapdown_filled(&data);
+            out.line(format!(
+                "{} IMU stretches ({} samples, {:.1} s in all) lie on straight lines in all six channels: dropouts the \
+                 logger filled in; a {seconds:.2} s linear fill of the real samples misses {dv:.2} m/s and {:.3} rad \
+                 (RMS, worst axis), so filled samples get {:.3} m/s²/√Hz and {:.4} rad/s/√Hz",
+                runs.len(),
+                runs.iter().map(|r| r.1).sum::<usize>(),
+                runs.iter().map(|r| r.1).sum::<usize>() as f64 * data.noise.average_dt,
+                dtheta,
+                filled.accel_noise,
+                filled.gyro_noise
+            ));
+        }
+        None => out.line("no filled IMU stretches"),
+    }
+    let (gps_std, rounds) = gps_noise(&data, None)?;
     let trail: Vec<String> = rounds.iter().map(|(h, v)| format!("{h:.3}/{v:.3}")).collect();
     out.line(format!(
         "GPS noise by maximum likelihood on the kept fixes (EM: R = mean[(z - p_s)(z - p_s)ᵀ + P_s] over the \
@@ -850,7 +899,11 @@ pub fn run_on(dir: &Path) -> Result<(Report, Outcome), Box<dyn Error>> {
         pitch.to_degrees()
     ));
 
-    let fusion = fuse(&data, gps_std)?;
+    let fusion = fuse(&data, gps_std, None)?;
+    // R is the GPS's: the estimate above serves the constrained filter too
+    // (its own EM gives 0.099 / 0.066 m on this drive)
+    let constraint = NonHolonomic::fused_every(NHC_LATERAL_STD, NHC_VERTICAL_STD, NHC_TAU, NHC_PERIOD);
+    let with_nhc = fuse(&data, gps_std, Some(&constraint))?;
     let dead = dead_reckoning(&data, gps_std)?;
     let interpolated = interpolate(&data);
     // the fixes every method has an estimate at: held out and after the start
@@ -861,6 +914,8 @@ pub fn run_on(dir: &Path) -> Result<(Report, Outcome), Box<dyn Error>> {
     let outcome = Outcome {
         filtered: score(&data, &positions(&fusion.filtered), Some(&common)),
         smoothed: score(&data, &positions(&fusion.smoothed), Some(&common)),
+        nhc_filtered: score(&data, &positions(&with_nhc.filtered), Some(&common)),
+        nhc_smoothed: score(&data, &positions(&with_nhc.smoothed), Some(&common)),
         dead_reckoning: score(&data, &dead, Some(&common)),
         interpolation: score(&data, &interpolated, Some(&common)),
         interpolation_all: score(&data, &interpolated, None),
@@ -881,6 +936,8 @@ pub fn run_on(dir: &Path) -> Result<(Report, Outcome), Box<dyn Error>> {
     };
     table.row(row("ESKF, IMU + kept GPS (causal: the filter at the held-out time)", &outcome.filtered));
     table.row(row("ESKF + RTS smoother (uses the later fixes too)", &outcome.smoothed));
+    table.row(row("ESKF + non-holonomic constraint (causal)", &outcome.nhc_filtered));
+    table.row(row("ESKF + non-holonomic constraint + RTS smoother", &outcome.nhc_smoothed));
     table.row(row("IMU-only dead reckoning from the same start", &outcome.dead_reckoning));
     table.row(row("GPS-only linear interpolation between kept fixes", &outcome.interpolation));
     out.table(&table);
@@ -891,29 +948,38 @@ pub fn run_on(dir: &Path) -> Result<(Report, Outcome), Box<dyn Error>> {
         all.count, all.horizontal_rmse, all.horizontal_median
     ));
 
-    match fusion.check.summary(LAGS, PROBABILITY) {
-        Ok(s) => {
-            out.line(format!(
-                "innovation check, {} kept fixes ({} rejected by the {GPS_GATE} σ gate): average NIS {:.2} \
-                 [95 % band {:.2}, {:.2}] for 3 dof; mean ν (N, E, D) = ({:+.2}, {:+.2}, {:+.2}) [±{:.2}]; \
-                 ρ(1) {:+.2} [±{:.3}]; {}/{LAGS} lags out; verdict: {}",
-                s.samples,
-                s.rejected,
-                s.average_nis,
-                s.nis_band.0,
-                s.nis_band.1,
-                s.mean[0],
-                s.mean[1],
-                s.mean[2],
-                s.mean_band[0],
-                s.autocorrelation[0],
-                s.correlation_band,
-                (s.lags_outside_band() * LAGS as f64).round(),
-                s.verdict.advice()
-            ));
+    out.line(format!("innovation check of the kept fixes (3 dof; {GPS_GATE} σ gate):"));
+    let mut check = Table::new(&[
+        "filter",
+        "fixes",
+        "avg NIS [95 % band]",
+        "mean ν N, E, D [±band]",
+        "ρ(1) [±band]",
+        "lags out",
+        "rejected / forced",
+        "verdict",
+    ]);
+    for (name, run) in [("ESKF", &fusion), ("ESKF + non-holonomic", &with_nhc)] {
+        match run.check.summary(LAGS, PROBABILITY) {
+            Ok(s) => check.row([
+                name.to_string(),
+                s.samples.to_string(),
+                format!("{:.2} [{:.2}, {:.2}]", s.average_nis, s.nis_band.0, s.nis_band.1),
+                format!("{:+.2}, {:+.2}, {:+.2} [±{:.2}]", s.mean[0], s.mean[1], s.mean[2], s.mean_band[0]),
+                format!("{:+.2} [±{:.3}]", s.autocorrelation[0], s.correlation_band),
+                format!("{}/{LAGS}", (s.lags_outside_band() * LAGS as f64).round()),
+                format!("{} / {}", run.rejected, run.forced),
+                s.verdict.advice().to_string(),
+            ]),
+            Err(e) => check.row([name.to_string(), e.to_string()]),
         }
-        Err(e) => out.line(format!("innovation check: {e}")),
     }
+    out.table(&check);
+    out.line(format!(
+        "the constrained filter fused {} non-holonomic updates (every {NHC_PERIOD} s: σ {NHC_LATERAL_STD} m/s \
+         lateral, {NHC_VERTICAL_STD} m/s vertical, correlated over {NHC_TAU} s, so {:.2} / {:.2} m/s per update)",
+        with_nhc.constraints, constraint.lateral_std, constraint.vertical_std
+    ));
     if let Some((_, x, p)) = fusion.filtered.last() {
         let sd = |i: usize| p[(i, i)].sqrt();
         out.line(format!(

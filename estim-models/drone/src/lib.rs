@@ -7,6 +7,7 @@
 //!   samples with noise from the sensors' densities.
 //! - [`sensors`]: GPS position (with lever arm) and velocity, baro,
 //!   magnetometer, magnetic heading, airspeed, zero velocity, fake position,
+//!   the non-holonomic constraint of a car,
 //!   each a `Measurement` with PX4's default noise and gate.
 //! - [`sim`]: a flight simulator (trajectories, MEMS IMU, delayed GPS,
 //!   baro, magnetometer, airspeed) that records the truth.
@@ -23,5 +24,7 @@ pub mod state;
 
 pub use imu::{Imu, Learning, Strapdown, right_jacobian, skew};
 pub use ins::{Counts, Fix, Ins, Output, Sensor};
-pub use sensors::{Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroVelocity};
+pub use sensors::{
+    Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, NonHolonomic, ZeroVelocity,
+};
 pub use state::{GRAVITY, NavState, NavStateTangent};

@@ -258,3 +258,52 @@ impl Measurement<NavState<f64>> for FakePosition {
         Matrix2::identity() * (self.std * self.std)
     }
 }
+
+/// The non-holonomic constraint of a wheeled ground vehicle: its wheels
+/// neither slip sideways nor leave the road, so the velocity in the body
+/// frame has no lateral and no vertical part, `h = [(R(q)ᵀ v)_y,
+/// (R(q)ᵀ v)_z]`, measured as zero (Dissanayake et al., "The aiding of a
+/// low-cost strapdown inertial measurement unit using vehicle model
+/// constraints for land vehicle applications", IEEE T-RA 17(5), 2001).
+///
+/// The noise stands for what breaks the constraint: sideslip in turns, the
+/// body's rotation seen at an IMU ahead of or behind the rear axle,
+/// suspension travel, a mounting misalignment. Those errors last for
+/// seconds, so fusing the constraint at every IMU sample with its plain σ
+/// would count them many times over: fuse it at a modest rate with σ
+/// inflated by `√(τ / period)` for a correlation time `τ`
+/// ([`NonHolonomic::fused_every`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NonHolonomic {
+    /// Lateral (body y) velocity noise, m/s.
+    pub lateral_std: f64,
+    /// Vertical (body z) velocity noise, m/s.
+    pub vertical_std: f64,
+    /// The gate.
+    pub gate: Gate,
+}
+
+impl NonHolonomic {
+    /// The constraint with errors of `lateral_std` and `vertical_std` (m/s)
+    /// correlated over `tau` seconds, fused once every `period` seconds:
+    /// each σ scaled by `√(τ / period)` (at least 1), so that the fusions in
+    /// one correlation time carry the information of one.
+    pub fn fused_every(lateral_std: f64, vertical_std: f64, tau: f64, period: f64) -> Self {
+        let k = if period > 0.0 && tau > period { (tau / period).sqrt() } else { 1.0 };
+        Self { lateral_std: lateral_std * k, vertical_std: vertical_std * k, gate: Gate::Sigma { sigmas: 5.0 } }
+    }
+}
+
+impl Measurement<NavState<f64>> for NonHolonomic {
+    type Output = Vector2<f64>;
+    fn measure<T: Real>(&self, x: &NavState<T>) -> Vector2<T> {
+        let body = x.attitude.inverse_transform_vector(&x.velocity);
+        Vector2::new(body.y, body.z)
+    }
+    fn noise(&self, _x: &NavState<f64>) -> Cov<Vector2<f64>> {
+        Matrix2::from_diagonal(&Vector2::new(self.lateral_std.powi(2), self.vertical_std.powi(2)))
+    }
+    fn gate(&self) -> Gate {
+        self.gate
+    }
+}

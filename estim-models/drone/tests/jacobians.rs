@@ -55,6 +55,7 @@ proptest! {
         check::<_, 3>(&Magnetometer::px4(), &x);
         check::<_, 2>(&FakePosition { std: 10.0 }, &x);
         check::<_, 3>(&ZeroVelocity { std: 0.1 }, &x);
+        check::<_, 2>(&NonHolonomic::fused_every(0.2, 0.1, 1.0, 0.1), &x);
         let air = Vector3::new(x.velocity.x - x.wind.x, x.velocity.y - x.wind.y, x.velocity.z);
         if air.norm() > 0.5 {
             check::<_, 1>(&Airspeed::px4(), &x);
