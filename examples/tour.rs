@@ -6,7 +6,8 @@
 //!
 //! Runs `battery`, `filters_compare`, `gyro_accel_fusion`, `sonar_velocity`,
 //! `robot_beacons`, `custom_model`, `attitude_eskf`, `compare` and, when
-//! `../shared/data/plaza` is there, `plaza` (the whole run) in their quick
+//! `../shared/data/plaza` and `../shared/data/kitti` are there, `plaza` and
+//! `kitti` (the whole runs) in their quick
 //! form (shorter runs, fewer Monte-Carlo trials; the same seeds,
 //! so the same numbers every time) and prints, for each, its headline result
 //! and the plots it wrote under `target/plots/`. Each example on its own
@@ -20,8 +21,9 @@
 //! reckoning, EKF and UKF; a model written from scratch that runs under
 //! both non-linear back-ends unchanged; a 3-D attitude where the
 //! error-state filter's reset earns its keep; and every back-end, with its
-//! smoother, scored in one table; and a real robot's range-only run,
-//! where the innovation check finds what the textbook model misses.
+//! smoother, scored in one table; a real robot's range-only run,
+//! where the innovation check finds what the textbook model misses; and a
+//! real car's IMU and GPS, scored at the fixes it was not given.
 
 #[path = "lab/attitude_eskf.rs"]
 mod attitude_eskf;
@@ -35,6 +37,8 @@ mod custom_model;
 mod filters_compare;
 #[path = "lab/gyro_accel_fusion.rs"]
 mod gyro_accel_fusion;
+#[path = "lab/kitti.rs"]
+mod kitti;
 #[path = "lab/plaza.rs"]
 mod plaza;
 #[path = "lab/report.rs"]
@@ -68,6 +72,10 @@ fn main() -> Result<(), Box<dyn Error>> {
     if plaza_data {
         examples.push(plaza::run);
     }
+    let kitti_data = std::path::Path::new(kitti::DEFAULT_DIR).is_dir();
+    if kitti_data {
+        examples.push(kitti::run);
+    }
     let started = Instant::now();
     let mut table = Table::new(&["example", "headline (quick run)", "plots"]);
     let mut dir = None;
@@ -86,6 +94,9 @@ fn main() -> Result<(), Box<dyn Error>> {
     println!();
     if !plaza_data {
         println!("plaza skipped: no data at {} (run it with `--example plaza -- DIR NAME`)", plaza::DEFAULT_DIR);
+    }
+    if !kitti_data {
+        println!("kitti skipped: no data at {} (run it with `--example kitti -- DIR`)", kitti::DEFAULT_DIR);
     }
     if let Some(dir) = dir {
         println!("plots in {}", dir.display());

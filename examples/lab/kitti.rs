@@ -11,9 +11,8 @@
 use crate::report::{Report, Table};
 use crate::svg::{self, BLACK, BLUE, GRAY, GREEN, ORANGE, Plot, RED};
 use estim::diagnostics::InnovationCheck;
-use estim::drone::{GpsPosition, Imu, Learning, NavState, NonHolonomic, Strapdown};
+use estim::drone::{GpsPosition, Imu, Interval, Learning, NavState, NonHolonomic, Strapdown};
 use estim::prelude::*;
-use estim::smoother::Step;
 use std::error::Error;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -473,8 +472,11 @@ pub fn strapdown_filled(data: &Kitti) -> Strapdown {
 /// fixes. Returns the time, the state and its covariance.
 pub fn initial_state(data: &Kitti, gps_std: (f64, f64)) -> Result<(f64, NavState<f64>, Cov<NavState<f64>>), Box<dyn Error>> {
     let kept = data.kept();
-    let (t0, p0) = data.gps[kept[0]];
-    let (t1, p1) = data.gps[kept[1]];
+    let (Some(&first), Some(&second)) = (kept.first(), kept.get(1)) else {
+        return Err("fewer than two kept GPS fixes: no displacement to start from".into());
+    };
+    let (t0, p0) = data.gps[first];
+    let (t1, p1) = data.gps[second];
     let velocity = (p1 - p0) / (t1 - t0);
     let yaw = velocity.y.atan2(velocity.x);
     let window: Vec<&ImuSample> = data.imu.iter().skip(1).filter(|s| s.t > t0 && s.t <= t1).collect();
@@ -577,11 +579,10 @@ pub struct Fusion {
 /// Fuses the kept fixes (GPS noise `gps_std`, horizontal and vertical) from
 /// the start, recording one RTS step per interval between fixes.
 ///
-/// The smoother's steps span whole intervals, not IMU samples: between two
-/// fixes there is no update, so the predictions compose into one with the
-/// product of their transitions `Φ`, and the step's cross-covariance is
-/// `P Φᵀ` (exact for the linearised model). One step per IMU sample would
-/// hold three 23×23 matrices each, 600 MB for this drive.
+/// The smoother's steps span whole intervals between updates, not IMU
+/// samples (`estim::drone::Interval`: the predictions in between compose
+/// into one transition `Φ`, cross-covariance `P Φᵀ`). One step per IMU
+/// sample would hold three 23×23 matrices each, 600 MB for this drive.
 pub fn fuse(data: &Kitti, gps_std: (f64, f64), nhc: Option<&NonHolonomic>) -> Result<Fusion, Box<dyn Error>> {
     let process = strapdown(&data.noise);
     let filled = strapdown_filled(data);
@@ -599,8 +600,7 @@ pub fn fuse(data: &Kitti, gps_std: (f64, f64), nhc: Option<&NonHolonomic>) -> Re
     let mut rts = Rts::new();
     // the fix each recorded step ends at (None: a constraint update)
     let mut marks: Vec<Option<usize>> = Vec::new();
-    let mut from = filter.belief().clone();
-    let mut phi = SMatrix::<f64, 23, 23>::identity();
+    let mut interval = Interval::new(&filter);
     let mut out = Fusion {
         filtered: Vec::new(),
         smoothed: Vec::new(),
@@ -619,10 +619,7 @@ pub fn fuse(data: &Kitti, gps_std: (f64, f64), nhc: Option<&NonHolonomic>) -> Re
     for (k, piece) in drive.iter().enumerate() {
         match *piece {
             Piece::Imu(imu, dt, fill) => {
-                let process = if fill { &filled } else { &process };
-                let jacobian = process.jacobian(filter.state(), &imu, dt).ok_or("the strapdown has no Jacobian")?;
-                filter.predict(process, &imu, dt)?;
-                phi = jacobian * phi;
+                interval.predict(&mut filter, if fill { &filled } else { &process }, &imu, dt)?;
                 now += dt;
                 if k % 10 == 0 {
                     out.track.push((now, filter.state().position));
@@ -631,17 +628,16 @@ pub fn fuse(data: &Kitti, gps_std: (f64, f64), nhc: Option<&NonHolonomic>) -> Re
                     while next_constraint <= now {
                         next_constraint += NHC_PERIOD;
                     }
-                    rts.push(Step::linearized(from.clone(), &phi, filter.belief().clone()));
+                    rts.push(interval.step(&filter));
                     marks.push(None);
                     if filter.update(constraint, &Vector2::zeros())?.accepted {
                         out.constraints += 1;
                     }
-                    from = filter.belief().clone();
-                    phi = SMatrix::identity();
+                    interval.restart(&filter);
                 }
             }
             Piece::Fix(fix) => {
-                rts.push(Step::linearized(from.clone(), &phi, filter.belief().clone()));
+                rts.push(interval.step(&filter));
                 marks.push(Some(fix));
                 let (t, z) = data.gps[fix];
                 if !held_out(fix) {
@@ -661,8 +657,7 @@ pub fn fuse(data: &Kitti, gps_std: (f64, f64), nhc: Option<&NonHolonomic>) -> Re
                     }
                 }
                 out.filtered.push((fix, *filter.state(), *filter.covariance()));
-                from = filter.belief().clone();
-                phi = SMatrix::identity();
+                interval.restart(&filter);
             }
         }
     }

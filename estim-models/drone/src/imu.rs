@@ -174,6 +174,14 @@ impl Process for Strapdown {
     }
 
     fn jacobian(&self, x: &NavState<f64>, imu: &Imu, dt: f64) -> Option<SMatrix<f64, 23, 23>> {
+        Some(self.transition(x, imu, dt))
+    }
+}
+
+impl Strapdown {
+    /// The error-state transition `F` of one sample (the table above): what
+    /// [`Process::jacobian`] returns.
+    pub fn transition(&self, x: &NavState<f64>, imu: &Imu, dt: f64) -> SMatrix<f64, 23, 23> {
         let dang = imu.delta_angle - x.gyro_bias * dt;
         let dvel = imu.delta_velocity - x.accel_bias * dt;
         let half = rotation(&(dang * 0.5));
@@ -192,6 +200,6 @@ impl Process for Strapdown {
         f.fixed_view_mut::<3, 3>(p, v).copy_from(&(Matrix3::identity() * dt));
         f.fixed_view_mut::<3, 3>(p, bg).copy_from(&(dv_dbg * (0.5 * dt)));
         f.fixed_view_mut::<3, 3>(p, ba).copy_from(&(dv_dba * (0.5 * dt)));
-        Some(f)
+        f
     }
 }

@@ -9,6 +9,8 @@
 //!   magnetometer, magnetic heading, airspeed, zero velocity, fake position,
 //!   the non-holonomic constraint of a car,
 //!   each a `Measurement` with PX4's default noise and gate.
+//! - [`Interval`]: the IMU predictions between two updates composed into
+//!   one RTS smoother step, so a smoothed run keeps one step per update.
 //! - [`sim`]: a flight simulator (trajectories, MEMS IMU, delayed GPS,
 //!   baro, magnetometer, airspeed) that records the truth.
 //!
@@ -18,12 +20,14 @@
 
 pub mod imu;
 pub mod ins;
+pub mod interval;
 pub mod sensors;
 pub mod sim;
 pub mod state;
 
 pub use imu::{Imu, Learning, Strapdown, right_jacobian, skew};
 pub use ins::{Counts, Fix, Ins, Output, Sensor};
+pub use interval::Interval;
 pub use sensors::{
     Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, NonHolonomic, ZeroVelocity,
 };
