@@ -14,10 +14,8 @@
 #[allow(dead_code)]
 #[path = "../examples/lab/kitti.rs"]
 mod kitti;
-#[allow(dead_code)]
 #[path = "../examples/lab/report.rs"]
 mod report;
-#[allow(dead_code)]
 #[path = "../examples/plot/svg.rs"]
 mod svg;
 
@@ -129,12 +127,10 @@ fn malformed_input_gives_a_typed_error_with_file_and_line() {
     assert!(matches!(Kitti::load(&dir), Err(DataError::Parse { line: 2, column: "accelZ", .. })));
     // a noise figure that is not positive
     write_drive(&dir, 700, GOOD_GPS);
-    let meta = std::fs::read_to_string(dir.join(kitti::METADATA_FILE)).unwrap().replace(" 0.01 0.000175", " -0.01 0.000175");
+    let meta =
+        std::fs::read_to_string(dir.join(kitti::METADATA_FILE)).unwrap().replace(" 0.01 0.000175", " -0.01 0.000175");
     std::fs::write(dir.join(kitti::METADATA_FILE), meta).unwrap();
-    assert!(matches!(
-        Kitti::load(&dir),
-        Err(DataError::OutOfRange { line: 2, column: "AccelerometerSigma", .. })
-    ));
+    assert!(matches!(Kitti::load(&dir), Err(DataError::OutOfRange { line: 2, column: "AccelerometerSigma", .. })));
     // a missing file
     write_drive(&dir, 700, GOOD_GPS);
     std::fs::remove_file(dir.join(kitti::GPS_FILE)).unwrap();

@@ -86,6 +86,17 @@ const LINE_TOLERANCE: f64 = 1e-4;
 /// keep it lost (PX4 EKF2 resets to GPS after its rejection timeout).
 const MAX_REJECTED_RUN: usize = 3;
 
+/// What a step of the example returns.
+type Run<T> = Result<T, Box<dyn Error>>;
+/// An estimate at GPS fix number `.0`: the state and its covariance.
+pub type Estimate = (usize, NavState<f64>, Cov<NavState<f64>>);
+/// Positions at GPS fixes, `(fix, NED position)`.
+pub type Positions = Vec<(usize, Vector3<f64>)>;
+/// The start: its time, state and covariance.
+pub type Start = (f64, NavState<f64>, Cov<NavState<f64>>);
+/// GPS noise `(horizontal, vertical)` σ, m, and each round's figures.
+pub type NoiseFit = ((f64, f64), Vec<(f64, f64)>);
+
 // ------------------------------------------------------------------- the data
 
 /// What went wrong reading a drive.
@@ -166,10 +177,10 @@ fn read_columns(path: &Path, columns: &[&'static str]) -> Result<Vec<(usize, Vec
     let index: Vec<usize> = columns
         .iter()
         .map(|c| {
-            names.iter().position(|h| *h == c.to_ascii_lowercase()).ok_or(DataError::MissingColumn {
-                path: path.into(),
-                column: c,
-            })
+            names
+                .iter()
+                .position(|h| *h == c.to_ascii_lowercase())
+                .ok_or(DataError::MissingColumn { path: path.into(), column: c })
         })
         .collect::<Result<_, _>>()?;
     let needed = index.iter().max().map_or(0, |m| m + 1);
@@ -279,10 +290,8 @@ impl Kitti {
     /// failure names the file and line.
     pub fn load(dir: &Path) -> Result<Self, DataError> {
         let imu_path = dir.join(IMU_FILE);
-        let rows = read_columns(
-            &imu_path,
-            &["time", "dt", "accelX", "accelY", "accelZ", "omegaX", "omegaY", "omegaZ"],
-        )?;
+        let rows =
+            read_columns(&imu_path, &["time", "dt", "accelX", "accelY", "accelZ", "omegaX", "omegaY", "omegaZ"])?;
         check_time(&imu_path, &rows)?;
         if rows.len() < 3 {
             return Err(DataError::TooFew { path: imu_path, what: "IMU samples", found: rows.len(), needed: 3 });
@@ -470,7 +479,7 @@ pub fn strapdown_filled(data: &Kitti) -> Strapdown {
 /// from the first kept fix over its time, heading its direction, roll and
 /// pitch from the accelerometer's average over the samples between the two
 /// fixes. Returns the time, the state and its covariance.
-pub fn initial_state(data: &Kitti, gps_std: (f64, f64)) -> Result<(f64, NavState<f64>, Cov<NavState<f64>>), Box<dyn Error>> {
+pub fn initial_state(data: &Kitti, gps_std: (f64, f64)) -> Run<Start> {
     let kept = data.kept();
     let (Some(&first), Some(&second)) = (kept.first(), kept.get(1)) else {
         return Err("fewer than two kept GPS fixes: no displacement to start from".into());
@@ -557,9 +566,9 @@ fn pieces(data: &Kitti, start: f64) -> (Vec<Piece>, usize) {
 /// One fused run.
 pub struct Fusion {
     /// The causal estimate (filter) at each fix after the start: `(fix, state, covariance)`.
-    pub filtered: Vec<(usize, NavState<f64>, Cov<NavState<f64>>)>,
+    pub filtered: Vec<Estimate>,
     /// The RTS-smoothed estimate at the same fixes (uses the whole run).
-    pub smoothed: Vec<(usize, NavState<f64>, Cov<NavState<f64>>)>,
+    pub smoothed: Vec<Estimate>,
     /// The innovation check of the kept fixes.
     pub check: InnovationCheck,
     /// `(t, normalised residual NED)` of each accepted kept fix.
@@ -583,7 +592,7 @@ pub struct Fusion {
 /// samples (`estim::drone::Interval`: the predictions in between compose
 /// into one transition `Φ`, cross-covariance `P Φᵀ`). One step per IMU
 /// sample would hold three 23×23 matrices each, 600 MB for this drive.
-pub fn fuse(data: &Kitti, gps_std: (f64, f64), nhc: Option<&NonHolonomic>) -> Result<Fusion, Box<dyn Error>> {
+pub fn fuse(data: &Kitti, gps_std: (f64, f64), nhc: Option<&NonHolonomic>) -> Run<Fusion> {
     let process = strapdown(&data.noise);
     let filled = strapdown_filled(data);
     let (start, x0, p0) = initial_state(data, gps_std)?;
@@ -680,7 +689,7 @@ pub fn fuse(data: &Kitti, gps_std: (f64, f64), nhc: Option<&NonHolonomic>) -> Re
 /// likelihood never decreases. From PX4's defaults until it moves by less
 /// than `NOISE_TOLERANCE`. Only kept fixes enter it: the held-out fixes
 /// are never looked at.
-pub fn gps_noise(data: &Kitti, nhc: Option<&NonHolonomic>) -> Result<((f64, f64), Vec<(f64, f64)>), Box<dyn Error>> {
+pub fn gps_noise(data: &Kitti, nhc: Option<&NonHolonomic>) -> Run<NoiseFit> {
     let px4 = GpsPosition::px4();
     let mut std = (px4.horizontal_std, px4.vertical_std);
     let mut rounds = vec![std];
@@ -710,7 +719,7 @@ pub fn gps_noise(data: &Kitti, nhc: Option<&NonHolonomic>) -> Result<((f64, f64)
 
 /// IMU-only dead reckoning from the fusion's start (no bias known): the
 /// position at each fix after the start.
-pub fn dead_reckoning(data: &Kitti, gps_std: (f64, f64)) -> Result<Vec<(usize, Vector3<f64>)>, Box<dyn Error>> {
+pub fn dead_reckoning(data: &Kitti, gps_std: (f64, f64)) -> Run<Positions> {
     let process = strapdown(&data.noise);
     let (start, mut x, _) = initial_state(data, gps_std)?;
     let mut out = Vec::new();
@@ -729,7 +738,7 @@ pub fn dead_reckoning(data: &Kitti, gps_std: (f64, f64)) -> Result<Vec<(usize, V
 /// GPS-only linear interpolation between the kept fixes at each held-out
 /// fix; after the last kept fix (nothing to interpolate to) the last one is
 /// held, as the reference figure does.
-pub fn interpolate(data: &Kitti) -> Vec<(usize, Vector3<f64>)> {
+pub fn interpolate(data: &Kitti) -> Positions {
     let kept = data.kept();
     (0..data.gps.len())
         .filter(|&i| held_out(i))
@@ -815,12 +824,12 @@ pub struct Outcome {
 
 /// Runs the example on the default folder. The quick form (the tour's) is
 /// the same run.
-pub fn run(_quick: bool) -> Result<Report, Box<dyn Error>> {
+pub fn run(_quick: bool) -> Run<Report> {
     run_on(Path::new(DEFAULT_DIR)).map(|(r, _)| r)
 }
 
 /// Runs the example on `dir`: the report and the scores.
-pub fn run_on(dir: &Path) -> Result<(Report, Outcome), Box<dyn Error>> {
+pub fn run_on(dir: &Path) -> Run<(Report, Outcome)> {
     let data = Kitti::load(dir)?;
     let mut out = Report::new("kitti");
     let span = data.imu.last().map_or(0.0, |s| s.t) - data.imu[0].t;
@@ -903,9 +912,7 @@ pub fn run_on(dir: &Path) -> Result<(Report, Outcome), Box<dyn Error>> {
     let interpolated = interpolate(&data);
     // the fixes every method has an estimate at: held out and after the start
     let common: Vec<usize> = fusion.filtered.iter().map(|f| f.0).filter(|&i| held_out(i)).collect();
-    let positions = |v: &[(usize, NavState<f64>, Cov<NavState<f64>>)]| -> Vec<(usize, Vector3<f64>)> {
-        v.iter().map(|(i, x, _)| (*i, x.position)).collect()
-    };
+    let positions = |v: &[Estimate]| -> Positions { v.iter().map(|(i, x, _)| (*i, x.position)).collect() };
     let outcome = Outcome {
         filtered: score(&data, &positions(&fusion.filtered), Some(&common)),
         smoothed: score(&data, &positions(&fusion.smoothed), Some(&common)),

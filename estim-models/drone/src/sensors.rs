@@ -10,7 +10,7 @@
 
 use crate::state::NavState;
 use estim_core::{Angle, Cov, Gate, Measurement, Real};
-use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix3, SMatrix, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// A diagonal 3×3 covariance from horizontal and vertical deviations.
@@ -302,6 +302,17 @@ impl Measurement<NavState<f64>> for NonHolonomic {
     }
     fn noise(&self, _x: &NavState<f64>) -> Cov<Vector2<f64>> {
         Matrix2::from_diagonal(&Vector2::new(self.lateral_std.powi(2), self.vertical_std.powi(2)))
+    }
+    /// With `b = R(q)ᵀ v` and `q ⊞ δθ = q Exp(δθ)`: `∂b/∂δθ = [b]×`,
+    /// `∂b/∂v = R(q)ᵀ`; `H` is the y and z rows of `[[b]× | R(q)ᵀ | 0]`.
+    fn jacobian(&self, x: &NavState<f64>) -> Option<SMatrix<f64, 2, 23>> {
+        let b = x.attitude.inverse_transform_vector(&x.velocity);
+        let rt = x.attitude.to_rotation_matrix().matrix().transpose();
+        let full = crate::imu::skew(&b);
+        let mut h = SMatrix::<f64, 2, 23>::zeros();
+        h.fixed_view_mut::<2, 3>(0, 0).copy_from(&full.fixed_rows::<2>(1));
+        h.fixed_view_mut::<2, 3>(0, 3).copy_from(&rt.fixed_rows::<2>(1));
+        Some(h)
     }
     fn gate(&self) -> Gate {
         self.gate
