@@ -43,6 +43,9 @@ fn held_out(fix: usize) -> bool {
 /// generous. Tilt: the accelerometer's average holds the car's own
 /// acceleration as tilt (0.6 m/s² here, 3.5°); 0.1 rad covers it.
 const INIT_VELOCITY_STD: f64 = 2.0;
+/// The start waits for a displacement this long (m) between kept fixes, so
+/// that its direction is a heading (at 0.1-0.5 m GPS noise, better than 6°).
+const INIT_MIN_DISPLACEMENT: f64 = 5.0;
 const INIT_YAW_STD: f64 = 0.5;
 const INIT_TILT_STD: f64 = 0.1;
 /// The biases are unknown at the start: a MEMS-class turn-on bias, 0.3°/s
@@ -474,15 +477,78 @@ pub fn strapdown_filled(data: &Kitti) -> Strapdown {
     }
 }
 
-/// The start, from the data alone, at the second kept fix (the first moment
-/// a displacement is known): position that fix, velocity the displacement
-/// from the first kept fix over its time, heading its direction, roll and
-/// pitch from the accelerometer's average over the samples between the two
-/// fixes. Returns the time, the state and its covariance.
+/// GPS horizontal position, `h = (p_n, p_e)`, with its own gate: fused apart
+/// from the height, as PX4 EKF2 fuses them, so that a vertical channel
+/// thrown off (by a filled IMU stretch, say) cannot take the horizontal
+/// fix down with it.
+#[derive(Clone, Copy, Debug)]
+pub struct GpsHorizontal {
+    /// Noise per axis, m.
+    pub std: f64,
+    /// The gate.
+    pub gate: Gate,
+}
+
+impl Measurement<NavState<f64>> for GpsHorizontal {
+    type Output = Vector2<f64>;
+    fn measure<T: Real>(&self, x: &NavState<T>) -> Vector2<T> {
+        Vector2::new(x.position.x, x.position.y)
+    }
+    fn noise(&self, _x: &NavState<f64>) -> Cov<Vector2<f64>> {
+        Matrix2::identity() * (self.std * self.std)
+    }
+    fn jacobian(&self, _x: &NavState<f64>) -> Option<SMatrix<f64, 2, 23>> {
+        let mut h = SMatrix::<f64, 2, 23>::zeros();
+        h[(0, 6)] = 1.0;
+        h[(1, 7)] = 1.0;
+        Some(h)
+    }
+    fn gate(&self) -> Gate {
+        self.gate
+    }
+}
+
+/// GPS height as the down position, `h = p_d`, with its own gate.
+#[derive(Clone, Copy, Debug)]
+pub struct GpsDown {
+    /// Noise, m.
+    pub std: f64,
+    /// The gate.
+    pub gate: Gate,
+}
+
+impl Measurement<NavState<f64>> for GpsDown {
+    type Output = f64;
+    fn measure<T: Real>(&self, x: &NavState<T>) -> T {
+        x.position.z
+    }
+    fn noise(&self, _x: &NavState<f64>) -> Cov<f64> {
+        Matrix1::new(self.std * self.std)
+    }
+    fn jacobian(&self, _x: &NavState<f64>) -> Option<SMatrix<f64, 1, 23>> {
+        let mut h = SMatrix::<f64, 1, 23>::zeros();
+        h[(0, 8)] = 1.0;
+        Some(h)
+    }
+    fn gate(&self) -> Gate {
+        self.gate
+    }
+}
+
+/// The start, from the data alone, at the first kept fix that lies at least
+/// `INIT_MIN_DISPLACEMENT` from the kept fix before it (the first moment a
+/// heading is known; on this drive the second kept fix): position that
+/// fix, velocity the displacement over its time, heading its direction,
+/// roll and pitch from the accelerometer's average over the samples between
+/// the two fixes. Returns the time, the state and its covariance.
 pub fn initial_state(data: &Kitti, gps_std: (f64, f64)) -> Run<Start> {
     let kept = data.kept();
-    let (Some(&first), Some(&second)) = (kept.first(), kept.get(1)) else {
-        return Err("fewer than two kept GPS fixes: no displacement to start from".into());
+    let Some((first, second)) = kept
+        .windows(2)
+        .map(|w| (w[0], w[1]))
+        .find(|&(a, b)| (data.gps[b].1 - data.gps[a].1).xy().norm() >= INIT_MIN_DISPLACEMENT)
+    else {
+        return Err(format!("no two kept GPS fixes {INIT_MIN_DISPLACEMENT} m apart: no heading to start from").into());
     };
     let (t0, p0) = data.gps[first];
     let (t1, p1) = data.gps[second];
@@ -490,7 +556,7 @@ pub fn initial_state(data: &Kitti, gps_std: (f64, f64)) -> Run<Start> {
     let yaw = velocity.y.atan2(velocity.x);
     let window: Vec<&ImuSample> = data.imu.iter().skip(1).filter(|s| s.t > t0 && s.t <= t1).collect();
     if window.is_empty() {
-        return Err(format!("no IMU samples between the first two kept fixes ({t0} to {t1} s)").into());
+        return Err(format!("no IMU samples between the kept fixes at {t0} and {t1} s to start from").into());
     }
     let f = window.iter().map(|s| s.accel).sum::<Vector3<f64>>() / window.len() as f64;
     // at rest the specific force is R(q)ᵀ (0, 0, -g)
@@ -569,16 +635,20 @@ pub struct Fusion {
     pub filtered: Vec<Estimate>,
     /// The RTS-smoothed estimate at the same fixes (uses the whole run).
     pub smoothed: Vec<Estimate>,
-    /// The innovation check of the kept fixes.
-    pub check: InnovationCheck,
-    /// `(t, normalised residual NED)` of each accepted kept fix.
+    /// The innovation check of the kept fixes' horizontal positions.
+    pub horizontal: InnovationCheck,
+    /// The same for their heights.
+    pub vertical: InnovationCheck,
+    /// `(t, normalised residual)` of each kept fix: the whitened horizontal
+    /// pair and the vertical one, NaN where the gate rejected it.
     pub normalized: Vec<(f64, Vector3<f64>)>,
     /// The track at 10 Hz, `(t, position)`.
     pub track: Vec<(f64, Vector3<f64>)>,
-    /// Kept fixes the gate rejected.
-    pub rejected: usize,
-    /// Kept fixes fused past the gate after `MAX_REJECTED_RUN` rejections.
-    pub forced: usize,
+    /// Kept fixes the gate rejected, horizontally and vertically.
+    pub rejected: (usize, usize),
+    /// Kept fixes fused past the gate after `MAX_REJECTED_RUN` rejections
+    /// in a row, horizontally and vertically.
+    pub forced: (usize, usize),
     /// Non-holonomic constraint updates fused.
     pub constraints: usize,
     /// IMU gaps crossed.
@@ -600,12 +670,9 @@ pub fn fuse(data: &Kitti, gps_std: (f64, f64), nhc: Option<&NonHolonomic>) -> Ru
     filter.freeze(NavState::<f64>::MAG_EARTH);
     filter.freeze(NavState::<f64>::MAG_BIAS);
     filter.freeze(NavState::<f64>::WIND);
-    let gps = GpsPosition {
-        lever_arm: Vector3::zeros(),
-        horizontal_std: gps_std.0,
-        vertical_std: gps_std.1,
-        gate: Gate::sigma(GPS_GATE)?,
-    };
+    let gate = Gate::sigma(GPS_GATE)?;
+    let horizontal = GpsHorizontal { std: gps_std.0, gate };
+    let down = GpsDown { std: gps_std.1, gate };
     let mut rts = Rts::new();
     // the fix each recorded step ends at (None: a constraint update)
     let mut marks: Vec<Option<usize>> = Vec::new();
@@ -613,17 +680,19 @@ pub fn fuse(data: &Kitti, gps_std: (f64, f64), nhc: Option<&NonHolonomic>) -> Ru
     let mut out = Fusion {
         filtered: Vec::new(),
         smoothed: Vec::new(),
-        check: InnovationCheck::new(),
+        horizontal: InnovationCheck::new(),
+        vertical: InnovationCheck::new(),
         normalized: Vec::new(),
         track: vec![(start, filter.state().position)],
-        rejected: 0,
-        forced: 0,
+        rejected: (0, 0),
+        forced: (0, 0),
         constraints: 0,
         gaps: 0,
     };
     let mut now = start;
     let mut next_constraint = start + NHC_PERIOD;
-    let mut run_rejected = 0;
+    // kept fixes rejected in a row, horizontally and vertically
+    let mut run_rejected = (0, 0);
     let (drive, gaps) = pieces(data, start);
     for (k, piece) in drive.iter().enumerate() {
         match *piece {
@@ -650,20 +719,32 @@ pub fn fuse(data: &Kitti, gps_std: (f64, f64), nhc: Option<&NonHolonomic>) -> Ru
                 marks.push(Some(fix));
                 let (t, z) = data.gps[fix];
                 if !held_out(fix) {
-                    let model = if run_rejected >= MAX_REJECTED_RUN {
-                        out.forced += 1;
-                        GpsPosition { gate: Gate::Off, ..gps }
-                    } else {
-                        gps
-                    };
-                    let report = filter.update(&model, &z)?;
-                    run_rejected = if report.accepted { 0 } else { run_rejected + 1 };
-                    out.check.record(&report)?;
+                    let mut normalized = Vector3::from_element(f64::NAN);
+                    let force = run_rejected.0 >= MAX_REJECTED_RUN;
+                    out.forced.0 += usize::from(force);
+                    let model = GpsHorizontal { gate: if force { Gate::Off } else { gate }, ..horizontal };
+                    let report = filter.update(&model, &z.xy())?;
+                    out.horizontal.record(&report)?;
                     if report.accepted {
-                        out.normalized.push((t, report.normalized_residual()));
+                        run_rejected.0 = 0;
+                        normalized.fixed_rows_mut::<2>(0).copy_from(&report.normalized_residual());
                     } else {
-                        out.rejected += 1;
+                        run_rejected.0 += 1;
+                        out.rejected.0 += 1;
                     }
+                    let force = run_rejected.1 >= MAX_REJECTED_RUN;
+                    out.forced.1 += usize::from(force);
+                    let model = GpsDown { gate: if force { Gate::Off } else { gate }, ..down };
+                    let report = filter.update(&model, &z.z)?;
+                    out.vertical.record(&report)?;
+                    if report.accepted {
+                        run_rejected.1 = 0;
+                        normalized.z = report.normalized_residual()[0];
+                    } else {
+                        run_rejected.1 += 1;
+                        out.rejected.1 += 1;
+                    }
+                    out.normalized.push((t, normalized));
                 }
                 out.filtered.push((fix, *filter.state(), *filter.covariance()));
                 interval.restart(&filter);
@@ -893,7 +974,7 @@ pub fn run_on(dir: &Path) -> Run<(Report, Outcome)> {
     let (start, x0, _) = initial_state(&data, gps_std)?;
     let (roll, pitch, yaw) = x0.attitude.euler_angles();
     out.line(format!(
-        "start at t = {:.2} s (the second kept fix): speed {:.2} m/s, heading {:.1}° ± {:.0}° from the first \
+        "start at t = {:.2} s (the first kept fix {INIT_MIN_DISPLACEMENT} m from the one before): speed {:.2} m/s, heading {:.1}° ± {:.0}° from the first \
          displacement, roll {:.2}° pitch {:.2}° from the accelerometer",
         start - data.imu[0].t,
         x0.velocity.norm(),
@@ -950,30 +1031,42 @@ pub fn run_on(dir: &Path) -> Run<(Report, Outcome)> {
         all.count, all.horizontal_rmse, all.horizontal_median
     ));
 
-    out.line(format!("innovation check of the kept fixes (3 dof; {GPS_GATE} σ gate):"));
+    out.line(format!(
+        "innovation check of the kept fixes (horizontal 2 dof and vertical 1 dof, fused apart; {GPS_GATE} σ gates):"
+    ));
     let mut check = Table::new(&[
         "filter",
         "fixes",
         "avg NIS [95 % band]",
-        "mean ν N, E, D [±band]",
+        "mean ν [±band]",
         "ρ(1) [±band]",
         "lags out",
         "rejected / forced",
         "verdict",
     ]);
     for (name, run) in [("ESKF", &fusion), ("ESKF + non-holonomic", &with_nhc)] {
-        match run.check.summary(LAGS, PROBABILITY) {
-            Ok(s) => check.row([
-                name.to_string(),
-                s.samples.to_string(),
-                format!("{:.2} [{:.2}, {:.2}]", s.average_nis, s.nis_band.0, s.nis_band.1),
-                format!("{:+.2}, {:+.2}, {:+.2} [±{:.2}]", s.mean[0], s.mean[1], s.mean[2], s.mean_band[0]),
-                format!("{:+.2} [±{:.3}]", s.autocorrelation[0], s.correlation_band),
-                format!("{}/{LAGS}", (s.lags_outside_band() * LAGS as f64).round()),
-                format!("{} / {}", run.rejected, run.forced),
-                s.verdict.advice().to_string(),
-            ]),
-            Err(e) => check.row([name.to_string(), e.to_string()]),
+        let parts = [
+            ("horizontal", &run.horizontal, run.rejected.0, run.forced.0),
+            ("vertical", &run.vertical, run.rejected.1, run.forced.1),
+        ];
+        for (part, innovations, rejected, forced) in parts {
+            let label = format!("{name}, {part}");
+            match innovations.summary(LAGS, PROBABILITY) {
+                Ok(s) => {
+                    let means: Vec<String> = s.mean.iter().map(|m| format!("{m:+.2}")).collect();
+                    check.row([
+                        label,
+                        s.samples.to_string(),
+                        format!("{:.2} [{:.2}, {:.2}]", s.average_nis, s.nis_band.0, s.nis_band.1),
+                        format!("{} [±{:.2}]", means.join(", "), s.mean_band[0]),
+                        format!("{:+.2} [±{:.3}]", s.autocorrelation[0], s.correlation_band),
+                        format!("{}/{LAGS}", (s.lags_outside_band() * LAGS as f64).round()),
+                        format!("{rejected} / {forced}"),
+                        s.verdict.advice().to_string(),
+                    ]);
+                }
+                Err(e) => check.row([label, e.to_string()]),
+            }
         }
     }
     out.table(&check);
@@ -1042,6 +1135,7 @@ pub fn run_on(dir: &Path) -> Run<(Report, Outcome)> {
 
     let t_end = fusion.track.last().map_or(t0, |p| p.0) - t0;
     let innovation_panel = |axis: usize, name: &str| {
+        let name = &format!("{name}, ESKF");
         Plot::new(&format!("normalised GPS innovations, {name}"))
             .x_label("time from the start [s]")
             .y_label("ν")
@@ -1050,7 +1144,11 @@ pub fn run_on(dir: &Path) -> Run<(Report, Outcome)> {
     };
     let innovations = svg::save_panels(
         "kitti_innovations",
-        vec![innovation_panel(0, "north"), innovation_panel(1, "east"), innovation_panel(2, "down")],
+        vec![
+            innovation_panel(0, "horizontal (whitened, first)"),
+            innovation_panel(1, "horizontal (whitened, second)"),
+            innovation_panel(2, "down"),
+        ],
     )?;
     out.plots = vec![tracks, errors, innovations];
 
