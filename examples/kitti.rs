@@ -64,12 +64,16 @@
 //!   RTS-smoothed run, `R = mean[(z - p_s)(z - p_s)ᵀ + P_s]` (Shumway and
 //!   Stoffer 1982), from PX4's defaults until it moves by under 1 %: 0.094 m
 //!   horizontal and 0.065 m vertical after 9 rounds. The held-out fixes never
-//!   enter it. (The fixes' own third differences at 1 Hz bound white noise
-//!   at 0.14 m horizontally, consistent with it.) The result is not fragile:
-//!   fixed at PX4's 0.5 m the causal error is 0.37 m, at 1 m 0.53 m.
-//! - **Gate** 5 σ per axis (PX4's); after 3 kept fixes in a row rejected
-//!   the next is fused regardless, as PX4 resets to GPS after its timeout
-//!   (never needed on this drive once the fills are modelled).
+//!   enter it. (As a check only, from all fixes: white noise would show in
+//!   their third differences at 1 Hz, which bound it at 0.14 m horizontally,
+//!   consistent, but at 0.024 m vertically, so the vertical figure also
+//!   holds model error.) The result is not fragile: fixed at PX4's 0.5 m
+//!   the causal error is 0.37 m, at 1 m 0.53 m.
+//! - **Horizontal and height fused apart** (`GpsHorizontal`, `GpsDown` in
+//!   the example, analytic `H`), each with PX4's 5 σ gate, as PX4 EKF2
+//!   fuses them: one bad component must not throw the whole fix away.
+//!   After 3 fixes in a row rejected, the next is fused regardless (PX4
+//!   resets to GPS after its timeout).
 //! - **Non-holonomic constraint** (`estim::drone::NonHolonomic`, a
 //!   `Measurement` of the body-frame lateral and vertical velocity, zero for
 //!   a car whose wheels neither slide nor leave the road): σ 0.2 m/s lateral
@@ -90,16 +94,24 @@
 //! one held at the last kept fix: 1.001 / 0.423 m, the reference's 1.00 /
 //! 0.42 m).
 //!
-//! The innovation check of the GPS filter is in its NIS band (3.30 against
-//! 2.69-3.32) and unbiased, but its innovations are correlated (ρ(1) +0.43
-//! at the 2 s between kept fixes): the verdict is "Q too small relative to
-//! R (the filter lags)". Errors that last seconds, which a white R and the
-//! IMU's white noise do not describe: the GPS's own slowly varying error
-//! and the IMU's scale and alignment are the usual suspects; a shaping
-//! filter for the GPS error would be the next step, not a larger white Q.
-//! The constrained filter's vertical innovations are biased (-0.47 σ): the
-//! IMU's z axis is not quite normal to the direction of travel (a pitch
-//! mounting offset), which the constraint as written cannot absorb.
+//! The innovation check of the GPS filter is in its NIS bands (horizontal
+//! 2.22 against 1.75-2.26, vertical 1.08 against 0.83-1.19) and unbiased,
+//! but its innovations are correlated (ρ(1) +0.44 and +0.42 at the 2 s
+//! between kept fixes): the verdict is "Q too small relative to R (the
+//! filter lags)". Errors that last seconds, which a white R and the IMU's
+//! white noise do not describe: the GPS's own slowly varying error and the
+//! IMU's scale and alignment are the usual suspects; a shaping filter for
+//! the GPS error would be the next step, not a larger white Q. The
+//! constrained filter's vertical innovations are biased (-0.47 σ): the IMU's
+//! z axis is not quite normal to the direction of travel (a pitch mounting
+//! offset), which the constraint as written cannot absorb.
+//!
+//! Nothing here was tuned on the held-out fixes. Probes of other drives
+//! with no parameter changed: holding out the even fixes instead, the
+//! causal filter gives 0.29 m against interpolation's 0.69 m (before the
+//! height was fused apart, 0.61 m); starting 100, 200 or 300 s into the
+//! drive (at 200 s in a turn, where the accelerometer's roll is 10° off),
+//! 0.35, 0.50 and 0.21 m against 0.70, 0.71 and 0.76 m.
 //!
 //! Plots: `target/plots/kitti_tracks.svg` (the fused track over the fixes,
 //! then dead reckoning), `kitti_errors.svg` (horizontal error at each
