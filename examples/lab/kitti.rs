@@ -73,6 +73,8 @@ const NHC_LATERAL_STD: f64 = 0.2;
 const NHC_VERTICAL_STD: f64 = 0.1;
 const NHC_TAU: f64 = 1.0;
 const NHC_PERIOD: f64 = 0.1;
+/// The dead-reckoning plot shows this many seconds (s) from the start.
+const DEAD_RECKONING_PLOT: f64 = 30.0;
 /// Innovation check lags and probability.
 const LAGS: usize = 10;
 const PROBABILITY: f64 = 0.95;
@@ -1107,12 +1109,21 @@ pub fn run_on(dir: &Path) -> Run<(Report, Outcome)> {
         .points("kept fixes (fused)", BLACK, kept_xy)
         .points("held-out fixes (scored)", RED, held_xy)
         .line("ESKF (causal)", BLUE, fusion.track.iter().map(|(_, p)| ne(p)));
-    let dead_panel = Plot::new("IMU-only dead reckoning from the same start (positions at the fix times)")
-        .x_label("east [m]")
-        .y_label("north [m]")
-        .equal_axes()
-        .points("GPS fixes", BLACK, data.gps.iter().map(|(_, p)| ne(p)))
-        .line("dead reckoning", GRAY, dead.iter().map(|(_, p)| ne(p)));
+    // dead reckoning leaves the map within a minute: its first 30 s
+    let early = |i: &usize| data.gps[*i].0 <= t0 + DEAD_RECKONING_PLOT;
+    let dead_panel = Plot::new(&format!(
+        "IMU-only dead reckoning from the same start, the first {DEAD_RECKONING_PLOT:.0} s (at the fix times)"
+    ))
+    .x_label("east [m]")
+    .y_label("north [m]")
+    .equal_axes()
+    .points(
+        "GPS fixes",
+        BLACK,
+        (0..data.gps.len()).filter(|i| data.gps[*i].0 >= t0 && early(i)).map(|i| ne(&data.gps[i].1)),
+    )
+    .line("ESKF (causal)", BLUE, fusion.filtered.iter().filter(|f| early(&f.0)).map(|f| ne(&f.1.position)))
+    .line("dead reckoning", GRAY, dead.iter().filter(|d| early(&d.0)).map(|(_, p)| ne(p)));
     let tracks = svg::save_panels("kitti_tracks", vec![track, dead_panel])?;
 
     let horizontal = |v: &[(usize, Vector3<f64>)]| -> Vec<(f64, f64)> {
@@ -1153,11 +1164,13 @@ pub fn run_on(dir: &Path) -> Run<(Report, Outcome)> {
     out.plots = vec![tracks, errors, innovations];
 
     out.headline = format!(
-        "held-out fixes, horizontal RMSE: ESKF {:.2} m (RTS {:.2} m), interpolation {:.2} m, dead reckoning {:.0} m",
+        "held-out fixes, horizontal RMSE: ESKF {:.2} m (+ non-holonomic {:.2} m, + RTS {:.2} m), interpolation \
+         {:.2} m, dead reckoning {:.1} km",
         outcome.filtered.horizontal_rmse,
+        outcome.nhc_filtered.horizontal_rmse,
         outcome.smoothed.horizontal_rmse,
         outcome.interpolation.horizontal_rmse,
-        outcome.dead_reckoning.horizontal_rmse
+        outcome.dead_reckoning.horizontal_rmse / 1000.0
     );
     Ok((out, outcome))
 }
