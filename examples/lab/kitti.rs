@@ -754,7 +754,7 @@ pub fn fuse(data: &Kitti, gps_std: (f64, f64), nhc: Option<&NonHolonomic>) -> Ru
         }
     }
     out.gaps = gaps;
-    let smoothed = rts.smooth(filter.belief())?;
+    let smoothed = estim::drone::interval::smooth(&rts, filter.belief())?;
     // smoothed[0] is the start; smoothed[k] where the k-th step ends
     out.smoothed = marks
         .iter()

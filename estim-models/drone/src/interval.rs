@@ -14,7 +14,7 @@
 use crate::imu::{Imu, Strapdown};
 use crate::state::NavState;
 use estim_core::smoother::Step;
-use estim_core::{Belief, Error, Eskf, Estimator, Predict};
+use estim_core::{Belief, Error, Eskf, Estimator, Predict, Rts};
 use nalgebra::SMatrix;
 
 /// The predictions since the last update, composed: record them with
@@ -98,4 +98,17 @@ impl Interval {
     pub fn samples(&self) -> usize {
         self.samples
     }
+}
+
+/// `rts.smooth(last)` for the INS state: the same call, compiled in this
+/// crate. Generic code is compiled where it is instantiated, so a debug
+/// build of a caller runs the 23-state smoother unoptimised (about 3 ms a
+/// step, against tens of µs); through this function it runs at this
+/// crate's optimisation level.
+///
+/// # Errors
+///
+/// As `Rts::smooth`.
+pub fn smooth(rts: &Rts<NavState<f64>>, last: &Belief<NavState<f64>>) -> Result<Vec<Belief<NavState<f64>>>, Error> {
+    rts.smooth(last)
 }

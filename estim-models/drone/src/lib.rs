@@ -10,7 +10,8 @@
 //!   the non-holonomic constraint of a car,
 //!   each a `Measurement` with PX4's default noise and gate.
 //! - [`Interval`]: the IMU predictions between two updates composed into
-//!   one RTS smoother step, so a smoothed run keeps one step per update.
+//!   one RTS smoother step, so a smoothed run keeps one step per update
+//!   ([`interval::smooth`] runs the smoother compiled here).
 //! - [`sim`]: a flight simulator (trajectories, MEMS IMU, delayed GPS,
 //!   baro, magnetometer, airspeed) that records the truth.
 //!
