@@ -8,8 +8,8 @@
 //! `robot_beacons`, `custom_model`, `attitude_eskf`, `compare`,
 //! `drone_ins`, `tracking_lab` and, when their data is in `../shared/data`,
 //! `plaza` (the whole run), `px4_flight` and `attitude_quaternion_kf` (the
-//! whole flight) in their quick
-//! form (shorter runs, fewer Monte-Carlo trials; the same seeds, so the same
+//! whole flight) and `kitti_ins` (the whole drive) in their quick form
+//! (shorter runs, fewer Monte-Carlo trials; the same seeds, so the same
 //! numbers every time) and prints, for each, its headline result
 //! and the plots it wrote under `target/plots/`. Each example on its own
 //! (`cargo run --release --example NAME`) prints its full table.
@@ -27,7 +27,8 @@
 //! keeping identities through an occlusion; a real robot's range-only run,
 //! where the innovation check finds what the textbook model misses; and a
 //! real PX4 flight, where the error-state INS follows EKF2's attitude closer
-//! than a complementary filter on every axis.
+//! than a complementary filter on every axis; and a real car's IMU and GPS,
+//! scored at the fixes it was not given.
 
 #[path = "lab/attitude_eskf.rs"]
 mod attitude_eskf;
@@ -45,6 +46,8 @@ mod drone_ins;
 mod filters_compare;
 #[path = "lab/gyro_accel_fusion.rs"]
 mod gyro_accel_fusion;
+#[path = "lab/kitti_ins.rs"]
+mod kitti_ins;
 #[path = "lab/plaza.rs"]
 mod plaza;
 #[path = "lab/px4_flight.rs"]
@@ -89,6 +92,10 @@ fn main() -> Result<(), Box<dyn Error>> {
         examples.push(px4_flight::run);
         examples.push(attitude_quaternion_kf::run);
     }
+    let kitti_data = std::path::Path::new(kitti_ins::DEFAULT_DIR).is_dir();
+    if kitti_data {
+        examples.push(kitti_ins::run);
+    }
     let started = Instant::now();
     let mut table = Table::new(&["example", "headline (quick run)", "plots"]);
     let mut dir = None;
@@ -113,6 +120,9 @@ fn main() -> Result<(), Box<dyn Error>> {
             "px4_flight skipped: no data at {} (run it with `--example px4_flight -- DIR`)",
             px4_flight::DEFAULT_DIR
         );
+    }
+    if !kitti_data {
+        println!("kitti_ins skipped: no data at {} (run it with `--example kitti_ins -- DIR`)", kitti_ins::DEFAULT_DIR);
     }
     if let Some(dir) = dir {
         println!("plots in {}", dir.display());

@@ -7,8 +7,11 @@
 //!   samples with noise from the sensors' densities.
 //! - [`sensors`]: GPS position (with lever arm) and velocity, baro,
 //!   magnetometer, magnetic heading, airspeed, zero velocity, zero rotation,
-//!   fake position,
+//!   fake position, the non-holonomic constraint of a car,
 //!   each a `Measurement` with PX4's default noise and gate.
+//! - [`Interval`]: the IMU predictions between two updates composed into
+//!   one RTS smoother step, so a smoothed run keeps one step per update
+//!   ([`interval::smooth`] runs the smoother compiled here).
 //! - [`sim`]: a flight simulator (trajectories, MEMS IMU, delayed GPS,
 //!   baro, magnetometer, airspeed) that records the truth.
 //!
@@ -18,6 +21,7 @@
 
 pub mod imu;
 pub mod ins;
+pub mod interval;
 pub mod lanes;
 pub mod sensors;
 pub mod sim;
@@ -25,8 +29,10 @@ pub mod state;
 
 pub use imu::{Imu, Learning, Strapdown, right_jacobian, skew};
 pub use ins::{Counts, Fix, Ins, NavFilter, Output, Sensor};
+pub use interval::Interval;
 pub use lanes::{LaneConfig, Lanes, Switch};
 pub use sensors::{
-    Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroRotation, ZeroVelocity,
+    Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, NonHolonomic, ZeroRotation,
+    ZeroVelocity,
 };
 pub use state::{GRAVITY, NavState, NavStateTangent};
