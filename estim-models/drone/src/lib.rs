@@ -23,6 +23,7 @@ pub mod imu;
 pub mod ins;
 pub mod interval;
 pub mod lanes;
+pub mod limits;
 pub mod sensors;
 pub mod sim;
 pub mod state;
@@ -31,6 +32,7 @@ pub use imu::{Imu, Learning, Strapdown, right_jacobian, skew};
 pub use ins::{Counts, Fix, Ins, NavFilter, Output, Sensor};
 pub use interval::Interval;
 pub use lanes::{LaneConfig, Lanes, Switch};
+pub use limits::Limits;
 pub use sensors::{
     Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, NonHolonomic, ZeroRotation,
     ZeroVelocity,
