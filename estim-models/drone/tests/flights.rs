@@ -63,3 +63,30 @@ fn circle_flights_are_consistent() {
     let over = s[1].nees.unwrap();
     assert!(over.value > over.high, "the overconfident filter passed: {:.2}", over.value);
 }
+
+/// With an airspeed sensor the wind becomes observable: on a 10 m/s circle
+/// (the airspeed's direction sweeps all round, which is what separates the
+/// wind from the ground speed), the wind's uncertainty falls far below its
+/// 1 m/s prior and the estimate lies within 3 σ of the truth on every run.
+#[test]
+fn airspeed_makes_the_wind_observable() {
+    let imu = ImuErrors::mems();
+    let sensors = Sensors { airspeed: (10.0, 0.05, 0.3), ..Sensors::default() };
+    let m = sensors.models();
+    let trajectory = Trajectory::Circle { radius: 40.0, speed: 10.0 };
+    for run in 0..5 {
+        let (start, f) = flight(9100 + run, &trajectory, &imu, &sensors, 60.0);
+        let mut ins = support::ins(imu.noise, start);
+        drive(&mut ins, &f.imu, &f, &m, GpsHandling::default(), |_, _| {});
+        let truth = f.truth.last().unwrap().wind;
+        let estimate = ins.filter().state().wind;
+        let p = ins.filter().covariance();
+        let sigma = [p[(21, 21)].sqrt(), p[(22, 22)].sqrt()];
+        println!("run {run}: wind {estimate:?} ± {sigma:?}, truth {truth:?}");
+        for i in 0..2 {
+            assert!(sigma[i] < 0.3, "wind σ {} did not fall from its 1 m/s prior", sigma[i]);
+            assert!((estimate[i] - truth[i]).abs() < 3.0 * sigma[i], "wind {i}: {estimate:?} vs {truth:?}");
+        }
+        assert!(ins.counts().fused(Sensor::Airspeed) > 500);
+    }
+}
