@@ -227,6 +227,45 @@ pub struct Ins<F: Estimator<State = NavState<f64>>> {
     history: History<F, Strapdown, Fix>,
     counts: Counts,
     output: Output,
+    #[serde(default)]
+    delays: Delays,
+}
+
+/// How long after the instant it describes each sensor's reading arrives,
+/// s: [`Ins::arrived`] fuses a reading at `now - delay`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Delays {
+    /// GPS position and velocity.
+    pub gps: f64,
+    /// Barometer.
+    pub baro: f64,
+    /// Magnetometer and magnetic heading.
+    pub mag: f64,
+    /// Airspeed.
+    pub airspeed: f64,
+    /// Zero-velocity and fake-position updates (usually 0).
+    pub other: f64,
+}
+
+impl Default for Delays {
+    /// PX4 EKF2's defaults: `EKF2_GPS_DELAY` 110 ms, `EKF2_BARO_DELAY` and
+    /// `EKF2_MAG_DELAY` 0, `EKF2_ASP_DELAY` 100 ms.
+    fn default() -> Self {
+        Self { gps: 0.11, baro: 0.0, mag: 0.0, airspeed: 0.1, other: 0.0 }
+    }
+}
+
+impl Delays {
+    /// The delay of `sensor`'s readings.
+    pub fn of(&self, sensor: Sensor) -> f64 {
+        match sensor {
+            Sensor::GpsPosition | Sensor::GpsVelocity => self.gps,
+            Sensor::Baro => self.baro,
+            Sensor::Mag | Sensor::Heading => self.mag,
+            Sensor::Airspeed => self.airspeed,
+            Sensor::ZeroVelocity | Sensor::FakePosition => self.other,
+        }
+    }
 }
 
 impl<F> Ins<F>
@@ -242,7 +281,55 @@ where
     /// As [`History::new`].
     pub fn new(filter: F, process: Strapdown, now: f64, window: f64) -> Result<Self, Error> {
         let output = Output { state: *filter.state(), tau: 0.25 };
-        Ok(Self { history: History::new(filter, process, now, window)?, counts: Counts::default(), output })
+        Ok(Self {
+            history: History::new(filter, process, now, window)?,
+            counts: Counts::default(),
+            output,
+            delays: Delays::default(),
+        })
+    }
+
+    /// The sensors' delays ([`Ins::arrived`] uses them).
+    pub fn delays(&self) -> &Delays {
+        &self.delays
+    }
+
+    /// Sets the sensors' delays.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for a negative or non-finite delay, or one
+    /// not shorter than the history window (it could never be fused; the
+    /// window must exceed the longest delay by at least one IMU interval).
+    pub fn set_delays(&mut self, delays: Delays) -> Result<(), Error> {
+        for (what, d) in [
+            ("GPS delay", delays.gps),
+            ("baro delay", delays.baro),
+            ("magnetometer delay", delays.mag),
+            ("airspeed delay", delays.airspeed),
+            ("other delay", delays.other),
+        ] {
+            if !(d.is_finite() && d >= 0.0 && d < self.history.window()) {
+                return Err(Error::InvalidParameter {
+                    what,
+                    value: d,
+                    expected: "finite, >= 0 and shorter than the history window",
+                });
+            }
+        }
+        self.delays = delays;
+        Ok(())
+    }
+
+    /// Fuses `fix`, arriving now: at the time it was valid, `now` minus its
+    /// sensor's delay.
+    ///
+    /// # Errors
+    ///
+    /// As [`Ins::fuse`].
+    pub fn arrived(&mut self, fix: Fix) -> Result<Fused, Error> {
+        let t = self.now() - self.delays.of(fix.sensor());
+        self.fuse(t, fix)
     }
 
     /// The filter (at the present).

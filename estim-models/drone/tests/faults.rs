@@ -143,3 +143,45 @@ fn a_failing_imu_is_switched_out() {
     assert!(late < 3.0, "attitude error after 30 s reached {late:.2}°");
     println!("reset deltas at the switch: {:?}", NavState::<f64>::name(&s.delta));
 }
+
+/// Fusing each reading when it arrives with the sensors' delays configured
+/// (`Ins::arrived`) is fusing it at the time it was valid: every reading
+/// lands on the same IMU epoch either way. Only the order of readings that
+/// share an epoch can differ (the arrival-based times are off by the part of
+/// an IMU interval the arrival waited), and EKF updates commute only to
+/// first order, so the two runs agree to 1e-3 (m, m/s, rad) where fusing on
+/// arrival without the delays is off by metres (see the test above). A delay
+/// the window cannot hold is refused.
+#[test]
+fn configured_delays_fuse_at_the_valid_time() {
+    let imu = ImuErrors::mems();
+    let sensors = Sensors::default();
+    let m = sensors.models();
+    let (start, f) = flight(55, &Trajectory::aggressive(), &imu, &sensors, 10.0);
+    let mut reference = support::ins(imu.noise, start);
+    drive(&mut reference, &f.imu, &f, &m, GpsHandling::default(), |_, _| {});
+    let mut ins = support::ins(imu.noise, start);
+    let delays = Delays { gps: sensors.gps_delay, baro: sensors.baro.1, mag: sensors.mag.1, ..Delays::default() };
+    ins.set_delays(delays).unwrap();
+    let (mut g, mut b, mut mg) = (0, 0, 0);
+    for s in &f.imu {
+        ins.imu(&s.imu, s.dt).unwrap();
+        while g < f.gps.len() && f.gps[g].arrives <= s.time + 1e-9 {
+            ins.arrived(Fix::GpsPosition(m.gps_position, f.gps[g].value.0)).unwrap();
+            ins.arrived(Fix::GpsVelocity(m.gps_velocity, f.gps[g].value.1)).unwrap();
+            g += 1;
+        }
+        while b < f.baro.len() && f.baro[b].arrives <= s.time + 1e-9 {
+            ins.arrived(Fix::Baro(m.baro, f.baro[b].value)).unwrap();
+            b += 1;
+        }
+        while mg < f.mag.len() && f.mag[mg].arrives <= s.time + 1e-9 {
+            ins.arrived(Fix::Mag(m.mag, f.mag[mg].value)).unwrap();
+            mg += 1;
+        }
+    }
+    let gap = reference.filter().state().ominus(ins.filter().state()).amax();
+    assert!(gap < 1e-3, "fused on arrival with delays differs by {gap:e}");
+    let too_long = Delays { gps: 1.0, ..Delays::default() };
+    assert!(matches!(ins.set_delays(too_long), Err(estim_core::Error::InvalidParameter { .. })));
+}
