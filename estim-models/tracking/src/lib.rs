@@ -17,6 +17,7 @@
 #![deny(clippy::float_cmp)]
 
 pub mod assignment;
+pub mod batch;
 pub mod bbox;
 pub mod cost;
 pub mod error;

@@ -1,0 +1,459 @@
+//! Every track's Kalman step at once: a structure-of-arrays store of states
+//! and covariances, [`TrackBank`], stepping all tracks of one box model in
+//! one loop.
+//!
+//! The per-track [`Kf`] stays the semantic model: a bank runs the same
+//! filter, step for step, and reproduces its results (the tests compare the
+//! two to 1e-12 under proptest, the `Kf` being the reference). What the bank
+//! adds is the structure every box model shares, which the general `Kf`
+//! cannot assume:
+//!
+//! - `F = I + dt Σ e_p e_vᵀ` over (position, velocity) pairs
+//!   ([`BankModel::velocity_pairs`]), so `F P Fᵀ` is a few row and column
+//!   additions instead of two dense `D x D` products;
+//! - `H = [I₄ 0]` selects the first four states, so `S = P[0..4, 0..4] + R`
+//!   and `P Hᵀ = P[:, 0..4]` are reads, not products, and the Joseph update
+//!   is evaluated on the upper triangle only.
+//!
+//! The arithmetic is the core's, term for term (its `F P Fᵀ` summed the same
+//! way, its `L D Lᵀ` gain, its expanded Joseph form mirrored from the upper
+//! triangle), so the two agree to rounding and in practice bit for bit; the
+//! same results are refused (a non-finite step, a negative variance, an `S`
+//! that is not positive definite), leaving the track unchanged.
+//!
+//! # Example
+//!
+//! ```
+//! use estim_tracking::batch::TrackBank;
+//! use estim_tracking::{BBox, BoxModel, SortBox};
+//!
+//! let model = SortBox::original();
+//! let b = BBox::new(10.0, 20.0, 30.0, 60.0).unwrap();
+//! let mut kf = model.initiate(&b).unwrap();
+//! let mut bank = TrackBank::new();
+//! bank.push(&kf);
+//! bank.push(&kf);
+//! // one frame: predict every track, fuse a detection into track 0
+//! assert!(bank.predict_all(&model).is_empty());
+//! bank.update(&model, 0, &BBox::new(11.0, 20.0, 30.0, 60.0).unwrap()).unwrap();
+//! // the per-track filter, the reference, gives the same
+//! model.advance(&mut kf).unwrap();
+//! model.update(&mut kf, &BBox::new(11.0, 20.0, 30.0, 60.0).unwrap()).unwrap();
+//! let same: estim_core::Kf<_> = bank.filter(0).unwrap();
+//! assert!((same.state().u - kf.state().u).abs() < 1e-12);
+//! # use estim_core::Estimator;
+//! ```
+
+use crate::bbox::BBox;
+use crate::error::TrackingError;
+use crate::motion::{CvBox, CvBoxState, SortBox, SortState, XyahBox, XyahState};
+use crate::motion::{Cxcywh, Xyah, Xysr};
+use estim_core::{Estimator, Kf, Manifold, Measurement, Process, Space};
+use nalgebra::{Matrix4, SMatrix, SVector, Vector4};
+
+/// The number of measured states: every box model measures the first four
+/// (`H = [I₄ 0]`).
+pub const MEASURED: usize = 4;
+
+/// What a [`TrackBank`] needs of a box model: its state space, the pattern
+/// of its transition, its noise and its measurement of a box. Implemented
+/// for [`SortBox`], [`CvBox`] and [`XyahBox`] from their own
+/// [`Process`] and [`Measurement`] impls, so the bank cannot drift from the
+/// models.
+///
+/// # Example
+///
+/// ```
+/// use estim_tracking::batch::BankModel;
+/// use estim_tracking::SortBox;
+/// // SortBox: u += du, v += dv, s += ds per frame
+/// assert_eq!(SortBox::original().velocity_pairs(), &[(0, 4), (1, 5), (2, 6)]);
+/// ```
+pub trait BankModel<const D: usize> {
+    /// The state of the model's per-track [`Kf`].
+    type State: Manifold<D>;
+
+    /// The `(position, velocity)` index pairs of the transition
+    /// `F = I + dt Σ e_p e_vᵀ`; each velocity index is itself unmoved.
+    fn velocity_pairs(&self) -> &'static [(usize, usize)];
+
+    /// The process noise `Q` of one frame at state `x`.
+    fn process_noise(&self, x: &SVector<f64, D>) -> SMatrix<f64, D, D>;
+
+    /// The detection noise `R` at state `x`.
+    fn detection_noise(&self, x: &SVector<f64, D>) -> Matrix4<f64>;
+
+    /// A box as the model measures it (the first four states).
+    fn measure(&self, b: &BBox) -> Vector4<f64>;
+
+    /// The model's own change to the state before a predict (SORT stops an
+    /// area about to turn negative from shrinking). None by default.
+    fn before_predict(&self, _x: &mut SVector<f64, D>) {}
+}
+
+impl BankModel<7> for SortBox {
+    type State = SortState<f64>;
+    fn velocity_pairs(&self) -> &'static [(usize, usize)] {
+        &[(0, 4), (1, 5), (2, 6)]
+    }
+    fn process_noise(&self, x: &SVector<f64, 7>) -> SMatrix<f64, 7, 7> {
+        Process::noise(self, &SortState::from_tangent(x), &(), 1.0)
+    }
+    fn detection_noise(&self, x: &SVector<f64, 7>) -> Matrix4<f64> {
+        Measurement::noise(self.sensor(), &SortState::from_tangent(x))
+    }
+    fn measure(&self, b: &BBox) -> Vector4<f64> {
+        Xysr::from_bbox(b).to_tangent()
+    }
+    fn before_predict(&self, x: &mut SVector<f64, 7>) {
+        // as SortBox::advance (sort.py): an area about to turn negative
+        // stops shrinking
+        if x[2] + x[6] <= 0.0 {
+            x[6] = 0.0;
+        }
+    }
+}
+
+impl BankModel<6> for CvBox {
+    type State = CvBoxState<f64>;
+    fn velocity_pairs(&self) -> &'static [(usize, usize)] {
+        &[(0, 4), (1, 5)]
+    }
+    fn process_noise(&self, x: &SVector<f64, 6>) -> SMatrix<f64, 6, 6> {
+        Process::noise(self, &CvBoxState::from_tangent(x), &(), 1.0)
+    }
+    fn detection_noise(&self, x: &SVector<f64, 6>) -> Matrix4<f64> {
+        Measurement::noise(self.sensor(), &CvBoxState::from_tangent(x))
+    }
+    fn measure(&self, b: &BBox) -> Vector4<f64> {
+        Cxcywh::from_bbox(b).to_tangent()
+    }
+}
+
+impl BankModel<8> for XyahBox {
+    type State = XyahState<f64>;
+    fn velocity_pairs(&self) -> &'static [(usize, usize)] {
+        &[(0, 4), (1, 5), (2, 6), (3, 7)]
+    }
+    fn process_noise(&self, x: &SVector<f64, 8>) -> SMatrix<f64, 8, 8> {
+        Process::noise(self, &XyahState::from_tangent(x), &(), 1.0)
+    }
+    fn detection_noise(&self, x: &SVector<f64, 8>) -> Matrix4<f64> {
+        Measurement::noise(self.sensor(), &XyahState::from_tangent(x))
+    }
+    fn measure(&self, b: &BBox) -> Vector4<f64> {
+        Xyah::from_bbox(b).to_tangent()
+    }
+}
+
+/// The states and covariances of many tracks of one box model, stored
+/// apart from everything else a track holds (structure of arrays: one
+/// contiguous array of states, one of covariances), stepped together.
+///
+/// Track `i` is the filter pushed `i`-th ([`TrackBank::push`]); read it back
+/// as a [`Kf`] with [`TrackBank::filter`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TrackBank<const D: usize> {
+    x: Vec<SVector<f64, D>>,
+    p: Vec<SMatrix<f64, D, D>>,
+}
+
+impl<const D: usize> TrackBank<D> {
+    /// An empty bank.
+    pub fn new() -> Self {
+        TrackBank { x: Vec::new(), p: Vec::new() }
+    }
+
+    /// The number of tracks.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// Whether the bank holds no track.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Adds a track with the state and covariance of `kf`; returns its
+    /// index.
+    pub fn push<S: Manifold<D>>(&mut self, kf: &Kf<S>) -> usize {
+        self.x.push(kf.state().to_tangent());
+        self.p.push(*kf.covariance());
+        self.x.len() - 1
+    }
+
+    /// Keeps only the tracks for which `keep(index)` is true, in order.
+    pub fn retain(&mut self, mut keep: impl FnMut(usize) -> bool) {
+        let mut k = 0;
+        let flags: Vec<bool> = (0..self.x.len()).map(&mut keep).collect();
+        self.x.retain(|_| {
+            k += 1;
+            flags[k - 1]
+        });
+        let mut k = 0;
+        self.p.retain(|_| {
+            k += 1;
+            flags[k - 1]
+        });
+    }
+
+    /// Track `i`'s state on the tangent coordinates.
+    pub fn state(&self, i: usize) -> Option<&SVector<f64, D>> {
+        self.x.get(i)
+    }
+
+    /// Track `i`'s covariance.
+    pub fn covariance(&self, i: usize) -> Option<&SMatrix<f64, D, D>> {
+        self.p.get(i)
+    }
+
+    /// Track `i` as the per-track filter, or `None` past the end.
+    ///
+    /// # Errors
+    ///
+    /// None in practice: the bank only holds beliefs a [`Kf`] accepted or
+    /// produced; a [`Kf::new`] failure is passed on as
+    /// [`TrackingError::Filter`].
+    pub fn filter<S: Manifold<D>>(&self, i: usize) -> Option<Result<Kf<S>, TrackingError>> {
+        let (x, p) = (self.x.get(i)?, self.p.get(i)?);
+        Some(Kf::new(S::from_tangent(x), *p).map_err(TrackingError::from))
+    }
+
+    /// One frame forward for every track: `x ← F x`, `P ← F P Fᵀ + Q`, as
+    /// the model's [`BoxModel::advance`](crate::BoxModel::advance) does on a
+    /// [`Kf`]. Returns the indices of the tracks whose step was refused (a
+    /// non-finite result or a negative variance); those are unchanged.
+    pub fn predict_all<M: BankModel<D>>(&mut self, model: &M) -> Vec<usize> {
+        let pairs = model.velocity_pairs();
+        let mut refused = Vec::new();
+        for (i, (x, p)) in self.x.iter_mut().zip(self.p.iter_mut()).enumerate() {
+            if predict_one(model, pairs, x, p).is_err() {
+                refused.push(i);
+            }
+        }
+        refused
+    }
+
+    /// Fuses detection `b` into track `i`, as the model's
+    /// [`BoxModel::update`](crate::BoxModel::update) does on a [`Kf`] (the
+    /// Joseph form, gate off).
+    ///
+    /// # Errors
+    ///
+    /// [`TrackingError::InvalidBox`] for a bad box,
+    /// [`TrackingError::InvalidParameter`] for an index past the end,
+    /// [`TrackingError::Filter`] when `S` is not positive definite or the
+    /// result is not finite; the track is unchanged on error.
+    pub fn update<M: BankModel<D>>(&mut self, model: &M, i: usize, b: &BBox) -> Result<(), TrackingError> {
+        b.validate()?;
+        let (Some(x), Some(p)) = (self.x.get_mut(i), self.p.get_mut(i)) else {
+            return Err(TrackingError::InvalidParameter {
+                what: "track index",
+                value: i as f64,
+                expected: "below the bank's length",
+            });
+        };
+        let z = model.measure(b);
+        let r = model.detection_noise(x);
+        update_one(x, p, &z, &r)?;
+        Ok(())
+    }
+
+    /// [`TrackBank::update`] for each `(track, detection)` pair in turn;
+    /// returns the indices into `pairs` that failed.
+    pub fn update_pairs<M: BankModel<D>>(&mut self, model: &M, pairs: &[(usize, BBox)]) -> Vec<usize> {
+        pairs.iter().enumerate().filter(|(_, (i, b))| self.update(model, *i, b).is_err()).map(|(k, _)| k).collect()
+    }
+}
+
+/// Whether every value is finite (one pass, no early exit).
+fn finite(values: &[f64]) -> bool {
+    !values.iter().fold(0.0, |acc, v| acc + v * 0.0).is_nan()
+}
+
+const STEP_REFUSED: estim_core::Error = estim_core::Error::NonFinite { what: "predicted covariance P" };
+
+/// One structured predict, committed only when the result is valid.
+fn predict_one<M: BankModel<D>, const D: usize>(
+    model: &M,
+    pairs: &[(usize, usize)],
+    x: &mut SVector<f64, D>,
+    p: &mut SMatrix<f64, D, D>,
+) -> Result<(), estim_core::Error> {
+    let mut x0 = *x;
+    model.before_predict(&mut x0);
+    let q = model.process_noise(&x0);
+    for i in 0..D {
+        if q[(i, i)] < 0.0 {
+            return Err(estim_core::Error::NegativeVariance { what: "process noise Q", index: i, value: q[(i, i)] });
+        }
+    }
+    let dt = 1.0;
+    let mut fx = x0;
+    for &(a, v) in pairs {
+        fx[a] = x0[a] + x0[v] * dt;
+    }
+    // A = F P: row a gains dt times row v
+    let mut ap = *p;
+    for &(a, v) in pairs {
+        for k in 0..D {
+            ap[(a, k)] = p[(a, k)] + p[(v, k)] * dt;
+        }
+    }
+    // F P Fᵀ = A Fᵀ: column a gains dt times column v; upper triangle, + Q,
+    // mirrored (the core's congruence then symmetrize)
+    let mut col_vel = [usize::MAX; D];
+    for &(a, v) in pairs {
+        col_vel[a] = v;
+    }
+    let mut out = SMatrix::<f64, D, D>::zeros();
+    for j in 0..D {
+        let v = col_vel[j];
+        for i in 0..=j {
+            let fpf = if v == usize::MAX { ap[(i, j)] } else { ap[(i, j)] + ap[(i, v)] * dt };
+            out[(i, j)] = fpf + q[(i, j)];
+        }
+    }
+    for j in 0..D {
+        for i in j + 1..D {
+            out[(i, j)] = out[(j, i)];
+        }
+    }
+    if !(finite(fx.as_slice()) && finite(out.as_slice())) {
+        return Err(STEP_REFUSED);
+    }
+    if let Some(i) = (0..D).find(|&i| out[(i, i)] < 0.0) {
+        return Err(estim_core::Error::NegativeVariance { what: "predicted covariance P", index: i, value: out[(i, i)] });
+    }
+    *x = fx;
+    *p = out;
+    Ok(())
+}
+
+/// One structured Joseph update with `H = [I₄ 0]`, committed only when the
+/// result is valid.
+fn update_one<const D: usize>(
+    x: &mut SVector<f64, D>,
+    p: &mut SMatrix<f64, D, D>,
+    z: &Vector4<f64>,
+    r: &Matrix4<f64>,
+) -> Result<(), estim_core::Error> {
+    const M: usize = MEASURED;
+    for i in 0..M {
+        if r[(i, i)] < 0.0 {
+            return Err(estim_core::Error::NegativeVariance { what: "measurement noise R", index: i, value: r[(i, i)] });
+        }
+    }
+    let not_pd = estim_core::Error::NotPositiveDefinite { what: "innovation covariance S" };
+    // P Hᵀ = P[:, 0..4]; S = P[0..4, 0..4] + R
+    let s = Matrix4::<f64>::from_fn(|i, j| p[(i, j)] + r[(i, j)]);
+    let y = Vector4::<f64>::from_fn(|i, _| z[i] - x[i]);
+    // S = L D Lᵀ (unit lower L), as the core factorises it
+    let mut l = Matrix4::<f64>::identity();
+    let mut d = [0.0; M];
+    let mut d_inv = [0.0; M];
+    for j in 0..M {
+        let mut dj = s[(j, j)];
+        for k in 0..j {
+            dj -= l[(j, k)] * l[(j, k)] * d[k];
+        }
+        if dj.is_nan() || dj <= 0.0 {
+            return Err(not_pd);
+        }
+        d[j] = dj;
+        d_inv[j] = 1.0 / dj;
+        for i in j + 1..M {
+            let mut v = s[(i, j)];
+            for k in 0..j {
+                v -= l[(i, k)] * l[(j, k)] * d[k];
+            }
+            l[(i, j)] = v * d_inv[j];
+        }
+    }
+    let forward = |b: [f64; M]| {
+        let mut w = b;
+        for i in 0..M {
+            for k in 0..i {
+                w[i] -= l[(i, k)] * w[k];
+            }
+        }
+        w
+    };
+    // NIS, for the core's finiteness check on the innovation
+    let w = forward([y[0], y[1], y[2], y[3]]);
+    let nis: f64 = (0..M).map(|i| w[i] * w[i] * d_inv[i]).sum();
+    if !nis.is_finite() {
+        return Err(estim_core::Error::NonFinite { what: "innovation y" });
+    }
+    // K = P Hᵀ S⁻¹, row by row
+    let mut k = SMatrix::<f64, D, M>::zeros();
+    for row in 0..D {
+        let mut g = forward([p[(row, 0)], p[(row, 1)], p[(row, 2)], p[(row, 3)]]);
+        for i in 0..M {
+            g[i] *= d_inv[i];
+        }
+        for i in (0..M).rev() {
+            for kk in i + 1..M {
+                g[i] -= l[(kk, i)] * g[kk];
+            }
+        }
+        for i in 0..M {
+            k[(row, i)] = g[i];
+        }
+    }
+    // Joseph form expanded as the core does: A = P - K (P Hᵀ)ᵀ,
+    // P⁺ = A - (A Hᵀ) Kᵀ + K R Kᵀ, taken from the upper triangle. A Hᵀ is
+    // A's first four columns.
+    let kpht = |i: usize, j: usize| {
+        let mut v = k[(i, 0)] * p[(j, 0)];
+        for m in 1..M {
+            v += k[(i, m)] * p[(j, m)];
+        }
+        v
+    };
+    let mut a4 = SMatrix::<f64, D, M>::zeros();
+    for i in 0..D {
+        for m in 0..M {
+            a4[(i, m)] = p[(i, m)] - kpht(i, m);
+        }
+    }
+    let kr = k * r;
+    let mut out = SMatrix::<f64, D, D>::zeros();
+    for j in 0..D {
+        for i in 0..=j {
+            let a_ij = if j < M { a4[(i, j)] } else { p[(i, j)] - kpht(i, j) };
+            let mut akt = a4[(i, 0)] * k[(j, 0)];
+            let mut krk = kr[(i, 0)] * k[(j, 0)];
+            for m in 1..M {
+                akt += a4[(i, m)] * k[(j, m)];
+                krk += kr[(i, m)] * k[(j, m)];
+            }
+            out[(i, j)] = a_ij - akt + krk;
+        }
+    }
+    for j in 0..D {
+        for i in j + 1..D {
+            out[(i, j)] = out[(j, i)];
+        }
+    }
+    let mut xn = *x;
+    for i in 0..D {
+        let mut dx = k[(i, 0)] * y[0];
+        for m in 1..M {
+            dx += k[(i, m)] * y[m];
+        }
+        xn[i] += dx;
+    }
+    if !(finite(xn.as_slice()) && finite(out.as_slice())) {
+        return Err(estim_core::Error::NonFinite { what: "updated state" });
+    }
+    if let Some(i) = (0..D).find(|&i| out[(i, i)] < 0.0) {
+        return Err(estim_core::Error::NegativeVariance { what: "updated covariance P", index: i, value: out[(i, i)] });
+    }
+    *x = xn;
+    *p = out;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests;
