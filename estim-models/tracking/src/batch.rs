@@ -25,6 +25,7 @@
 //!
 //! ```
 //! use estim_tracking::batch::TrackBank;
+//! use estim_tracking::motion::SortState;
 //! use estim_tracking::{BBox, BoxModel, SortBox};
 //!
 //! let model = SortBox::original();
@@ -39,7 +40,7 @@
 //! // the per-track filter, the reference, gives the same
 //! model.advance(&mut kf).unwrap();
 //! model.update(&mut kf, &BBox::new(11.0, 20.0, 30.0, 60.0).unwrap()).unwrap();
-//! let same: estim_core::Kf<_> = bank.filter(0).unwrap();
+//! let same: estim_core::Kf<SortState<f64>> = bank.filter(0).unwrap().unwrap();
 //! assert!((same.state().u - kf.state().u).abs() < 1e-12);
 //! # use estim_core::Estimator;
 //! ```

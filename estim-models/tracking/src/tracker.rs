@@ -139,18 +139,36 @@ pub enum Matching {
     },
 }
 
-/// Pairs of boxes `(i, j)` from `a` and `b` whose interiors overlap, found
-/// by sorting `b` on its left edge: `O((n + m) log m + pairs)` for scenes
-/// where boxes are small against the image.
+/// Pairs of boxes `(i, j)` from `a` and `b` whose interiors overlap,
+/// ordered by `i`, then by the left edge of `b[j]`.
+///
+/// The boxes of `b` are binned into a uniform grid of cells about a box in
+/// size (each box in every cell its extent touches), and each box of `a`
+/// looks only at the cells its own extent touches: `O(n + m + pairs)` for
+/// scenes of boxes small against the image, whatever the image's shape. A
+/// pair is reported from the one cell holding the top-left corner of its
+/// intersection, so it is found once. (A sweep over left edges alone, the
+/// earlier method, looks at a whole vertical strip of the image per box,
+/// which grows as `√m` at constant density: 1000 to 10000 objects cost
+/// 15 times, not 10.) Non-finite boxes in `b` fall back to that sweep.
 pub fn overlapping_pairs(a: &[Option<BBox>], b: &[BBox]) -> Vec<(usize, usize)> {
+    // the order pairs are reported in: b by left edge
     let mut order: Vec<usize> = (0..b.len()).collect();
     order.sort_unstable_by(|&p, &q| b[p].x.total_cmp(&b[q].x));
+    match BoxGrid::new(b, &order) {
+        Some(grid) => grid.pairs(a, b),
+        None => sweep_pairs(a, b, &order),
+    }
+}
+
+/// The sweep over left edges: candidates of `a[i]` are the boxes of `b`
+/// whose left edge lies in `(a.x - widest, a.right())`.
+fn sweep_pairs(a: &[Option<BBox>], b: &[BBox], order: &[usize]) -> Vec<(usize, usize)> {
     let lefts: Vec<f64> = order.iter().map(|&k| b[k].x).collect();
     let widest = b.iter().map(|r| r.w).fold(0.0, f64::max);
     let mut out = Vec::new();
     for (i, ai) in a.iter().enumerate() {
         let Some(ai) = ai else { continue };
-        // candidates: left edge in (ai.x - widest, ai.right())
         let start = lefts.partition_point(|&x| x <= ai.x - widest);
         for (k, &left) in lefts.iter().enumerate().skip(start) {
             if left >= ai.right() {
@@ -163,6 +181,125 @@ pub fn overlapping_pairs(a: &[Option<BBox>], b: &[BBox]) -> Vec<(usize, usize)> 
         }
     }
     out
+}
+
+/// Boxes binned by the cells of a uniform grid they touch, each cell's
+/// boxes in left-edge order (compressed rows: `items[start[c]..start[c +
+/// 1]]` are cell `c`'s).
+struct BoxGrid {
+    x0: f64,
+    y0: f64,
+    inv_cell: f64,
+    nx: usize,
+    ny: usize,
+    start: Vec<usize>,
+    items: Vec<usize>,
+    /// each box's position in left-edge order
+    rank: Vec<usize>,
+}
+
+impl BoxGrid {
+    /// The grid over `b` (`order`: `b`'s indices by left edge), or `None`
+    /// when `b` is empty or not finite.
+    fn new(b: &[BBox], order: &[usize]) -> Option<Self> {
+        if b.is_empty() || !b.iter().all(|r| r.validate().is_ok()) {
+            return None;
+        }
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+        let (mut sw, mut sh) = (0.0, 0.0);
+        for r in b {
+            x0 = x0.min(r.x);
+            y0 = y0.min(r.y);
+            x1 = x1.max(r.right());
+            y1 = y1.max(r.bottom());
+            sw += r.w;
+            sh += r.h;
+        }
+        // cells about a box in size, but no more cells than a few per box
+        let n = b.len() as f64;
+        let mut cell = (sw / n).max(sh / n);
+        let (w, h) = (x1 - x0, y1 - y0);
+        let most = 4.0 * n + 16.0;
+        if (w / cell + 1.0) * (h / cell + 1.0) > most {
+            cell = ((w * h) / most).sqrt().max(cell);
+        }
+        // and a thin strip of boxes gets no more cells than that either
+        cell = cell.max((w + h) / most);
+        if !(cell.is_finite() && cell > 0.0) {
+            return None;
+        }
+        let inv_cell = 1.0 / cell;
+        let nx = ((w * inv_cell) as usize + 1).min(1 << 20);
+        let ny = ((h * inv_cell) as usize + 1).min(1 << 20);
+        let mut g = BoxGrid { x0, y0, inv_cell, nx, ny, start: vec![0; nx * ny + 1], items: Vec::new(), rank: vec![0; b.len()] };
+        for (k, &j) in order.iter().enumerate() {
+            g.rank[j] = k;
+        }
+        for r in b {
+            let (cx, cy) = g.cells(r);
+            for y in cy.clone() {
+                for x in cx.clone() {
+                    g.start[y * nx + x + 1] += 1;
+                }
+            }
+        }
+        for c in 0..nx * ny {
+            g.start[c + 1] += g.start[c];
+        }
+        let mut fill = g.start.clone();
+        g.items = vec![0; g.start[nx * ny]];
+        for &j in order {
+            let (cx, cy) = g.cells(&b[j]);
+            for y in cy.clone() {
+                for x in cx.clone() {
+                    let c = y * nx + x;
+                    g.items[fill[c]] = j;
+                    fill[c] += 1;
+                }
+            }
+        }
+        Some(g)
+    }
+
+    /// The cell column of `x` and row of `y`, clamped to the grid (NaN goes
+    /// to 0).
+    fn cell_of(&self, x: f64, y: f64) -> (usize, usize) {
+        let cx = ((x - self.x0) * self.inv_cell).floor().max(0.0) as usize;
+        let cy = ((y - self.y0) * self.inv_cell).floor().max(0.0) as usize;
+        (cx.min(self.nx - 1), cy.min(self.ny - 1))
+    }
+
+    /// The columns and rows of the cells `r` touches.
+    fn cells(&self, r: &BBox) -> (std::ops::RangeInclusive<usize>, std::ops::RangeInclusive<usize>) {
+        let (ax, ay) = self.cell_of(r.x, r.y);
+        let (bx, by) = self.cell_of(r.right(), r.bottom());
+        (ax..=bx, ay..=by)
+    }
+
+    fn pairs(&self, a: &[Option<BBox>], b: &[BBox]) -> Vec<(usize, usize)> {
+        let mut out = Vec::new();
+        let mut found: Vec<(usize, usize)> = Vec::new();
+        for (i, ai) in a.iter().enumerate() {
+            let Some(ai) = ai else { continue };
+            found.clear();
+            let (cx, cy) = self.cells(ai);
+            for y in cy {
+                for x in cx.clone() {
+                    let c = y * self.nx + x;
+                    for &j in &self.items[self.start[c]..self.start[c + 1]] {
+                        let bj = &b[j];
+                        // once: from the cell of the intersection's top-left corner
+                        if ai.intersection(bj) > 0.0 && self.cell_of(ai.x.max(bj.x), ai.y.max(bj.y)) == (x, y) {
+                            found.push((self.rank[j], j));
+                        }
+                    }
+                }
+            }
+            found.sort_unstable();
+            out.extend(found.iter().map(|&(_, j)| (i, j)));
+        }
+        out
+    }
 }
 
 /// Pairs `tracks` with `dets` under `cost` and rule `matching`: rows are
@@ -274,6 +411,18 @@ mod tests {
                 }
             }
             prop_assert_eq!(fast, slow);
+        }
+
+        /// The grid reports the pairs in the sweep's order (by track, then
+        /// by left edge), on small and on wide, sparse images.
+        #[test]
+        fn grid_order_equals_sweep_order(a in boxes(30), b in boxes(30), spread in 1.0f64..50.0) {
+            let scale = |v: &[BBox]| -> Vec<BBox> { v.iter().map(|r| BBox { x: r.x * spread, ..*r }).collect() };
+            let (a, b) = (scale(&a), scale(&b));
+            let wrapped: Vec<Option<BBox>> = a.iter().copied().map(Some).collect();
+            let mut order: Vec<usize> = (0..b.len()).collect();
+            order.sort_unstable_by(|&p, &q| b[p].x.total_cmp(&b[q].x));
+            prop_assert_eq!(overlapping_pairs(&wrapped, &b), sweep_pairs(&wrapped, &b, &order));
         }
     }
 }
