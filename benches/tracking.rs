@@ -98,6 +98,82 @@ fn bench_filters(c: &mut Criterion) {
     step(c, "cv-6", CvBox::new(1.0, 1.0, 2.0).unwrap());
 }
 
+/// Every track's filter step of one frame (predict all, update the 98 %
+/// with a detection) for n tracks: the per-track `Kf` loop the trackers
+/// run against `batch::TrackBank`, the same filter stepped in one
+/// structured loop (`F = I + dt` pairs, `H = [I4 0]`).
+fn bench_bank(c: &mut Criterion) {
+    use estim::tracking::batch::{BankModel, TrackBank};
+    use estim::tracking::{BBox, BoxModel, SortBox, XyahBox};
+    fn one<M, const D: usize>(c: &mut Criterion, name: &str, m: M)
+    where
+        M: BankModel<D> + BoxModel<Filter = estim::Kf<<M as BankModel<D>>::State>>,
+    {
+        let mut g = c.benchmark_group(format!("bank/{name}"));
+        for n in [10usize, 100, 1000, 10000] {
+            let scene = crowd(n, 2, 11);
+            let kfs: Vec<_> = scene.frames[0].iter().map(|d| m.initiate(&d.bbox).unwrap()).collect();
+            let mut bank = TrackBank::<D>::new();
+            for f in &kfs {
+                bank.push(f);
+            }
+            let dets: Vec<(usize, BBox)> = scene.frames[1].iter().take(kfs.len()).map(|d| d.bbox).enumerate().collect();
+            g.bench_with_input(BenchmarkId::new("per-track", n), &n, |b, _| {
+                b.iter_batched(
+                    || kfs.clone(),
+                    |mut fs| {
+                        for f in fs.iter_mut() {
+                            m.advance(f).unwrap();
+                        }
+                        for (i, z) in &dets {
+                            m.update(&mut fs[*i], z).unwrap();
+                        }
+                        black_box(fs)
+                    },
+                    BatchSize::LargeInput,
+                )
+            });
+            // the bank used for the arithmetic only, each Kf staying the
+            // owner of its track: loaded before each step, written back
+            // (through the checked reset) after it
+            g.bench_with_input(BenchmarkId::new("bank-synced", n), &n, |b, _| {
+                b.iter_batched(
+                    || (kfs.clone(), bank.clone()),
+                    |(mut fs, mut bk)| {
+                        for (i, f) in fs.iter().enumerate() {
+                            bk.load(i, f);
+                        }
+                        assert!(bk.predict_all(&m).is_empty());
+                        for (i, f) in fs.iter_mut().enumerate() {
+                            bk.store(i, f).unwrap();
+                        }
+                        assert!(bk.update_pairs(&m, &dets).is_empty());
+                        for (i, _) in &dets {
+                            bk.store(*i, &mut fs[*i]).unwrap();
+                        }
+                        black_box(fs)
+                    },
+                    BatchSize::LargeInput,
+                )
+            });
+            g.bench_with_input(BenchmarkId::new("bank", n), &n, |b, _| {
+                b.iter_batched(
+                    || bank.clone(),
+                    |mut bk| {
+                        assert!(bk.predict_all(&m).is_empty());
+                        assert!(bk.update_pairs(&m, &dets).is_empty());
+                        black_box(bk)
+                    },
+                    BatchSize::LargeInput,
+                )
+            });
+        }
+        g.finish();
+    }
+    one::<_, 7>(c, "sort-7", SortBox::original());
+    one::<_, 8>(c, "xyah-8", XyahBox::bytetrack());
+}
+
 /// The assignment on SORT-like cost matrices of n tracks by n detections,
 /// where gating leaves each track 2 or 3 candidate detections among its
 /// neighbours (groups of 4, as objects near each other in a scene): dense
@@ -173,6 +249,6 @@ fn bench_venice(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2));
-    targets = bench_filters, bench_assignment, bench_frames, bench_venice
+    targets = bench_filters, bench_bank, bench_assignment, bench_frames, bench_venice
 }
 criterion_main!(benches);

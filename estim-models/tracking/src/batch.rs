@@ -183,6 +183,35 @@ impl<const D: usize> TrackBank<D> {
         self.x.len() - 1
     }
 
+    /// Overwrites track `i` with the state and covariance of `kf` (no-op
+    /// past the end).
+    pub fn load<S: Manifold<D>>(&mut self, i: usize, kf: &Kf<S>) {
+        if let (Some(x), Some(p)) = (self.x.get_mut(i), self.p.get_mut(i)) {
+            *x = kf.state().to_tangent();
+            *p = *kf.covariance();
+        }
+    }
+
+    /// Writes track `i` back into a per-track filter, through
+    /// [`Estimator::reset`] (which checks the covariance again: the price of
+    /// keeping `Kf` the owner of each track's belief).
+    ///
+    /// # Errors
+    ///
+    /// [`TrackingError::InvalidParameter`] past the end; the reset's error
+    /// as [`TrackingError::Filter`].
+    pub fn store<S: Manifold<D>>(&self, i: usize, kf: &mut Kf<S>) -> Result<(), TrackingError> {
+        let (Some(x), Some(p)) = (self.x.get(i), self.p.get(i)) else {
+            return Err(TrackingError::InvalidParameter {
+                what: "track index",
+                value: i as f64,
+                expected: "below the bank's length",
+            });
+        };
+        kf.reset(S::from_tangent(x), *p)?;
+        Ok(())
+    }
+
     /// Keeps only the tracks for which `keep(index)` is true, in order.
     pub fn retain(&mut self, mut keep: impl FnMut(usize) -> bool) {
         let mut k = 0;
