@@ -395,6 +395,20 @@ mod tests {
             .prop_map(|v| v.into_iter().map(|(x, y, w, h)| BBox { x, y, w, h }).collect())
     }
 
+    /// A crowd of 3000 (the benchmark's scene, 23 000 px wide): the grid
+    /// and the sweep give the same pairs in the same order, frame to frame.
+    #[test]
+    fn grid_equals_sweep_on_a_big_crowd() {
+        let scene = crate::synthetic::crowd(3000, 2, 11);
+        let a: Vec<Option<BBox>> = scene.frames[0].iter().map(|d| Some(d.bbox)).collect();
+        let b: Vec<BBox> = scene.frames[1].iter().map(|d| d.bbox).collect();
+        let mut order: Vec<usize> = (0..b.len()).collect();
+        order.sort_unstable_by(|&p, &q| b[p].x.total_cmp(&b[q].x));
+        let pairs = overlapping_pairs(&a, &b);
+        assert!(pairs.len() >= 2900, "{}", pairs.len());
+        assert_eq!(pairs, sweep_pairs(&a, &b, &order));
+    }
+
     proptest! {
         /// The sweep finds exactly the pairs a brute-force double loop finds.
         #[test]
