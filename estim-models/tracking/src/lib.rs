@@ -6,6 +6,8 @@
 //!
 //! - [`assignment`]: exact rectangular linear assignment (Jonker-Volgenant
 //!   shortest augmenting paths), dense or on sparse gated costs;
+//! - [`batch`]: every track's predict and update in one structured loop
+//!   ([`TrackBank`](batch::TrackBank)), the same filter as the per-track `Kf`;
 //! - [`cost`]: IoU, GIoU, centre distance, Mahalanobis with a chi-square gate
 //!   from the filter's own `S`, cosine distance between appearance embeddings;
 //! - [`track`]: the track lifecycle (tentative, confirmed, lost, deleted);

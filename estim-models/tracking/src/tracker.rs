@@ -264,9 +264,11 @@ impl BoxGrid {
     /// The cell column of `x` and row of `y`, clamped to the grid (NaN goes
     /// to 0).
     fn cell_of(&self, x: f64, y: f64) -> (usize, usize) {
-        let cx = ((x - self.x0) * self.inv_cell).floor().max(0.0) as usize;
-        let cy = ((y - self.y0) * self.inv_cell).floor().max(0.0) as usize;
-        (cx.min(self.nx - 1), cy.min(self.ny - 1))
+        // truncation is floor for the non-negative values that reach it (and
+        // it is no library call, unlike `floor` without SSE4.1); it
+        // saturates for huge ones
+        let index = |v: f64, n: usize| if v > 0.0 { (v as usize).min(n - 1) } else { 0 };
+        (index((x - self.x0) * self.inv_cell, self.nx), index((y - self.y0) * self.inv_cell, self.ny))
     }
 
     /// The columns and rows of the cells `r` touches.

@@ -154,6 +154,8 @@ impl<M: BoxModel> Tracker for OcSort<M> {
         self.frame += 1;
         let p = self.params;
         let dets: Vec<&Detection> = all.iter().filter(|d| d.score > p.det_thresh).collect();
+        // predict per track on its own `Kf` (see `Sort::update` for why not
+        // through `batch::TrackBank`)
         let model = &self.model;
         self.tracks.retain_mut(|t| {
             let ok = model.advance(&mut t.filter).is_ok();
