@@ -84,8 +84,11 @@ pub struct Track<F> {
     /// detections'), if detections carry them.
     pub embedding: Option<Vec<f32>>,
     /// The filter as it was when observations stopped (OC-SORT's freeze),
-    /// to re-update from once the object is seen again.
-    pub frozen: Option<F>,
+    /// to re-update from once the object is seen again. Boxed: most tracks
+    /// have none, and inline it would double the size of every track, which
+    /// the trackers' per-frame `Vec` compaction moves (a 10000-track scene
+    /// moved about 11 MB a frame with it inline).
+    pub frozen: Option<Box<F>>,
 }
 
 impl<F> Track<F> {
@@ -217,5 +220,17 @@ impl Lifecycle {
             track.status = TrackStatus::Lost;
         }
         seen && (track.hit_streak >= self.min_hits || frame <= self.min_hits)
+    }
+}
+
+#[cfg(test)]
+mod size_tests {
+    /// A track of SORT's filter stays well under a kilobyte (it was 1.1 KB
+    /// with the frozen filter inline).
+    #[test]
+    fn a_track_is_small() {
+        let size = std::mem::size_of::<super::Track<estim_core::Kf<crate::motion::SortState<f64>>>>();
+        assert!(size < 800, "{size} bytes");
+        eprintln!("Track<Kf<SortState>>: {size} bytes");
     }
 }
