@@ -353,7 +353,11 @@ fn predict_one<M: BankModel<D>, const D: usize>(
         return Err(STEP_REFUSED);
     }
     if let Some(i) = (0..D).find(|&i| out[(i, i)] < 0.0) {
-        return Err(estim_core::Error::NegativeVariance { what: "predicted covariance P", index: i, value: out[(i, i)] });
+        return Err(estim_core::Error::NegativeVariance {
+            what: "predicted covariance P",
+            index: i,
+            value: out[(i, i)],
+        });
     }
     *x = fx;
     *p = out;
@@ -371,7 +375,11 @@ fn update_one<const D: usize>(
     const M: usize = MEASURED;
     for i in 0..M {
         if r[(i, i)] < 0.0 {
-            return Err(estim_core::Error::NegativeVariance { what: "measurement noise R", index: i, value: r[(i, i)] });
+            return Err(estim_core::Error::NegativeVariance {
+                what: "measurement noise R",
+                index: i,
+                value: r[(i, i)],
+            });
         }
     }
     let not_pd = estim_core::Error::NotPositiveDefinite { what: "innovation covariance S" };

@@ -231,7 +231,16 @@ impl BoxGrid {
         let inv_cell = 1.0 / cell;
         let nx = ((w * inv_cell) as usize + 1).min(1 << 20);
         let ny = ((h * inv_cell) as usize + 1).min(1 << 20);
-        let mut g = BoxGrid { x0, y0, inv_cell, nx, ny, start: vec![0; nx * ny + 1], items: Vec::new(), rank: vec![0; b.len()] };
+        let mut g = BoxGrid {
+            x0,
+            y0,
+            inv_cell,
+            nx,
+            ny,
+            start: vec![0; nx * ny + 1],
+            items: Vec::new(),
+            rank: vec![0; b.len()],
+        };
         for (k, &j) in order.iter().enumerate() {
             g.rank[j] = k;
         }
