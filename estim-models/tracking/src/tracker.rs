@@ -150,16 +150,27 @@ pub enum Matching {
 /// intersection, so it is found once. (A sweep over left edges alone, the
 /// earlier method, looks at a whole vertical strip of the image per box,
 /// which grows as `√m` at constant density: 1000 to 10000 objects cost
-/// 15 times, not 10.) Non-finite boxes in `b` fall back to that sweep.
+/// 15 times, not 10.) Fewer than 2048 boxes in `b`, or non-finite ones,
+/// take that sweep.
 pub fn overlapping_pairs(a: &[Option<BBox>], b: &[BBox]) -> Vec<(usize, usize)> {
     // the order pairs are reported in: b by left edge
     let mut order: Vec<usize> = (0..b.len()).collect();
     order.sort_unstable_by(|&p, &q| b[p].x.total_cmp(&b[q].x));
-    match BoxGrid::new(b, &order) {
+    // the sweep's strip holds about √m candidates per box, the grid's cells
+    // a few; below a couple of thousand boxes the sweep's simpler loop is
+    // still as fast (frame benchmark: 10 to 1000 objects a few per cent
+    // slower on the grid, 10000 faster), and both give the same pairs in
+    // the same order
+    let grid = if b.len() >= GRID_FROM { BoxGrid::new(b, &order) } else { None };
+    match grid {
         Some(grid) => grid.pairs(a, b),
         None => sweep_pairs(a, b, &order),
     }
 }
+
+/// From this many boxes in `b` up, [`overlapping_pairs`] bins them in a
+/// grid; below, it sweeps.
+const GRID_FROM: usize = 2048;
 
 /// The sweep over left edges: candidates of `a[i]` are the boxes of `b`
 /// whose left edge lies in `(a.x - widest, a.right())`.
@@ -406,7 +417,7 @@ mod tests {
             .prop_map(|v| v.into_iter().map(|(x, y, w, h)| BBox { x, y, w, h }).collect())
     }
 
-    /// A crowd of 3000 (the benchmark's scene, 23 000 px wide): the grid
+    /// A crowd of 3000 (the benchmark's scene, 13 000 px wide): the grid
     /// and the sweep give the same pairs in the same order, frame to frame.
     #[test]
     fn grid_equals_sweep_on_a_big_crowd() {
@@ -447,7 +458,12 @@ mod tests {
             let wrapped: Vec<Option<BBox>> = a.iter().copied().map(Some).collect();
             let mut order: Vec<usize> = (0..b.len()).collect();
             order.sort_unstable_by(|&p, &q| b[p].x.total_cmp(&b[q].x));
-            prop_assert_eq!(overlapping_pairs(&wrapped, &b), sweep_pairs(&wrapped, &b, &order));
+            let sweep = sweep_pairs(&wrapped, &b, &order);
+            // the grid itself (overlapping_pairs sweeps scenes this small)
+            if let Some(grid) = BoxGrid::new(&b, &order) {
+                prop_assert_eq!(grid.pairs(&wrapped, &b), sweep.clone());
+            }
+            prop_assert_eq!(overlapping_pairs(&wrapped, &b), sweep);
         }
     }
 }
