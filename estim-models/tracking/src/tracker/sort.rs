@@ -103,8 +103,8 @@ impl<M: BoxModel, C: Cost<M>> Tracker for Sort<M, C> {
         // bank steps beliefs it owns twice as fast (`bench bank/`), but each
         // track's `Kf` owns its belief here (costs, views and the public
         // `tracks()` read it), and writing a bank's result back into a `Kf`
-        // goes through the checked `reset`, which makes the step three times
-        // slower than this loop (`bank/*/bank-synced`).
+        // goes through the checked `reset`, which makes the step about twice as
+        // slow as this loop (`bank/*/bank-synced`).
         let model = &self.model;
         self.tracks.retain_mut(|t| {
             let ok = model.advance(&mut t.filter).is_ok();
