@@ -284,14 +284,27 @@ pub(crate) fn symmetrize<const N: usize>(p: &SMatrix<f64, N, N>) -> SMatrix<f64,
 /// `A P Aᵀ` for symmetric `P`, exactly symmetric: only the upper triangle
 /// is computed and then mirrored, which also saves the products the lower
 /// half would repeat. From 8 columns up, the zeros of `A` are skipped (see
-/// [`sparse_congruence`]).
+/// [`sparse_congruence_plus`]).
 #[inline(always)]
 pub(crate) fn congruence<const R: usize, const C: usize>(
     a: &SMatrix<f64, R, C>,
     p: &SMatrix<f64, C, C>,
 ) -> SMatrix<f64, R, R> {
+    congruence_plus(a, p, None)
+}
+
+/// `A P Aᵀ + Q` for symmetric `P`, exactly symmetric: the upper triangle of
+/// the sum, mirrored (the same numbers as mirroring `A P Aᵀ + Q` after
+/// the sum, without the two temporaries). `Q` need not be symmetric; its
+/// upper triangle is what counts.
+#[inline(always)]
+pub(crate) fn congruence_plus<const R: usize, const C: usize>(
+    a: &SMatrix<f64, R, C>,
+    p: &SMatrix<f64, C, C>,
+    q: Option<&SMatrix<f64, R, R>>,
+) -> SMatrix<f64, R, R> {
     if C >= 8 {
-        return sparse_congruence(a, p);
+        return sparse_congruence_plus(a, p, q);
     }
     let ap = a * p;
     let mut out = SMatrix::<f64, R, R>::zeros();
@@ -301,6 +314,9 @@ pub(crate) fn congruence<const R: usize, const C: usize>(
             for k in 0..C {
                 v += ap[(i, k)] * a[(j, k)];
             }
+            if let Some(q) = q {
+                v += q[(i, j)];
+            }
             out[(i, j)] = v;
             out[(j, i)] = v;
         }
@@ -308,45 +324,104 @@ pub(crate) fn congruence<const R: usize, const C: usize>(
     out
 }
 
-/// `A P Aᵀ` skipping the zeros of `A`. The Jacobians of bigger models are
-/// mostly structure: an INS's `F` is the identity on its 14 bias, field and
-/// wind rows and has a few 3×3 blocks elsewhere, about 110 non-zeros of 529,
-/// so the product costs `2 nnz(A) C` instead of `~1.5 R C²`: a third of the
-/// dense cost there. The pattern is read off `A` on every call (R·C
-/// comparisons, nothing to declare or cache), so it is right for any model
-/// and any step; a dense `A` costs only that scan more.
-fn sparse_congruence<const R: usize, const C: usize>(
-    a: &SMatrix<f64, R, C>,
-    p: &SMatrix<f64, C, C>,
-) -> SMatrix<f64, R, R> {
-    // the non-zero columns of each row of A (NaN counts as non-zero, so that
-    // it reaches the result and the step's finiteness check)
-    let mut nz = [[0usize; C]; R];
-    let mut len = [0usize; R];
-    for i in 0..R {
-        for k in 0..C {
-            #[allow(clippy::float_cmp)] // an exact zero is what can be skipped
-            if a[(i, k)] != 0.0 {
-                nz[i][len[i]] = k;
-                len[i] += 1;
+/// The non-zero columns of each row of a matrix `A` (NaN counts as
+/// non-zero, so that it reaches any product and the step's finiteness
+/// check): what the sparse products below skip by. Read off `A` on every
+/// call (R·C comparisons, nothing to declare or cache), so it is right for
+/// any model and any step.
+struct Pattern<const R: usize, const C: usize> {
+    /// `nz[i][..len[i]]`: the columns of row `i` that are not zero (`u16`
+    /// keeps the table a quarter of `usize`'s; `C` is far below 2¹⁶ here).
+    nz: [[u16; C]; R],
+    len: [usize; R],
+}
+
+impl<const R: usize, const C: usize> Pattern<R, C> {
+    #[inline(always)]
+    fn new(a: &SMatrix<f64, R, C>) -> Self {
+        let mut nz = [[0u16; C]; R];
+        let mut len = [0usize; R];
+        for i in 0..R {
+            let mut n = 0;
+            for k in 0..C {
+                #[allow(clippy::float_cmp)] // an exact zero is what can be skipped
+                if a[(i, k)] != 0.0 {
+                    nz[i][n] = k as u16;
+                    n += 1;
+                }
+            }
+            len[i] = n;
+        }
+        Self { nz, len }
+    }
+
+    /// The non-zero columns of row `i`.
+    #[inline(always)]
+    fn row(&self, i: usize) -> &[u16] {
+        &self.nz[i][..self.len[i]]
+    }
+
+    /// `Some(k)` when row `i` of `a` is the unit vector `e_k`.
+    #[inline(always)]
+    fn unit(&self, a: &SMatrix<f64, R, C>, i: usize) -> Option<usize> {
+        let k = self.nz[i][0] as usize;
+        #[allow(clippy::float_cmp)] // exactly one is what makes a copy exact
+        (self.len[i] == 1 && a[(i, k)] == 1.0).then_some(k)
+    }
+
+    /// `P Aᵀ` for symmetric `P`: column `i` is `Σ_k a_ik P[:, k]`
+    /// (contiguous columns), a copy for a unit row (multiplying by 1 is
+    /// exact, so the numbers are those of the dense product).
+    #[inline(always)]
+    fn p_at(&self, a: &SMatrix<f64, R, C>, p: &SMatrix<f64, C, C>) -> SMatrix<f64, C, R> {
+        let mut pa = SMatrix::<f64, C, R>::zeros();
+        for i in 0..R {
+            let mut col = pa.column_mut(i);
+            match self.unit(a, i) {
+                Some(k) => col.copy_from(&p.column(k)),
+                None => {
+                    for &k in self.row(i) {
+                        let k = k as usize;
+                        col.axpy(a[(i, k)], &p.column(k), 1.0);
+                    }
+                }
             }
         }
+        pa
     }
-    // column i of P Aᵀ is Σ_k a_ik P[:, k] (contiguous columns; P symmetric)
-    let mut pa = SMatrix::<f64, C, R>::zeros();
-    for i in 0..R {
-        let mut col = pa.column_mut(i);
-        for &k in &nz[i][..len[i]] {
-            col.axpy(a[(i, k)], &p.column(k), 1.0);
-        }
-    }
+}
+
+/// `A P Aᵀ (+ Q)` skipping the zeros of `A`. The Jacobians of bigger models
+/// are mostly structure: an INS's `F` is the identity on its 14 bias, field
+/// and wind rows and has a few 3×3 blocks elsewhere, about 100 non-zeros of
+/// 529, so the product costs `2 nnz(A) C` instead of `~1.5 R C²`: a third of
+/// the dense cost there; a dense `A` costs only the scan more.
+fn sparse_congruence_plus<const R: usize, const C: usize>(
+    a: &SMatrix<f64, R, C>,
+    p: &SMatrix<f64, C, C>,
+    q: Option<&SMatrix<f64, R, R>>,
+) -> SMatrix<f64, R, R> {
+    let pattern = Pattern::new(a);
+    let pa = pattern.p_at(a, p);
     // (A P Aᵀ)_ij = Σ_k a_jk (P Aᵀ)_ki on the upper triangle, mirrored
     let mut out = SMatrix::<f64, R, R>::zeros();
     for j in 0..R {
+        let pick = pattern.unit(a, j);
+        let cols = pattern.row(j);
         for i in 0..=j {
-            let mut v = 0.0;
-            for &k in &nz[j][..len[j]] {
-                v += a[(j, k)] * pa[(k, i)];
+            let mut v = match pick {
+                Some(k) => pa[(k, i)],
+                None => {
+                    let mut v = 0.0;
+                    for &k in cols {
+                        let k = k as usize;
+                        v += a[(j, k)] * pa[(k, i)];
+                    }
+                    v
+                }
+            };
+            if let Some(q) = q {
+                v += q[(i, j)];
             }
             out[(i, j)] = v;
             out[(j, i)] = v;
@@ -370,9 +445,10 @@ pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<(), Err
 
 #[inline(always)]
 fn all_finite(values: &[f64]) -> bool {
-    // one pass, no early exit: cheaper than `all` on the small matrices here
-    // (v * 0 is 0 for finite v and NaN for NaN and infinities)
-    !values.iter().fold(0.0, |acc, v| acc + v * 0.0).is_nan()
+    // one pass, no early exit and no chain of float additions (a sum of
+    // `v * 0` waits 4 cycles per value: 0.5 µs on a 23×23 covariance): the
+    // or of independent comparisons vectorises
+    !values.iter().fold(false, |bad, v| bad | !v.is_finite())
 }
 
 /// The factorisation `S = L D Lᵀ` (unit lower `L`, diagonal `D`) of a small
@@ -513,7 +589,8 @@ pub(crate) fn gain<const D: usize, const M: usize>(
 
 /// The Joseph-form linearised update:
 /// `P⁺ = (I - K H) P (I - K H)ᵀ + K R Kᵀ`, symmetric and positive
-/// semi-definite for any gain.
+/// semi-definite for any gain. `p` is `None` when the gate rejected the
+/// measurement (nothing to apply).
 ///
 /// # References
 ///
@@ -521,7 +598,7 @@ pub(crate) fn gain<const D: usize, const M: usize>(
 /// Guidance* (1968); Bar-Shalom et al. (2001), eq. 5.2.3-18.
 pub(crate) struct Linearized<const D: usize, const M: usize> {
     pub gain: Gain<D, M>,
-    pub p: SMatrix<f64, D, D>,
+    pub p: Option<SMatrix<f64, D, D>>,
 }
 
 #[inline]
@@ -533,9 +610,11 @@ pub(crate) fn joseph_update<const D: usize, const M: usize>(
     gate: &Gate,
     frozen: &[usize],
 ) -> Result<Linearized<D, M>, Error> {
-    let pht = p * h.transpose();
-    let s = h * pht + r;
-    let mut g = gain(&pht, s, y, gate)?;
+    // U = P Hᵀ, skipping the zeros of H from 8 states up (a GPS fix's H
+    // has 3 non-zeros of 69: the same numbers, a twentieth of the products)
+    let u = if D >= 8 { Pattern::new(h).p_at(h, p) } else { p * h.transpose() };
+    let s = h * u + r;
+    let mut g = gain(&u, s, y, gate)?;
     // frozen states get no correction: their rows of K are zero, and the
     // Joseph form below is the exact covariance for that (suboptimal) gain,
     // as in the Schmidt-Kalman filter's "consider" states
@@ -545,16 +624,28 @@ pub(crate) fn joseph_update<const D: usize, const M: usize>(
         }
     }
     if !g.accepted() {
-        return Ok(Linearized { gain: g, p: *p });
+        return Ok(Linearized { gain: g, p: None });
     }
-    // (I - K H) P (I - K H)ᵀ expanded so that nothing costs D³: with
-    // A = (I - K H) P = P - K (P Hᵀ)ᵀ, the product is A - (A Hᵀ) Kᵀ. The same
-    // polynomial in K as the Joseph form, so it keeps its property (exact
-    // for any gain, first-order insensitive to errors in K), in O(D² M)
-    // instead of O(D³): 23 states with a 3-D measurement cost a tenth.
-    let a = p - g.k * pht.transpose();
-    let p_new = symmetrize(&(a - (a * h.transpose()) * g.k.transpose() + congruence(&g.k, r)));
-    Ok(Linearized { gain: g, p: p_new })
+    // The Joseph form expanded, with HP = Uᵀ and S = H P Hᵀ + R:
+    // P - K Uᵀ - U Kᵀ + K S Kᵀ = P - K Uᵀ - W Kᵀ with W = U - K S. The same
+    // polynomial in K, so it keeps the Joseph form's property (exact for
+    // any gain, the frozen rows' included, and first-order insensitive to
+    // errors in K), in O(D² M) instead of O(D³), and only the upper
+    // triangle is computed, then mirrored: 2M products per entry, no D×D
+    // temporaries (23 states, a 3-D fix: a third of the earlier expansion).
+    let w = u - g.k * g.s;
+    let mut p_new = SMatrix::<f64, D, D>::zeros();
+    for j in 0..D {
+        for i in 0..=j {
+            let mut v = p[(i, j)];
+            for m in 0..M {
+                v -= g.k[(i, m)] * u[(j, m)] + w[(i, m)] * g.k[(j, m)];
+            }
+            p_new[(i, j)] = v;
+            p_new[(j, i)] = v;
+        }
+    }
+    Ok(Linearized { gain: g, p: Some(p_new) })
 }
 
 /// Names the bad input of an update that produced a non-finite or failed
@@ -614,8 +705,9 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Beli
     pub(crate) fn propagate(&mut self, mut fx: S, f: &SMatrix<f64, D, D>, q: &SMatrix<f64, D, D>) -> Result<(), Error> {
         check_diagonal("process noise Q", q)?;
         fx.normalize();
-        // mirrored once more: a model's Q is not checked for symmetry per step
-        let p = symmetrize(&(congruence(f, &self.p) + q));
+        // Q's upper triangle, mirrored: a model's Q is not checked for
+        // symmetry per step
+        let p = congruence_plus(f, &self.p, Some(q));
         if !(fx.is_finite() && all_finite(p.as_slice())) {
             // name the culprit; the hot path above checked only the result
             return Err(if !fx.is_finite() {
@@ -664,13 +756,13 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Beli
         let y = z.ominus(hx);
         let lin = joseph_update(&self.p, h, r, &y, gate, frozen).map_err(|e| diagnose_update(z, hx, h, r, e))?;
         let report = lin.gain.report(y);
-        if report.accepted {
+        if let Some(p) = lin.p {
             let x = self.x.oplus(&(lin.gain.k * y));
-            if !(x.is_finite() && all_finite(lin.p.as_slice())) {
+            if !(x.is_finite() && all_finite(p.as_slice())) {
                 return Err(diagnose_update(z, hx, h, r, Error::NonFinite { what: "updated state" }));
             }
-            check_diagonal("updated covariance P", &lin.p)?;
-            self.set_unchecked(x, lin.p);
+            check_diagonal("updated covariance P", &p)?;
+            self.set_unchecked(x, p);
         }
         Ok(report)
     }

@@ -111,22 +111,28 @@ fn ukf_julier_pendulum_continues_bit_for_bit() {
     check_pendulum(f);
 }
 
-/// The comparison is sharp: a restored EKF whose P differs by one ulp in one
-/// entry is caught at the first step after the restore. (The position
-/// variance: it feeds the gain directly; a one-ulp change in the unobserved
-/// rate's variance can round away within a step.)
+/// The comparison is sharp: a restored EKF whose estimate differs by one ulp
+/// in one entry is caught at the first step after the restore, in either
+/// direction. (The estimate, not P: the update contracts the variances, so a
+/// one-ulp change in P can round away within a step, depending on how the
+/// update rounds; a change in x reaches the next x through the residual.)
 #[test]
 fn one_ulp_is_detected() {
     let run = pendulum_run(HALF + 1);
     let mut f = Ekf::new(Vector2::new(0.5, 0.0), Matrix2::identity() * 0.2).unwrap();
     pendulum_steps(&mut f, &run[..HALF]);
-    let mut restored = round_trip(&f);
-    let mut p = *restored.covariance();
-    p[(0, 0)] = f64::from_bits(p[(0, 0)].to_bits() + 1);
-    restored.reset(*restored.state(), p).unwrap();
-    pendulum_steps(&mut f, &run[HALF..]);
-    pendulum_steps(&mut restored, &run[HALF..]);
-    assert!(!same_bits(&restored, &f), "a one-ulp change must show");
+    let restored = round_trip(&f);
+    for (i, up) in [(0, true), (0, false), (1, true), (1, false)] {
+        let mut f = f.clone();
+        let mut restored = restored.clone();
+        let mut x = *restored.state();
+        let bits = x[i].to_bits();
+        x[i] = f64::from_bits(if up { bits + 1 } else { bits - 1 });
+        restored.reset(x, *restored.covariance()).unwrap();
+        pendulum_steps(&mut f, &run[HALF..]);
+        pendulum_steps(&mut restored, &run[HALF..]);
+        assert!(!same_bits(&restored, &f), "a one-ulp change of x[{i}] must show");
+    }
 }
 
 /// The linear KF on constant velocity with position readings.

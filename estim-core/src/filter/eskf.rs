@@ -134,11 +134,21 @@ where
         let before = self.belief.state().clone();
         let report = linearized_update(&mut self.belief, m, z, &self.frozen)?;
         if report.accepted && is_curved::<S>() {
-            let g = reset_jacobian::<S, D>(&before, &(report.gain * report.residual));
+            let delta = report.gain * report.residual;
             // G is near the identity and P finite: the product is finite too
-            let p = congruence(&g, self.belief.covariance());
-            let x = self.belief.state().clone();
-            self.belief.set_unchecked(x, p);
+            if flat_fields::<S>() {
+                // G is the identity but for J_r(δθ̂) on each rotation's
+                // block: P ← G P Gᵀ touches only those rows and columns
+                for f in S::FIELDS.iter().filter(|f| matches!(f.kind, FieldKind::Rotation)) {
+                    let phi = nalgebra::Vector3::new(delta[f.offset], delta[f.offset + 1], delta[f.offset + 2]);
+                    block_congruence(&mut self.belief.p, f.offset, &right_jacobian(&phi));
+                }
+            } else {
+                let g = reset_jacobian::<S, D>(&before, &delta);
+                let p = congruence(&g, self.belief.covariance());
+                let x = self.belief.state().clone();
+                self.belief.set_unchecked(x, p);
+            }
         }
         Ok(report)
     }
@@ -169,7 +179,7 @@ pub fn reset_jacobian<S: Manifold<D>, const D: usize>(x: &S, delta: &Tangent<S>)
     // rotations (right perturbation). The same matrix the derivation below
     // gives (tests/jacobians in estim-attitude hold the two together), in a
     // few dozen operations instead of a dual pass over the whole state.
-    if S::FIELDS.iter().all(|f| !matches!(f.kind, FieldKind::Nested)) {
+    if flat_fields::<S>() {
         let mut g = SMatrix::<f64, D, D>::identity();
         for f in S::FIELDS.iter().filter(|f| matches!(f.kind, FieldKind::Rotation)) {
             let phi = nalgebra::Vector3::new(delta[f.offset], delta[f.offset + 1], delta[f.offset + 2]);
@@ -178,6 +188,34 @@ pub fn reset_jacobian<S: Manifold<D>, const D: usize>(x: &S, delta: &Tangent<S>)
         return g;
     }
     derived_reset_jacobian(x, delta)
+}
+
+/// Whether every field of `S` is one of the core's spaces (none nested), so
+/// that the reset Jacobian is known field by field.
+fn flat_fields<S: Space>() -> bool {
+    S::FIELDS.iter().all(|f| !matches!(f.kind, FieldKind::Nested))
+}
+
+/// `P ← G P Gᵀ` in place, for `G` the identity but for the block `b` at
+/// rows and columns `at..at + B`: only those rows and columns change
+/// (`B` rows of `D` products of `B` terms, instead of a `D×D` congruence),
+/// and the result is exactly symmetric (the block by [`congruence`], the
+/// rest mirrored).
+fn block_congruence<const D: usize, const B: usize>(p: &mut SMatrix<f64, D, D>, at: usize, b: &SMatrix<f64, B, B>) {
+    if at + B > D {
+        return;
+    }
+    let corner = congruence(b, &p.fixed_view::<B, B>(at, at).into_owned());
+    // the block's rows outside the block: b times P's rows at..at + B
+    for j in (0..D).filter(|j| !(at..at + B).contains(j)) {
+        let old = p.fixed_view::<B, 1>(at, j).into_owned();
+        let new = b * old;
+        for a in 0..B {
+            p[(at + a, j)] = new[a];
+            p[(j, at + a)] = new[a];
+        }
+    }
+    p.fixed_view_mut::<B, B>(at, at).copy_from(&corner);
 }
 
 /// [`reset_jacobian`] by a dual pass through `⊞` and `⊟`: for any state,
