@@ -376,18 +376,29 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
     fn p_at(&self, a: &SMatrix<f64, R, C>, p: &SMatrix<f64, C, C>) -> SMatrix<f64, C, R> {
         let mut pa = SMatrix::<f64, C, R>::zeros();
         for i in 0..R {
-            let mut col = pa.column_mut(i);
-            match self.unit(a, i) {
-                Some(k) => col.copy_from(&p.column(k)),
-                None => {
-                    for &k in self.row(i) {
-                        let k = k as usize;
-                        col.axpy(a[(i, k)], &p.column(k), 1.0);
+            self.p_at_column(a, p, i, pa.column_mut(i).as_mut_slice());
+        }
+        pa
+    }
+
+    /// Column `i` of `P Aᵀ` into `out` (zeros on entry).
+    #[inline(always)]
+    fn p_at_column(&self, a: &SMatrix<f64, R, C>, p: &SMatrix<f64, C, C>, i: usize, out: &mut [f64]) {
+        let p = p.as_slice();
+        match self.unit(a, i) {
+            Some(k) => out.copy_from_slice(&p[k * C..(k + 1) * C]),
+            None => {
+                for &k in self.row(i) {
+                    let k = k as usize;
+                    let (aik, column) = (a[(i, k)], &p[k * C..(k + 1) * C]);
+                    // plain slices: the loop vectorises, and 0 + a x is
+                    // what the first axpy of a zeroed column gave
+                    for (o, v) in out.iter_mut().zip(column) {
+                        *o += aik * v;
                     }
                 }
             }
         }
-        pa
     }
 }
 
@@ -405,24 +416,34 @@ fn sparse_congruence_plus<const R: usize, const C: usize>(
     let pa = pattern.p_at(a, p);
     // (A P Aᵀ)_ij = Σ_k a_jk (P Aᵀ)_ki on the upper triangle, mirrored
     let mut out = SMatrix::<f64, R, R>::zeros();
+    let mut column = [0.0; R];
     for j in 0..R {
-        let pick = pattern.unit(a, j);
-        let cols = pattern.row(j);
-        for i in 0..=j {
-            let mut v = match pick {
-                Some(k) => pa[(k, i)],
-                None => {
-                    let mut v = 0.0;
-                    for &k in cols {
-                        let k = k as usize;
-                        v += a[(j, k)] * pa[(k, i)];
-                    }
-                    v
+        let column = &mut column[..=j];
+        match pattern.unit(a, j) {
+            Some(k) => {
+                for (i, v) in column.iter_mut().enumerate() {
+                    *v = pa[(k, i)];
                 }
-            };
-            if let Some(q) = q {
-                v += q[(i, j)];
             }
+            None => {
+                // k outside, i inside: the i are independent sums, so
+                // they overlap instead of waiting on one chain of additions
+                // (the same terms in the same order per entry)
+                column.fill(0.0);
+                for &k in pattern.row(j) {
+                    let k = k as usize;
+                    let ajk = a[(j, k)];
+                    for (i, v) in column.iter_mut().enumerate() {
+                        *v += ajk * pa[(k, i)];
+                    }
+                }
+            }
+        }
+        for (i, &c) in column.iter().enumerate() {
+            let v = match q {
+                Some(q) => c + q[(i, j)],
+                None => c,
+            };
             out[(i, j)] = v;
             out[(j, i)] = v;
         }

@@ -266,6 +266,20 @@ where
     /// [`Fuse::fuse`], or an error of a replayed step. The history and its
     /// filter are unchanged on error.
     pub fn update(&mut self, t: f64, z: Z) -> Result<Fused, Error> {
+        self.update_all(t, [z]).map(|[report]| report)
+    }
+
+    /// Fuses several measurements valid at the same time `t`, in order:
+    /// the same result as [`History::update`] on each in turn, with one
+    /// replay instead of one per measurement (a GPS fix's position and
+    /// velocity, 110 ms late at 400 Hz: 44 predictions saved). Returns
+    /// their reports in order.
+    ///
+    /// # Errors
+    ///
+    /// As [`History::update`]; on error nothing changes, none of them is
+    /// fused.
+    pub fn update_all<const N: usize>(&mut self, t: f64, zs: [Z; N]) -> Result<[Fused; N], Error> {
         let (earliest, now) = (self.earliest(), self.now());
         if !(t.is_finite() && t >= earliest - SAME_TIME && t <= now + SAME_TIME) {
             return Err(Error::OutOfWindow { time: t, earliest, latest: now });
@@ -273,26 +287,43 @@ where
         // the epoch to fuse at: the last one at or before t
         let at = self.epochs.partition_point(|e| e.time <= t + SAME_TIME).saturating_sub(1);
         let epoch = self.epochs[at].time;
-        // where the new record goes: after the records of earlier epochs and
+        // where the new records go: after the records of earlier epochs and
         // of this epoch valid no later than t
         let slot = self
             .records
             .partition_point(|r| r.epoch < epoch - SAME_TIME || (r.epoch <= epoch + SAME_TIME && r.valid <= t));
+        let mut reports = [Fused { nis: 0.0, test_ratio: 0.0, accepted: false, dof: 0, log_likelihood: 0.0 }; N];
         if at + 1 == self.epochs.len() && slot == self.records.len() {
             // the present, and nothing fused here is later: no replay
-            let report = z.fuse(&mut self.filter)?;
-            self.records.push_back(Record { epoch, valid: t, measurement: z });
-            return Ok(report);
+            if N == 1 {
+                // one: a failed fuse already leaves the filter as it was
+                reports[0] = zs[0].fuse(&mut self.filter)?;
+            } else {
+                let saved = self.filter.belief().clone();
+                for (z, report) in zs.iter().zip(reports.iter_mut()) {
+                    match z.fuse(&mut self.filter) {
+                        Ok(r) => *report = r,
+                        Err(e) => {
+                            self.filter.restore(saved);
+                            return Err(e);
+                        }
+                    }
+                }
+            }
+            self.records.extend(zs.into_iter().map(|z| Record { epoch, valid: t, measurement: z }));
+            return Ok(reports);
         }
         let saved = self.filter.belief().clone();
-        match self.replay(at, slot, &z) {
-            Ok(report) => {
-                // commit: the replayed priors, and the record
+        match self.replay(at, slot, &zs, &mut reports) {
+            Ok(()) => {
+                // commit: the replayed priors, and the records
                 for (e, prior) in self.epochs.iter_mut().skip(at + 1).zip(self.scratch.drain(..)) {
                     e.prior = prior;
                 }
-                self.records.insert(slot, Record { epoch, valid: t, measurement: z });
-                Ok(report)
+                for (i, z) in zs.into_iter().enumerate() {
+                    self.records.insert(slot + i, Record { epoch, valid: t, measurement: z });
+                }
+                Ok(reports)
             }
             Err(e) => {
                 self.scratch.clear();
@@ -302,10 +333,10 @@ where
         }
     }
 
-    /// Rewinds to epoch `at`, fuses its records with `z` in place `slot`,
+    /// Rewinds to epoch `at`, fuses its records with `zs` in place `slot`,
     /// and replays to the present; the new priors of later epochs go to
-    /// `scratch`.
-    fn replay(&mut self, at: usize, slot: usize, z: &Z) -> Result<Fused, Error> {
+    /// `scratch`, the reports of `zs` to `reports`.
+    fn replay(&mut self, at: usize, slot: usize, zs: &[Z], reports: &mut [Fused]) -> Result<(), Error> {
         self.scratch.clear();
         self.filter.restore(self.epochs[at].prior.clone());
         let start = self.epochs[at].time;
@@ -313,7 +344,9 @@ where
         for record in self.records.range(next..slot) {
             record.measurement.fuse(&mut self.filter)?;
         }
-        let report = z.fuse(&mut self.filter)?;
+        for (z, report) in zs.iter().zip(reports.iter_mut()) {
+            *report = z.fuse(&mut self.filter)?;
+        }
         next = slot;
         for k in at..self.epochs.len() {
             let epoch = &self.epochs[k];
@@ -328,7 +361,7 @@ where
                 next += 1;
             }
         }
-        Ok(report)
+        Ok(())
     }
 }
 

@@ -296,19 +296,25 @@ where
     pub fn fuse(&mut self, t: f64, fix: Fix) -> Result<Fused, Error> {
         let sensor = fix.sensor();
         let report = self.history.update(t, fix)?;
+        self.count(sensor, &report);
+        Ok(report)
+    }
+
+    fn count(&mut self, sensor: Sensor, report: &Fused) {
         if report.accepted {
             self.counts.fused[sensor.index()] += 1;
         } else {
             self.counts.rejected[sensor.index()] += 1;
         }
-        Ok(report)
     }
 
     /// Fuses a GPS fix (position and velocity) valid at `t`.
     ///
     /// # Errors
     ///
-    /// As [`Ins::fuse`]; a failed velocity leaves the position fused.
+    /// As [`Ins::fuse`]; on error neither is fused. (Position then
+    /// velocity, as two [`Ins::fuse`] calls would, but in one replay of the
+    /// history: [`History::update_all`].)
     pub fn gps(
         &mut self,
         position: &GpsPosition,
@@ -317,8 +323,10 @@ where
         pos: Vector3<f64>,
         vel: Vector3<f64>,
     ) -> Result<(Fused, Fused), Error> {
-        let p = self.fuse(t, Fix::GpsPosition(*position, pos))?;
-        let v = self.fuse(t, Fix::GpsVelocity(*velocity, vel))?;
+        let [p, v] =
+            self.history.update_all(t, [Fix::GpsPosition(*position, pos), Fix::GpsVelocity(*velocity, vel)])?;
+        self.count(Sensor::GpsPosition, &p);
+        self.count(Sensor::GpsVelocity, &v);
         Ok((p, v))
     }
 
