@@ -341,16 +341,16 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
     fn new(a: &SMatrix<f64, R, C>) -> Self {
         let mut nz = [[0u16; C]; R];
         let mut len = [0usize; R];
-        for i in 0..R {
-            let mut n = 0;
-            for k in 0..C {
+        // column by column (contiguous), without branches: every index is
+        // written and kept only when its entry is not zero
+        for (k, column) in a.as_slice().chunks_exact(R).enumerate() {
+            for (i, &v) in column.iter().enumerate() {
+                // len[i] ≤ k < C: in bounds
+                nz[i][len[i].min(C - 1)] = k as u16;
                 #[allow(clippy::float_cmp)] // an exact zero is what can be skipped
-                if a[(i, k)] != 0.0 {
-                    nz[i][n] = k as u16;
-                    n += 1;
-                }
+                let keep = v != 0.0;
+                len[i] += usize::from(keep);
             }
-            len[i] = n;
         }
         Self { nz, len }
     }
