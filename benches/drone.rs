@@ -1,7 +1,7 @@
 //! The drone INS (23 DOF): one IMU prediction and each update, with the
 //! Jacobians derived and with the analytic process Jacobian, in one run; and
-//! a simulated hour is too long for a criterion loop, so `drone_ins` reports
-//! that figure instead.
+//! a simulated hour is too long for a criterion loop, so the example
+//! `drone_hour` times that instead.
 //!
 //! `cargo bench --bench drone`. Each iteration starts from the same belief.
 
