@@ -162,3 +162,50 @@ fn a_snapshot_continues_bit_for_bit() {
     }
     assert_eq!(h.filter(), restored.filter());
 }
+
+/// `update_all` against a second method, `update` on each in turn: the same
+/// filter and the same past bit for bit, both for a late pair (one replay
+/// instead of two) and for a pair at the present; and a pair whose second
+/// measurement fails changes nothing, the first included.
+#[test]
+fn update_all_is_update_in_turn_with_one_replay() {
+    let run = |batched: bool| {
+        let mut h: History<_, _, Reading> = History::new(filter(), model(), 0.0, 0.5).unwrap();
+        let mut reports = Vec::new();
+        for k in 1..=60 {
+            h.predict(&NO_INPUT, DT).unwrap();
+            if k % 7 == 0 {
+                h.update(k as f64 * DT, (speed(), Vector1::new(1.0 + 0.01 * k as f64))).unwrap();
+            }
+            // a late pair (11 steps) every 10 steps, and a pair at the present
+            for (t, z) in [((k as f64 - 11.0) * DT, 0.3), (k as f64 * DT, 0.6)] {
+                if k % 10 == 0 && t >= 0.0 {
+                    let pair = [(position(), Vector1::new(z)), (speed(), Vector1::new(1.1))];
+                    if batched {
+                        reports.extend(h.update_all(t, pair).unwrap());
+                    } else {
+                        for m in pair {
+                            reports.push(h.update(t, m).unwrap());
+                        }
+                    }
+                }
+            }
+        }
+        (h, reports)
+    };
+    let ((one, one_reports), (turn, turn_reports)) = (run(true), run(false));
+    assert_eq!(one.filter(), turn.filter());
+    assert_eq!(one_reports, turn_reports);
+    let priors = |h: &History<_, _, Reading>| h.priors().map(|(t, b)| (t, b.clone())).collect::<Vec<_>>();
+    assert_eq!(priors(&one), priors(&turn));
+    assert_eq!(one.measurements(), turn.measurements());
+
+    let mut h = one;
+    let before = (h.filter().clone(), priors(&h), h.measurements());
+    for t in [h.now() - 0.1, h.now()] {
+        let pair = [(position(), Vector1::new(0.5)), (speed(), Vector1::new(f64::NAN))];
+        let e = h.update_all(t, pair).unwrap_err();
+        assert!(matches!(e, Error::NonFinite { .. }), "{e}");
+        assert_eq!((h.filter().clone(), priors(&h), h.measurements()), before);
+    }
+}
