@@ -4,7 +4,8 @@
 //!
 //! The per-track [`Kf`] stays the semantic model: a bank runs the same
 //! filter, step for step, and reproduces its results (the tests compare the
-//! two to 1e-12 under proptest, the `Kf` being the reference). What the bank
+//! two to 1e-10 of each matrix's largest entry under proptest, the `Kf`
+//! being the reference). What the bank
 //! adds is the structure every box model shares, which the general `Kf`
 //! cannot assume:
 //!
@@ -15,9 +16,10 @@
 //!   and `P Hᵀ = P[:, 0..4]` are reads, not products, and the Joseph update
 //!   is evaluated on the upper triangle only.
 //!
-//! The arithmetic is the core's, term for term (its `F P Fᵀ` summed the same
-//! way, its `L D Lᵀ` gain, its expanded Joseph form mirrored from the upper
-//! triangle), so the two agree to rounding and in practice bit for bit; the
+//! The arithmetic is the core's polynomial (its `L D Lᵀ` gain, an expanded
+//! Joseph form mirrored from the upper triangle), evaluated in the bank's
+//! own order, so the two agree to rounding (the core has since reordered its
+//! Joseph form as `P − K Uᵀ − W Kᵀ`, which changed the last bits); the
 //! same results are refused (a non-finite step, a negative variance, an `S`
 //! that is not positive definite), leaving the track unchanged.
 //!

@@ -6,8 +6,13 @@ use crate::BoxModel;
 use proptest::prelude::*;
 
 /// `|a - b| <= 1e-12 * max(1, |b|)` entry by entry.
+/// Agreement to 1e-10 of the largest entry: the bank and the core's `Kf`
+/// compute the same update polynomial in different orders (the core's
+/// Joseph form is `P − K Uᵀ − W Kᵀ`), so they round differently, and a
+/// small entry next to a large one is only as exact as the large one.
 fn close(a: &[f64], b: &[f64]) -> bool {
-    a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-12 * y.abs().max(1.0))
+    let scale = b.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+    a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-10 * scale)
 }
 
 /// A random positive definite covariance: `B Bᵀ + diag`, with entries of
