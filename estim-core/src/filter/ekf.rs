@@ -78,9 +78,7 @@ where
     P: Process<State = S>,
 {
     fn predict_step(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<Step<S>, Error> {
-        let from = self.belief.clone();
-        let f = linearized_predict(&mut self.belief, process, u, dt)?;
-        Ok(Step::linearized(from, &f, self.belief.clone()))
+        linearized_predict_step(&mut self.belief, process, u, dt)
     }
 }
 
@@ -114,6 +112,24 @@ where
     let q = process.noise(x, u, dt);
     belief.propagate(fx, &f, &q)?;
     Ok(f)
+}
+
+/// [`linearized_predict`], recorded as a smoother [`Step`] (the EKF and
+/// the ESKF share it).
+#[inline]
+pub(crate) fn linearized_predict_step<S, P, const D: usize>(
+    belief: &mut Belief<S>,
+    process: &P,
+    u: &P::Input,
+    dt: f64,
+) -> Result<Step<S>, Error>
+where
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    P: Process<State = S>,
+{
+    let from = belief.clone();
+    let f = linearized_predict(belief, process, u, dt)?;
+    Ok(Step::linearized(from, &f, belief.clone()))
 }
 
 /// The EKF update on `belief`.

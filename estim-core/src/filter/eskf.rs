@@ -1,7 +1,7 @@
 //! The error-state Kalman filter.
 
 use crate::error::Error;
-use crate::filter::ekf::{linearized_predict, linearized_update};
+use crate::filter::ekf::{linearized_predict, linearized_predict_step, linearized_update};
 use crate::filter::{Belief, Estimator, Predict, Update, congruence};
 use crate::innovation::Innovation;
 use crate::model::{Measurement, Process};
@@ -118,9 +118,7 @@ where
     P: Process<State = S>,
 {
     fn predict_step(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<Step<S>, Error> {
-        let from = self.belief.clone();
-        let f = linearized_predict(&mut self.belief, process, u, dt)?;
-        Ok(Step::linearized(from, &f, self.belief.clone()))
+        linearized_predict_step(&mut self.belief, process, u, dt)
     }
 }
 
