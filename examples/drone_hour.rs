@@ -1,19 +1,25 @@
 //! Issue 4's speed target for a whole flight: an hour of 400 Hz IMU with
 //! GPS (10 Hz, 110 ms late), baro and magnetometer (50 Hz, 10 and 5 ms late)
-//! fused through the 23-DOF error-state INS and its history, timed.
+//! fused through the 23-DOF error-state INS, timed.
 //!
 //! ```text
-//! cargo run --release --example drone_hour            # 3600 s
-//! cargo run --release --example drone_hour -- 600     # another length, s
+//! cargo run --release --example drone_hour                    # 3600 s, PX4's delayed horizon
+//! cargo run --release --example drone_hour -- 600 history     # 600 s, rewind and replay
 //! ```
+//!
+//! Two ways with the late readings: `horizon` (the default, PX4 EKF2's) runs
+//! the filter 120 ms behind the IMU, so each reading is fused at its own
+//! time when the filter gets there and each IMU sample is predicted once,
+//! and the output predictor brings the estimate to the present; `history`
+//! keeps the filter at the present and replays it from each late reading's
+//! time (about 2.8 predictions per IMU sample here).
 //!
 //! The flight (the aggressive figure-eight, a MEMS IMU, seed 7) is
 //! simulated first and not timed; the wall time printed is that of
-//! `sim::feed` alone: every IMU prediction, every fix fused at its own time
-//! and the replays that bring the estimate back to the present, and the
-//! output predictor. It also prints the replays' share (predictions per IMU
-//! sample) and the final position error, so a fast run that went wrong
-//! shows.
+//! `sim::feed` alone: every IMU prediction, every fix fused at its own time,
+//! and the output predictor. It also prints the counts and the final
+//! errors (the filter's at its own time, the output's at the present), so a
+//! fast run that went wrong shows.
 
 use estim::drone::sim::{GpsHandling, ImuErrors, Sensors, Trajectory, aligned_prior, feed, monte_carlo_flight};
 use estim::drone::{Ins, Sensor, Strapdown};
@@ -25,6 +31,7 @@ use std::time::Instant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seconds: f64 = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(3600.0);
+    let engine = std::env::args().nth(2).unwrap_or_else(|| "horizon".into());
     let sensors = Sensors { imu_rate: 400.0, ..Sensors::default() };
     let mut rng = StdRng::seed_from_u64(7);
     let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
@@ -39,22 +46,35 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let simulated = simulated.elapsed().as_secs_f64();
     let p0 = estim::cov_from_std::<estim::drone::NavState<f64>>(&aligned_prior());
-    let mut ins = Ins::new(Eskf::new(start, p0)?, Strapdown::px4(), 0.0, 0.3)?;
+    let filter = Eskf::new(start, p0)?;
     let models = sensors.models();
-    let run = Instant::now();
-    feed(&mut ins, &flight.imu, &flight, &models, GpsHandling::default(), |_, _| {})?;
-    let wall = run.elapsed().as_secs_f64();
     let samples = flight.imu.len();
-    let counts = ins.counts();
-    let truth = flight.truth.last().ok_or("empty flight")?;
-    let error = (ins.filter().state().position - truth.position).norm();
     println!("flight: {seconds} s at 400 Hz, {samples} IMU samples (simulated in {simulated:.1} s, not timed)");
+    // the run, timed, and what it ended with
+    macro_rules! run {
+        ($ins:expr) => {{
+            let mut ins = $ins;
+            let run = Instant::now();
+            feed(&mut ins, &flight.imu, &flight, &models, GpsHandling::default(), |_, _| {})?;
+            let wall = run.elapsed().as_secs_f64();
+            (wall, *ins.counts(), *ins.filter().state(), ins.filter_time(), *ins.output())
+        }};
+    }
+    let (wall, counts, filter, at, output) = match engine.as_str() {
+        "horizon" => run!(Ins::delayed(filter, Strapdown::px4(), 0.0, 0.12)?),
+        "history" => run!(Ins::new(filter, Strapdown::px4(), 0.0, 0.3)?),
+        other => return Err(format!("unknown engine {other}: horizon or history").into()),
+    };
     for s in [Sensor::GpsPosition, Sensor::GpsVelocity, Sensor::Baro, Sensor::Mag] {
         println!("  {s:?}: {} fused, {} rejected", counts.fused(s), counts.rejected(s));
     }
-    println!("final position error {error:.2} m");
+    // the truth at the filter's time: the sample that ended then
+    let then = flight.imu.partition_point(|s| s.time < at - 1e-9).min(samples - 1);
+    let filter_error = (filter.position - flight.truth[then].position).norm();
+    let output_error = (output.position - flight.truth.last().ok_or("empty flight")?.position).norm();
+    println!("final position error: filter {filter_error:.2} m (at {at:.3} s), output {output_error:.2} m (now)");
     println!(
-        "fused in {wall:.2} s wall ({:.2} us per IMU sample; target: an hour under 5 s)",
+        "{engine}: fused in {wall:.2} s wall ({:.2} us per IMU sample; target: an hour under 5 s)",
         wall / samples as f64 * 1e6
     );
     Ok(())

@@ -19,8 +19,10 @@
 //!
 //! Cost: a measurement `d` seconds late replays `d / dt` predictions and the
 //! measurements among them. PX4's EKF2 avoids replays by running its filter
-//! at a fixed delayed horizon and predicting its output forward; a history
-//! handles any delay, per sensor and varying, and out-of-order data.
+//! at a fixed delayed horizon and predicting its output forward: that is
+//! [`Horizon`], one prediction per input, for measurements at most its lag
+//! late. A history handles any delay within its window, per sensor and
+//! varying, and out-of-order data, and its filter is at the present.
 //!
 //! # Example
 //!
@@ -50,6 +52,9 @@ use crate::space::Space;
 use nalgebra::Const;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
+
+mod horizon;
+pub use horizon::Horizon;
 
 /// Times closer than this (seconds) are the same instant.
 const SAME_TIME: f64 = 1e-9;

@@ -3,7 +3,7 @@
 //! own step, in time order (what the history must reproduce exactly, since
 //! replaying is the same arithmetic in the same order).
 
-use estim_core::history::History;
+use estim_core::history::{History, Horizon};
 use estim_core::{Error, Estimator, Kf, LinearModel, LinearSensor, NO_INPUT, Predict, Update};
 use nalgebra::{Matrix1, Matrix1x2, Matrix2, Vector1, Vector2};
 
@@ -35,6 +35,12 @@ struct Planned {
     valid: usize,
     arrives: usize,
     reading: Reading,
+}
+
+impl Planned {
+    fn clone_plan(&self) -> Planned {
+        Planned { valid: self.valid, arrives: self.arrives, reading: self.reading.clone() }
+    }
 }
 
 /// Positions every 10 steps arriving 11 steps (110 ms) late, speeds every 7
@@ -208,4 +214,99 @@ fn update_all_is_update_in_turn_with_one_replay() {
         assert!(matches!(e, Error::NonFinite { .. }), "{e}");
         assert_eq!((h.filter().clone(), priors(&h), h.measurements()), before);
     }
+}
+
+type Lagged = Horizon<Kf<Vector2<f64>>, LinearModel<2, 0>, Reading>;
+
+/// The plan through a `Horizon` with lag `lag` steps; returns it and the
+/// accepted count reported through the callback.
+fn lagged(plan: &[Planned], until: usize, lag: usize) -> (Lagged, usize) {
+    let mut h = Horizon::new(filter(), model(), 0.0, lag as f64 * DT).unwrap();
+    let mut fused = 0;
+    for k in 1..=until {
+        h.predict(&NO_INPUT, DT, |_, outcome| fused += usize::from(outcome.unwrap().accepted)).unwrap();
+        for p in plan.iter().filter(|p| p.arrives == k) {
+            h.update(p.valid as f64 * DT, p.reading.clone()).unwrap();
+        }
+    }
+    (h, fused)
+}
+
+/// The delayed horizon against two second methods: its filter at
+/// `now - lag` is the offline run to that step (every measurement valid
+/// before it fused at its own step), and its forecast to the present is
+/// the history's filter, bit for bit (the same arithmetic in the same
+/// order, with no replay).
+#[test]
+fn the_horizon_is_the_offline_run_lag_behind_and_forecasts_the_history() {
+    // without the 25-step straggler, every measurement is at most 11 late
+    let plan: Vec<Planned> = plan().into_iter().filter(|p| p.arrives - p.valid <= 11).collect();
+    let until = STEPS - 30;
+    let lag = 12;
+    let (h, fused) = lagged(&plan, until, lag);
+    assert!((h.horizon() - (until - lag) as f64 * DT).abs() < 1e-9 && (h.now() - until as f64 * DT).abs() < 1e-9);
+    // the offline run fuses at step k what is valid at k; the horizon at
+    // step until - lag has fused what is valid before it (the measurements
+    // of its own step come when it moves on)
+    let before: Vec<Planned> = plan.iter().filter(|p| p.valid < until - lag).map(|p| p.clone_plan()).collect();
+    let r = reference(&before, until - lag);
+    // (to rounding: two measurements valid at one step are fused in plan
+    // order offline and in arrival order here)
+    let (a, b) = (h.filter().belief(), r.belief());
+    assert!((a.state() - b.state()).amax() < 1e-12 && (a.covariance() - b.covariance()).amax() < 1e-12);
+    assert_eq!(fused, before.len());
+    let done: Vec<Planned> = plan.iter().filter(|p| p.arrives <= until).map(|p| p.clone_plan()).collect();
+    assert_eq!(h.pending(), done.len() - before.len());
+    let history = live(&done, until);
+    assert_eq!(h.forecast().unwrap().belief(), history.filter().belief());
+}
+
+#[test]
+fn the_horizon_refuses_late_future_and_bad_input_unchanged() {
+    let plan: Vec<Planned> = plan().into_iter().filter(|p| p.arrives - p.valid <= 11).collect();
+    let (mut h, _) = lagged(&plan, 100, 12);
+    let json = |h: &Lagged| serde_json::to_string(h).unwrap();
+    let before = json(&h);
+    // older than the horizon (0.88 s), after the present (1.0 s), NaN
+    for t in [0.85, 1.02, f64::NAN] {
+        let e = h.update(t, (position(), Vector1::new(1.0))).unwrap_err();
+        assert!(matches!(e, Error::OutOfWindow { .. }), "{t}: {e}");
+        assert_eq!(json(&h), before);
+    }
+    for dt in [-0.01, f64::NAN, f64::INFINITY] {
+        let e = h.predict(&NO_INPUT, dt, |_, _| panic!("nothing is fused")).unwrap_err();
+        assert!(matches!(e, Error::InvalidTimeStep { .. }), "{dt}: {e}");
+        assert_eq!(json(&h), before);
+    }
+    // a NaN reading is taken, and its fusion fails when the horizon gets
+    // there: reported, and the filter is as if it had not come
+    let mut clean = h.clone();
+    h.update(0.9, (position(), Vector1::new(f64::NAN))).unwrap();
+    let mut failures = 0;
+    for _ in 0..20 {
+        h.predict(&NO_INPUT, DT, |_, outcome| failures += usize::from(outcome.is_err())).unwrap();
+        clean.predict(&NO_INPUT, DT, |_, _| {}).unwrap();
+    }
+    assert_eq!(failures, 1);
+    assert_eq!(h.filter(), clean.filter());
+    assert!(Lagged::new(filter(), model(), 0.0, -0.1).is_err());
+    assert!(Lagged::new(filter(), model(), f64::NAN, 0.1).is_err());
+}
+
+/// A horizon restored from a serde snapshot mid-run continues bit for bit,
+/// pending inputs and measurements included.
+#[test]
+fn a_horizon_snapshot_continues_bit_for_bit() {
+    let plan: Vec<Planned> = plan().into_iter().filter(|p| p.arrives - p.valid <= 11).collect();
+    let (mut h, _) = lagged(&plan, 150, 12);
+    let mut restored: Lagged = serde_json::from_str(&serde_json::to_string(&h).unwrap()).unwrap();
+    for k in 151..=200 {
+        for lag in [&mut h, &mut restored] {
+            lag.predict(&NO_INPUT, DT, |_, _| {}).unwrap();
+            for p in plan.iter().filter(|p| p.arrives == k) {
+                lag.update(p.valid as f64 * DT, p.reading.clone()).unwrap();
+            }
+        }
+    }
+    assert_eq!(h.filter(), restored.filter());
 }

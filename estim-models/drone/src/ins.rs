@@ -5,10 +5,11 @@
 use crate::imu::{Imu, Strapdown};
 use crate::sensors::{Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroVelocity};
 use crate::state::NavState;
-use estim_core::history::{Fuse, Fused, History};
+use estim_core::history::{Fuse, Fused, History, Horizon};
 use estim_core::{Angle, Error, Estimator, Predict, Process, Space, Update};
 use nalgebra::{SVector, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
 
 /// A reading of one aiding sensor with the model that explains it: the
 /// measurement type a [`History`] of the INS keeps.
@@ -142,13 +143,17 @@ impl<F> NavFilter for F where
 {
 }
 
-/// Fused and rejected counts per sensor, and the largest test ratio seen.
+/// Fused, rejected and failed counts per sensor.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Counts {
     /// Measurements fused, by [`Sensor`] order.
     pub fused: [usize; 8],
     /// Measurements the gate rejected.
     pub rejected: [usize; 8],
+    /// Measurements whose fusion failed when the horizon reached them
+    /// ([`Horizon`] only: through a [`History`] the error is returned).
+    #[serde(default)]
+    pub failed: [usize; 8],
 }
 
 impl Counts {
@@ -161,28 +166,68 @@ impl Counts {
     pub fn rejected(&self, s: Sensor) -> usize {
         self.rejected[s.index()]
     }
+
+    /// Failed count of `s`.
+    pub fn failed(&self, s: Sensor) -> usize {
+        self.failed[s.index()]
+    }
+
+    fn count(&mut self, sensor: Sensor, outcome: &Result<Fused, Error>) {
+        let i = sensor.index();
+        match outcome {
+            Ok(r) if r.accepted => self.fused[i] += 1,
+            Ok(_) => self.rejected[i] += 1,
+            Err(_) => self.failed[i] += 1,
+        }
+    }
 }
 
-/// The output predictor: the navigation solution at IMU rate without jumps.
+/// The output predictor: the navigation solution at IMU rate, at the
+/// present, without jumps.
 ///
-/// A delayed fix corrects the filter's past, and the replay moves its
-/// present estimate by the whole correction at once. The output instead
-/// integrates the IMU itself (with the filter's biases) and is pulled
-/// towards the filter's estimate by `dt / τ` of the difference each sample,
-/// a first-order complementary filter: the correction arrives smoothly over
-/// about `τ`, as in PX4 EKF2's output predictor (its time constants are
-/// 0.25 s for velocity and position).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// The output integrates the IMU itself (with the filter's biases), and
+/// each sample is pulled towards the filter's estimate by `dt / τ` of the
+/// difference, a first-order complementary filter: a correction arrives
+/// smoothly over about `τ`, as in PX4 EKF2's output predictor (its time
+/// constants are 0.25 s for velocity and position). The difference is
+/// taken at the filter's time: through a [`History`] that is the present;
+/// through a [`Horizon`] it is `lag` ago, against the output the predictor
+/// gave then (kept, with the corrections applied since), and the
+/// correction is applied at the present, which is how the output brings a
+/// delayed filter forward without predicting it again.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Output {
     /// The output state (attitude, velocity, position are its own; the
-    /// other fields follow the filter's).
+    /// other fields are the filter's).
     pub state: NavState<f64>,
     /// The time constant, s.
     pub tau: f64,
+    /// The outputs since the filter's time, oldest first (with a horizon).
+    #[serde(default)]
+    past: VecDeque<Past>,
+    /// Every correction applied so far, summed (attitude, velocity,
+    /// position): what a kept output has had since it was kept is the
+    /// difference of two sums.
+    #[serde(default)]
+    applied: SVector<f64, 9>,
+}
+
+/// An output the predictor gave, and the corrections applied by then.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+struct Past {
+    time: f64,
+    state: NavState<f64>,
+    applied: SVector<f64, 9>,
 }
 
 impl Output {
-    fn step(&mut self, process: &Strapdown, filter: &NavState<f64>, imu: &Imu, dt: f64) {
+    fn new(state: NavState<f64>) -> Self {
+        Self { state, tau: 0.25, past: VecDeque::new(), applied: SVector::zeros() }
+    }
+
+    /// One IMU sample ending at `now`, with the filter's estimate `filter`
+    /// valid at `filter_time`.
+    fn step(&mut self, process: &Strapdown, filter: &NavState<f64>, filter_time: f64, imu: &Imu, now: f64, dt: f64) {
         let own = NavState {
             attitude: self.state.attitude,
             velocity: self.state.velocity,
@@ -191,18 +236,160 @@ impl Output {
         };
         let mut next = process.predict::<f64>(&own, imu, dt);
         next.normalize();
+        let e: SVector<f64, 23> = if filter_time >= now - SAME_TIME {
+            self.past.clear();
+            filter.ominus(&next)
+        } else {
+            self.past.push_back(Past { time: now, state: next, applied: self.applied });
+            while self.past.len() > 1 && self.past[1].time <= filter_time + SAME_TIME {
+                self.past.pop_front();
+            }
+            let then = &self.past[0];
+            let mut since = SVector::<f64, 23>::zeros();
+            since.fixed_rows_mut::<9>(0).copy_from(&(self.applied - then.applied));
+            filter.ominus(&then.state.oplus(&since))
+        };
         let gain = (dt / self.tau.max(dt)).min(1.0);
-        let e: SVector<f64, 23> = filter.ominus(&next);
-        let mut pull = SVector::<f64, 23>::zeros();
-        pull.fixed_rows_mut::<9>(0).copy_from(&(e.fixed_rows::<9>(0) * gain));
+        let pull: SVector<f64, 9> = e.fixed_rows::<9>(0) * gain;
+        self.applied += pull;
+        let mut full = SVector::<f64, 23>::zeros();
+        full.fixed_rows_mut::<9>(0).copy_from(&pull);
+        let moved = next.oplus(&full);
         // the slow states are the filter's
-        pull.fixed_rows_mut::<14>(9).copy_from(&e.fixed_rows::<14>(9));
-        self.state = next.oplus(&pull);
+        self.state =
+            NavState { attitude: moved.attitude, velocity: moved.velocity, position: moved.position, ..*filter };
         self.state.normalize();
     }
 }
 
-/// An INS: a filter with a history for delayed fixes, the strapdown
+/// Times closer than this (s) are the same instant.
+const SAME_TIME: f64 = 1e-9;
+
+/// How an [`Ins`] deals with late readings, one of two:
+///
+/// - [`History`] (the default): a reading is fused at its own time and the
+///   filter replayed to the present; any delay within the window, in any
+///   order; the filter is at the present and each fusion's [`Fused`]
+///   report is returned at once. Cost: a replay of `delay / dt` IMU
+///   predictions per late reading.
+/// - [`Horizon`]: PX4 EKF2's design, the filter running `lag` seconds
+///   behind, each reading fused when the filter reaches its time and each
+///   IMU sample predicted once; the output predictor brings the estimate to
+///   the present ([`Ins::output`]). A reading only queues (`()` is its
+///   receipt); its outcome is counted in [`Ins::counts`] when fused, and
+///   kept in [`Ins::last`]. Readings later than `lag` are refused.
+///
+/// Implemented by those two only.
+pub trait Fusion<F>: sealed::Sealed {
+    /// What taking a reading gives back at once.
+    type Receipt: Copy;
+
+    /// The filter.
+    fn filter(&self) -> &F;
+
+    /// The process model.
+    fn process(&self) -> &Strapdown;
+
+    /// The present.
+    fn now(&self) -> f64;
+
+    /// The time of the filter's estimate.
+    fn filter_time(&self) -> f64;
+
+    /// The longest delay a reading may have.
+    fn reach(&self) -> f64;
+
+    /// One IMU sample; outcomes of fusions it brings go to `fused`.
+    ///
+    /// # Errors
+    ///
+    /// As [`Predict::predict`]; nothing changes on error.
+    fn advance(&mut self, imu: &Imu, dt: f64, fused: &mut dyn FnMut(&Fix, Result<Fused, Error>)) -> Result<(), Error>;
+
+    /// Readings valid at `t`, in order.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::OutOfWindow`] for a time it cannot take, or as the fusion;
+    /// nothing changes on error.
+    fn take<const N: usize>(&mut self, t: f64, fixes: [Fix; N]) -> Result<[Self::Receipt; N], Error>;
+
+    /// The report in a receipt, if it has one.
+    fn report(receipt: &Self::Receipt) -> Option<&Fused>;
+}
+
+mod sealed {
+    pub trait Sealed {}
+    impl<F: estim_core::Estimator, Z> Sealed for estim_core::history::History<F, crate::Strapdown, Z> {}
+    impl<F, Z> Sealed for estim_core::history::Horizon<F, crate::Strapdown, Z> {}
+}
+
+impl<F: NavFilter> Fusion<F> for History<F, Strapdown, Fix> {
+    type Receipt = Fused;
+    fn filter(&self) -> &F {
+        History::filter(self)
+    }
+    fn process(&self) -> &Strapdown {
+        History::process(self)
+    }
+    fn now(&self) -> f64 {
+        History::now(self)
+    }
+    fn filter_time(&self) -> f64 {
+        History::now(self)
+    }
+    fn reach(&self) -> f64 {
+        self.window()
+    }
+    fn advance(&mut self, imu: &Imu, dt: f64, _: &mut dyn FnMut(&Fix, Result<Fused, Error>)) -> Result<(), Error> {
+        self.predict(imu, dt)
+    }
+    fn take<const N: usize>(&mut self, t: f64, fixes: [Fix; N]) -> Result<[Fused; N], Error> {
+        self.update_all(t, fixes)
+    }
+    fn report(receipt: &Fused) -> Option<&Fused> {
+        Some(receipt)
+    }
+}
+
+impl<F: NavFilter> Fusion<F> for Horizon<F, Strapdown, Fix> {
+    type Receipt = ();
+    fn filter(&self) -> &F {
+        Horizon::filter(self)
+    }
+    fn process(&self) -> &Strapdown {
+        Horizon::process(self)
+    }
+    fn now(&self) -> f64 {
+        Horizon::now(self)
+    }
+    fn filter_time(&self) -> f64 {
+        self.horizon()
+    }
+    fn reach(&self) -> f64 {
+        self.lag()
+    }
+    fn advance(&mut self, imu: &Imu, dt: f64, fused: &mut dyn FnMut(&Fix, Result<Fused, Error>)) -> Result<(), Error> {
+        self.predict(imu, dt, fused)
+    }
+    fn take<const N: usize>(&mut self, t: f64, fixes: [Fix; N]) -> Result<[(); N], Error> {
+        // all or none: check the time once, then queue each
+        let (earliest, latest) = (self.horizon(), Horizon::now(self));
+        if !(t.is_finite() && t >= earliest - SAME_TIME && t <= latest + SAME_TIME) {
+            return Err(Error::OutOfWindow { time: t, earliest, latest });
+        }
+        for fix in fixes {
+            self.update(t, fix)?;
+        }
+        Ok([(); N])
+    }
+    fn report(_: &()) -> Option<&Fused> {
+        None
+    }
+}
+
+/// An INS: a filter with a way to fuse late readings ([`Fusion`]: a
+/// [`History`] by default, or PX4's delayed [`Horizon`]), the strapdown
 /// process, per-sensor counts and the output predictor.
 ///
 /// ```
@@ -220,15 +407,33 @@ impl Output {
 /// let report = ins.baro(&Baro::px4(), 0.19, 0.0).unwrap();
 /// assert!(report.accepted);
 /// assert!(ins.output().position.norm() < 0.01);
+///
+/// // the same at PX4's delayed horizon: the reading is queued, and fused
+/// // when the filter (0.12 s behind) gets there
+/// let mut px4 = Ins::delayed(Eskf::new(x0, p0).unwrap(), Strapdown::px4(), 0.0, 0.12).unwrap();
+/// for _ in 0..50 {
+///     px4.imu(&still, 0.004).unwrap();
+/// }
+/// px4.baro(&Baro::px4(), 0.19, 0.0).unwrap();
+/// assert_eq!(px4.counts().fused(estim_drone::Sensor::Baro), 0);
+/// for _ in 0..30 {
+///     px4.imu(&still, 0.004).unwrap();
+/// }
+/// assert_eq!(px4.counts().fused(estim_drone::Sensor::Baro), 1);
 /// ```
 #[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(bound(serialize = "F: Serialize", deserialize = "F: Deserialize<'de>"))]
-pub struct Ins<F: Estimator<State = NavState<f64>>> {
-    history: History<F, Strapdown, Fix>,
+#[serde(bound(serialize = "E: Serialize", deserialize = "E: Deserialize<'de>"))]
+pub struct Ins<F: Estimator<State = NavState<f64>>, E = History<F, Strapdown, Fix>> {
+    engine: E,
     counts: Counts,
     output: Output,
     #[serde(default)]
     delays: Delays,
+    /// The latest outcome per sensor.
+    #[serde(default)]
+    last: [Option<Fused>; 8],
+    #[serde(skip)]
+    filter: std::marker::PhantomData<F>,
 }
 
 /// How long after the instant it describes each sensor's reading arrives,
@@ -268,25 +473,64 @@ impl Delays {
     }
 }
 
-impl<F> Ins<F>
-where
-    F: NavFilter,
-{
+/// An [`Ins`] at PX4's delayed horizon ([`Ins::delayed`]).
+pub type DelayedIns<F> = Ins<F, Horizon<F, Strapdown, Fix>>;
+
+impl<F: NavFilter> Ins<F> {
     /// An INS around `filter` (estimate valid at time `now`), predicting
     /// with `process` and keeping `window` seconds of history (at least the
-    /// largest sensor delay).
+    /// largest sensor delay): readings are fused at their time and the
+    /// filter replayed to the present.
     ///
     /// # Errors
     ///
     /// As [`History::new`].
     pub fn new(filter: F, process: Strapdown, now: f64, window: f64) -> Result<Self, Error> {
-        let output = Output { state: *filter.state(), tau: 0.25 };
-        Ok(Self {
-            history: History::new(filter, process, now, window)?,
+        let output = Output::new(*filter.state());
+        Ok(Self::around(History::new(filter, process, now, window)?, output))
+    }
+
+    /// The history.
+    pub fn history(&self) -> &History<F, Strapdown, Fix> {
+        &self.engine
+    }
+}
+
+impl<F: NavFilter> DelayedIns<F> {
+    /// An INS around `filter` (estimate valid at time `now`) at PX4 EKF2's
+    /// delayed horizon: the filter runs `lag` seconds behind the IMU (at
+    /// least the largest sensor delay; PX4 takes the largest configured),
+    /// each IMU sample is predicted once, and the output predictor gives the
+    /// present.
+    ///
+    /// # Errors
+    ///
+    /// As [`Horizon::new`].
+    pub fn delayed(filter: F, process: Strapdown, now: f64, lag: f64) -> Result<Self, Error> {
+        let output = Output::new(*filter.state());
+        Ok(Self::around(Horizon::new(filter, process, now, lag)?, output))
+    }
+
+    /// The horizon.
+    pub fn horizon(&self) -> &Horizon<F, Strapdown, Fix> {
+        &self.engine
+    }
+}
+
+impl<F, E> Ins<F, E>
+where
+    F: NavFilter,
+    E: Fusion<F>,
+{
+    fn around(engine: E, output: Output) -> Self {
+        Self {
+            engine,
             counts: Counts::default(),
             output,
             delays: Delays::default(),
-        })
+            last: [None; 8],
+            filter: std::marker::PhantomData,
+        }
     }
 
     /// The sensors' delays ([`Ins::arrived`] uses them).
@@ -299,8 +543,9 @@ where
     /// # Errors
     ///
     /// [`Error::InvalidParameter`] for a negative or non-finite delay, or one
-    /// not shorter than the history window (it could never be fused; the
-    /// window must exceed the longest delay by at least one IMU interval).
+    /// the fusion cannot take: not shorter than a history's window (it could
+    /// never be fused; the window must exceed the longest delay by at least
+    /// one IMU interval), or longer than a horizon's lag.
     pub fn set_delays(&mut self, delays: Delays) -> Result<(), Error> {
         for (what, d) in [
             ("GPS delay", delays.gps),
@@ -309,11 +554,11 @@ where
             ("airspeed delay", delays.airspeed),
             ("other delay", delays.other),
         ] {
-            if !(d.is_finite() && d >= 0.0 && d < self.history.window()) {
+            if !(d.is_finite() && d >= 0.0 && d < self.engine.reach() + SAME_TIME) {
                 return Err(Error::InvalidParameter {
                     what,
                     value: d,
-                    expected: "finite, >= 0 and shorter than the history window",
+                    expected: "finite, >= 0 and shorter than the history window (within a horizon's lag)",
                 });
             }
         }
@@ -321,28 +566,28 @@ where
         Ok(())
     }
 
-    /// Fuses `fix`, arriving now: at the time it was valid, `now` minus its
-    /// sensor's delay.
+    /// Takes `fix`, arriving now: valid at `now` minus its sensor's delay.
     ///
     /// # Errors
     ///
     /// As [`Ins::fuse`].
-    pub fn arrived(&mut self, fix: Fix) -> Result<Fused, Error> {
+    pub fn arrived(&mut self, fix: Fix) -> Result<E::Receipt, Error> {
         let t = self.now() - self.delays.of(fix.sensor());
         self.fuse(t, fix)
     }
 
-    /// The filter (at the present).
+    /// The filter (at [`Ins::filter_time`]).
     pub fn filter(&self) -> &F {
-        self.history.filter()
+        self.engine.filter()
     }
 
-    /// The history.
-    pub fn history(&self) -> &History<F, Strapdown, Fix> {
-        &self.history
+    /// The time of the filter's estimate: the present through a history,
+    /// `lag` ago at a horizon.
+    pub fn filter_time(&self) -> f64 {
+        self.engine.filter_time()
     }
 
-    /// The continuous output at IMU rate.
+    /// The continuous output at IMU rate, at the present.
     pub fn output(&self) -> &NavState<f64> {
         &self.output.state
     }
@@ -352,56 +597,68 @@ where
         self.output.tau = tau;
     }
 
-    /// Counts of fused and rejected measurements per sensor.
+    /// Counts of fused, rejected and failed measurements per sensor.
     pub fn counts(&self) -> &Counts {
         &self.counts
     }
 
-    /// The present time.
-    pub fn now(&self) -> f64 {
-        self.history.now()
+    /// The latest fusion's report of `sensor` (at a horizon, the way to see
+    /// one).
+    pub fn last(&self, sensor: Sensor) -> Option<&Fused> {
+        self.last[sensor.index()].as_ref()
     }
 
-    /// Predicts with one IMU sample of interval `dt`.
+    /// The present time.
+    pub fn now(&self) -> f64 {
+        self.engine.now()
+    }
+
+    /// Predicts with one IMU sample of interval `dt` (at a horizon: the
+    /// filter takes the oldest sample due, fusing the readings before it).
     ///
     /// # Errors
     ///
     /// As [`Predict::predict`]; nothing changes on error.
     pub fn imu(&mut self, imu: &Imu, dt: f64) -> Result<(), Error> {
-        self.history.predict(imu, dt)?;
-        let filter = *self.history.filter().state();
-        let process = *self.history.process();
-        self.output.step(&process, &filter, imu, dt);
+        let (counts, last) = (&mut self.counts, &mut self.last);
+        self.engine.advance(imu, dt, &mut |fix, outcome| {
+            counts.count(fix.sensor(), &outcome);
+            if let Ok(r) = outcome {
+                last[fix.sensor().index()] = Some(r);
+            }
+        })?;
+        let filter = *self.engine.filter().state();
+        let process = *self.engine.process();
+        self.output.step(&process, &filter, self.engine.filter_time(), imu, self.engine.now(), dt);
         Ok(())
     }
 
-    /// Fuses `fix`, valid at time `t`.
+    /// Takes `fix`, valid at time `t`.
     ///
     /// # Errors
     ///
-    /// As [`History::update`]; nothing changes on error.
-    pub fn fuse(&mut self, t: f64, fix: Fix) -> Result<Fused, Error> {
+    /// As [`Fusion::take`]; nothing changes on error.
+    pub fn fuse(&mut self, t: f64, fix: Fix) -> Result<E::Receipt, Error> {
         let sensor = fix.sensor();
-        let report = self.history.update(t, fix)?;
-        self.count(sensor, &report);
-        Ok(report)
+        let [receipt] = self.engine.take(t, [fix])?;
+        self.receipt(sensor, &receipt);
+        Ok(receipt)
     }
 
-    fn count(&mut self, sensor: Sensor, report: &Fused) {
-        if report.accepted {
-            self.counts.fused[sensor.index()] += 1;
-        } else {
-            self.counts.rejected[sensor.index()] += 1;
+    fn receipt(&mut self, sensor: Sensor, receipt: &E::Receipt) {
+        if let Some(r) = E::report(receipt) {
+            self.counts.count(sensor, &Ok(*r));
+            self.last[sensor.index()] = Some(*r);
         }
     }
 
-    /// Fuses a GPS fix (position and velocity) valid at `t`.
+    /// Takes a GPS fix (position and velocity) valid at `t`.
     ///
     /// # Errors
     ///
-    /// As [`Ins::fuse`]; on error neither is fused. (Position then
-    /// velocity, as two [`Ins::fuse`] calls would, but in one replay of the
-    /// history: [`History::update_all`].)
+    /// As [`Ins::fuse`]; on error neither is taken. (Position then
+    /// velocity, as two [`Ins::fuse`] calls would, but through a history
+    /// in one replay: [`History::update_all`].)
     pub fn gps(
         &mut self,
         position: &GpsPosition,
@@ -409,29 +666,28 @@ where
         t: f64,
         pos: Vector3<f64>,
         vel: Vector3<f64>,
-    ) -> Result<(Fused, Fused), Error> {
-        let [p, v] =
-            self.history.update_all(t, [Fix::GpsPosition(*position, pos), Fix::GpsVelocity(*velocity, vel)])?;
-        self.count(Sensor::GpsPosition, &p);
-        self.count(Sensor::GpsVelocity, &v);
+    ) -> Result<(E::Receipt, E::Receipt), Error> {
+        let [p, v] = self.engine.take(t, [Fix::GpsPosition(*position, pos), Fix::GpsVelocity(*velocity, vel)])?;
+        self.receipt(Sensor::GpsPosition, &p);
+        self.receipt(Sensor::GpsVelocity, &v);
         Ok((p, v))
     }
 
-    /// Fuses a baro height valid at `t`.
+    /// Takes a baro height valid at `t`.
     ///
     /// # Errors
     ///
     /// As [`Ins::fuse`].
-    pub fn baro(&mut self, baro: &Baro, t: f64, height: f64) -> Result<Fused, Error> {
+    pub fn baro(&mut self, baro: &Baro, t: f64, height: f64) -> Result<E::Receipt, Error> {
         self.fuse(t, Fix::Baro(*baro, height))
     }
 
-    /// Fuses a magnetometer reading valid at `t`.
+    /// Takes a magnetometer reading valid at `t`.
     ///
     /// # Errors
     ///
     /// As [`Ins::fuse`].
-    pub fn mag(&mut self, mag: &Magnetometer, t: f64, field: Vector3<f64>) -> Result<Fused, Error> {
+    pub fn mag(&mut self, mag: &Magnetometer, t: f64, field: Vector3<f64>) -> Result<E::Receipt, Error> {
         self.fuse(t, Fix::Mag(*mag, field))
     }
 }

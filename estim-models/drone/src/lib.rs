@@ -29,7 +29,7 @@ pub mod sim;
 pub mod state;
 
 pub use imu::{Imu, Learning, Strapdown, right_jacobian, skew};
-pub use ins::{Counts, Delays, Fix, Ins, NavFilter, Output, Sensor};
+pub use ins::{Counts, DelayedIns, Delays, Fix, Fusion, Ins, NavFilter, Output, Sensor};
 pub use interval::Interval;
 pub use lanes::{LaneConfig, Lanes, Switch};
 pub use limits::Limits;

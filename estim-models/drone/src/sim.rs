@@ -11,7 +11,7 @@
 //! multicopter needs for that acceleration, and a yaw.
 
 use crate::imu::{Imu, Strapdown};
-use crate::ins::{Fix, Ins, NavFilter};
+use crate::ins::{Fix, Fusion, Ins, NavFilter};
 use crate::sensors::{Airspeed, Baro, GpsPosition, GpsVelocity, Magnetometer};
 use crate::state::{GRAVITY, NavState, NavStateTangent};
 use estim_core::{Error, Process, Space};
@@ -223,16 +223,17 @@ pub struct GpsHandling {
 /// # Errors
 ///
 /// The first error of the INS (none on a well-formed flight).
-pub fn feed<F>(
-    ins: &mut Ins<F>,
+pub fn feed<F, E>(
+    ins: &mut Ins<F, E>,
     imu: &[ImuSample],
     flight: &Flight,
     models: &SensorModels,
     gps: GpsHandling,
-    mut each: impl FnMut(usize, &Ins<F>),
+    mut each: impl FnMut(usize, &Ins<F, E>),
 ) -> Result<(), Error>
 where
     F: NavFilter,
+    E: Fusion<F>,
 {
     let (mut g, mut b, mut mg, mut a) = (0, 0, 0, 0);
     for (k, s) in imu.iter().enumerate() {

@@ -1,0 +1,241 @@
+//! The filter at a fixed delayed horizon: PX4 EKF2's way with late data.
+
+use super::{Fused, SAME_TIME};
+use crate::error::Error;
+use crate::filter::{Predict, check_dt};
+use crate::history::Fuse;
+use crate::model::Process;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+/// A filter that runs `lag` seconds behind the present, so that every
+/// measurement at most `lag` late has arrived by the time the filter
+/// reaches the instant it describes: each one is fused at its own time
+/// without rewinding anything, and each input is predicted exactly once.
+///
+/// Inputs are buffered until the filter's time (the *horizon*,
+/// `now - lag`) reaches their end; measurements wait, in time order, until
+/// the horizon reaches their step. A measurement is fused at the last step
+/// at or before its time, after the measurements before it: the rule of
+/// [`History`](super::History), so with every measurement on time the two
+/// produce the same numbers (the tests compare them bit for bit).
+///
+/// The price is that the filter's own estimate is `lag` old.
+/// [`Horizon::forecast`] predicts a copy through the buffered inputs to the
+/// present (costly: `lag / dt` predictions); a navigation system instead
+/// runs a cheap output predictor on the inputs and pulls it towards the
+/// delayed estimate, as `estim-drone`'s `Ins` does. Compared with a
+/// history: one prediction per input instead of a replay per late
+/// measurement (at 400 Hz with GPS 110 ms late at 10 Hz and two sensors at
+/// 50 Hz a few ms late, about 2.8 predictions per input become 1), but a
+/// measurement later than `lag` is refused ([`Error::OutOfWindow`]).
+///
+/// Outcomes of fusions arrive through the callback of
+/// [`Horizon::predict`], when the horizon reaches them.
+///
+/// # Example
+///
+/// ```
+/// use estim_core::history::Horizon;
+/// use estim_core::{Estimator, Kf, LinearModel, LinearSensor, NO_INPUT};
+/// use nalgebra::{Matrix1, Vector1};
+///
+/// let walk = LinearModel::without_control(Matrix1::new(1.0), Matrix1::new(0.01)).unwrap();
+/// let sensor = LinearSensor::new(Matrix1::new(1.0), Matrix1::new(0.1)).unwrap();
+/// let kf = Kf::new(Vector1::new(0.0), Matrix1::new(1.0)).unwrap();
+/// let mut h = Horizon::new(kf, walk, 0.0, 0.2).unwrap();
+/// let mut fused = 0;
+/// for k in 0..10 {
+///     h.predict(&NO_INPUT, 0.05, |_, outcome| fused += usize::from(outcome.unwrap().accepted)).unwrap();
+///     if k == 5 {
+///         // at 0.3 s, a reading valid at 0.2 s: queued, fused once the horizon is there
+///         h.update(0.2, (sensor.clone(), Vector1::new(1.0))).unwrap();
+///     }
+/// }
+/// assert_eq!(fused, 1);
+/// assert!((h.now() - 0.5).abs() < 1e-12 && (h.horizon() - 0.3).abs() < 1e-12);
+/// assert!(h.filter().state()[0] > 0.5);
+/// ```
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound(
+    serialize = "F: Serialize, P: Serialize, Z: Serialize, P::Input: Serialize",
+    deserialize = "F: Deserialize<'de>, P: Deserialize<'de>, Z: Deserialize<'de>, P::Input: Deserialize<'de>"
+))]
+pub struct Horizon<F, P: Process, Z> {
+    filter: F,
+    process: P,
+    lag: f64,
+    /// The filter's time.
+    time: f64,
+    /// The latest input's end.
+    now: f64,
+    /// Inputs not predicted yet: `(end, u, dt)`, oldest first.
+    inputs: VecDeque<(f64, P::Input, f64)>,
+    /// Measurements not fused yet: `(valid, z)`, in time order (equal times
+    /// in arrival order).
+    queue: VecDeque<(f64, Z)>,
+}
+
+impl<F, P, Z> Horizon<F, P, Z>
+where
+    F: Predict<P>,
+    P: Process,
+    P::Input: Clone,
+    Z: Fuse<F>,
+{
+    /// A horizon around `filter`, whose estimate is for time `now`,
+    /// predicting with `process` and running `lag` seconds behind the
+    /// inputs (the longest delay of any measurement it will take).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless `now` is finite and `lag` finite
+    /// and not negative.
+    pub fn new(filter: F, process: P, now: f64, lag: f64) -> Result<Self, Error> {
+        if !now.is_finite() {
+            return Err(Error::InvalidParameter { what: "now", value: now, expected: "a finite time" });
+        }
+        if !(lag.is_finite() && lag >= 0.0) {
+            return Err(Error::InvalidParameter { what: "lag", value: lag, expected: "finite and >= 0 s" });
+        }
+        Ok(Self { filter, process, lag, time: now, now, inputs: VecDeque::new(), queue: VecDeque::new() })
+    }
+
+    /// The filter, at the horizon.
+    pub fn filter(&self) -> &F {
+        &self.filter
+    }
+
+    /// The process model.
+    pub fn process(&self) -> &P {
+        &self.process
+    }
+
+    /// The present: the end of the latest input.
+    pub fn now(&self) -> f64 {
+        self.now
+    }
+
+    /// The filter's time: `lag` behind the present once enough inputs have
+    /// arrived, and the oldest time a measurement can be fused at.
+    pub fn horizon(&self) -> f64 {
+        self.time
+    }
+
+    /// How far behind the present the filter runs, s.
+    pub fn lag(&self) -> f64 {
+        self.lag
+    }
+
+    /// Measurements waiting for the horizon.
+    pub fn pending(&self) -> usize {
+        self.queue.len()
+    }
+
+    /// Takes input `u` over the next `dt` seconds, and brings the filter up
+    /// to `now - lag`: each input that ends by then is predicted, after the
+    /// measurements of the step it starts from are fused, and each fusion's
+    /// outcome goes to `fused` (with the measurement). A fusion that fails
+    /// leaves the filter as it was and is reported, not returned: the
+    /// measurement was taken when it arrived.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidTimeStep`] for a negative or non-finite `dt`, or as
+    /// [`Predict::predict`] for a prediction that fails; nothing changes on
+    /// error (and `fused` is not called).
+    pub fn predict(
+        &mut self,
+        u: &P::Input,
+        dt: f64,
+        mut fused: impl FnMut(&Z, Result<Fused, Error>),
+    ) -> Result<(), Error> {
+        check_dt(dt)?;
+        let end = self.now + dt;
+        let until = end - self.lag + SAME_TIME;
+        let due = self.inputs.iter().take_while(|(e, ..)| *e <= until).count() + usize::from(end <= until);
+        if due == 0 {
+            self.inputs.push_back((end, u.clone(), dt));
+            self.now = end;
+            return Ok(());
+        }
+        // Advance a copy of the belief only when something could fail after
+        // a change (a fusion before a prediction, or several predictions):
+        // on the common path (one prediction, nothing to fuse) the filter's
+        // own atomic predict is the whole step.
+        let fusing = self.queue.front().is_some_and(|(t, _)| *t < until);
+        let saved = (fusing || due > 1).then(|| self.filter.belief().clone());
+        let mut outcomes = Vec::new();
+        let mut time = self.time;
+        let mut next = 0;
+        for k in 0..due {
+            let (step_end, step_u, step_dt) = match self.inputs.get(k) {
+                Some((e, u, dt)) => (*e, u, *dt),
+                None => (end, u, dt),
+            };
+            while next < self.queue.len() && self.queue[next].0 + SAME_TIME < step_end {
+                outcomes.push(self.queue[next].1.fuse(&mut self.filter));
+                next += 1;
+            }
+            if let Err(e) = self.filter.predict(&self.process, step_u, step_dt) {
+                if let Some(saved) = saved {
+                    self.filter.restore(saved);
+                }
+                return Err(e);
+            }
+            time = step_end;
+        }
+        // commit
+        self.inputs.push_back((end, u.clone(), dt));
+        self.inputs.drain(..due);
+        self.time = time;
+        self.now = end;
+        for ((_, z), outcome) in self.queue.drain(..next).zip(outcomes) {
+            fused(&z, outcome);
+        }
+        Ok(())
+    }
+
+    /// Queues `z`, valid at time `t`, to be fused when the horizon reaches
+    /// it.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::OutOfWindow`] for a time before the horizon (later than the
+    /// lag allows) or after the present, or not finite; nothing changes.
+    pub fn update(&mut self, t: f64, z: Z) -> Result<(), Error> {
+        if !(t.is_finite() && t >= self.time - SAME_TIME && t <= self.now + SAME_TIME) {
+            return Err(Error::OutOfWindow { time: t, earliest: self.time, latest: self.now });
+        }
+        let at = self.queue.partition_point(|(q, _)| *q <= t);
+        self.queue.insert(at, (t, z));
+        Ok(())
+    }
+
+    /// The estimate at the present: a copy of the filter predicted through
+    /// the buffered inputs, fusing the queued measurements at their steps
+    /// (the filter a [`History`](super::History) would hold now, at the
+    /// cost of `lag / dt` predictions).
+    ///
+    /// # Errors
+    ///
+    /// The first error of a prediction or fusion.
+    pub fn forecast(&self) -> Result<F, Error>
+    where
+        F: Clone,
+    {
+        let mut f = self.filter.clone();
+        let mut next = 0;
+        for (end, u, dt) in &self.inputs {
+            while next < self.queue.len() && self.queue[next].0 + SAME_TIME < *end {
+                self.queue[next].1.fuse(&mut f)?;
+                next += 1;
+            }
+            f.predict(&self.process, u, *dt)?;
+        }
+        for (_, z) in self.queue.range(next..) {
+            z.fuse(&mut f)?;
+        }
+        Ok(f)
+    }
+}
