@@ -341,8 +341,29 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
     fn new(a: &SMatrix<f64, R, C>) -> Self {
         let mut nz = [[0u16; C]; R];
         let mut len = [0usize; R];
-        // column by column (contiguous), without branches: every index is
-        // written and kept only when its entry is not zero
+        if R <= 64 {
+            // column by column (contiguous): a bit mask of the rows whose
+            // entry is not zero (compares the compiler packs), then one
+            // write per non-zero; a Jacobian's few non-zeros make the
+            // second loop short
+            for (k, column) in a.as_slice().chunks_exact(R).enumerate() {
+                let mut rows = 0u64;
+                for (i, &v) in column.iter().enumerate() {
+                    #[allow(clippy::float_cmp)] // an exact zero is what can be skipped
+                    let keep = v != 0.0;
+                    rows |= u64::from(keep) << i;
+                }
+                while rows != 0 {
+                    let i = rows.trailing_zeros() as usize;
+                    nz[i][len[i]] = k as u16;
+                    len[i] += 1;
+                    rows &= rows - 1;
+                }
+            }
+            return Self { nz, len };
+        }
+        // taller: without branches, every index written and kept only when
+        // its entry is not zero
         for (k, column) in a.as_slice().chunks_exact(R).enumerate() {
             for (i, &v) in column.iter().enumerate() {
                 // len[i] ≤ k < C: in bounds
@@ -794,12 +815,13 @@ mod congruence_tests {
     use super::*;
 
     /// The sparse path against nalgebra's plain `A P Aᵀ` (a second method),
-    /// on a structured `A` like an INS's and on a dense one; a NaN in `A`
+    /// on a structured `A` like an INS's (identity rows, a row that copies
+    /// another state, `e_6` in row 3) and on a dense one; a NaN in `A`
     /// reaches the result.
     #[test]
     fn sparse_congruence_is_the_product() {
         let mut a = SMatrix::<f64, 10, 10>::identity();
-        for (i, j, v) in [(0, 3, 0.5), (1, 7, -2.0), (4, 4, 3.0), (9, 0, 1.5), (5, 8, 0.25)] {
+        for (i, j, v) in [(0, 3, 0.5), (1, 7, -2.0), (4, 4, 3.0), (9, 0, 1.5), (5, 8, 0.25), (3, 3, 0.0), (3, 6, 1.0)] {
             a[(i, j)] = v;
         }
         let b = SMatrix::<f64, 10, 10>::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 / 11.0 - 0.4);
