@@ -117,8 +117,10 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
     out.line("Consistency and RMSE per trajectory (errors are norms of each field's tangent block):");
     out.table(&table);
 
-    // ---- the delayed GPS: at its time or on arrival
-    let (mut at_time, mut on_arrival) = (Vec::new(), Vec::new());
+    // ---- the delayed GPS: at its time (rewinding a history, or at PX4's
+    // delayed horizon) or on arrival
+    let (mut at_time, mut on_arrival, mut horizon) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut history_time, mut horizon_time, mut samples) = (Duration::ZERO, Duration::ZERO, 0);
     for r in 0..runs.min(4) {
         let (start, f) = flight(SEED + 100 + r as u64, &Trajectory::aggressive(), &imu, &sensors, seconds);
         for (errors, handling) in [
@@ -126,18 +128,38 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
             (&mut on_arrival, GpsHandling { on_arrival: true, ..Default::default() }),
         ] {
             let mut ins = new_ins(imu.noise, start)?;
+            let started = Instant::now();
             feed(&mut ins, &f.imu, &f, &models, handling, |k, ins| {
                 if k >= 1250 && k % 25 == 0 {
                     errors.push((ins.filter().state().position - f.truth[k].position).norm());
                 }
             })?;
+            if !handling.on_arrival {
+                history_time += started.elapsed();
+            }
         }
+        let p0 = cov_from_std::<NavState<f64>>(&aligned_prior());
+        let mut ins = Ins::delayed(Eskf::new(start, p0)?, imu.noise, 0.0, 0.12)?;
+        let started = Instant::now();
+        feed(&mut ins, &f.imu, &f, &models, GpsHandling::default(), |k, ins| {
+            if k >= 1250 && k % 25 == 0 {
+                horizon.push((ins.output().position - f.truth[k].position).norm());
+            }
+        })?;
+        horizon_time += started.elapsed();
+        samples += f.imu.len();
     }
-    let (good, bad) = (rms(at_time.iter().copied()), rms(on_arrival.iter().copied()));
+    let (good, bad, px4) =
+        (rms(at_time.iter().copied()), rms(on_arrival.iter().copied()), rms(horizon.iter().copied()));
+    let per_sample = |d: Duration| d.as_secs_f64() * 1e6 / samples.max(1) as f64;
     out.line(format!(
-        "Delayed GPS on the figure-eight: position RMSE {good:.3} m fused at the time it was valid, {bad:.3} m \
-         fused on arrival as if current ({:.0}x worse: 110 ms at 16 m/s is 1.8 m, and the stale velocity is \
-         rejected by its gate while the filter drifts).",
+        "Delayed GPS on the figure-eight: position RMSE {good:.3} m fused at the time it was valid (history, \
+         {:.1} µs per IMU sample with its replays), {px4:.3} m at PX4's delayed horizon (filter 120 ms behind, \
+         output predicted to the present, {:.1} µs per IMU sample), {bad:.3} m fused on arrival as if current \
+         ({:.0}x worse: 110 ms at 16 m/s is 1.8 m, and the stale velocity is rejected by its gate while the \
+         filter drifts).",
+        per_sample(history_time),
+        per_sample(horizon_time),
         bad / good
     ));
 

@@ -12,6 +12,13 @@
 //! - [`Interval`]: the IMU predictions between two updates composed into
 //!   one RTS smoother step, so a smoothed run keeps one step per update
 //!   ([`interval::smooth`] runs the smoother compiled here).
+//! - [`Ins`]: the INS as a flight controller runs it, with late readings
+//!   fused at their own time either by rewinding and replaying a history
+//!   (`Ins::new`, filter at the present, any delay or order within the
+//!   window) or at PX4's delayed horizon (`Ins::delayed`, [`DelayedIns`]:
+//!   the filter a fixed lag behind, each IMU sample predicted once), an
+//!   output predictor giving a continuous solution at the present, and
+//!   per-sensor counts; [`Lanes`](lanes::Lanes) for redundant IMUs.
 //! - [`sim`]: a flight simulator (trajectories, MEMS IMU, delayed GPS,
 //!   baro, magnetometer, airspeed) that records the truth.
 //!
