@@ -240,6 +240,11 @@ impl Output {
             self.past.clear();
             filter.ominus(&next)
         } else {
+            if self.past.is_empty() {
+                // the output at the start of this sample, so that the filter's
+                // time is found among the kept ones from the first sample on
+                self.past.push_back(Past { time: now - dt, state: self.state, applied: self.applied });
+            }
             self.past.push_back(Past { time: now, state: next, applied: self.applied });
             while self.past.len() > 1 && self.past[1].time <= filter_time + SAME_TIME {
                 self.past.pop_front();
@@ -296,8 +301,8 @@ pub trait Fusion<F>: sealed::Sealed {
     /// The time of the filter's estimate.
     fn filter_time(&self) -> f64;
 
-    /// The longest delay a reading may have.
-    fn reach(&self) -> f64;
+    /// Whether a reading `delay` seconds late can be taken.
+    fn takes_delay(&self, delay: f64) -> bool;
 
     /// One IMU sample; outcomes of fusions it brings go to `fused`.
     ///
@@ -338,8 +343,10 @@ impl<F: NavFilter> Fusion<F> for History<F, Strapdown, Fix> {
     fn filter_time(&self) -> f64 {
         History::now(self)
     }
-    fn reach(&self) -> f64 {
-        self.window()
+    fn takes_delay(&self, delay: f64) -> bool {
+        // the window keeps the epoch at its start, so a delay must be
+        // shorter than it by at least the step it falls into
+        delay < self.window()
     }
     fn advance(&mut self, imu: &Imu, dt: f64, _: &mut dyn FnMut(&Fix, Result<Fused, Error>)) -> Result<(), Error> {
         self.predict(imu, dt)
@@ -366,8 +373,8 @@ impl<F: NavFilter> Fusion<F> for Horizon<F, Strapdown, Fix> {
     fn filter_time(&self) -> f64 {
         self.horizon()
     }
-    fn reach(&self) -> f64 {
-        self.lag()
+    fn takes_delay(&self, delay: f64) -> bool {
+        delay <= self.lag() + SAME_TIME
     }
     fn advance(&mut self, imu: &Imu, dt: f64, fused: &mut dyn FnMut(&Fix, Result<Fused, Error>)) -> Result<(), Error> {
         self.predict(imu, dt, fused)
@@ -554,7 +561,7 @@ where
             ("airspeed delay", delays.airspeed),
             ("other delay", delays.other),
         ] {
-            if !(d.is_finite() && d >= 0.0 && d < self.engine.reach() + SAME_TIME) {
+            if !(d.is_finite() && d >= 0.0 && self.engine.takes_delay(d)) {
                 return Err(Error::InvalidParameter {
                     what,
                     value: d,
