@@ -679,15 +679,9 @@ pub(crate) fn joseph_update<const D: usize, const M: usize>(
     let mut p_new = SMatrix::<f64, D, D>::zeros();
     for j in 0..D {
         for i in 0..=j {
-            // P - K Uᵀ first and W Kᵀ after: the first part does not wait
-            // for W (one multiply and one subtraction off the step's
-            // dependency chain, which bounds a small filter's step time)
             let mut v = p[(i, j)];
             for m in 0..M {
-                v -= g.k[(i, m)] * u[(j, m)];
-            }
-            for m in 0..M {
-                v -= w[(i, m)] * g.k[(j, m)];
+                v -= g.k[(i, m)] * u[(j, m)] + w[(i, m)] * g.k[(j, m)];
             }
             p_new[(i, j)] = v;
             p_new[(j, i)] = v;
