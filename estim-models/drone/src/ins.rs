@@ -627,12 +627,29 @@ where
     ///
     /// As [`Predict::predict`]; nothing changes on error.
     pub fn imu(&mut self, imu: &Imu, dt: f64) -> Result<(), Error> {
+        self.imu_with(imu, dt, |_, _| {})
+    }
+
+    /// [`Ins::imu`], passing each fusion the step brings (at a horizon) to
+    /// `fused` with its sensor, after counting it.
+    ///
+    /// # Errors
+    ///
+    /// As [`Ins::imu`].
+    pub fn imu_with(
+        &mut self,
+        imu: &Imu,
+        dt: f64,
+        mut fused: impl FnMut(Sensor, &Result<Fused, Error>),
+    ) -> Result<(), Error> {
         let (counts, last) = (&mut self.counts, &mut self.last);
         self.engine.advance(imu, dt, &mut |fix, outcome| {
-            counts.count(fix.sensor(), &outcome);
-            if let Ok(r) = outcome {
-                last[fix.sensor().index()] = Some(r);
+            let sensor = fix.sensor();
+            counts.count(sensor, &outcome);
+            if let Ok(r) = &outcome {
+                last[sensor.index()] = Some(*r);
             }
+            fused(sensor, &outcome);
         })?;
         let filter = *self.engine.filter().state();
         let process = *self.engine.process();

@@ -18,10 +18,18 @@
 //! enough, while healthy lanes' scores agree to a few percent.
 //! A switch is reported with the jump it causes in the output (the reset
 //! deltas a controller needs to avoid a transient).
+//!
+//! The lanes run on either fusion engine ([`Fusion`]): through a
+//! [`History`](estim_core::history::History) a reading is scored when it is
+//! fused, at once; at PX4's delayed horizon it is scored when the lanes'
+//! filters reach it, during a later [`Lanes::imu`] (every lane has the same
+//! lag and the same readings, so they fuse each one in the same call).
 
 use crate::imu::Imu;
-use crate::ins::{Fix, Ins, NavFilter};
+use crate::imu::Strapdown;
+use crate::ins::{Fix, Fusion, Ins, NavFilter};
 use crate::state::NavState;
+use estim_core::history::History;
 use estim_core::{Error, Space};
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
@@ -67,9 +75,9 @@ pub struct Switch {
 
 /// Several INS lanes and the choice between them.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(bound(serialize = "F: Serialize", deserialize = "F: Deserialize<'de>"))]
-pub struct Lanes<F: estim_core::Estimator<State = NavState<f64>>> {
-    lanes: Vec<Ins<F>>,
+#[serde(bound(serialize = "E: Serialize", deserialize = "E: Deserialize<'de>"))]
+pub struct Lanes<F: estim_core::Estimator<State = NavState<f64>>, E = History<F, Strapdown, Fix>> {
+    lanes: Vec<Ins<F, E>>,
     scores: Vec<f64>,
     /// The first error of each lane that failed (it is then scored at the
     /// clip and never chosen). Not serialised: a restored set of lanes
@@ -83,9 +91,10 @@ pub struct Lanes<F: estim_core::Estimator<State = NavState<f64>>> {
     config: LaneConfig,
 }
 
-impl<F> Lanes<F>
+impl<F, E> Lanes<F, E>
 where
     F: NavFilter,
+    E: Fusion<F>,
 {
     /// Lanes from INS instances (one per IMU); lane 0 starts as primary.
     ///
@@ -93,7 +102,7 @@ where
     ///
     /// [`Error::Dimension`] with no lanes, [`Error::InvalidParameter`] for
     /// a negative or non-finite parameter.
-    pub fn new(lanes: Vec<Ins<F>>, config: LaneConfig) -> Result<Self, Error> {
+    pub fn new(lanes: Vec<Ins<F, E>>, config: LaneConfig) -> Result<Self, Error> {
         if lanes.is_empty() {
             return Err(Error::Dimension { what: "lanes", expected: 1, found: 0 });
         }
@@ -120,7 +129,7 @@ where
     }
 
     /// The lanes.
-    pub fn lanes(&self) -> &[Ins<F>] {
+    pub fn lanes(&self) -> &[Ins<F, E>] {
         &self.lanes
     }
 
@@ -170,12 +179,29 @@ where
         if samples.iter().any(|s| s.delta_angle.iter().chain(s.delta_velocity.iter()).any(|v| !v.is_finite())) {
             return Err(Error::NonFinite { what: "IMU sample" });
         }
+        // the test ratios of the readings each lane's step fused (at a
+        // horizon; none through a history)
+        let mut fused: Vec<Vec<f64>> = vec![Vec::new(); self.lanes.len()];
         for (i, s) in samples.iter().enumerate() {
-            if !self.is_failed(i)
-                && let Err(e) = self.lanes[i].imu(s, dt)
-            {
+            if self.is_failed(i) {
+                continue;
+            }
+            let ratios = &mut fused[i];
+            let step = self.lanes[i].imu_with(s, dt, |_, outcome| {
+                ratios.push(outcome.as_ref().map_or(f64::INFINITY, |r| r.test_ratio));
+            });
+            if let Err(e) = step {
                 self.mark_failed(i, e);
             }
+        }
+        let readings = fused.iter().map(Vec::len).max().unwrap_or(0);
+        if readings > 0 {
+            let now = self.lanes[self.primary].now();
+            for k in 0..readings {
+                let ratios: Vec<f64> = fused.iter().map(|r| r.get(k).copied().unwrap_or(f64::INFINITY)).collect();
+                self.score(&ratios);
+            }
+            self.consider_switch(now);
         }
         self.after_failures()
     }
@@ -196,29 +222,41 @@ where
             std::iter::once(self.primary).chain((0..self.lanes.len()).filter(|&i| i != self.primary)).collect();
         let mut accepted = 0;
         let mut ratios = vec![self.config.clip; self.lanes.len()];
+        let mut reported = false;
         for i in order {
             if self.is_failed(i) {
                 continue;
             }
             match self.lanes[i].fuse(t, fix) {
-                Ok(r) => {
-                    accepted += usize::from(r.accepted);
-                    ratios[i] = r.test_ratio;
+                Ok(receipt) => {
+                    if let Some(r) = E::report(&receipt) {
+                        accepted += usize::from(r.accepted);
+                        ratios[i] = r.test_ratio;
+                        reported = true;
+                    }
                 }
                 Err(e) if i == self.primary => return Err(e),
                 Err(e) => self.mark_failed(i, e),
             }
         }
-        let now = self.lanes[self.primary].now();
+        if reported {
+            let now = self.lanes[self.primary].now();
+            self.score(&ratios);
+            self.consider_switch(now);
+        }
+        self.after_failures()?;
+        Ok(accepted)
+    }
+
+    /// One reading's test ratio per lane into the scores (a failed lane,
+    /// or a ratio that is not finite, scores the clip).
+    fn score(&mut self, ratios: &[f64]) {
         let alpha = 1.0 / self.config.readings;
-        for (i, ratio) in ratios.into_iter().enumerate() {
+        for (i, &ratio) in ratios.iter().enumerate() {
             let r =
                 if ratio.is_finite() && !self.is_failed(i) { ratio.min(self.config.clip) } else { self.config.clip };
             self.scores[i] += alpha * (r - self.scores[i]);
         }
-        self.consider_switch(now);
-        self.after_failures()?;
-        Ok(accepted)
     }
 
     /// Leaves a failed primary at once, for the best working lane.

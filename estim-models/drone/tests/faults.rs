@@ -89,6 +89,23 @@ fn a_gps_glitch_is_rejected_without_disturbing_the_estimate() {
 /// yaw, slowly converging from an aligned start).
 #[test]
 fn a_failing_imu_is_switched_out() {
+    failing_imu(|imu, start| support::ins(imu, start));
+}
+
+/// The same at PX4's delayed horizon (`Ins::delayed`, 120 ms): the lanes
+/// are scored when their filters reach each reading, and the same bounds
+/// hold.
+#[test]
+fn a_failing_imu_is_switched_out_at_the_delayed_horizon() {
+    failing_imu(|imu, start| {
+        let p0 = estim_core::cov_from_std::<NavState<f64>>(&support::prior_std());
+        Ins::delayed(estim_core::Eskf::new(start, p0).unwrap(), imu, 0.0, 0.12).unwrap()
+    });
+}
+
+fn failing_imu<E: Fusion<estim_core::Eskf<NavState<f64>>>>(
+    new_ins: impl Fn(Strapdown, NavState<f64>) -> Ins<estim_core::Eskf<NavState<f64>>, E>,
+) {
     let imu = ImuErrors::mems();
     let sensors = Sensors::default();
     let m = sensors.models();
@@ -99,7 +116,7 @@ fn a_failing_imu_is_switched_out() {
     let truth_bias = (f.start.gyro_bias, f.start.accel_bias);
     let imus: Vec<_> =
         (0..3).map(|i| another_imu(&f, &imu, truth_bias, (i == 0).then_some(fault), &mut normal).0).collect();
-    let lanes: Vec<_> = (0..3).map(|_| support::ins(imu.noise, start)).collect();
+    let lanes: Vec<_> = (0..3).map(|_| new_ins(imu.noise, start)).collect();
     let mut lanes = Lanes::new(lanes, LaneConfig::default()).unwrap();
     let (mut g, mut b, mut mg) = (0, 0, 0);
     let (mut worst, mut late): (f64, f64) = (0.0, 0.0);
