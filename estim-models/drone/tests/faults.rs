@@ -89,7 +89,7 @@ fn a_gps_glitch_is_rejected_without_disturbing_the_estimate() {
 /// yaw, slowly converging from an aligned start).
 #[test]
 fn a_failing_imu_is_switched_out() {
-    failing_imu(|imu, start| support::ins(imu, start));
+    failing_imu(support::ins);
 }
 
 /// The same at PX4's delayed horizon (`Ins::delayed`, 120 ms): the lanes
