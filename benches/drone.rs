@@ -1,9 +1,11 @@
 //! The drone INS (23 DOF): one IMU prediction and each update, with the
-//! Jacobians derived and with the analytic process Jacobian, in one run; and
-//! a simulated hour is too long for a criterion loop, so the example
-//! `drone_hour` times that instead.
+//! Jacobians derived and with the analytic process Jacobian, in one run;
+//! and a whole simulated hour of 400 Hz IMU with GPS, baro and magnetometer
+//! (the `drone_hour` example's flight) fused at PX4's delayed horizon, ten
+//! samples of one hour each.
 //!
-//! `cargo bench --bench drone`. Each iteration starts from the same belief.
+//! `cargo bench --bench drone` (the hour alone: `-- hour`, about a minute).
+//! Each iteration starts from the same belief.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use estim::drone::{Baro, GpsPosition, GpsVelocity, Imu, Magnetometer, NavState, Strapdown};
@@ -77,5 +79,39 @@ fn bench_drone(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_drone);
+/// The hour: simulated once (not timed), then fed whole per iteration.
+fn bench_hour(c: &mut Criterion) {
+    use estim::drone::sim::{GpsHandling, ImuErrors, Sensors, Trajectory, aligned_prior, feed, monte_carlo_flight};
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    let sensors = Sensors { imu_rate: 400.0, ..Sensors::default() };
+    let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+    let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
+    let (start, flight) = monte_carlo_flight(
+        &Trajectory::aggressive(),
+        &ImuErrors::mems(),
+        &sensors,
+        &aligned_prior(),
+        3600.0,
+        &mut normal,
+    );
+    let p0 = estim::cov_from_std::<NavState<f64>>(&aligned_prior());
+    let models = sensors.models();
+    let mut g = c.benchmark_group("drone-23");
+    g.sample_size(10);
+    g.bench_function("hour-400hz/horizon", |b| {
+        b.iter(|| {
+            let mut ins =
+                estim::drone::Ins::delayed(Eskf::new(start, p0).unwrap(), Strapdown::px4(), 0.0, 0.12).unwrap();
+            feed(&mut ins, &flight.imu, &flight, &models, GpsHandling::default(), |_, _| {}).unwrap();
+            // a run that went wrong must not pass for a fast one
+            let truth = flight.truth.last().unwrap();
+            assert!((ins.output().position - truth.position).norm() < 5.0);
+            black_box(ins.counts().fused(estim::drone::Sensor::GpsPosition))
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_drone, bench_hour);
 criterion_main!(benches);
