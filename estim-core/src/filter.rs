@@ -101,6 +101,72 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Beli
         Self { x: self.x.clone(), p }
     }
 
+    /// A belief from the result of a filter step computed outside the core
+    /// (a structured Kalman step specialised to a model, say), checked as
+    /// the core checks the results of its own steps: a finite state, a
+    /// finite covariance that is exactly symmetric (a step mirrors its upper
+    /// triangle) with no negative variance. Positive definiteness is not
+    /// factorised again: like the core's own predicted and updated
+    /// covariances, `P` is one by the step's algebra (a congruence plus a
+    /// noise, a Joseph update) from a belief that was one. That is the whole
+    /// difference from [`Belief::new`], which takes arbitrary input and runs
+    /// a Cholesky; this costs a pass over `P` and is how a step written
+    /// elsewhere hands its result back to a filter through
+    /// [`Estimator::restore`] (estim-tracking's box models do, at half the
+    /// per-track cost of the generic step).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a non-finite state or covariance,
+    /// [`Error::NotSymmetric`] when `P` differs from its transpose,
+    /// [`Error::NegativeVariance`] for a negative diagonal entry.
+    ///
+    /// ```
+    /// use estim_core::{Belief, Error};
+    /// use nalgebra::{Matrix2, Vector2};
+    /// let b = Belief::from_step(Vector2::new(1.0, 2.0), Matrix2::new(2.0, 0.5, 0.5, 1.0)).unwrap();
+    /// assert_eq!(b.covariance()[(0, 1)], 0.5);
+    /// let e = Belief::from_step(Vector2::new(1.0, 2.0), Matrix2::new(2.0, 0.5, 0.0, 1.0));
+    /// assert!(matches!(e, Err(Error::NotSymmetric { row: 1, col: 0, .. })));
+    /// let e = Belief::from_step(Vector2::new(1.0, 2.0), Matrix2::new(-2.0, 0.0, 0.0, 1.0));
+    /// assert!(matches!(e, Err(Error::NegativeVariance { index: 0, .. })));
+    /// ```
+    // always inlined: the belief is then built where the caller's filter
+    // keeps it, instead of returned and copied (448 bytes for SORT's box);
+    // measured on estim-tracking's `bench bank/sort-7/in-place/1000`: 221
+    // against 296 us with a plain `#[inline]`
+    #[inline(always)]
+    pub fn from_step(x: S, p: SMatrix<f64, D, D>) -> Result<Self, Error> {
+        if !x.is_finite() {
+            return Err(Error::NonFinite { what: "state" });
+        }
+        // one branch-free pass on the hot path (finite, bit for bit
+        // symmetric, no negative variance); the failing entry is looked for
+        // only then, and decides (a -0 against a 0 is symmetric there)
+        let mut bad = !all_finite(p.as_slice());
+        for j in 0..D {
+            bad |= p[(j, j)] < 0.0;
+            for i in j + 1..D {
+                bad |= p[(i, j)].to_bits() != p[(j, i)].to_bits();
+            }
+        }
+        if bad {
+            if !all_finite(p.as_slice()) {
+                return Err(Error::NonFinite { what: "covariance P" });
+            }
+            for j in 0..D {
+                for i in j + 1..D {
+                    let difference = (p[(i, j)] - p[(j, i)]).abs();
+                    if difference > 0.0 {
+                        return Err(Error::NotSymmetric { what: "covariance P", row: i, col: j, difference });
+                    }
+                }
+            }
+            check_diagonal("covariance P", &p)?;
+        }
+        Ok(Self { x, p })
+    }
+
     /// A belief from parts already checked (or produced by a step that checks
     /// its result).
     pub(crate) fn from_parts(x: S, p: SMatrix<f64, D, D>) -> Self {
@@ -812,5 +878,43 @@ mod congruence_tests {
         }
         a[(2, 5)] = f64::NAN;
         assert!(congruence(&a, &p).iter().any(|v| v.is_nan()));
+    }
+}
+
+#[cfg(test)]
+mod from_step_tests {
+    use super::*;
+    use crate::{Kf, LinearModel, LinearSensor, NO_INPUT, Update};
+    use nalgebra::{Matrix1, Matrix1x2, Matrix2, Vector1, Vector2};
+
+    /// What the core's own steps produce passes `from_step` unchanged (a
+    /// constant-velocity predict and a position update on `Kf`), and what
+    /// `Belief::new` refuses for being non-finite, asymmetric or of negative
+    /// variance, `from_step` refuses with the same kind of error.
+    #[test]
+    fn a_kf_steps_results_pass_and_bad_parts_do_not() {
+        let model =
+            LinearModel::without_control(Matrix2::new(1.0, 1.0, 0.0, 1.0), Matrix2::new(0.25, 0.5, 0.5, 1.0)).unwrap();
+        let sensor = LinearSensor::new(Matrix1x2::new(1.0, 0.0), Matrix1::new(0.5)).unwrap();
+        let mut kf = Kf::new(Vector2::new(0.0, 1.0), Matrix2::new(2.0, 0.3, 0.3, 1.0)).unwrap();
+        for z in [1.2, 1.9, 3.1] {
+            Predict::predict(&mut kf, &model, &NO_INPUT, 1.0).unwrap();
+            kf.update(&sensor, &Vector1::new(z)).unwrap();
+            let b = kf.belief().clone();
+            assert_eq!(Belief::from_step(*b.state(), *b.covariance()).unwrap(), b);
+        }
+        let (x, p) = (Vector2::new(0.0, 1.0), Matrix2::new(2.0, 0.3, 0.3, 1.0));
+        assert!(matches!(Belief::from_step(Vector2::new(f64::NAN, 1.0), p), Err(Error::NonFinite { what: "state" })));
+        let mut bad = p;
+        bad[(1, 1)] = f64::INFINITY;
+        assert!(matches!(Belief::from_step(x, bad), Err(Error::NonFinite { .. })));
+        assert!(matches!(Belief::new(x, bad), Err(Error::NonFinite { .. })));
+        let mut bad = p;
+        bad[(0, 1)] = 0.3000001;
+        assert!(matches!(Belief::from_step(x, bad), Err(Error::NotSymmetric { row: 1, col: 0, .. })));
+        let mut bad = p;
+        bad[(1, 1)] = -1e-9;
+        assert!(matches!(Belief::from_step(x, bad), Err(Error::NegativeVariance { index: 1, .. })));
+        assert!(matches!(Belief::new(x, bad), Err(Error::NegativeVariance { index: 1, .. })));
     }
 }
