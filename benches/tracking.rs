@@ -61,10 +61,53 @@ fn bench_frames(c: &mut Criterion) {
     frame_bench(c, "ocsort", OcSort::original);
 }
 
+/// The framework's generic `Kf` step on a box model (predict with the model
+/// as its `Process`, update with its sensor): the reference the box models'
+/// structured step (`BoxModel::advance` / `update`, what the trackers run)
+/// is tested against, timed beside it.
+mod generic {
+    use estim::tracking::motion::{Xyah, Xysr};
+    use estim::tracking::{BBox, SortBox, XyahBox};
+    use estim::{Estimator, Kf, Predict, Update};
+
+    pub trait GenericStep {
+        type Filter;
+        fn kf_predict(&self, f: &mut Self::Filter);
+        fn kf_update(&self, f: &mut Self::Filter, b: &BBox);
+    }
+
+    impl GenericStep for SortBox {
+        type Filter = Kf<estim::tracking::motion::SortState<f64>>;
+        fn kf_predict(&self, f: &mut Self::Filter) {
+            let x = *f.state();
+            if x.s + x.ds <= 0.0 {
+                f.reset(estim::tracking::motion::SortState { ds: 0.0, ..x }, *f.covariance()).unwrap();
+            }
+            Predict::predict(f, self, &(), 1.0).unwrap();
+        }
+        fn kf_update(&self, f: &mut Self::Filter, b: &BBox) {
+            f.update(self.sensor(), &Xysr::from_bbox(b)).unwrap();
+        }
+    }
+
+    impl GenericStep for XyahBox {
+        type Filter = Kf<estim::tracking::motion::XyahState<f64>>;
+        fn kf_predict(&self, f: &mut Self::Filter) {
+            Predict::predict(f, self, &(), 1.0).unwrap();
+        }
+        fn kf_update(&self, f: &mut Self::Filter, b: &BBox) {
+            f.update(self.sensor(), &Xyah::from_bbox(b)).unwrap();
+        }
+    }
+}
+
 /// One track's filter step (predict + update) on each box model: the
-/// framework's `Kf` cost that every tracker pays per object.
+/// box model's own step (`BoxModel`, the structured step of `batch`, what
+/// the trackers pay per object) and, as `/kf`, the framework's generic
+/// `Kf` step on the same model.
 fn bench_filters(c: &mut Criterion) {
     use estim::tracking::{BBox, BoxModel, CvBox, SortBox, XyahBox};
+    use generic::GenericStep;
     fn step<M: BoxModel>(c: &mut Criterion, name: &str, m: M) {
         let b0 = BBox::new(100.0, 50.0, 40.0, 100.0).unwrap();
         let z = BBox::new(101.0, 50.5, 40.5, 100.5).unwrap();
@@ -74,6 +117,21 @@ fn bench_filters(c: &mut Criterion) {
                 let mut f = f0.clone();
                 m.advance(&mut f).unwrap();
                 m.update(&mut f, black_box(&z)).unwrap();
+                let out = m.bbox(&f).unwrap();
+                assert!(out.w.is_finite());
+                black_box(out)
+            })
+        });
+    }
+    fn step_kf<M: BoxModel + GenericStep<Filter = <M as BoxModel>::Filter>>(c: &mut Criterion, name: &str, m: M) {
+        let b0 = BBox::new(100.0, 50.0, 40.0, 100.0).unwrap();
+        let z = BBox::new(101.0, 50.5, 40.5, 100.5).unwrap();
+        let f0 = m.initiate(&b0).unwrap();
+        c.bench_function(&format!("filter/{name}/kf"), |b| {
+            b.iter(|| {
+                let mut f = f0.clone();
+                m.kf_predict(&mut f);
+                m.kf_update(&mut f, black_box(&z));
                 let out = m.bbox(&f).unwrap();
                 assert!(out.w.is_finite());
                 black_box(out)
@@ -94,20 +152,29 @@ fn bench_filters(c: &mut Criterion) {
         });
     }
     step(c, "sort-7", SortBox::original());
+    step_kf(c, "sort-7", SortBox::original());
     step(c, "xyah-8", XyahBox::bytetrack());
+    step_kf(c, "xyah-8", XyahBox::bytetrack());
     step(c, "cv-6", CvBox::new(1.0, 1.0, 2.0).unwrap());
 }
 
 /// Every track's filter step of one frame (predict all, update the 98 %
-/// with a detection) for n tracks: the per-track `Kf` loop the trackers
-/// run against `batch::TrackBank`, the same filter stepped in one
-/// structured loop (`F = I + dt` pairs, `H = [I4 0]`).
+/// with a detection) for n tracks, four ways: `kf`, the framework's generic
+/// `Kf` step per track; `in-place`, the box model's structured step on each
+/// track's own `Kf` (`BoxModel::advance` / `update`, what the trackers
+/// run); `bank`, the same structured step over a `batch::TrackBank` that
+/// owns the beliefs; and `bank-synced`, a bank borrowed for the step only,
+/// each `Kf` staying the owner (loaded, stepped, written back through the
+/// checked `Belief::from_step`).
 fn bench_bank(c: &mut Criterion) {
     use estim::tracking::batch::{BankModel, TrackBank};
     use estim::tracking::{BBox, BoxModel, SortBox, XyahBox};
+    use generic::GenericStep;
     fn one<M, const D: usize>(c: &mut Criterion, name: &str, m: M)
     where
-        M: BankModel<D> + BoxModel<Filter = estim::Kf<<M as BankModel<D>>::State>>,
+        M: BankModel<D>
+            + BoxModel<Filter = estim::Kf<<M as BankModel<D>>::State>>
+            + GenericStep<Filter = estim::Kf<<M as BankModel<D>>::State>>,
     {
         let mut g = c.benchmark_group(format!("bank/{name}"));
         for n in [10usize, 100, 1000, 10000] {
@@ -118,7 +185,26 @@ fn bench_bank(c: &mut Criterion) {
                 bank.push(f);
             }
             let dets: Vec<(usize, BBox)> = scene.frames[1].iter().take(kfs.len()).map(|d| d.bbox).enumerate().collect();
-            g.bench_with_input(BenchmarkId::new("per-track", n), &n, |b, _| {
+            let finite = |fs: &[estim::Kf<M::State>]| {
+                assert!(fs.iter().all(|f| m.bbox(f).is_some_and(|b| b.w.is_finite())));
+            };
+            g.bench_with_input(BenchmarkId::new("kf", n), &n, |b, _| {
+                b.iter_batched(
+                    || kfs.clone(),
+                    |mut fs| {
+                        for f in fs.iter_mut() {
+                            m.kf_predict(f);
+                        }
+                        for (i, z) in &dets {
+                            m.kf_update(&mut fs[*i], z);
+                        }
+                        finite(&fs);
+                        black_box(fs)
+                    },
+                    BatchSize::LargeInput,
+                )
+            });
+            g.bench_with_input(BenchmarkId::new("in-place", n), &n, |b, _| {
                 b.iter_batched(
                     || kfs.clone(),
                     |mut fs| {
@@ -128,14 +214,12 @@ fn bench_bank(c: &mut Criterion) {
                         for (i, z) in &dets {
                             m.update(&mut fs[*i], z).unwrap();
                         }
+                        finite(&fs);
                         black_box(fs)
                     },
                     BatchSize::LargeInput,
                 )
             });
-            // the bank used for the arithmetic only, each Kf staying the
-            // owner of its track: loaded before each step, written back
-            // (through the checked reset) after it
             g.bench_with_input(BenchmarkId::new("bank-synced", n), &n, |b, _| {
                 b.iter_batched(
                     || (kfs.clone(), bank.clone()),
@@ -151,6 +235,7 @@ fn bench_bank(c: &mut Criterion) {
                         for (i, _) in &dets {
                             bk.store(*i, &mut fs[*i]).unwrap();
                         }
+                        finite(&fs);
                         black_box(fs)
                     },
                     BatchSize::LargeInput,
@@ -162,6 +247,7 @@ fn bench_bank(c: &mut Criterion) {
                     |mut bk| {
                         assert!(bk.predict_all(&m).is_empty());
                         assert!(bk.update_pairs(&m, &dets).is_empty());
+                        assert!(bk.state(0).is_none_or(|x| x.iter().all(|v| v.is_finite())));
                         black_box(bk)
                     },
                     BatchSize::LargeInput,

@@ -105,7 +105,7 @@ pub struct Assignment {
 }
 
 impl Assignment {
-    fn from_pairs(rows: usize, cols: usize, mut pairs: Vec<(usize, usize)>) -> Self {
+    pub(crate) fn from_pairs(rows: usize, cols: usize, mut pairs: Vec<(usize, usize)>) -> Self {
         pairs.sort_unstable();
         let mut row_used = vec![false; rows];
         let mut col_used = vec![false; cols];

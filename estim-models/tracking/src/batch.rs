@@ -1,8 +1,11 @@
-//! Every track's Kalman step at once: a structure-of-arrays store of states
-//! and covariances, [`TrackBank`], stepping all tracks of one box model in
-//! one loop.
+//! The box models' structured Kalman step: in place on one track's [`Kf`]
+//! ([`predict_filter`], [`update_filter`], which the box models'
+//! [`BoxModel::advance`](crate::BoxModel::advance) and
+//! [`BoxModel::update`](crate::BoxModel::update) are, so every tracker runs
+//! it), or over a structure-of-arrays store of states and covariances,
+//! [`TrackBank`], stepping all tracks of one box model in one loop.
 //!
-//! The per-track [`Kf`] stays the semantic model: a bank runs the same
+//! The generic [`Kf`] step stays the semantic model: the structured step runs the same
 //! filter, step for step, and reproduces its results (the tests compare the
 //! two to 1e-10 of each matrix's largest entry under proptest, the `Kf`
 //! being the reference). What the bank
@@ -51,7 +54,7 @@ use crate::bbox::BBox;
 use crate::error::TrackingError;
 use crate::motion::{CvBox, CvBoxState, SortBox, SortState, XyahBox, XyahState};
 use crate::motion::{Cxcywh, Xyah, Xysr};
-use estim_core::{Estimator, Kf, Manifold, Measurement, Process, Space};
+use estim_core::{Belief, Estimator, Kf, Manifold, Measurement, Process, Space};
 use nalgebra::{Matrix4, SMatrix, SVector, Vector4};
 
 /// The number of measured states: every box model measures the first four
@@ -194,14 +197,15 @@ impl<const D: usize> TrackBank<D> {
         }
     }
 
-    /// Writes track `i` back into a per-track filter, through
-    /// [`Estimator::reset`] (which checks the covariance again: the price of
-    /// keeping `Kf` the owner of each track's belief).
+    /// Writes track `i` back into a per-track filter, through the core's
+    /// checked [`Belief::from_step`] and [`Estimator::restore`] (a pass over
+    /// `P`, no factorisation).
     ///
     /// # Errors
     ///
-    /// [`TrackingError::InvalidParameter`] past the end; the reset's error
-    /// as [`TrackingError::Filter`].
+    /// [`TrackingError::InvalidParameter`] past the end; the check's error
+    /// as [`TrackingError::Filter`] (none in practice: the bank holds only
+    /// beliefs a `Kf` had or a checked step produced).
     pub fn store<S: Manifold<D>>(&self, i: usize, kf: &mut Kf<S>) -> Result<(), TrackingError> {
         let (Some(x), Some(p)) = (self.x.get(i), self.p.get(i)) else {
             return Err(TrackingError::InvalidParameter {
@@ -210,7 +214,7 @@ impl<const D: usize> TrackBank<D> {
                 expected: "below the bank's length",
             });
         };
-        kf.reset(S::from_tangent(x), *p)?;
+        kf.restore(Belief::from_step(S::from_tangent(x), *p)?);
         Ok(())
     }
 
@@ -259,8 +263,12 @@ impl<const D: usize> TrackBank<D> {
         let pairs = model.velocity_pairs();
         let mut refused = Vec::new();
         for (i, (x, p)) in self.x.iter_mut().zip(self.p.iter_mut()).enumerate() {
-            if predict_one(model, pairs, x, p).is_err() {
-                refused.push(i);
+            match predict_one(model, pairs, x, p) {
+                Ok((fx, fp)) => {
+                    *x = fx;
+                    *p = fp;
+                }
+                Err(_) => refused.push(i),
             }
         }
         refused
@@ -287,7 +295,7 @@ impl<const D: usize> TrackBank<D> {
         };
         let z = model.measure(b);
         let r = model.detection_noise(x);
-        update_one(x, p, &z, &r)?;
+        (*x, *p) = update_one(x, p, &z, &r)?;
         Ok(())
     }
 
@@ -298,20 +306,89 @@ impl<const D: usize> TrackBank<D> {
     }
 }
 
-/// Whether every value is finite (one pass, no early exit).
+/// Whether every value is finite (one pass, no early exit; an or of
+/// independent comparisons, which vectorises, not a chain of additions).
 fn finite(values: &[f64]) -> bool {
-    !values.iter().fold(0.0, |acc, v| acc + v * 0.0).is_nan()
+    !values.iter().fold(false, |bad, v| bad | !v.is_finite())
+}
+
+/// One frame forward for one per-track filter, in place: the bank's
+/// structured predict ([`TrackBank::predict_all`]'s arithmetic) on `kf`'s
+/// own belief, handed back through the core's checked
+/// [`Belief::from_step`] and [`Estimator::restore`]. The box models'
+/// [`BoxModel::advance`](crate::BoxModel::advance) is this; the generic
+/// [`Kf`] predict with the model as its [`Process`] is the reference it is
+/// tested against (`batch/tests.rs`, to rounding).
+///
+/// Why in place rather than the trackers keeping their beliefs in a
+/// [`TrackBank`]: the bank's gain over the generic step is its structure
+/// (`F = I + dt` pairs, `H = [I₄ 0]`), not its layout. Run in place the
+/// step costs what the bank's does (`bench bank/`: `in-place` against
+/// `bank`), while the beliefs stay in the tracks that costs, views, OC-SORT's
+/// frozen filters and the public `tracks()` read; a bank the trackers only
+/// borrow for the step (`bank-synced`: loaded, stepped, written back) pays
+/// two copies of every belief on top.
+///
+/// # Errors
+///
+/// [`TrackingError::Filter`] when the step is refused (a non-finite result,
+/// a negative variance); `kf` is unchanged then.
+///
+/// # Example
+///
+/// ```
+/// use estim_core::{Estimator, Predict};
+/// use estim_tracking::batch::predict_filter;
+/// use estim_tracking::{BBox, BoxModel, SortBox};
+/// let model = SortBox::original();
+/// let mut kf = model.initiate(&BBox::new(10.0, 20.0, 30.0, 60.0).unwrap()).unwrap();
+/// let mut reference = kf.clone();
+/// predict_filter(&model, &mut kf).unwrap();
+/// Predict::predict(&mut reference, &model, &(), 1.0).unwrap();
+/// assert!((kf.covariance() - reference.covariance()).amax() < 1e-9);
+/// ```
+#[inline]
+pub fn predict_filter<M: BankModel<D>, const D: usize>(model: &M, kf: &mut Kf<M::State>) -> Result<(), TrackingError> {
+    let (x, p) = predict_one(model, model.velocity_pairs(), &kf.state().to_tangent(), kf.covariance())?;
+    kf.restore(Belief::from_step(M::State::from_tangent(&x), p)?);
+    Ok(())
+}
+
+/// Fuses detection `b` into one per-track filter, in place: the bank's
+/// structured Joseph update ([`TrackBank::update`]'s arithmetic) on `kf`'s
+/// own belief, handed back as in [`predict_filter`]. The box models'
+/// [`BoxModel::update`](crate::BoxModel::update) is this; the generic
+/// [`Kf`] update with the model's sensor is its reference.
+///
+/// # Errors
+///
+/// [`TrackingError::InvalidBox`] for a bad box, [`TrackingError::Filter`]
+/// when `S` is not positive definite or the result is refused; `kf` is
+/// unchanged on error.
+#[inline]
+pub fn update_filter<M: BankModel<D>, const D: usize>(
+    model: &M,
+    kf: &mut Kf<M::State>,
+    b: &BBox,
+) -> Result<(), TrackingError> {
+    b.validate()?;
+    let x = kf.state().to_tangent();
+    let z = model.measure(b);
+    let r = model.detection_noise(&x);
+    let (x, p) = update_one(&x, kf.covariance(), &z, &r)?;
+    kf.restore(Belief::from_step(M::State::from_tangent(&x), p)?);
+    Ok(())
 }
 
 const STEP_REFUSED: estim_core::Error = estim_core::Error::NonFinite { what: "predicted covariance P" };
 
-/// One structured predict, committed only when the result is valid.
+/// One structured predict: the predicted state and covariance, when valid.
 fn predict_one<M: BankModel<D>, const D: usize>(
     model: &M,
     pairs: &[(usize, usize)],
-    x: &mut SVector<f64, D>,
-    p: &mut SMatrix<f64, D, D>,
-) -> Result<(), estim_core::Error> {
+    x: &SVector<f64, D>,
+    p: &SMatrix<f64, D, D>,
+) -> Result<(SVector<f64, D>, SMatrix<f64, D, D>), estim_core::Error> {
     let mut x0 = *x;
     model.before_predict(&mut x0);
     let q = model.process_noise(&x0);
@@ -361,19 +438,17 @@ fn predict_one<M: BankModel<D>, const D: usize>(
             value: out[(i, i)],
         });
     }
-    *x = fx;
-    *p = out;
-    Ok(())
+    Ok((fx, out))
 }
 
-/// One structured Joseph update with `H = [I₄ 0]`, committed only when the
-/// result is valid.
+/// One structured Joseph update with `H = [I₄ 0]`: the updated state and
+/// covariance, when valid.
 fn update_one<const D: usize>(
-    x: &mut SVector<f64, D>,
-    p: &mut SMatrix<f64, D, D>,
+    x: &SVector<f64, D>,
+    p: &SMatrix<f64, D, D>,
     z: &Vector4<f64>,
     r: &Matrix4<f64>,
-) -> Result<(), estim_core::Error> {
+) -> Result<(SVector<f64, D>, SMatrix<f64, D, D>), estim_core::Error> {
     const M: usize = MEASURED;
     for i in 0..M {
         if r[(i, i)] < 0.0 {
@@ -490,9 +565,7 @@ fn update_one<const D: usize>(
     if let Some(i) = (0..D).find(|&i| out[(i, i)] < 0.0) {
         return Err(estim_core::Error::NegativeVariance { what: "updated covariance P", index: i, value: out[(i, i)] });
     }
-    *x = xn;
-    *p = out;
-    Ok(())
+    Ok((xn, out))
 }
 
 #[cfg(test)]

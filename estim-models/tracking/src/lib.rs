@@ -6,8 +6,11 @@
 //!
 //! - [`assignment`]: exact rectangular linear assignment (Jonker-Volgenant
 //!   shortest augmenting paths), dense or on sparse gated costs;
-//! - [`batch`]: every track's predict and update in one structured loop
-//!   ([`TrackBank`](batch::TrackBank)), the same filter as the per-track `Kf`;
+//! - [`batch`]: the box models' structured Kalman step (`F = I + dt` pairs,
+//!   `H = [I₄ 0]`), the same filter as the generic `Kf` step to rounding at
+//!   half its cost: run in place on each track's `Kf` by the box models'
+//!   `advance` and `update` (what the trackers call), or over a
+//!   structure-of-arrays [`TrackBank`](batch::TrackBank);
 //! - [`cost`]: IoU, GIoU, centre distance, Mahalanobis with a chi-square gate
 //!   from the filter's own `S`, cosine distance between appearance embeddings;
 //! - [`track`]: the track lifecycle (tentative, confirmed, lost, deleted);

@@ -48,12 +48,20 @@ impl Detection {
 
 /// One object being tracked: filter `F` (from a [`BoxModel`](crate::BoxModel))
 /// plus its lifecycle counters and recent observations.
+///
+/// The filter is boxed, so that the trackers' list of tracks holds only
+/// what their many passes over it read (ids, counters, the predicted box):
+/// 184 bytes a SORT track instead of 624, of which the filter's belief
+/// was 448 and is read by the two filter steps only. At 10000 objects the
+/// list is then 1.8 MB, not 6.2 MB, which is what decides whether a
+/// frame's passes (prediction, candidate search, lifecycle, compaction of
+/// the dead) run from cache (the 2 MB of L2 per core here) or from memory.
 #[derive(Clone, Debug)]
 pub struct Track<F> {
     /// The id reported in results (1-based, stable for the track's life).
     pub id: u64,
-    /// The object's Kalman filter.
-    pub filter: F,
+    /// The object's Kalman filter (boxed: see the type's documentation).
+    pub filter: Box<F>,
     /// Where the track is in its life.
     pub status: TrackStatus,
     /// The box predicted for the current frame (after the predict step;
@@ -98,7 +106,7 @@ impl<F> Track<F> {
         observations.push_back((0, det.bbox));
         Track {
             id,
-            filter,
+            filter: Box::new(filter),
             status: TrackStatus::Tentative,
             predicted: Some(det.bbox),
             hits: 0,
@@ -225,12 +233,13 @@ impl Lifecycle {
 
 #[cfg(test)]
 mod size_tests {
-    /// A track of SORT's filter stays well under a kilobyte (it was 1.1 KB
-    /// with the frozen filter inline).
+    /// A track of SORT's filter stays small: its filter is boxed (the
+    /// track was 1.1 KB with OC-SORT's frozen filter inline, 624 bytes with
+    /// the filter itself inline).
     #[test]
     fn a_track_is_small() {
         let size = std::mem::size_of::<super::Track<estim_core::Kf<crate::motion::SortState<f64>>>>();
-        assert!(size < 800, "{size} bytes");
+        assert!(size <= 192, "{size} bytes");
         eprintln!("Track<Kf<SortState>>: {size} bytes");
     }
 }

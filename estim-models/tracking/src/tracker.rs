@@ -371,11 +371,13 @@ pub fn associate<M: BoxModel, C: Cost<M>>(
                 row_count[i] += 1;
                 col_count[j] += 1;
             }
+            // (pairs that already form a matching are the assignment as they
+            // are: no solver, as `assign_sparse` on them would give the same)
             if within.is_empty() {
-                return assign_sparse(n, m, &[], 0.0);
+                return Ok(Assignment::from_pairs(n, m, Vec::new()));
             }
             if row_count.iter().all(|&c| c <= 1) && col_count.iter().all(|&c| c <= 1) {
-                return assign_sparse(n, m, &within.iter().map(|&(i, j)| (i, j, 0.0)).collect::<Vec<_>>(), 0.0);
+                return Ok(Assignment::from_pairs(n, m, within));
             }
             let best = if cost.overlap_only() {
                 // pairs that do not overlap cost 1 (nothing shared): the
@@ -399,10 +401,15 @@ pub fn associate<M: BoxModel, C: Cost<M>>(
                 let c = CostMatrix::new(n, m, data)?;
                 solve(&c)?.iter().enumerate().filter_map(|(i, j)| j.map(|j| (i, j))).collect()
             };
-            let allowed: std::collections::HashSet<(usize, usize)> = within.into_iter().collect();
-            let kept: Vec<(usize, usize, f64)> =
-                best.into_iter().filter(|p| allowed.contains(p)).map(|(i, j)| (i, j, 0.0)).collect();
-            assign_sparse(n, m, &kept, 0.0)
+            // the best pairs that are within the limit: `best` is a matching,
+            // so a row's column says it (no hash set of `within`); a
+            // matching is its own assignment
+            let mut best_col = vec![usize::MAX; n];
+            for &(i, j) in &best {
+                best_col[i] = j;
+            }
+            let kept: Vec<(usize, usize)> = within.into_iter().filter(|&(i, j)| best_col[i] == j).collect();
+            Ok(Assignment::from_pairs(n, m, kept))
         }
     }
 }

@@ -65,21 +65,67 @@ where
     Kf::new(M::State::from_tangent(&x), covariance::<D>(&c.entries, &c.diag)).unwrap()
 }
 
+/// The framework's own step, the reference: the generic `Kf` predict with
+/// the model as its `Process` (after the model's own change to the state,
+/// SORT's area stop, written down again here as `sort.py` has it), and the
+/// generic `Kf` update with the model's sensor.
+trait Reference<const D: usize>: BankModel<D> + BoxModel<Filter = Kf<<Self as BankModel<D>>::State>> {
+    fn kf_predict(&self, f: &mut Kf<Self::State>) -> Result<(), estim_core::Error>;
+    fn kf_update(&self, f: &mut Kf<Self::State>, b: &BBox) -> Result<(), estim_core::Error>;
+}
+
+impl Reference<7> for SortBox {
+    fn kf_predict(&self, f: &mut Kf<SortState<f64>>) -> Result<(), estim_core::Error> {
+        let x = *f.state();
+        if x.s + x.ds <= 0.0 {
+            f.reset(SortState { ds: 0.0, ..x }, *f.covariance())?;
+        }
+        estim_core::Predict::predict(f, self, &(), 1.0)
+    }
+    fn kf_update(&self, f: &mut Kf<SortState<f64>>, b: &BBox) -> Result<(), estim_core::Error> {
+        b.validate().map_err(|_| estim_core::Error::NonFinite { what: "box" })?;
+        estim_core::Update::update(f, self.sensor(), &Xysr::from_bbox(b)).map(|_| ())
+    }
+}
+
+impl Reference<8> for XyahBox {
+    fn kf_predict(&self, f: &mut Kf<XyahState<f64>>) -> Result<(), estim_core::Error> {
+        estim_core::Predict::predict(f, self, &(), 1.0)
+    }
+    fn kf_update(&self, f: &mut Kf<XyahState<f64>>, b: &BBox) -> Result<(), estim_core::Error> {
+        b.validate().map_err(|_| estim_core::Error::NonFinite { what: "box" })?;
+        estim_core::Update::update(f, self.sensor(), &Xyah::from_bbox(b)).map(|_| ())
+    }
+}
+
+impl Reference<6> for CvBox {
+    fn kf_predict(&self, f: &mut Kf<CvBoxState<f64>>) -> Result<(), estim_core::Error> {
+        estim_core::Predict::predict(f, self, &(), 1.0)
+    }
+    fn kf_update(&self, f: &mut Kf<CvBoxState<f64>>, b: &BBox) -> Result<(), estim_core::Error> {
+        b.validate().map_err(|_| estim_core::Error::NonFinite { what: "box" })?;
+        estim_core::Update::update(f, self.sensor(), &Cxcywh::from_bbox(b)).map(|_| ())
+    }
+}
+
 /// Three frames of predict (+ update where the case has a detection) on a
-/// bank of all cases and on each case's own `Kf`; every track must agree.
-fn agree<M, const D: usize>(model: &M, cases: &[Case]) -> Result<(), TestCaseError>
-where
-    M: BankModel<D> + BoxModel<Filter = Kf<<M as BankModel<D>>::State>>,
-{
+/// bank of all cases, on each case's own `Kf` through the model's in-place
+/// structured step (`BoxModel::advance` / `update`, what the trackers run)
+/// and on a second copy through the framework's generic `Kf` step (the
+/// reference); all three must agree, in their results and in which steps
+/// they refuse.
+fn agree<M: Reference<D>, const D: usize>(model: &M, cases: &[Case]) -> Result<(), TestCaseError> {
     let mut kfs: Vec<Kf<M::State>> = cases.iter().map(|c| start(model, c)).collect();
+    let mut in_place = kfs.clone();
     let mut bank = TrackBank::<D>::new();
     for f in &kfs {
         bank.push(f);
     }
     for frame in 0..3 {
         let refused = bank.predict_all(model);
-        for (i, f) in kfs.iter_mut().enumerate() {
-            prop_assert_eq!(model.advance(f).is_err(), refused.contains(&i));
+        for (i, (f, g)) in kfs.iter_mut().zip(&mut in_place).enumerate() {
+            prop_assert_eq!(model.kf_predict(f).is_err(), refused.contains(&i));
+            prop_assert_eq!(model.advance(g).is_err(), refused.contains(&i));
         }
         let pairs: Vec<(usize, BBox)> = cases
             .iter()
@@ -88,9 +134,10 @@ where
             .collect();
         let failed = bank.update_pairs(model, &pairs);
         for (k, (i, d)) in pairs.iter().enumerate() {
-            prop_assert_eq!(model.update(&mut kfs[*i], d).is_err(), failed.contains(&k));
+            prop_assert_eq!(model.kf_update(&mut kfs[*i], d).is_err(), failed.contains(&k));
+            prop_assert_eq!(model.update(&mut in_place[*i], d).is_err(), failed.contains(&k));
         }
-        for (i, f) in kfs.iter().enumerate() {
+        for (i, (f, g)) in kfs.iter().zip(&in_place).enumerate() {
             prop_assert!(close(bank.state(i).unwrap().as_slice(), f.state().to_tangent().as_slice()));
             prop_assert!(
                 close(bank.covariance(i).unwrap().as_slice(), f.covariance().as_slice()),
@@ -100,6 +147,9 @@ where
                 bank.covariance(i).unwrap(),
                 f.covariance()
             );
+            // the in-place step is the bank's arithmetic on the same numbers
+            prop_assert_eq!(bank.state(i).unwrap(), &g.state().to_tangent());
+            prop_assert_eq!(bank.covariance(i).unwrap(), g.covariance());
         }
     }
     Ok(())
@@ -133,8 +183,10 @@ fn area_stop_and_refusals_leave_tracks_unchanged() {
     let mut bank = TrackBank::<7>::new();
     bank.push(&kf);
     assert!(bank.predict_all(&m).is_empty());
-    m.advance(&mut kf).unwrap();
-    approx::assert_relative_eq!(bank.state(0).unwrap()[2], kf.state().s);
+    m.kf_predict(&mut kf).unwrap();
+    // the area (4 px²) is kept, as sort.py keeps it
+    approx::assert_relative_eq!(bank.state(0).unwrap()[2], 4.0);
+    approx::assert_relative_eq!(kf.state().s, 4.0);
     let before = bank.clone();
     assert!(bank.update(&m, 0, &BBox { x: 0.0, y: 0.0, w: f64::NAN, h: 1.0 }).is_err());
     assert!(bank.update(&m, 3, &BBox::new(0.0, 0.0, 1.0, 1.0).unwrap()).is_err());

@@ -5,8 +5,7 @@ use super::{BoxModel, centre_block, mahalanobis_sq};
 use crate::bbox::BBox;
 use crate::error::TrackingError;
 use estim_core::{
-    Cov, Estimator, Jacobian, Kf, LinearMeasurement, LinearProcess, Measurement, Predict, Process, Real, Space, State,
-    Update,
+    Cov, Estimator, Jacobian, Kf, LinearMeasurement, LinearProcess, Measurement, Process, Real, Space, State,
 };
 use nalgebra::{Matrix2, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -159,14 +158,18 @@ impl BoxModel for CvBox {
         Ok(Kf::new(x, p0)?)
     }
 
+    /// The structured step of [`batch`](crate::batch) on the filter's own
+    /// belief ([`predict_filter`](crate::batch::predict_filter)): the same
+    /// as [`Predict::predict`](estim_core::Predict::predict) with this model, to rounding.
     fn advance(&self, f: &mut Self::Filter) -> Result<(), TrackingError> {
-        Ok(Predict::predict(f, self, &(), 1.0)?)
+        crate::batch::predict_filter::<_, 6>(self, f)
     }
 
+    /// The structured Joseph update of [`batch`](crate::batch)
+    /// ([`update_filter`](crate::batch::update_filter)): the same as
+    /// [`Update::update`](estim_core::Update::update) with [`CvBox::sensor`], to rounding.
     fn update(&self, f: &mut Self::Filter, b: &BBox) -> Result<(), TrackingError> {
-        b.validate()?;
-        f.update(&self.sensor, &Cxcywh::from_bbox(b))?;
-        Ok(())
+        crate::batch::update_filter::<_, 6>(self, f, b)
     }
 
     fn bbox(&self, f: &Self::Filter) -> Option<BBox> {

@@ -6,8 +6,8 @@ use super::{BoxModel, centre_block, mahalanobis_sq};
 use crate::bbox::BBox;
 use crate::error::TrackingError;
 use estim_core::{
-    Cov, Estimator, Jacobian, Kf, LinearMeasurement, LinearProcess, Measurement, Predict, Process, Real, Space, State,
-    Update, check_covariance,
+    Cov, Estimator, Jacobian, Kf, LinearMeasurement, LinearProcess, Measurement, Process, Real, Space, State,
+    check_covariance,
 };
 use nalgebra::{Matrix2, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -170,19 +170,21 @@ impl BoxModel for SortBox {
         Ok(Kf::new(x, self.p0)?)
     }
 
+    /// The structured step of [`batch`](crate::batch) on the filter's own
+    /// belief ([`predict_filter`](crate::batch::predict_filter)), with
+    /// `sort.py`'s area stop (an area about to turn negative stops
+    /// shrinking, [`BankModel::before_predict`](crate::batch::BankModel::before_predict));
+    /// the same as [`Predict::predict`](estim_core::Predict::predict) with this model after that stop, to
+    /// rounding, at about half the cost.
     fn advance(&self, f: &mut Self::Filter) -> Result<(), TrackingError> {
-        let x = *f.state();
-        if x.s + x.ds <= 0.0 {
-            // sort.py: an area about to turn negative stops shrinking
-            f.reset(SortState { ds: 0.0, ..x }, *f.covariance())?;
-        }
-        Ok(Predict::predict(f, self, &(), 1.0)?)
+        crate::batch::predict_filter::<_, 7>(self, f)
     }
 
+    /// The structured Joseph update of [`batch`](crate::batch)
+    /// ([`update_filter`](crate::batch::update_filter)): the same as
+    /// [`Update::update`](estim_core::Update::update) with [`SortBox::sensor`], to rounding.
     fn update(&self, f: &mut Self::Filter, b: &BBox) -> Result<(), TrackingError> {
-        b.validate()?;
-        f.update(&self.sensor, &Xysr::from_bbox(b))?;
-        Ok(())
+        crate::batch::update_filter::<_, 7>(self, f, b)
     }
 
     fn bbox(&self, f: &Self::Filter) -> Option<BBox> {

@@ -5,8 +5,7 @@ use super::{BoxModel, centre_block, mahalanobis_sq};
 use crate::bbox::BBox;
 use crate::error::TrackingError;
 use estim_core::{
-    Cov, Estimator, Jacobian, Kf, LinearMeasurement, LinearProcess, Measurement, Predict, Process, Real, Space, State,
-    Update,
+    Cov, Estimator, Jacobian, Kf, LinearMeasurement, LinearProcess, Measurement, Process, Real, Space, State,
 };
 use nalgebra::{Matrix2, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -163,14 +162,18 @@ impl BoxModel for XyahBox {
         Ok(Kf::new(x, diag8([p, p, 1e-2, p, v, v, 1e-5, v]))?)
     }
 
+    /// The structured step of [`batch`](crate::batch) on the filter's own
+    /// belief ([`predict_filter`](crate::batch::predict_filter)): the same
+    /// as [`Predict::predict`](estim_core::Predict::predict) with this model, to rounding.
     fn advance(&self, f: &mut Self::Filter) -> Result<(), TrackingError> {
-        Ok(Predict::predict(f, self, &(), 1.0)?)
+        crate::batch::predict_filter::<_, 8>(self, f)
     }
 
+    /// The structured Joseph update of [`batch`](crate::batch)
+    /// ([`update_filter`](crate::batch::update_filter)): the same as
+    /// [`Update::update`](estim_core::Update::update) with [`XyahBox::sensor`], to rounding.
     fn update(&self, f: &mut Self::Filter, b: &BBox) -> Result<(), TrackingError> {
-        b.validate()?;
-        f.update(&self.sensor, &Xyah::from_bbox(b))?;
-        Ok(())
+        crate::batch::update_filter::<_, 8>(self, f, b)
     }
 
     fn bbox(&self, f: &Self::Filter) -> Option<BBox> {
@@ -190,12 +193,14 @@ impl BoxModel for XyahBox {
 
     fn hold_size(&self, f: &mut Self::Filter) {
         let x = *f.state();
-        // once held, the rate stays zero while the track coasts: skip the
-        // reset (it re-factorises P) when there is nothing to change. The
-        // covariance is the filter's own and valid, so the reset's checks
-        // pass; were they to fail the filter would keep its state unchanged.
-        if x.vh.abs() > 0.0 {
-            let _ = f.reset(XyahState { vh: 0.0, ..x }, *f.covariance());
+        // once held, the rate stays zero while the track coasts: nothing to
+        // do then. The covariance is the filter's own, so the checked
+        // hand-back (no factorisation, unlike `reset`) passes; were it to
+        // fail the filter would keep its state unchanged.
+        if x.vh.abs() > 0.0
+            && let Ok(b) = estim_core::Belief::from_step(XyahState { vh: 0.0, ..x }, *f.covariance())
+        {
+            f.restore(b);
         }
     }
 }

@@ -124,7 +124,7 @@ impl<M: BoxModel> OcSort<M> {
             // the filter as it was one predict after the last observation;
             // the gap is the frames from that observation to this one
             let gap = t.time_since_update.max(1);
-            let mut f = *frozen;
+            let mut f = frozen;
             let (x1, y1) = last.centre();
             let (x2, y2) = det.bbox.centre();
             let g = f64::from(gap);
@@ -154,8 +154,8 @@ impl<M: BoxModel> Tracker for OcSort<M> {
         self.frame += 1;
         let p = self.params;
         let dets: Vec<&Detection> = all.iter().filter(|d| d.score > p.det_thresh).collect();
-        // predict per track on its own `Kf` (see `Sort::update` for why not
-        // through `batch::TrackBank`)
+        // predict every track, in place on its own `Kf` (the bank's
+        // structured step: see `Sort::update`)
         let model = &self.model;
         self.tracks.retain_mut(|t| {
             let ok = model.advance(&mut t.filter).is_ok();
@@ -262,7 +262,7 @@ impl<M: BoxModel> Tracker for OcSort<M> {
         // unmatched tracks: freeze the filter at the first missed frame
         for (i, t) in self.tracks.iter_mut().enumerate() {
             if !track_done[i] && t.frozen.is_none() && t.time_since_update == 1 && t.last_observation().is_some() {
-                t.frozen = Some(Box::new(t.filter.clone()));
+                t.frozen = Some(t.filter.clone());
             }
         }
         for (j, d) in dets.iter().enumerate() {
