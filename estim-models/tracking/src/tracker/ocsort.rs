@@ -265,27 +265,32 @@ impl<M: BoxModel> Tracker for OcSort<M> {
                 t.frozen = Some(t.filter.clone());
             }
         }
-        for (j, d) in dets.iter().enumerate() {
-            if !det_done[j] {
-                let f = self.model.initiate(&d.bbox)?;
-                let mut t = Track::new(self.next_id, f, d, self.frame);
-                // ocsort.py keeps no observation for the birth detection
-                t.observations.clear();
-                self.tracks.push(t);
-                self.next_id += 1;
-            }
-        }
+        // settle and drop the deleted in one pass, then add the new tracks
+        // (as `Sort::update`: the same reports, in the same order)
         let mut out = Vec::new();
         let life = Lifecycle { max_age: p.max_age, min_hits: p.min_hits };
-        for t in &mut self.tracks {
+        let (model, frame) = (&self.model, self.frame);
+        let mut report = |t: &mut Track<M::Filter>| {
             // OC-SORT reports the latest observation, not the filter's box
-            if life.settle(t, self.frame)
-                && let Some(b) = t.last_observation().or_else(|| self.model.bbox(&t.filter))
+            if life.settle(t, frame)
+                && let Some(b) = t.last_observation().or_else(|| model.bbox(&t.filter))
             {
                 out.push(TrackedBox { id: t.id, bbox: b });
             }
+            t.status != TrackStatus::Deleted
+        };
+        self.tracks.retain_mut(&mut report);
+        for (j, d) in dets.iter().enumerate() {
+            if !det_done[j] {
+                let mut t = Track::new(self.next_id, model.initiate(&d.bbox)?, d, frame);
+                // ocsort.py keeps no observation for the birth detection
+                t.observations.clear();
+                self.next_id += 1;
+                if report(&mut t) {
+                    self.tracks.push(t);
+                }
+            }
         }
-        self.tracks.retain(|t| t.status != TrackStatus::Deleted);
         Ok(out)
     }
 

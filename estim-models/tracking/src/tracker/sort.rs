@@ -127,21 +127,29 @@ impl<M: BoxModel, C: Cost<M>> Tracker for Sort<M, C> {
                 t.record(&dets[j], self.frame, 0);
             }
         }
-        for &j in &a.unmatched_cols {
-            let f = self.model.initiate(&dets[j].bbox)?;
-            self.tracks.push(Track::new(self.next_id, f, &dets[j], self.frame));
-            self.next_id += 1;
-        }
+        // settle the tracks and drop the deleted in one pass, then add the
+        // new ones (settled alike): the same reports in the same order as
+        // adding first, and the newborn take the places of the dead in the
+        // list instead of growing it
         let mut out = Vec::new();
         let life = Lifecycle { max_age: self.params.max_age, min_hits: self.params.min_hits };
-        for t in &mut self.tracks {
-            if life.settle(t, self.frame)
-                && let Some(b) = self.model.bbox(&t.filter)
+        let (model, frame) = (&self.model, self.frame);
+        let mut report = |t: &mut Track<M::Filter>| {
+            if life.settle(t, frame)
+                && let Some(b) = model.bbox(&t.filter)
             {
                 out.push(TrackedBox { id: t.id, bbox: b });
             }
+            t.status != TrackStatus::Deleted
+        };
+        self.tracks.retain_mut(&mut report);
+        for &j in &a.unmatched_cols {
+            let mut t = Track::new(self.next_id, model.initiate(&dets[j].bbox)?, &dets[j], frame);
+            self.next_id += 1;
+            if report(&mut t) {
+                self.tracks.push(t);
+            }
         }
-        self.tracks.retain(|t| t.status != TrackStatus::Deleted);
         Ok(out)
     }
 
