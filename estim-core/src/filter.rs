@@ -112,8 +112,8 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Beli
     /// difference from [`Belief::new`], which takes arbitrary input and runs
     /// a Cholesky; this costs a pass over `P` and is how a step written
     /// elsewhere hands its result back to a filter through
-    /// [`Estimator::restore`] (estim-tracking's box models do, at half the
-    /// per-track cost of the generic step).
+    /// [`Estimator::restore`] (estim-tracking's box models do, at about two
+    /// thirds of the per-track cost of the generic step).
     ///
     /// # Errors
     ///

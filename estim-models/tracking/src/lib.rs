@@ -8,8 +8,8 @@
 //!   shortest augmenting paths), dense or on sparse gated costs;
 //! - [`batch`]: the box models' structured Kalman step (`F = I + dt` pairs,
 //!   `H = [I₄ 0]`), the same filter as the generic `Kf` step to rounding at
-//!   half its cost: run in place on each track's `Kf` by the box models'
-//!   `advance` and `update` (what the trackers call), or over a
+//!   about two thirds of its cost: run in place on each track's `Kf` by the
+//!   box models' `advance` and `update` (what the trackers call), or over a
 //!   structure-of-arrays [`TrackBank`](batch::TrackBank);
 //! - [`cost`]: IoU, GIoU, centre distance, Mahalanobis with a chi-square gate
 //!   from the filter's own `S`, cosine distance between appearance embeddings;

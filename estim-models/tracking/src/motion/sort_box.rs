@@ -175,7 +175,7 @@ impl BoxModel for SortBox {
     /// `sort.py`'s area stop (an area about to turn negative stops
     /// shrinking, [`BankModel::before_predict`](crate::batch::BankModel::before_predict));
     /// the same as [`Predict::predict`](estim_core::Predict::predict) with this model after that stop, to
-    /// rounding, at about half the cost.
+    /// rounding, at about two thirds of the cost (`bench filter/sort-7`).
     fn advance(&self, f: &mut Self::Filter) -> Result<(), TrackingError> {
         crate::batch::predict_filter::<_, 7>(self, f)
     }
