@@ -124,7 +124,7 @@ impl<M: BoxModel> OcSort<M> {
             // the filter as it was one predict after the last observation;
             // the gap is the frames from that observation to this one
             let gap = t.time_since_update.max(1);
-            let mut f = *frozen;
+            let mut f = frozen;
             let (x1, y1) = last.centre();
             let (x2, y2) = det.bbox.centre();
             let g = f64::from(gap);
@@ -154,8 +154,8 @@ impl<M: BoxModel> Tracker for OcSort<M> {
         self.frame += 1;
         let p = self.params;
         let dets: Vec<&Detection> = all.iter().filter(|d| d.score > p.det_thresh).collect();
-        // predict per track on its own `Kf` (see `Sort::update` for why not
-        // through `batch::TrackBank`)
+        // predict every track, in place on its own `Kf` (the bank's
+        // structured step: see `Sort::update`)
         let model = &self.model;
         self.tracks.retain_mut(|t| {
             let ok = model.advance(&mut t.filter).is_ok();
@@ -262,30 +262,35 @@ impl<M: BoxModel> Tracker for OcSort<M> {
         // unmatched tracks: freeze the filter at the first missed frame
         for (i, t) in self.tracks.iter_mut().enumerate() {
             if !track_done[i] && t.frozen.is_none() && t.time_since_update == 1 && t.last_observation().is_some() {
-                t.frozen = Some(Box::new(t.filter.clone()));
+                t.frozen = Some(t.filter.clone());
             }
         }
-        for (j, d) in dets.iter().enumerate() {
-            if !det_done[j] {
-                let f = self.model.initiate(&d.bbox)?;
-                let mut t = Track::new(self.next_id, f, d, self.frame);
-                // ocsort.py keeps no observation for the birth detection
-                t.observations.clear();
-                self.tracks.push(t);
-                self.next_id += 1;
-            }
-        }
+        // settle and drop the deleted in one pass, then add the new tracks
+        // (as `Sort::update`: the same reports, in the same order)
         let mut out = Vec::new();
         let life = Lifecycle { max_age: p.max_age, min_hits: p.min_hits };
-        for t in &mut self.tracks {
+        let (model, frame) = (&self.model, self.frame);
+        let mut report = |t: &mut Track<M::Filter>| {
             // OC-SORT reports the latest observation, not the filter's box
-            if life.settle(t, self.frame)
-                && let Some(b) = t.last_observation().or_else(|| self.model.bbox(&t.filter))
+            if life.settle(t, frame)
+                && let Some(b) = t.last_observation().or_else(|| model.bbox(&t.filter))
             {
                 out.push(TrackedBox { id: t.id, bbox: b });
             }
+            t.status != TrackStatus::Deleted
+        };
+        self.tracks.retain_mut(&mut report);
+        for (j, d) in dets.iter().enumerate() {
+            if !det_done[j] {
+                let mut t = Track::new(self.next_id, model.initiate(&d.bbox)?, d, frame);
+                // ocsort.py keeps no observation for the birth detection
+                t.observations.clear();
+                self.next_id += 1;
+                if report(&mut t) {
+                    self.tracks.push(t);
+                }
+            }
         }
-        self.tracks.retain(|t| t.status != TrackStatus::Deleted);
         Ok(out)
     }
 
