@@ -56,8 +56,10 @@ use std::collections::VecDeque;
 mod horizon;
 pub use horizon::Horizon;
 
-/// Times closer than this (seconds) are the same instant.
-const SAME_TIME: f64 = 1e-9;
+/// Times closer than this (seconds) are the same instant. Times are
+/// meant relative to the start of a run: at Unix-epoch magnitudes an `f64`
+/// second is coarser than this.
+pub const SAME_TIME: f64 = 1e-9;
 
 /// What a fused measurement reports through a [`History`], whatever its
 /// type: the scalar parts of its [`Innovation`](crate::Innovation).
@@ -115,6 +117,17 @@ pub trait Fuse<F> {
     ///
     /// As the filter's [`Update::update`]; the filter is unchanged on error.
     fn fuse(&self, filter: &mut F) -> Result<Fused, Error>;
+
+    /// Checks the reading when it arrives, for a [`Horizon`] that fuses it
+    /// only later: a bad reading is refused at once. The default accepts
+    /// everything (the fusion still checks).
+    ///
+    /// # Errors
+    ///
+    /// What is wrong with the reading (usually [`Error::NonFinite`]).
+    fn check(&self) -> Result<(), Error> {
+        Ok(())
+    }
 }
 
 impl<F, M, const D: usize, const MD: usize> Fuse<F> for (M, M::Output)
@@ -126,6 +139,9 @@ where
 {
     fn fuse(&self, filter: &mut F) -> Result<Fused, Error> {
         filter.update(&self.0, &self.1).map(|r| r.fused())
+    }
+    fn check(&self) -> Result<(), Error> {
+        if self.1.is_finite() { Ok(()) } else { Err(Error::NonFinite { what: "measurement z" }) }
     }
 }
 

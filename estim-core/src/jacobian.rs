@@ -192,6 +192,9 @@ impl<P: Process> Process for Derived<P> {
     fn noise(&self, x: &P::State, u: &P::Input, dt: f64) -> crate::Cov<P::State> {
         self.0.noise(x, u, dt)
     }
+    fn check_input(&self, u: &P::Input, dt: f64) -> Result<(), crate::Error> {
+        self.0.check_input(u, dt)
+    }
 }
 
 impl<S, M> Measurement<S> for Derived<M>

@@ -56,6 +56,21 @@ pub trait Process {
     fn jacobian(&self, _x: &Self::State, _u: &Self::Input, _dt: f64) -> Option<Jacobian<Self::State, Self::State>> {
         None
     }
+
+    /// Checks input `u` over `dt` when it arrives, for a filter that
+    /// predicts with it only later ([`Horizon`](crate::history::Horizon)
+    /// buffers inputs for its lag): a bad input is then refused at once,
+    /// instead of failing a prediction `lag` seconds on. Models whose inputs
+    /// are measurements (an IMU sample, odometry) check them here. The
+    /// default accepts every input: a prediction still checks its result.
+    ///
+    /// # Errors
+    ///
+    /// An error naming what is wrong with the input (usually
+    /// [`Error::NonFinite`]).
+    fn check_input(&self, _u: &Self::Input, _dt: f64) -> Result<(), Error> {
+        Ok(())
+    }
 }
 
 /// What a sensor sees of state `S`: `z = h(x) ⊞ v`, `v ~ N(0, R)`.
@@ -206,6 +221,9 @@ impl<const D: usize, const U: usize> Process for LinearModel<D, U> {
     }
     fn jacobian(&self, _x: &SVector<f64, D>, _u: &SVector<f64, U>, _dt: f64) -> Option<SMatrix<f64, D, D>> {
         Some(self.f)
+    }
+    fn check_input(&self, u: &SVector<f64, U>, _dt: f64) -> Result<(), Error> {
+        check_finite("control input u", u.as_slice())
     }
 }
 

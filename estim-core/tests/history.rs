@@ -278,10 +278,30 @@ fn the_horizon_refuses_late_future_and_bad_input_unchanged() {
         assert!(matches!(e, Error::InvalidTimeStep { .. }), "{dt}: {e}");
         assert_eq!(json(&h), before);
     }
-    // a NaN reading is taken, and its fusion fails when the horizon gets
-    // there: reported, and the filter is as if it had not come
+    // a NaN reading is refused when it arrives, not when the horizon gets
+    // there (and not one of a pair)
+    let e = h.update(0.9, (position(), Vector1::new(f64::NAN))).unwrap_err();
+    assert!(matches!(e, Error::NonFinite { .. }), "{e}");
+    let pair = [(position(), Vector1::new(1.0)), (speed(), Vector1::new(f64::NAN))];
+    assert!(h.update_all(0.9, pair).is_err());
+    assert_eq!(json(&h), before);
+    // a bad control input likewise, though its prediction would come lag later
+    let pushed = LinearModel::new(Matrix2::new(1.0, DT, 0.0, 1.0), Vector2::new(0.0, DT), Matrix2::identity() * 1e-3);
+    let mut pushed: Horizon<_, _, Reading> = Horizon::new(filter(), pushed.unwrap(), 0.0, 0.1).unwrap();
+    for _ in 0..20 {
+        pushed.predict(&Vector1::new(0.5), DT, |_, _| {}).unwrap();
+    }
+    let before_push = serde_json::to_string(&pushed).unwrap();
+    let e = pushed.predict(&Vector1::new(f64::NAN), DT, |_, _| {}).unwrap_err();
+    assert!(matches!(e, Error::NonFinite { .. }), "{e}");
+    assert_eq!(serde_json::to_string(&pushed).unwrap(), before_push);
+    // a reading that passes its check but cannot be fused (a sensor that
+    // sees nothing, with no noise: S = 0 is not positive definite) is
+    // reported as failed when the horizon gets there, and the filter is as
+    // if it had not come
+    let blind = LinearSensor::new(Matrix1x2::new(0.0, 0.0), Matrix1::new(0.0)).unwrap();
     let mut clean = h.clone();
-    h.update(0.9, (position(), Vector1::new(f64::NAN))).unwrap();
+    h.update(0.9, (blind, Vector1::new(1.0))).unwrap();
     let mut failures = 0;
     for _ in 0..20 {
         h.predict(&NO_INPUT, DT, |_, outcome| failures += usize::from(outcome.is_err())).unwrap();

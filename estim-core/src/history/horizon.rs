@@ -20,7 +20,9 @@ use std::collections::VecDeque;
 /// [`History`](super::History), so with every measurement on time the two
 /// produce the same numbers (the tests compare them bit for bit).
 ///
-/// The price is that the filter's own estimate is `lag` old.
+/// The price is that the filter's own estimate is `lag` old (up to one
+/// input interval more: it reaches an instant when an input ending there
+/// has been predicted).
 /// [`Horizon::forecast`] predicts a copy through the buffered inputs to the
 /// present (costly: `lag / dt` predictions); a navigation system instead
 /// runs a cheap output predictor on the inputs and pulls it towards the
@@ -30,8 +32,10 @@ use std::collections::VecDeque;
 /// 50 Hz a few ms late, about 2.8 predictions per input become 1), but a
 /// measurement later than `lag` is refused ([`Error::OutOfWindow`]).
 ///
-/// Outcomes of fusions arrive through the callback of
-/// [`Horizon::predict`], when the horizon reaches them.
+/// Inputs and readings are checked when they arrive
+/// ([`Process::check_input`], [`Fuse::check`]), so a bad one is refused at
+/// once with nothing changed; outcomes of fusions arrive through the
+/// callback of [`Horizon::predict`], when the horizon reaches them.
 ///
 /// # Example
 ///
@@ -74,6 +78,9 @@ pub struct Horizon<F, P: Process, Z> {
     /// Measurements not fused yet: `(valid, z)`, in time order (equal times
     /// in arrival order).
     queue: VecDeque<(f64, Z)>,
+    /// The outcomes of one call's fusions, reused.
+    #[serde(skip)]
+    outcomes: Vec<Result<Fused, Error>>,
 }
 
 impl<F, P, Z> Horizon<F, P, Z>
@@ -98,7 +105,16 @@ where
         if !(lag.is_finite() && lag >= 0.0) {
             return Err(Error::InvalidParameter { what: "lag", value: lag, expected: "finite and >= 0 s" });
         }
-        Ok(Self { filter, process, lag, time: now, now, inputs: VecDeque::new(), queue: VecDeque::new() })
+        Ok(Self {
+            filter,
+            process,
+            lag,
+            time: now,
+            now,
+            inputs: VecDeque::new(),
+            queue: VecDeque::new(),
+            outcomes: Vec::new(),
+        })
     }
 
     /// The filter, at the horizon.
@@ -133,17 +149,21 @@ where
     }
 
     /// Takes input `u` over the next `dt` seconds, and brings the filter up
-    /// to `now - lag`: each input that ends by then is predicted, after the
-    /// measurements of the step it starts from are fused, and each fusion's
-    /// outcome goes to `fused` (with the measurement). A fusion that fails
-    /// leaves the filter as it was and is reported, not returned: the
-    /// measurement was taken when it arrived.
+    /// to `now - lag`: each input that ends by then (usually one, several
+    /// when the intervals vary) is predicted, after the measurements of the
+    /// step it starts from are fused, and each fusion's outcome goes to
+    /// `fused` (with the measurement). A fusion that fails leaves the
+    /// filter as it was and is reported, not returned: the measurement was
+    /// taken when it arrived.
     ///
     /// # Errors
     ///
-    /// [`Error::InvalidTimeStep`] for a negative or non-finite `dt`, or as
-    /// [`Predict::predict`] for a prediction that fails; nothing changes on
-    /// error (and `fused` is not called).
+    /// [`Error::InvalidTimeStep`] for a negative or non-finite `dt`, the
+    /// model's [`Process::check_input`] error for a bad `u`; and, since the
+    /// prediction that runs is of an input taken up to `lag` earlier, the
+    /// error of that prediction when it fails (the filter itself has
+    /// broken down: a non-finite covariance). Nothing changes on error (and
+    /// `fused` is not called).
     pub fn predict(
         &mut self,
         u: &P::Input,
@@ -151,6 +171,7 @@ where
         mut fused: impl FnMut(&Z, Result<Fused, Error>),
     ) -> Result<(), Error> {
         check_dt(dt)?;
+        self.process.check_input(u, dt)?;
         let end = self.now + dt;
         let until = end - self.lag + SAME_TIME;
         let due = self.inputs.iter().take_while(|(e, ..)| *e <= until).count() + usize::from(end <= until);
@@ -165,7 +186,8 @@ where
         // own atomic predict is the whole step.
         let fusing = self.queue.front().is_some_and(|(t, _)| *t < until);
         let saved = (fusing || due > 1).then(|| self.filter.belief().clone());
-        let mut outcomes = Vec::new();
+        let mut outcomes = std::mem::take(&mut self.outcomes);
+        outcomes.clear();
         let mut time = self.time;
         let mut next = 0;
         for k in 0..due {
@@ -181,6 +203,7 @@ where
                 if let Some(saved) = saved {
                     self.filter.restore(saved);
                 }
+                self.outcomes = outcomes;
                 return Err(e);
             }
             time = step_end;
@@ -190,9 +213,10 @@ where
         self.inputs.drain(..due);
         self.time = time;
         self.now = end;
-        for ((_, z), outcome) in self.queue.drain(..next).zip(outcomes) {
+        for ((_, z), outcome) in self.queue.drain(..next).zip(outcomes.drain(..)) {
             fused(&z, outcome);
         }
+        self.outcomes = outcomes;
         Ok(())
     }
 
@@ -202,24 +226,41 @@ where
     /// # Errors
     ///
     /// [`Error::OutOfWindow`] for a time before the horizon (later than the
-    /// lag allows) or after the present, or not finite; nothing changes.
+    /// lag allows) or after the present, or not finite; the reading's
+    /// [`Fuse::check`] error for a bad reading; nothing changes.
     pub fn update(&mut self, t: f64, z: Z) -> Result<(), Error> {
+        self.update_all(t, [z])
+    }
+
+    /// Queues several readings valid at the same time `t`, in order; all or
+    /// none.
+    ///
+    /// # Errors
+    ///
+    /// As [`Horizon::update`] for any of them; then none is queued.
+    pub fn update_all<const N: usize>(&mut self, t: f64, zs: [Z; N]) -> Result<(), Error> {
         if !(t.is_finite() && t >= self.time - SAME_TIME && t <= self.now + SAME_TIME) {
             return Err(Error::OutOfWindow { time: t, earliest: self.time, latest: self.now });
         }
+        for z in &zs {
+            z.check()?;
+        }
         let at = self.queue.partition_point(|(q, _)| *q <= t);
-        self.queue.insert(at, (t, z));
+        for (i, z) in zs.into_iter().enumerate() {
+            self.queue.insert(at + i, (t, z));
+        }
         Ok(())
     }
 
     /// The estimate at the present: a copy of the filter predicted through
     /// the buffered inputs, fusing the queued measurements at their steps
     /// (the filter a [`History`](super::History) would hold now, at the
-    /// cost of `lag / dt` predictions).
+    /// cost of `lag / dt` predictions). A fusion that fails is passed over,
+    /// as [`Horizon::predict`] would (the filter is unchanged by it).
     ///
     /// # Errors
     ///
-    /// The first error of a prediction or fusion.
+    /// The first error of a prediction.
     pub fn forecast(&self) -> Result<F, Error>
     where
         F: Clone,
@@ -228,13 +269,14 @@ where
         let mut next = 0;
         for (end, u, dt) in &self.inputs {
             while next < self.queue.len() && self.queue[next].0 + SAME_TIME < *end {
-                self.queue[next].1.fuse(&mut f)?;
+                // a failed fusion leaves `f` as it was: passed over
+                let _ = self.queue[next].1.fuse(&mut f);
                 next += 1;
             }
             f.predict(&self.process, u, *dt)?;
         }
         for (_, z) in self.queue.range(next..) {
-            z.fuse(&mut f)?;
+            let _ = z.fuse(&mut f);
         }
         Ok(f)
     }

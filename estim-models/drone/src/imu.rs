@@ -193,6 +193,11 @@ impl Process for Strapdown {
     fn jacobian(&self, x: &NavState<f64>, imu: &Imu, dt: f64) -> Option<SMatrix<f64, 23, 23>> {
         Some(self.transition(x, imu, dt))
     }
+
+    fn check_input(&self, imu: &Imu, _dt: f64) -> Result<(), estim_core::Error> {
+        let finite = imu.delta_angle.iter().chain(imu.delta_velocity.iter()).all(|v| v.is_finite());
+        if finite { Ok(()) } else { Err(estim_core::Error::NonFinite { what: "IMU sample" }) }
+    }
 }
 
 impl Strapdown {

@@ -100,6 +100,16 @@ where
         + Update<ZeroVelocity>
         + Update<FakePosition>,
 {
+    fn check(&self) -> Result<(), Error> {
+        let finite = match self {
+            Fix::GpsPosition(_, z) | Fix::GpsVelocity(_, z) | Fix::Mag(_, z) => z.iter().all(|v| v.is_finite()),
+            Fix::Baro(_, z) | Fix::Heading(_, z) | Fix::Airspeed(_, z) => z.is_finite(),
+            Fix::ZeroVelocity(_) => true,
+            Fix::FakePosition(_, z) => z.iter().all(|v| v.is_finite()),
+        };
+        if finite { Ok(()) } else { Err(Error::NonFinite { what: "measurement z" }) }
+    }
+
     fn fuse(&self, f: &mut F) -> Result<Fused, Error> {
         Ok(match self {
             Fix::GpsPosition(m, z) => f.update(m, z)?.fused(),
@@ -239,6 +249,11 @@ impl Output {
         let e: SVector<f64, 23> = if filter_time >= now - SAME_TIME {
             self.past.clear();
             filter.ominus(&next)
+        } else if self.past.front().is_some_and(|p| p.time > filter_time + SAME_TIME) {
+            // the kept outputs do not reach back to the filter's time (a
+            // snapshot without them): no correction until they do
+            self.past.push_back(Past { time: now, state: next, applied: self.applied });
+            SVector::zeros()
         } else {
             if self.past.is_empty() {
                 // the output at the start of this sample, so that the filter's
@@ -267,8 +282,7 @@ impl Output {
     }
 }
 
-/// Times closer than this (s) are the same instant.
-const SAME_TIME: f64 = 1e-9;
+use estim_core::history::SAME_TIME;
 
 /// How an [`Ins`] deals with late readings, one of two:
 ///
@@ -344,8 +358,8 @@ impl<F: NavFilter> Fusion<F> for History<F, Strapdown, Fix> {
         History::now(self)
     }
     fn takes_delay(&self, delay: f64) -> bool {
-        // the window keeps the epoch at its start, so a delay must be
-        // shorter than it by at least the step it falls into
+        // strictly: at exactly the window a reading lands on the oldest
+        // epoch kept, which the next sample may drop
         delay < self.window()
     }
     fn advance(&mut self, imu: &Imu, dt: f64, _: &mut dyn FnMut(&Fix, Result<Fused, Error>)) -> Result<(), Error> {
@@ -374,21 +388,13 @@ impl<F: NavFilter> Fusion<F> for Horizon<F, Strapdown, Fix> {
         self.horizon()
     }
     fn takes_delay(&self, delay: f64) -> bool {
-        delay <= self.lag() + SAME_TIME
+        delay <= self.lag()
     }
     fn advance(&mut self, imu: &Imu, dt: f64, fused: &mut dyn FnMut(&Fix, Result<Fused, Error>)) -> Result<(), Error> {
         self.predict(imu, dt, fused)
     }
     fn take<const N: usize>(&mut self, t: f64, fixes: [Fix; N]) -> Result<[(); N], Error> {
-        // all or none: check the time once, then queue each
-        let (earliest, latest) = (self.horizon(), Horizon::now(self));
-        if !(t.is_finite() && t >= earliest - SAME_TIME && t <= latest + SAME_TIME) {
-            return Err(Error::OutOfWindow { time: t, earliest, latest });
-        }
-        for fix in fixes {
-            self.update(t, fix)?;
-        }
-        Ok([(); N])
+        self.update_all(t, fixes).map(|()| [(); N])
     }
     fn report(_: &()) -> Option<&Fused> {
         None
@@ -508,7 +514,9 @@ impl<F: NavFilter> DelayedIns<F> {
     /// delayed horizon: the filter runs `lag` seconds behind the IMU (at
     /// least the largest sensor delay; PX4 takes the largest configured),
     /// each IMU sample is predicted once, and the output predictor gives the
-    /// present.
+    /// present. The default delays ([`Delays::default`], GPS 110 ms) need a
+    /// lag of at least 0.11 s for [`Ins::arrived`]; with a shorter one set
+    /// the delays that apply ([`Ins::set_delays`]).
     ///
     /// # Errors
     ///
@@ -550,9 +558,8 @@ where
     /// # Errors
     ///
     /// [`Error::InvalidParameter`] for a negative or non-finite delay, or one
-    /// the fusion cannot take: not shorter than a history's window (it could
-    /// never be fused; the window must exceed the longest delay by at least
-    /// one IMU interval), or longer than a horizon's lag.
+    /// the fusion cannot take: not shorter than a history's window, or
+    /// longer than a horizon's lag.
     pub fn set_delays(&mut self, delays: Delays) -> Result<(), Error> {
         for (what, d) in [
             ("GPS delay", delays.gps),
@@ -620,12 +627,16 @@ where
         self.engine.now()
     }
 
-    /// Predicts with one IMU sample of interval `dt` (at a horizon: the
-    /// filter takes the oldest sample due, fusing the readings before it).
+    /// Predicts with one IMU sample of interval `dt` (at a horizon the
+    /// filter predicts the samples that are due, usually the one `lag` old,
+    /// fusing the readings before each).
     ///
     /// # Errors
     ///
-    /// As [`Predict::predict`]; nothing changes on error.
+    /// [`Error::NonFinite`] for a non-finite sample and
+    /// [`Error::InvalidTimeStep`] for a bad `dt`, both refused at once; as
+    /// [`Predict::predict`] for the prediction that runs (at a horizon, of
+    /// a sample taken earlier); nothing changes on error.
     pub fn imu(&mut self, imu: &Imu, dt: f64) -> Result<(), Error> {
         self.imu_with(imu, dt, |_, _| {})
     }

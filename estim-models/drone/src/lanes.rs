@@ -89,6 +89,9 @@ pub struct Lanes<F: estim_core::Estimator<State = NavState<f64>>, E = History<F,
     better: Option<(usize, f64)>,
     switches: Vec<Switch>,
     config: LaneConfig,
+    /// The test ratios of the readings each lane's last step fused, reused.
+    #[serde(skip)]
+    fused: Vec<Vec<f64>>,
 }
 
 impl<F, E> Lanes<F, E>
@@ -116,6 +119,17 @@ where
                 return Err(Error::InvalidParameter { what, value: v, expected: "finite and >= 0 (readings >= 1)" });
             }
         }
+        // the lanes must be at one time (and, at a horizon, one lag): a
+        // reading is then fused by every lane in the same step, which is
+        // how the horizon's scores line up
+        let (now, at) = (lanes[0].now(), lanes[0].filter_time());
+        if let Some(l) = lanes.iter().find(|l| (l.now() - now).abs() > 1e-9 || (l.filter_time() - at).abs() > 1e-9) {
+            return Err(Error::InvalidParameter {
+                what: "lane time",
+                value: l.filter_time(),
+                expected: "every lane at the same time and filter time",
+            });
+        }
         let n = lanes.len();
         Ok(Self {
             lanes,
@@ -125,6 +139,7 @@ where
             better: None,
             switches: Vec::new(),
             config,
+            fused: Vec::new(),
         })
     }
 
@@ -181,7 +196,9 @@ where
         }
         // the test ratios of the readings each lane's step fused (at a
         // horizon; none through a history)
-        let mut fused: Vec<Vec<f64>> = vec![Vec::new(); self.lanes.len()];
+        let mut fused = std::mem::take(&mut self.fused);
+        fused.resize_with(self.lanes.len(), Vec::new);
+        fused.iter_mut().for_each(Vec::clear);
         for (i, s) in samples.iter().enumerate() {
             if self.is_failed(i) {
                 continue;
@@ -197,18 +214,24 @@ where
         let readings = fused.iter().map(Vec::len).max().unwrap_or(0);
         if readings > 0 {
             let now = self.lanes[self.primary].now();
+            let mut ratios = vec![f64::INFINITY; self.lanes.len()];
             for k in 0..readings {
-                let ratios: Vec<f64> = fused.iter().map(|r| r.get(k).copied().unwrap_or(f64::INFINITY)).collect();
+                for (r, lane) in ratios.iter_mut().zip(&fused) {
+                    *r = lane.get(k).copied().unwrap_or(f64::INFINITY);
+                }
                 self.score(&ratios);
             }
             self.consider_switch(now);
         }
+        self.fused = fused;
         self.after_failures()
     }
 
     /// Fuses `fix` (valid at `t`) into every working lane, scores them and
     /// switches if a lane has been better for long enough. Returns the
-    /// number of lanes that accepted it.
+    /// number of lanes that accepted it: through a history; at a horizon
+    /// the lanes only queue it (0 is returned), and it is fused and scored
+    /// in a later [`Lanes::imu`].
     ///
     /// # Errors
     ///

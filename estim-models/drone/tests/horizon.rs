@@ -105,8 +105,9 @@ fn the_output_does_not_jump_when_a_fix_lands() {
     assert!(output < 0.2 * filter && delayed < 0.2 * filter, "filter {filter}, outputs {output}, {delayed}");
 }
 
-/// Readings later than the lag are refused with nothing changed; the
-/// delays the horizon cannot take are refused too.
+/// Readings later than the lag, bad readings and bad IMU samples are
+/// refused when they arrive, with nothing changed; the delays the horizon
+/// cannot take are refused too.
 #[test]
 fn the_horizon_refuses_what_it_cannot_take() {
     let imu = ImuErrors::mems();
@@ -123,7 +124,16 @@ fn the_horizon_refuses_what_it_cannot_take() {
     assert!(matches!(e, estim_core::Error::OutOfWindow { .. }), "{e}");
     let e = ins.gps(&m.gps_position, &m.gps_velocity, ins.now() + 1.0, start.position, start.velocity).unwrap_err();
     assert!(matches!(e, estim_core::Error::OutOfWindow { .. }), "{e}");
+    // a NaN reading, and a NaN IMU sample whose prediction would come 120
+    // ms later: refused when they arrive
+    let e = ins.baro(&m.baro, ins.now(), f64::NAN).unwrap_err();
+    assert!(matches!(e, estim_core::Error::NonFinite { .. }), "{e}");
+    let bad = Imu { delta_angle: nalgebra::Vector3::new(f64::NAN, 0.0, 0.0), ..f.imu[0].imu };
+    let e = ins.imu(&bad, 0.0025).unwrap_err();
+    assert!(matches!(e, estim_core::Error::NonFinite { .. }), "{e}");
     assert_eq!(serde_json::to_string(&ins).unwrap(), before);
+    // and it goes on
+    ins.imu(&f.imu[0].imu, 0.0025).unwrap();
     let too_long = Delays { gps: 0.2, ..Delays::default() };
     assert!(matches!(ins.set_delays(too_long), Err(estim_core::Error::InvalidParameter { .. })));
     assert!(ins.set_delays(Delays::default()).is_ok());
