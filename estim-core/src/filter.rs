@@ -475,12 +475,34 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
         match self.unit(a, i) {
             Some(k) => out.copy_from_slice(&p[k * C..(k + 1) * C]),
             None => {
-                for &k in self.row(i) {
+                // in blocks of BLOCK entries summed in registers over the
+                // row's non-zeros, then stored once: each entry is
+                // 0 + a_ik1 P[., k1] + a_ik2 P[., k2] + ..., in the row's
+                // order, the numbers of the plain product (a sum kept in
+                // memory instead paid a load and a store per term, and the
+                // stores bounded the product)
+                const BLOCK: usize = 8;
+                let row = self.row(i);
+                let full = C / BLOCK * BLOCK;
+                for start in (0..full).step_by(BLOCK) {
+                    let mut sum = [0.0; BLOCK];
+                    for &k in row {
+                        let k = k as usize;
+                        let aik = a[(i, k)];
+                        // a fixed-size block: the compiler unrolls it (always
+                        // there: start + BLOCK <= C)
+                        let Some(column) = p[k * C + start..].first_chunk::<BLOCK>() else { continue };
+                        for (s, v) in sum.iter_mut().zip(column) {
+                            *s += aik * v;
+                        }
+                    }
+                    out[start..start + BLOCK].copy_from_slice(&sum);
+                }
+                let tail = &mut out[full..];
+                for &k in row {
                     let k = k as usize;
-                    let (aik, column) = (a[(i, k)], &p[k * C..(k + 1) * C]);
-                    // plain slices: the loop vectorises, and 0 + a x is
-                    // what the first axpy of a zeroed column gave
-                    for (o, v) in out.iter_mut().zip(column) {
+                    let (aik, column) = (a[(i, k)], &p[k * C + full..(k + 1) * C]);
+                    for (o, v) in tail.iter_mut().zip(column) {
                         *o += aik * v;
                     }
                 }
