@@ -44,10 +44,16 @@ fn frame_bench<T: Tracker + Clone>(c: &mut Criterion, name: &str, make: impl Fn(
         if n >= 1000 {
             g.sample_size(10);
         }
+        // the tracker is handed back with the frame's output, so that
+        // criterion drops it outside the timed part: a frame's cost, not
+        // that of freeing a whole tracker (10000 boxed filters)
         g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
             b.iter_batched(
                 || warmed.clone(),
-                |mut t| black_box(t.update(black_box(next)).unwrap()),
+                |mut t| {
+                    let out = t.update(black_box(next)).unwrap();
+                    black_box((t, out))
+                },
                 BatchSize::LargeInput,
             )
         });
