@@ -20,7 +20,7 @@
 //! deltas a controller needs to avoid a transient).
 //!
 //! The lanes run on either fusion engine ([`Fusion`]): through a
-//! [`History`](estim_core::history::History) a reading is scored when it is
+//! [`History`] a reading is scored when it is
 //! fused, at once; at PX4's delayed horizon it is scored when the lanes'
 //! filters reach it, during a later [`Lanes::imu`] (every lane has the same
 //! lag and the same readings, so they fuse each one in the same call).

@@ -18,7 +18,7 @@
 //!   window) or at PX4's delayed horizon (`Ins::delayed`, [`DelayedIns`]:
 //!   the filter a fixed lag behind, each IMU sample predicted once), an
 //!   output predictor giving a continuous solution at the present, and
-//!   per-sensor counts; [`Lanes`](lanes::Lanes) for redundant IMUs.
+//!   per-sensor counts; [`Lanes`] for redundant IMUs.
 //! - [`sim`]: a flight simulator (trajectories, MEMS IMU, delayed GPS,
 //!   baro, magnetometer, airspeed) that records the truth.
 //!
