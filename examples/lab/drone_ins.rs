@@ -325,8 +325,8 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
     out.plots.push(svg::save_panels("drone_ins_faults", vec![lanes_plot, glitch_plot])?);
 
     out.headline = format!(
-        "delayed GPS at its time {good:.2} m vs on arrival {bad:.1} m; glitch rejected (≤ {worst:.2} m); IMU fault \
-         switched at {} s",
+        "delayed GPS at its time {good:.2} m (history), {px4:.2} m (PX4's horizon) vs on arrival {bad:.1} m; glitch \
+         rejected (≤ {worst:.2} m); IMU fault switched at {} s",
         lanes.switches().first().map_or("-".into(), |s| format!("{:.1}", s.time))
     );
     Ok(out)
