@@ -74,8 +74,15 @@ pub struct Switch {
 }
 
 /// Several INS lanes and the choice between them.
+///
+/// A snapshot is checked when it is read back (the lanes at one time, one
+/// score per lane, the primary and the candidate among them, the
+/// configuration valid): a bad one is refused, not a panic later.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(bound(serialize = "E: Serialize", deserialize = "E: Deserialize<'de>"))]
+#[serde(
+    bound(serialize = "E: Serialize", deserialize = "E: Deserialize<'de> + Fusion<F>, F: NavFilter"),
+    try_from = "Snapshot<F, E>"
+)]
 pub struct Lanes<F: estim_core::Estimator<State = NavState<f64>>, E = History<F, Strapdown, Fix>> {
     lanes: Vec<Ins<F, E>>,
     scores: Vec<f64>,
@@ -92,6 +99,41 @@ pub struct Lanes<F: estim_core::Estimator<State = NavState<f64>>, E = History<F,
     /// The test ratios of the readings each lane's last step fused, reused.
     #[serde(skip)]
     fused: Vec<Vec<f64>>,
+}
+
+/// What a [`Lanes`] snapshot holds, checked into one.
+#[derive(Deserialize)]
+#[serde(bound(deserialize = "E: Deserialize<'de>"))]
+struct Snapshot<F: estim_core::Estimator<State = NavState<f64>>, E> {
+    lanes: Vec<Ins<F, E>>,
+    scores: Vec<f64>,
+    primary: usize,
+    better: Option<(usize, f64)>,
+    switches: Vec<Switch>,
+    config: LaneConfig,
+}
+
+impl<F: NavFilter, E: Fusion<F>> TryFrom<Snapshot<F, E>> for Lanes<F, E> {
+    type Error = Error;
+    fn try_from(s: Snapshot<F, E>) -> Result<Self, Error> {
+        let n = s.lanes.len();
+        if s.scores.len() != n {
+            return Err(Error::Dimension { what: "lane scores", expected: n, found: s.scores.len() });
+        }
+        for (what, lane) in [("primary lane", Some(s.primary)), ("better lane", s.better.map(|b| b.0))] {
+            if let Some(lane) = lane
+                && lane >= n
+            {
+                return Err(Error::InvalidParameter { what, value: lane as f64, expected: "a lane's index" });
+            }
+        }
+        let mut lanes = Self::new(s.lanes, s.config)?;
+        lanes.scores = s.scores;
+        lanes.primary = s.primary;
+        lanes.better = s.better;
+        lanes.switches = s.switches;
+        Ok(lanes)
+    }
 }
 
 impl<F, E> Lanes<F, E>

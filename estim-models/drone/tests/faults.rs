@@ -202,3 +202,44 @@ fn configured_delays_fuse_at_the_valid_time() {
     let too_long = Delays { gps: 1.0, ..Delays::default() };
     assert!(matches!(ins.set_delays(too_long), Err(estim_core::Error::InvalidParameter { .. })));
 }
+
+/// Lanes restored from a snapshot go on exactly as the original, and a
+/// snapshot that breaks their invariants (a primary that is not a lane,
+/// scores for the wrong number of lanes, lanes at different times) is
+/// refused with an error instead of a panic later.
+#[test]
+fn lane_snapshots_are_checked() {
+    let imu = ImuErrors::mems();
+    let sensors = Sensors::default();
+    let m = sensors.models();
+    let (start, f) = flight(9, &Trajectory::Hover, &imu, &sensors, 2.0);
+    let mut lanes = Lanes::new(vec![support::ins(imu.noise, start); 2], LaneConfig::default()).unwrap();
+    let step = |lanes: &mut Lanes<estim_core::Eskf<NavState<f64>>>, k: usize| {
+        lanes.imu(&[f.imu[k].imu, f.imu[k].imu], f.imu[k].dt).unwrap();
+        if k % 10 == 0 {
+            lanes.fuse(f.imu[k].time, Fix::Baro(m.baro, -f.truth[k].position.z)).unwrap();
+        }
+    };
+    for k in 0..200 {
+        step(&mut lanes, k);
+    }
+    let json = serde_json::to_string(&lanes).unwrap();
+    let mut restored: Lanes<estim_core::Eskf<NavState<f64>>> = serde_json::from_str(&json).unwrap();
+    for k in 200..400 {
+        step(&mut lanes, k);
+        step(&mut restored, k);
+    }
+    assert_eq!(serde_json::to_string(&lanes).unwrap(), serde_json::to_string(&restored).unwrap());
+
+    let mut value: serde_json::Value = serde_json::from_str(&json).unwrap();
+    value["primary"] = 7.into();
+    assert!(serde_json::from_value::<Lanes<estim_core::Eskf<NavState<f64>>>>(value).is_err());
+    let mut value: serde_json::Value = serde_json::from_str(&json).unwrap();
+    value["scores"] = serde_json::json!([0.1]);
+    assert!(serde_json::from_value::<Lanes<estim_core::Eskf<NavState<f64>>>>(value).is_err());
+    let mut later = lanes.lanes()[1].clone();
+    later.imu(&f.imu[0].imu, f.imu[0].dt).unwrap();
+    let mut value: serde_json::Value = serde_json::from_str(&json).unwrap();
+    value["lanes"][1] = serde_json::to_value(&later).unwrap();
+    assert!(serde_json::from_value::<Lanes<estim_core::Eskf<NavState<f64>>>>(value).is_err());
+}
