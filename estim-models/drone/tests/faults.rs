@@ -216,7 +216,7 @@ fn lane_snapshots_are_checked() {
     let mut lanes = Lanes::new(vec![support::ins(imu.noise, start); 2], LaneConfig::default()).unwrap();
     let step = |lanes: &mut Lanes<estim_core::Eskf<NavState<f64>>>, k: usize| {
         lanes.imu(&[f.imu[k].imu, f.imu[k].imu], f.imu[k].dt).unwrap();
-        if k % 10 == 0 {
+        if k.is_multiple_of(10) {
             lanes.fuse(f.imu[k].time, Fix::Baro(m.baro, -f.truth[k].position.z)).unwrap();
         }
     };
