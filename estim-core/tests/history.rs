@@ -169,6 +169,34 @@ fn a_snapshot_continues_bit_for_bit() {
     assert_eq!(h.filter(), restored.filter());
 }
 
+/// A horizon's snapshot that breaks its invariants is refused when read
+/// back: a negative lag, a horizon after the present, readings out of
+/// time order.
+#[test]
+fn a_bad_horizon_snapshot_is_refused() {
+    let plan: Vec<Planned> = plan().into_iter().filter(|p| p.arrives - p.valid <= 11).collect();
+    let (h, _) = lagged(&plan, 160, 12);
+    assert!(h.pending() >= 2, "the test needs queued readings");
+    let good: serde_json::Value = serde_json::to_value(&h).unwrap();
+    assert!(serde_json::from_value::<Lagged>(good.clone()).is_ok());
+    let now = good["now"].as_f64().unwrap();
+    let tampered = |edit: &dyn Fn(&mut serde_json::Value)| {
+        let mut v = good.clone();
+        edit(&mut v);
+        serde_json::from_value::<Lagged>(v)
+    };
+    assert!(tampered(&|v| v["lag"] = (-1.0).into()).is_err());
+    assert!(tampered(&|v| v["time"] = (now + 1.0).into()).is_err());
+    assert!(
+        tampered(&|v| {
+            let queue = v["queue"].as_array_mut().unwrap();
+            queue.swap(0, 1);
+            queue[1][0] = (queue[0][0].as_f64().unwrap() - 0.05).into();
+        })
+        .is_err()
+    );
+}
+
 /// `update_all` against a second method, `update` on each in turn: the same
 /// filter and the same past bit for bit, both for a late pair (one replay
 /// instead of two) and for a pair at the present; and a pair whose second

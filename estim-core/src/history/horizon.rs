@@ -60,11 +60,17 @@ use std::collections::VecDeque;
 /// assert!((h.now() - 0.5).abs() < 1e-12 && (h.horizon() - 0.3).abs() < 1e-12);
 /// assert!(h.filter().state()[0] > 0.5);
 /// ```
+///
+/// A snapshot is checked when it is read back (times finite and in order,
+/// the buffers in time order): a bad one is refused.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(bound(
-    serialize = "F: Serialize, P: Serialize, Z: Serialize, P::Input: Serialize",
-    deserialize = "F: Deserialize<'de>, P: Deserialize<'de>, Z: Deserialize<'de>, P::Input: Deserialize<'de>"
-))]
+#[serde(
+    bound(
+        serialize = "F: Serialize, P: Serialize, Z: Serialize, P::Input: Serialize",
+        deserialize = "F: Deserialize<'de>, P: Deserialize<'de>, Z: Deserialize<'de>, P::Input: Deserialize<'de>"
+    ),
+    try_from = "Snapshot<F, P, Z>"
+)]
 pub struct Horizon<F, P: Process, Z> {
     filter: F,
     process: P,
@@ -81,6 +87,59 @@ pub struct Horizon<F, P: Process, Z> {
     /// The outcomes of one call's fusions, reused.
     #[serde(skip)]
     outcomes: Vec<Result<Fused, Error>>,
+}
+
+/// What a [`Horizon`] snapshot holds, checked into one.
+#[derive(Deserialize)]
+#[serde(bound(
+    deserialize = "F: Deserialize<'de>, P: Deserialize<'de>, Z: Deserialize<'de>, P::Input: Deserialize<'de>"
+))]
+struct Snapshot<F, P: Process, Z> {
+    filter: F,
+    process: P,
+    lag: f64,
+    time: f64,
+    now: f64,
+    inputs: VecDeque<(f64, P::Input, f64)>,
+    queue: VecDeque<(f64, Z)>,
+}
+
+impl<F, P: Process, Z> TryFrom<Snapshot<F, P, Z>> for Horizon<F, P, Z> {
+    type Error = Error;
+    fn try_from(s: Snapshot<F, P, Z>) -> Result<Self, Error> {
+        let bad = |what, value| Err(Error::InvalidParameter { what, value, expected: "a horizon's own snapshot" });
+        if !(s.lag.is_finite() && s.lag >= 0.0) {
+            return bad("lag", s.lag);
+        }
+        if !(s.time.is_finite() && s.now.is_finite() && s.time <= s.now + SAME_TIME) {
+            return bad("horizon time", s.time);
+        }
+        // inputs end after the horizon, in order, by the present
+        let mut last = s.time;
+        for (end, _, dt) in &s.inputs {
+            if !(end.is_finite() && *end >= last - SAME_TIME && *end <= s.now + SAME_TIME && dt.is_finite()) {
+                return bad("buffered input end", *end);
+            }
+            last = *end;
+        }
+        let mut last = s.time - SAME_TIME;
+        for (t, _) in &s.queue {
+            if !(t.is_finite() && *t >= last && *t <= s.now + SAME_TIME) {
+                return bad("queued reading time", *t);
+            }
+            last = *t;
+        }
+        Ok(Self {
+            filter: s.filter,
+            process: s.process,
+            lag: s.lag,
+            time: s.time,
+            now: s.now,
+            inputs: s.inputs,
+            queue: s.queue,
+            outcomes: Vec::new(),
+        })
+    }
 }
 
 impl<F, P, Z> Horizon<F, P, Z>
