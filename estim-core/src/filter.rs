@@ -8,6 +8,27 @@
 //! [`Ukf`] any model and never differentiates. Code written against these
 //! traits runs under any back-end.
 
+/// `Estimator` for a back-end whose whole state is a field `belief`: the
+/// same four lines in `Kf`, `Ekf`, `Eskf` and `Ukf` (defined before the
+/// modules that use it).
+macro_rules! estimator_over_belief {
+    ($filter:ident) => {
+        impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Estimator for $filter<S> {
+            type State = S;
+            fn belief(&self) -> &Belief<S> {
+                &self.belief
+            }
+            fn reset(&mut self, x: S, p: SMatrix<f64, D, D>) -> Result<(), Error> {
+                self.belief = Belief::new(x, p)?;
+                Ok(())
+            }
+            fn restore(&mut self, belief: Belief<S>) {
+                self.belief = belief;
+            }
+        }
+    };
+}
+
 mod bounded;
 pub(crate) mod ekf;
 pub(crate) mod eskf;
@@ -583,8 +604,22 @@ fn all_finite(values: &[f64]) -> bool {
 
 /// The factorisation `S = L D Lᵀ` (unit lower `L`, diagonal `D`) of a small
 /// symmetric matrix, without square roots; `None` unless every pivot is
-/// positive (the matrix is positive definite).
-pub(crate) struct Ldl<const M: usize> {
+/// positive (the matrix is positive definite). Every update's gain and NIS
+/// come from it; it is public so that a step written outside the core (the
+/// tracking crate's structured box update) factorises its innovation
+/// covariance with the same numbers.
+///
+/// ```
+/// use estim_core::Ldl;
+/// use nalgebra::{Matrix2, Vector2};
+/// let s = Matrix2::new(4.0, 2.0, 2.0, 3.0);
+/// let f = Ldl::new(&s).unwrap();
+/// let x = f.solve(&Vector2::new(2.0, 1.0));
+/// assert!((s * x - Vector2::new(2.0, 1.0)).amax() < 1e-12);
+/// assert!((f.quadratic(&Vector2::new(2.0, 1.0)) - Vector2::new(2.0, 1.0).dot(&x)).abs() < 1e-12);
+/// assert!(Ldl::new(&Matrix2::new(1.0, 2.0, 2.0, 1.0)).is_none());
+/// ```
+pub struct Ldl<const M: usize> {
     l: SMatrix<f64, M, M>,
     d: SVector<f64, M>,
     /// `1 / d`, so that solves multiply instead of divide
@@ -592,8 +627,10 @@ pub(crate) struct Ldl<const M: usize> {
 }
 
 impl<const M: usize> Ldl<M> {
+    /// The factorisation of `s` (its lower triangle is read), or `None`
+    /// when a pivot is not positive.
     #[inline(always)]
-    pub(crate) fn new(s: &SMatrix<f64, M, M>) -> Option<Self> {
+    pub fn new(s: &SMatrix<f64, M, M>) -> Option<Self> {
         let mut l = SMatrix::<f64, M, M>::identity();
         let mut d = SVector::<f64, M>::zeros();
         let mut d_inv = SVector::<f64, M>::zeros();
@@ -620,7 +657,7 @@ impl<const M: usize> Ldl<M> {
 
     /// `L⁻¹ b`.
     #[inline(always)]
-    fn forward(&self, b: &SVector<f64, M>) -> SVector<f64, M> {
+    pub fn forward(&self, b: &SVector<f64, M>) -> SVector<f64, M> {
         let mut w = *b;
         for i in 0..M {
             for k in 0..i {
@@ -632,7 +669,7 @@ impl<const M: usize> Ldl<M> {
 
     /// `S⁻¹ b`.
     #[inline(always)]
-    fn solve(&self, b: &SVector<f64, M>) -> SVector<f64, M> {
+    pub fn solve(&self, b: &SVector<f64, M>) -> SVector<f64, M> {
         let mut x = self.forward(b);
         for i in 0..M {
             x[i] *= self.d_inv[i];
@@ -646,19 +683,19 @@ impl<const M: usize> Ldl<M> {
     }
 
     /// `ln det S`.
-    pub(crate) fn log_det(&self) -> f64 {
+    pub fn log_det(&self) -> f64 {
         self.d.iter().map(|d| d.ln()).sum()
     }
 
     /// `C⁻¹ b` for the Cholesky factor `C = L √D` of `S`: white with unit
     /// variance when `b ~ N(0, S)`.
-    pub(crate) fn whiten(&self, b: &SVector<f64, M>) -> SVector<f64, M> {
+    pub fn whiten(&self, b: &SVector<f64, M>) -> SVector<f64, M> {
         self.forward(b).component_div(&self.d.map(f64::sqrt))
     }
 
     /// `bᵀ S⁻¹ b`.
     #[inline(always)]
-    fn quadratic(&self, b: &SVector<f64, M>) -> f64 {
+    pub fn quadratic(&self, b: &SVector<f64, M>) -> f64 {
         let w = self.forward(b);
         (0..M).map(|i| w[i] * w[i] * self.d_inv[i]).sum()
     }

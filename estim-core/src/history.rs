@@ -61,6 +61,18 @@ pub use horizon::Horizon;
 /// second is coarser than this.
 pub const SAME_TIME: f64 = 1e-9;
 
+/// A start time and a span (a history's window, a horizon's lag): `now`
+/// finite, the span finite and not negative.
+fn check_start(now: f64, what: &'static str, span: f64) -> Result<(), Error> {
+    if !now.is_finite() {
+        return Err(Error::InvalidParameter { what: "now", value: now, expected: "a finite time" });
+    }
+    if !(span.is_finite() && span >= 0.0) {
+        return Err(Error::InvalidParameter { what, value: span, expected: "finite and >= 0 s" });
+    }
+    Ok(())
+}
+
 /// What a fused measurement reports through a [`History`], whatever its
 /// type: the scalar parts of its [`Innovation`](crate::Innovation).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -207,12 +219,7 @@ where
     /// [`Error::InvalidParameter`] unless `now` is finite and `window`
     /// finite and not negative.
     pub fn new(filter: F, process: P, now: f64, window: f64) -> Result<Self, Error> {
-        if !now.is_finite() {
-            return Err(Error::InvalidParameter { what: "now", value: now, expected: "a finite time" });
-        }
-        if !(window.is_finite() && window >= 0.0) {
-            return Err(Error::InvalidParameter { what: "window", value: window, expected: "finite and >= 0 s" });
-        }
+        check_start(now, "window", window)?;
         let mut epochs = VecDeque::new();
         epochs.push_back(Epoch { time: now, prior: filter.belief().clone(), step: None });
         Ok(Self { filter, process, window, epochs, records: VecDeque::new(), scratch: Vec::new() })

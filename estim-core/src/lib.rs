@@ -30,7 +30,9 @@ pub use diagnostics::{InnovationCheck, InnovationSummary, NoiseEstimate, Verdict
 pub use error::Error;
 /// `#[derive(State)]`: a named state or measurement layout from a struct.
 pub use estim_derive::State;
-pub use filter::{Belief, Bounded, Ekf, Eskf, Estimator, Kf, Predict, Ukf, Update, check_covariance, sigma_points};
+pub use filter::{
+    Belief, Bounded, Ekf, Eskf, Estimator, Kf, Ldl, Predict, Ukf, Update, check_covariance, sigma_points,
+};
 pub use innovation::{Gate, Innovation};
 pub use model::{LinearMeasurement, LinearModel, LinearProcess, LinearSensor, Measurement, NO_INPUT, Process};
 /// The linear algebra crate estim is built on, re-exported so generated code

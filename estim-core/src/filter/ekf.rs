@@ -48,19 +48,7 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Ekf<
     }
 }
 
-impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Estimator for Ekf<S> {
-    type State = S;
-    fn belief(&self) -> &Belief<S> {
-        &self.belief
-    }
-    fn reset(&mut self, x: S, p: SMatrix<f64, D, D>) -> Result<(), Error> {
-        self.belief = Belief::new(x, p)?;
-        Ok(())
-    }
-    fn restore(&mut self, belief: Belief<S>) {
-        self.belief = belief;
-    }
-}
+estimator_over_belief!(Ekf);
 
 impl<S, P, const D: usize> Predict<P> for Ekf<S>
 where

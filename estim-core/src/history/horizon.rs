@@ -1,6 +1,6 @@
 //! The filter at a fixed delayed horizon: PX4 EKF2's way with late data.
 
-use super::{Fused, SAME_TIME};
+use super::{Fused, SAME_TIME, check_start};
 use crate::error::Error;
 use crate::filter::{Predict, check_dt};
 use crate::history::Fuse;
@@ -108,10 +108,8 @@ impl<F, P: Process, Z> TryFrom<Snapshot<F, P, Z>> for Horizon<F, P, Z> {
     type Error = Error;
     fn try_from(s: Snapshot<F, P, Z>) -> Result<Self, Error> {
         let bad = |what, value| Err(Error::InvalidParameter { what, value, expected: "a horizon's own snapshot" });
-        if !(s.lag.is_finite() && s.lag >= 0.0) {
-            return bad("lag", s.lag);
-        }
-        if !(s.time.is_finite() && s.now.is_finite() && s.time <= s.now + SAME_TIME) {
+        check_start(s.now, "lag", s.lag)?;
+        if !(s.time.is_finite() && s.time <= s.now + SAME_TIME) {
             return bad("horizon time", s.time);
         }
         // inputs end after the horizon, in order, by the present
@@ -158,12 +156,7 @@ where
     /// [`Error::InvalidParameter`] unless `now` is finite and `lag` finite
     /// and not negative.
     pub fn new(filter: F, process: P, now: f64, lag: f64) -> Result<Self, Error> {
-        if !now.is_finite() {
-            return Err(Error::InvalidParameter { what: "now", value: now, expected: "a finite time" });
-        }
-        if !(lag.is_finite() && lag >= 0.0) {
-            return Err(Error::InvalidParameter { what: "lag", value: lag, expected: "finite and >= 0 s" });
-        }
+        check_start(now, "lag", lag)?;
         Ok(Self {
             filter,
             process,

@@ -463,55 +463,17 @@ fn update_one<const D: usize>(
     // P Hᵀ = P[:, 0..4]; S = P[0..4, 0..4] + R
     let s = Matrix4::<f64>::from_fn(|i, j| p[(i, j)] + r[(i, j)]);
     let y = Vector4::<f64>::from_fn(|i, _| z[i] - x[i]);
-    // S = L D Lᵀ (unit lower L), as the core factorises it
-    let mut l = Matrix4::<f64>::identity();
-    let mut d = [0.0; M];
-    let mut d_inv = [0.0; M];
-    for j in 0..M {
-        let mut dj = s[(j, j)];
-        for k in 0..j {
-            dj -= l[(j, k)] * l[(j, k)] * d[k];
-        }
-        if dj.is_nan() || dj <= 0.0 {
-            return Err(not_pd);
-        }
-        d[j] = dj;
-        d_inv[j] = 1.0 / dj;
-        for i in j + 1..M {
-            let mut v = s[(i, j)];
-            for k in 0..j {
-                v -= l[(i, k)] * l[(j, k)] * d[k];
-            }
-            l[(i, j)] = v * d_inv[j];
-        }
-    }
-    let forward = |b: [f64; M]| {
-        let mut w = b;
-        for i in 0..M {
-            for k in 0..i {
-                w[i] -= l[(i, k)] * w[k];
-            }
-        }
-        w
-    };
+    // S = L D Lᵀ by the core's own factorisation, so the gain and the NIS
+    // are the core's numbers
+    let ldl = estim_core::Ldl::new(&s).ok_or(not_pd)?;
     // NIS, for the core's finiteness check on the innovation
-    let w = forward([y[0], y[1], y[2], y[3]]);
-    let nis: f64 = (0..M).map(|i| w[i] * w[i] * d_inv[i]).sum();
-    if !nis.is_finite() {
+    if !ldl.quadratic(&y).is_finite() {
         return Err(estim_core::Error::NonFinite { what: "innovation y" });
     }
     // K = P Hᵀ S⁻¹, row by row
     let mut k = SMatrix::<f64, D, M>::zeros();
     for row in 0..D {
-        let mut g = forward([p[(row, 0)], p[(row, 1)], p[(row, 2)], p[(row, 3)]]);
-        for i in 0..M {
-            g[i] *= d_inv[i];
-        }
-        for i in (0..M).rev() {
-            for kk in i + 1..M {
-                g[i] -= l[(kk, i)] * g[kk];
-            }
-        }
+        let g = ldl.solve(&Vector4::new(p[(row, 0)], p[(row, 1)], p[(row, 2)], p[(row, 3)]));
         for i in 0..M {
             k[(row, i)] = g[i];
         }
