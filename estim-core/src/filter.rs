@@ -390,11 +390,24 @@ pub(crate) fn congruence_plus<const R: usize, const C: usize>(
     p: &SMatrix<f64, C, C>,
     q: Option<&SMatrix<f64, R, R>>,
 ) -> SMatrix<f64, R, R> {
+    let mut out = SMatrix::<f64, R, R>::zeros();
+    congruence_plus_into(a, p, q, &mut out);
+    out
+}
+
+/// [`congruence_plus`] written into `out`: the step's hot path, where a
+/// returned 23×23 matrix was copied once per layer it passed through.
+#[inline(always)]
+pub(crate) fn congruence_plus_into<const R: usize, const C: usize>(
+    a: &SMatrix<f64, R, C>,
+    p: &SMatrix<f64, C, C>,
+    q: Option<&SMatrix<f64, R, R>>,
+    out: &mut SMatrix<f64, R, R>,
+) {
     if C >= 8 {
-        return sparse_congruence_plus(a, p, q);
+        return sparse_congruence_plus(a, p, q, out);
     }
     let ap = a * p;
-    let mut out = SMatrix::<f64, R, R>::zeros();
     for j in 0..R {
         for i in 0..=j {
             let mut v = 0.0;
@@ -408,7 +421,6 @@ pub(crate) fn congruence_plus<const R: usize, const C: usize>(
             out[(j, i)] = v;
         }
     }
-    out
 }
 
 /// The non-zero columns of each row of a matrix `A` (NaN counts as
@@ -477,16 +489,14 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
         (self.len[i] == 1 && a[(i, k)] == 1.0).then_some(k)
     }
 
-    /// `P Aᵀ` for symmetric `P`: column `i` is `Σ_k a_ik P[:, k]`
+    /// `P Aᵀ` for symmetric `P` into `pa` (zeros on entry): column `i` is `Σ_k a_ik P[:, k]`
     /// (contiguous columns), a copy for a unit row (multiplying by 1 is
     /// exact, so the numbers are those of the dense product).
     #[inline(always)]
-    fn p_at(&self, a: &SMatrix<f64, R, C>, p: &SMatrix<f64, C, C>) -> SMatrix<f64, C, R> {
-        let mut pa = SMatrix::<f64, C, R>::zeros();
+    fn p_at(&self, a: &SMatrix<f64, R, C>, p: &SMatrix<f64, C, C>, pa: &mut SMatrix<f64, C, R>) {
         for i in 0..R {
             self.p_at_column(a, p, i, pa.column_mut(i).as_mut_slice());
         }
-        pa
     }
 
     /// Column `i` of `P Aᵀ` into `out` (zeros on entry).
@@ -537,15 +547,17 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
 /// and wind rows and has a few 3×3 blocks elsewhere, about 100 non-zeros of
 /// 529, so the product costs `2 nnz(A) C` instead of `~1.5 R C²`: a third of
 /// the dense cost there; a dense `A` costs only the scan more.
+#[inline(always)]
 fn sparse_congruence_plus<const R: usize, const C: usize>(
     a: &SMatrix<f64, R, C>,
     p: &SMatrix<f64, C, C>,
     q: Option<&SMatrix<f64, R, R>>,
-) -> SMatrix<f64, R, R> {
+    out: &mut SMatrix<f64, R, R>,
+) {
     let pattern = Pattern::new(a);
-    let pa = pattern.p_at(a, p);
+    let mut pa = SMatrix::<f64, C, R>::zeros();
+    pattern.p_at(a, p, &mut pa);
     // (A P Aᵀ)_ij = Σ_k a_jk (P Aᵀ)_ki on the upper triangle, mirrored
-    let mut out = SMatrix::<f64, R, R>::zeros();
     let mut column = [0.0; R];
     for j in 0..R {
         let column = &mut column[..=j];
@@ -578,7 +590,17 @@ fn sparse_congruence_plus<const R: usize, const C: usize>(
             out[(j, i)] = v;
         }
     }
-    out
+}
+
+/// Whether every entry of the upper triangle of `p` is finite: all of a
+/// matrix that was mirrored from it, in half the reads.
+#[inline(always)]
+fn upper_finite<const N: usize>(p: &SMatrix<f64, N, N>) -> bool {
+    let mut bad = false;
+    for (j, column) in p.as_slice().chunks_exact(N).enumerate() {
+        bad |= !all_finite(&column[..=j]);
+    }
+    !bad
 }
 
 /// A covariance a step produced: finite with a non-negative diagonal.
@@ -779,7 +801,13 @@ pub(crate) fn joseph_update<const D: usize, const M: usize>(
 ) -> Result<Linearized<D, M>, Error> {
     // U = P Hᵀ, skipping the zeros of H from 8 states up (a GPS fix's H
     // has 3 non-zeros of 69: the same numbers, a twentieth of the products)
-    let u = if D >= 8 { Pattern::new(h).p_at(h, p) } else { p * h.transpose() };
+    let u = if D >= 8 {
+        let mut u = SMatrix::<f64, D, M>::zeros();
+        Pattern::new(h).p_at(h, p, &mut u);
+        u
+    } else {
+        p * h.transpose()
+    };
     let s = h * u + r;
     let mut g = gain(&u, s, y, gate)?;
     // frozen states get no correction: their rows of K are zero, and the
@@ -874,8 +902,9 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Beli
         fx.normalize();
         // Q's upper triangle, mirrored: a model's Q is not checked for
         // symmetry per step
-        let p = congruence_plus(f, &self.p, Some(q));
-        if !(fx.is_finite() && all_finite(p.as_slice())) {
+        let mut p = SMatrix::<f64, D, D>::zeros();
+        congruence_plus_into(f, &self.p, Some(q), &mut p);
+        if !(fx.is_finite() && upper_finite(&p)) {
             // name the culprit; the hot path above checked only the result
             return Err(if !fx.is_finite() {
                 Error::NonFinite { what: "predicted state" }

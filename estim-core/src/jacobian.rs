@@ -27,21 +27,40 @@
 //! - **The value** `f(x)` is the real part of the same pass, not a second
 //!   evaluation in `f64`.
 //!
+//! - **Packing** (from 9 tangent directions on): a first pass on
+//!   [`Tracer`]s (an `f64` with a bit mask of the directions it depends
+//!   on, taking the same branches as the jets) gives the Jacobian's
+//!   pattern *at this point*; columns that share no row are coloured
+//!   alike (Curtis, Powell and Reid 1974) and one jet slot carries each
+//!   colour, so the pass runs on `Jet<4 | 8 | 12 | 16>` instead of
+//!   `Jet<D>`. The 23-state INS's `F` packs into 11 colours (the 9
+//!   attitude and bias columns, which all reach the velocity rows, one
+//!   for the velocities, fields and wind, one for the positions); a GPS
+//!   velocity fix's `H` into 1 colour, a position fix with its lever arm
+//!   into 4, the magnetometer's into 7. Every entry is its slot's one structurally
+//!   non-zero term, so the numbers are the full pass's bit for bit
+//!   (tests). Because the pattern is traced on every call, a branch
+//!   that changes it (a saturation, a switch) is followed; the
+//!   colourings are kept per thread by pattern, so a step pays a hash
+//!   and a comparison, not the colouring. A derivative that comes out
+//!   non-finite sends the step to the full pass, so such models give
+//!   what they gave before packing; so do dense Jacobians and states
+//!   above 64 directions (the masks are `u64`).
+//!
 //! What was measured and not kept: chunked forward mode (several passes of
 //! `K < D` derivatives) was slower for every `K` on both dual types, because
 //! each pass repeats the whole model and, with dense derivatives, saves no
 //! arithmetic; with num-dual's optional derivatives it saves some but the
-//! per-operation overhead, paid once per pass, dominates. Compressing
-//! columns by a sparsity pattern (Curtis-Powell-Reid) would need the
-//! pattern to hold at every point; a pattern detected once misses
-//! dependencies a branch turns on later (a saturation, a clamp), and the
-//! INS's 15 columns only compress to 12 colours anyway, its biases'
-//! identity rows conflicting with everything.
+//! per-operation overhead, paid once per pass, dominates. A pattern
+//! detected once and reused would miss dependencies a branch turns on
+//! later, hence the tracer pass per call (about 25 ns on the INS).
 
 use crate::model::{Measurement, Process};
-use crate::scalar::{Jet, Real};
-use crate::space::{Manifold, Space, With};
+use crate::scalar::{Jet, Real, Tracer};
+use crate::space::{Manifold, Slots, Space, With};
 use nalgebra::{SMatrix, SVector};
+use std::cell::RefCell;
+use std::rc::Rc;
 
 /// A map between spaces written once over any scalar: what the Jacobian
 /// machinery differentiates (a process with its input and step fixed, or a
@@ -75,10 +94,10 @@ impl<S: Space<Scalar = f64, With<f64> = S>, M: Measurement<S>> TangentMap<S, M::
     }
 }
 
-/// `g(x)` and `∂[g(x ⊞ δ) ⊟ g(x)]/∂δ` in one forward pass carrying all `D`
-/// derivatives: seeded without jet arithmetic ([`Space::seed`]), read back
-/// the same way ([`Space::tangent_jets`]), the value `g(x)` the real part of
-/// the pass.
+/// `g(x)` and `∂[g(x ⊞ δ) ⊟ g(x)]/∂δ`: packed into fewer derivatives
+/// when the Jacobian is sparse enough to pay for it ([`packed_pass`]),
+/// otherwise one pass carrying all `D` ([`full_pass`]). Both give the same
+/// numbers: a packed entry is the one non-zero term of its slot's sum.
 #[inline(always)]
 fn single_pass<S, O, G, const D: usize, const MD: usize>(g: &G, x: &S) -> (O, SMatrix<f64, MD, D>)
 where
@@ -86,10 +105,182 @@ where
     O: Manifold<MD>,
     G: TangentMap<S, O>,
 {
-    let yd = g.eval::<Jet<D>>(&x.seed::<D>(0));
+    if (PACK_FROM..=64).contains(&D) && MD <= 64 {
+        let packing = Packing::of(&trace::<S, O, G, D, MD>(g, x), D);
+        // the Jacobian is written in place: returned through the passes it
+        // was copied at each (a 23-state F is 4 kB)
+        let mut jacobian = SMatrix::<f64, MD, D>::zeros();
+        let packed = match packing.width {
+            4 => packed_pass::<S, O, G, D, MD, 4>(g, x, &packing, &mut jacobian),
+            8 => packed_pass::<S, O, G, D, MD, 8>(g, x, &packing, &mut jacobian),
+            12 => packed_pass::<S, O, G, D, MD, 12>(g, x, &packing, &mut jacobian),
+            16 => packed_pass::<S, O, G, D, MD, 16>(g, x, &packing, &mut jacobian),
+            _ => None,
+        };
+        if let Some(gx) = packed {
+            return (gx, jacobian);
+        }
+    }
+    full_pass::<S, O, G, D, MD>(g, x)
+}
+
+/// From this many tangent directions on, derived Jacobians trace their
+/// pattern and pack it. Below, the tracer pass costs about what packing
+/// saves (the 3-state robot's step is 40 % model evaluation).
+const PACK_FROM: usize = 9;
+
+/// The jet widths a packing may use (each is one more instance of the
+/// model's code): the smallest that holds the colours, when it is below
+/// `D`.
+const WIDTHS: [usize; 4] = [4, 8, 12, 16];
+
+/// One forward pass carrying all `D` derivatives: seeded without jet
+/// arithmetic ([`Space::seed`]), read back the same way
+/// ([`Space::tangent_jets`]), the value `g(x)` the real part of the pass.
+#[inline(always)]
+fn full_pass<S, O, G, const D: usize, const MD: usize>(g: &G, x: &S) -> (O, SMatrix<f64, MD, D>)
+where
+    S: Manifold<D>,
+    O: Manifold<MD>,
+    G: TangentMap<S, O>,
+{
+    let yd = g.eval::<Jet<D>>(&x.seed::<Jet<D>>(Slots::Identity, 0));
     let gx: O = yd.lift::<f64>();
-    let y = O::tangent_jets(&yd, &gx);
+    let y = O::tangent_jets::<Jet<D>>(&yd, &gx);
     (gx, SMatrix::<f64, MD, D>::from_fn(|i, k| y[i].eps[k]))
+}
+
+/// The sparsity pattern of `g`'s Jacobian at `x`, bit `k` of row `i` set
+/// when output direction `i` may depend on input direction `k`: one pass on
+/// [`Tracer`]s, which take the same branches as the jets (same real parts).
+#[inline(always)]
+fn trace<S, O, G, const D: usize, const MD: usize>(g: &G, x: &S) -> [u64; MD]
+where
+    S: Manifold<D>,
+    O: Manifold<MD>,
+    G: TangentMap<S, O>,
+{
+    let yt = g.eval::<Tracer>(&x.seed::<Tracer>(Slots::Identity, 0));
+    let at: O = yt.lift::<f64>();
+    let rows = O::tangent_jets::<Tracer>(&yt, &at);
+    std::array::from_fn(|i| rows[i].dependencies())
+}
+
+/// A colouring of a Jacobian's columns (Curtis, Powell and Reid, "On the
+/// estimation of sparse Jacobian matrices", 1974): columns that share no
+/// row get one colour, so one derivative slot carries them all, and each
+/// entry is read back from its column's slot, where it is the only
+/// non-zero term. Greedy, in column order; a column with no rows gets no
+/// slot (it is zero).
+///
+/// A packing is a function of the pattern alone, and a model's pattern
+/// seldom changes from one step to the next, so the packings are kept per
+/// thread, by pattern ([`Packing::of`]): finding one costs a hash and a
+/// comparison of the pattern instead of the colouring's bit loops (about
+/// 200 ns on the 23-state INS, a third of what packing saves).
+struct Packing {
+    /// the pattern it was made for, and its number of columns
+    rows: Vec<u64>,
+    columns: usize,
+    /// the slot of each column, [`Slots::NONE`] for a zero column
+    slot: Vec<u8>,
+    /// the jet width to run, 0 for none (the full pass)
+    width: usize,
+    /// the entries to read back: (index in the column-major Jacobian,
+    /// row, slot)
+    reads: Vec<(u16, u8, u8)>,
+}
+
+/// Packings kept per thread, direct-mapped by a hash of the pattern.
+const CACHED: usize = 32;
+
+thread_local! {
+    static PACKINGS: RefCell<[Option<Rc<Packing>>; CACHED]> = const { RefCell::new([const { None }; CACHED]) };
+}
+
+impl Packing {
+    /// The packing of pattern `rows` of a Jacobian with `columns` columns,
+    /// from this thread's cache or made and kept there.
+    fn of(rows: &[u64], columns: usize) -> Rc<Self> {
+        let mut h = (columns as u64) << 32 | rows.len() as u64;
+        for &r in rows {
+            h = (h ^ r).wrapping_mul(0x9e37_79b9_7f4a_7c15).rotate_left(29);
+        }
+        let index = (h.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 59) as usize % CACHED;
+        let hit = PACKINGS
+            .with_borrow(|cache| cache[index].as_ref().filter(|p| p.columns == columns && p.rows == rows).cloned());
+        hit.unwrap_or_else(|| {
+            let packing = Rc::new(Self::new(rows, columns));
+            PACKINGS.with_borrow_mut(|cache| cache[index] = Some(packing.clone()));
+            packing
+        })
+    }
+
+    fn new(rows: &[u64], columns: usize) -> Self {
+        // transpose: the rows of each column
+        let mut by_column = vec![0u64; columns];
+        for (i, &row) in rows.iter().enumerate() {
+            for (k, column) in by_column.iter_mut().enumerate() {
+                *column |= (row >> k & 1) << i;
+            }
+        }
+        let mut slot = vec![Slots::NONE; columns];
+        // the rows each colour already covers
+        let mut covered: Vec<u64> = Vec::new();
+        for (k, &column) in by_column.iter().enumerate() {
+            if column == 0 {
+                continue;
+            }
+            let c = match covered.iter().position(|rows| rows & column == 0) {
+                Some(c) => c,
+                None => {
+                    covered.push(0);
+                    covered.len() - 1
+                }
+            };
+            covered[c] |= column;
+            slot[k] = c as u8;
+        }
+        let width = WIDTHS.into_iter().find(|w| covered.len() <= *w && *w < columns).unwrap_or(0);
+        let mut reads = Vec::new();
+        for (k, &column) in by_column.iter().enumerate() {
+            for i in 0..rows.len() {
+                if column >> i & 1 == 1 {
+                    reads.push(((k * rows.len() + i) as u16, i as u8, slot[k]));
+                }
+            }
+        }
+        Self { rows: rows.to_vec(), columns, slot, width, reads }
+    }
+}
+
+/// The Jacobian from one pass of `J`-slot jets seeded by `packing`, read
+/// back at the pattern's entries into `jacobian` (zeros on entry). `None` when a derivative is not finite,
+/// so that the full pass decides what such a model gives (a non-finite
+/// term can reach a slot's other columns, which the full pass keeps apart).
+#[inline(never)]
+fn packed_pass<S, O, G, const D: usize, const MD: usize, const J: usize>(
+    g: &G,
+    x: &S,
+    packing: &Packing,
+    jacobian: &mut SMatrix<f64, MD, D>,
+) -> Option<O>
+where
+    S: Manifold<D>,
+    O: Manifold<MD>,
+    G: TangentMap<S, O>,
+{
+    let yd = g.eval::<Jet<J>>(&x.seed::<Jet<J>>(Slots::Map(&packing.slot), 0));
+    let gx: O = yd.lift::<f64>();
+    let y = O::tangent_jets::<Jet<J>>(&yd, &gx);
+    if !(0..MD).all(|i| y[i].eps.iter().all(|e| e.is_finite())) {
+        return None;
+    }
+    let entries = jacobian.as_mut_slice();
+    for &(entry, i, slot) in &packing.reads {
+        entries[usize::from(entry)] = y[usize::from(i)].eps[usize::from(slot)];
+    }
+    Some(gx)
 }
 
 /// `f(x)` and its derived tangent-space Jacobian `F`.

@@ -38,9 +38,9 @@ pub use model::{LinearMeasurement, LinearModel, LinearProcess, LinearSensor, Mea
 /// The linear algebra crate estim is built on, re-exported so generated code
 /// and users share one version.
 pub use nalgebra;
-pub use scalar::{Dual, Jet, Real};
+pub use scalar::{Derivatives, Dual, Jet, Real, Tracer};
 pub use smoother::{PredictStep, Rts, Step, transport_jacobian};
 pub use space::{
-    Angle, Cov, Dimension, Field, FieldKind, Jacobian, Manifold, Named, Space, Tangent, With, cov_from_std,
+    Angle, Cov, Dimension, Field, FieldKind, Jacobian, Manifold, Named, Slots, Space, Tangent, With, cov_from_std,
     cov_from_variance, is_curved, matrix_from_rows, state_from_slice, vector_from_slice, wrap_angle,
 };

@@ -4,7 +4,7 @@
 
 mod jet;
 
-pub use jet::Jet;
+pub use jet::{Jet, Tracer};
 
 use nalgebra::RealField;
 use num_dual::{Dual64, DualSVec64};
@@ -78,6 +78,98 @@ impl<const N: usize> Real for Jet<N> {
     #[inline(always)]
     fn re(&self) -> f64 {
         self.re
+    }
+}
+
+impl Real for Tracer {
+    #[inline(always)]
+    fn re(&self) -> f64 {
+        Tracer::re(self)
+    }
+}
+
+/// A dual number a state is seeded with for a derived Jacobian
+/// ([`Space::seed`](crate::Space::seed)): [`Jet`] carries the derivatives
+/// along its `N` slots, [`Tracer`] which of 64 directions a value depends on
+/// (its slot `k` is direction `k`).
+///
+/// # Example
+///
+/// ```
+/// use estim_core::scalar::{Derivatives, Jet, Tracer};
+/// // y = 2 a - b from a (slot 0) and b (slot 1)
+/// let (a, b) = (Jet::<2>::seeded_at(1.0, Some(0)), Jet::<2>::seeded_at(3.0, Some(1)));
+/// let y = Jet::<2>::linear(-1.0, [(2.0, &a), (-1.0, &b)]);
+/// assert_eq!((y.re, y.eps), (-1.0, [2.0, -1.0]));
+/// let t = Tracer::linear(-1.0, [(2.0, &Tracer::seeded_at(1.0, Some(0))), (1.0, &Tracer::seeded_at(3.0, Some(5)))]);
+/// assert_eq!(t.dependencies(), 0b100001);
+/// ```
+pub trait Derivatives: Real {
+    /// Value `re`, no derivatives.
+    fn value(re: f64) -> Self;
+
+    /// Adds `d` to the derivative in slot `slot`; a slot beyond the
+    /// number's capacity is left out (that direction stays constant).
+    fn add_derivative(&mut self, slot: usize, d: f64);
+
+    /// Value `re` with derivative 1 in `slot`, a constant for `None`.
+    #[inline(always)]
+    fn seeded_at(re: f64, slot: Option<usize>) -> Self {
+        let mut v = Self::value(re);
+        if let Some(s) = slot {
+            v.add_derivative(s, 1.0);
+        }
+        v
+    }
+
+    /// Value `re` with derivatives `Σ c ∂y` over `terms = [(c, y), ...]`:
+    /// a linear map of other numbers' derivatives.
+    fn linear<const K: usize>(re: f64, terms: [(f64, &Self); K]) -> Self;
+}
+
+impl<const N: usize> Derivatives for Jet<N> {
+    #[inline(always)]
+    fn value(re: f64) -> Self {
+        Jet::constant(re)
+    }
+    #[inline(always)]
+    fn add_derivative(&mut self, slot: usize, d: f64) {
+        if let Some(e) = self.eps.get_mut(slot) {
+            *e += d;
+        }
+    }
+    /// Built whole, without a store to a variable index: a write of one
+    /// lane read back as vectors stalls store forwarding, and a state
+    /// seeds a jet per number.
+    #[inline(always)]
+    fn seeded_at(re: f64, slot: Option<usize>) -> Self {
+        let slot = slot.unwrap_or(usize::MAX);
+        Jet { re, eps: std::array::from_fn(|i| if i == slot { 1.0 } else { 0.0 }) }
+    }
+    #[inline(always)]
+    fn linear<const K: usize>(re: f64, terms: [(f64, &Self); K]) -> Self {
+        let mut eps = [0.0; N];
+        for (c, y) in terms {
+            for (e, d) in eps.iter_mut().zip(&y.eps) {
+                *e += c * d;
+            }
+        }
+        Jet { re, eps }
+    }
+}
+
+impl Derivatives for Tracer {
+    #[inline(always)]
+    fn value(re: f64) -> Self {
+        Tracer::constant(re)
+    }
+    #[inline(always)]
+    fn add_derivative(&mut self, slot: usize, _d: f64) {
+        *self = Tracer::linear(self.re(), [(1.0, self), (1.0, &Tracer::variable(0.0, slot))]);
+    }
+    #[inline(always)]
+    fn linear<const K: usize>(re: f64, terms: [(f64, &Self); K]) -> Self {
+        Tracer::depending(re, terms.iter().fold(0, |m, (_, y)| m | y.dependencies()))
     }
 }
 

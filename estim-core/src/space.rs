@@ -17,10 +17,10 @@ mod rotation;
 mod vector;
 
 pub use angle::{Angle, wrap_angle};
-pub use rotation::right_jacobian;
+pub use rotation::{exp_rotation, log_rotation, right_jacobian};
 
 use crate::error::Error;
-use crate::scalar::{Jet, Real};
+use crate::scalar::{Derivatives, Real};
 use nalgebra::{Const, SMatrix, SVector};
 use std::fmt::Debug;
 
@@ -47,9 +47,9 @@ pub trait Dimension: 'static {
     fn square_elements(v: &Self::Vector<f64>) -> Self::Vector<f64>;
     /// The square root of the diagonal of `m` (negative entries read as 0).
     fn sqrt_diagonal(m: &Self::Square) -> Self::Vector<f64>;
-    /// The tangent vector `δ = 0` over [`Jet`]s with component `i` seeded as
-    /// derivative `first + i` ([`Jet::seeded`]).
-    fn seeded<const N: usize>(first: usize) -> Self::Vector<Jet<N>>;
+    /// The tangent vector `δ = 0` over dual numbers with component `i`
+    /// seeded as direction `first + i` ([`Slots`]).
+    fn seeded<J: Derivatives>(slots: Slots<'_>, first: usize) -> Self::Vector<J>;
 }
 
 impl<const N: usize> Dimension for Const<N> {
@@ -69,8 +69,40 @@ impl<const N: usize> Dimension for Const<N> {
         m.diagonal().map(|v| v.max(0.0).sqrt())
     }
     #[inline(always)]
-    fn seeded<const J: usize>(first: usize) -> SVector<Jet<J>, N> {
-        SVector::<Jet<J>, N>::from_fn(|i, _| Jet::seeded(0.0, first + i))
+    fn seeded<J: Derivatives>(slots: Slots<'_>, first: usize) -> SVector<J, N> {
+        SVector::<J, N>::from_fn(|i, _| J::seeded_at(0.0, slots.of(first + i)))
+    }
+}
+
+/// Where the tangent directions of a seeded state go among a dual number's
+/// derivative slots ([`Space::seed`]).
+///
+/// ```
+/// use estim_core::space::Slots;
+/// assert_eq!(Slots::Identity.of(4), Some(4));
+/// let packed = [0, 1, 0, Slots::NONE];
+/// assert_eq!((Slots::Map(&packed).of(2), Slots::Map(&packed).of(3)), (Some(0), None));
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Slots<'a> {
+    /// Direction `k` in slot `k`.
+    Identity,
+    /// Direction `k` in slot `map[k]`; [`Slots::NONE`], or a direction past
+    /// the map's end, in none.
+    Map(&'a [u8]),
+}
+
+impl Slots<'_> {
+    /// The entry of a [`Slots::Map`] that leaves a direction out.
+    pub const NONE: u8 = u8::MAX;
+
+    /// The slot of tangent direction `direction`, if it has one.
+    #[inline(always)]
+    pub fn of(&self, direction: usize) -> Option<usize> {
+        match self {
+            Slots::Identity => Some(direction),
+            Slots::Map(map) => map.get(direction).filter(|s| **s != Self::NONE).map(|s| usize::from(*s)),
+        }
     }
 }
 
@@ -168,30 +200,34 @@ pub trait Space: Clone + Debug + Sized {
     /// `self ⊟ other`: the tangent vector that takes `other` to `self`.
     fn ominus(&self, other: &Self) -> Tangent<Self>;
 
-    /// `self ⊞ δ` over [`Jet`]s at `δ = 0`, tangent direction `i` seeded as
-    /// derivative `first + i` (directions from `N` on stay constant): the
-    /// point derived Jacobians push through a model.
+    /// `self ⊞ δ` over dual numbers at `δ = 0`, tangent direction `i` of
+    /// this space seeded as direction `first + i`, in the derivative slot
+    /// `slots` gives it (directions without one stay constant): the point
+    /// derived Jacobians push through a model. [`Slots::Identity`] puts
+    /// direction `k` in slot `k` of a [`Jet`](crate::Jet) (or bit `k` of a
+    /// [`Tracer`](crate::Tracer)); [`Slots::Map`] packs several directions
+    /// into one slot, as the compressed Jacobians of [`crate::jacobian`] do.
     ///
     /// The default lifts `self` and adds the seeded `δ` with `oplus`, in
-    /// jet arithmetic. The spaces of estim-core and `#[derive(State)]`
+    /// dual arithmetic. The spaces of estim-core and `#[derive(State)]`
     /// override it with the same value and derivatives written down
     /// directly: a rotation's `q ⊗ Exp(δ)` costs 16 jet products otherwise,
     /// about a third of a GPS fix's derived Jacobian.
     #[inline(always)]
-    fn seed<const N: usize>(&self, first: usize) -> Self::With<Jet<N>> {
-        self.lift::<Jet<N>>().oplus(&<Self::Dim as Dimension>::seeded::<N>(first))
+    fn seed<J: Derivatives>(&self, slots: Slots<'_>, first: usize) -> Self::With<J> {
+        self.lift::<J>().oplus(&<Self::Dim as Dimension>::seeded::<J>(slots, first))
     }
 
-    /// `y ⊟ at` over [`Jet`]s, where `at` is the value of `y` (its real
+    /// `y ⊟ at` over dual numbers, where `at` is the value of `y` (its real
     /// parts): the tangent-space derivatives of a model's output, the other
     /// end of [`Space::seed`].
     ///
-    /// The default lifts `at` and takes `ominus` in jet arithmetic; a
+    /// The default lifts `at` and takes `ominus` in dual arithmetic; a
     /// rotation overrides it with `Log`'s derivative at the identity,
     /// `2 vec(at⁻¹ ⊗ ∂y)`, instead of a jet product and a jet `Log`.
     #[inline(always)]
-    fn tangent_jets<const N: usize>(y: &Self::With<Jet<N>>, at: &Self) -> Tangent<Self::With<Jet<N>>> {
-        y.ominus(&at.lift::<Jet<N>>())
+    fn tangent_jets<J: Derivatives>(y: &Self::With<J>, at: &Self) -> Tangent<Self::With<J>> {
+        y.ominus(&at.lift::<J>())
     }
 
     /// The origin of the chart used by [`Space::to_tangent`]: zero for

@@ -19,7 +19,7 @@ mod models;
 
 use approx::assert_relative_eq;
 use estim_core::jacobian::{derive_measurement, derive_process};
-use estim_core::{Angle, Jet, Manifold, Measurement, Process, Real, Space};
+use estim_core::{Angle, Jet, Manifold, Measurement, Process, Real, Slots, Space, Tracer};
 use ins::{Gps, Imu, Nav, Strapdown};
 use models::{Accelerometer, BobSensor, Gyro, Pendulum};
 use nalgebra::{ComplexField, RealField, SMatrix, SVector, UnitQuaternion, Vector3};
@@ -140,9 +140,9 @@ proptest! {
 
         // a model's output: the value is the real part of the jets
         let u = Imu { gyro: Vector3::new(rest[0], rest[1], rest[2]) * 0.3, accel: Vector3::new(rest[3], 0.0, -9.8) };
-        let y = Strapdown::new().predict::<Jet<15>>(&x.seed::<15>(0), &u, 0.01);
+        let y = Strapdown::new().predict::<Jet<15>>(&x.seed::<Jet<15>>(Slots::Identity, 0), &u, 0.01);
         let at: Nav<f64> = y.lift::<f64>();
-        let fast = Nav::tangent_jets(&y, &at);
+        let fast = Nav::tangent_jets::<Jet<15>>(&y, &at);
         let slow = y.ominus(&at.lift::<Jet<15>>());
         assert_jets_close(fast.as_slice(), slow.as_slice());
     }
@@ -152,9 +152,9 @@ proptest! {
     #[test]
     fn rotation_tangent_jets_elsewhere(a in uniform3(-3.0..3.0f64), b in uniform3(-0.5..0.5f64)) {
         let q = UnitQuaternion::from_scaled_axis(Vector3::from(a));
-        let y = q.seed::<3>(0);
+        let y = q.seed::<Jet<3>>(Slots::Identity, 0);
         let at = q * UnitQuaternion::from_scaled_axis(Vector3::from(b));
-        let fast = UnitQuaternion::tangent_jets(&y, &at);
+        let fast = UnitQuaternion::tangent_jets::<Jet<3>>(&y, &at);
         let slow = y.ominus(&at.lift::<Jet<3>>());
         assert_jets_close(fast.as_slice(), slow.as_slice());
     }
@@ -218,10 +218,10 @@ proptest! {
     }
 }
 
-/// `x.seed::<N>(first)` against `x.lift().oplus(δ)` with `δ_i` seeded as
+/// `x.seed::<Jet<N>>(Slots::Identity, first)` against `x.lift().oplus(δ)` with `δ_i` seeded as
 /// derivative `first + i`.
 fn check_seed<S: Manifold<D>, const D: usize, const N: usize>(x: &S, first: usize) {
-    let fast = x.seed::<N>(first);
+    let fast = x.seed::<Jet<N>>(Slots::Identity, first);
     let delta = SVector::<Jet<N>, D>::from_fn(|i, _| Jet::seeded(0.0, first + i));
     let slow = x.lift::<Jet<N>>().oplus(&delta);
     // compare through ⊟ at the common value: the derivatives of both
@@ -270,4 +270,160 @@ fn steps_and_comparisons() {
     assert!(x == y && x >= y && x.max(Jet::constant(3.0)).re() > 2.9);
     assert_relative_eq!(RealField::max(x, Jet::constant(1.0)).eps[0], 1.0);
     assert!(nalgebra::ComplexField::try_sqrt(Jet::<1>::constant(-1.0)).is_none());
+}
+
+// ---- packed (coloured) Jacobians --------------------------------------------
+
+/// The full forward pass through the public API, `D` derivatives in their
+/// own slots: what `derive_process` computed before packing, the reference
+/// the packed Jacobians must equal.
+fn full_pass<P: Process, const D: usize>(model: &P, x: &P::State, u: &P::Input, dt: f64) -> SMatrix<f64, D, D>
+where
+    P::State: Manifold<D>,
+{
+    let y = model.predict::<Jet<D>>(&x.seed::<Jet<D>>(Slots::Identity, 0), u, dt);
+    let at: P::State = y.lift::<f64>();
+    let t = <P::State as Space>::tangent_jets::<Jet<D>>(&y, &at);
+    SMatrix::<f64, D, D>::from_fn(|i, k| t[i].eps[k])
+}
+
+/// The same pass on `Tracer`s: bit `k` of row `i` when output `i` may
+/// depend on input `k`.
+fn traced<P: Process, const D: usize>(model: &P, x: &P::State, u: &P::Input, dt: f64) -> [u64; D]
+where
+    P::State: Manifold<D>,
+{
+    let y = model.predict::<Tracer>(&x.seed::<Tracer>(Slots::Identity, 0), u, dt);
+    let at: P::State = y.lift::<f64>();
+    let t = <P::State as Space>::tangent_jets::<Tracer>(&y, &at);
+    std::array::from_fn(|i| t[i].dependencies())
+}
+
+/// A 10-state model whose pattern changes with the state: output 1 reads
+/// states 2 and 3 on one side of `x0 = 0` and states 4 and 5 on the other,
+/// output 6 saturates (`min`) and then reads nothing, and the rest are
+/// random walks or copies of neighbours.
+#[derive(Clone, Debug)]
+struct Switching;
+
+impl Process for Switching {
+    type State = SVector<f64, 10>;
+    type Input = ();
+    fn predict<T: Real>(&self, x: &SVector<T, 10>, _u: &(), dt: f64) -> SVector<T, 10> {
+        let mut y = *x;
+        y[1] = if x[0].re() > 0.0 { x[2] * x[3] } else { x[4].sin() + x[5] * dt };
+        y[6] = RealField::min(x[6] * 2.0, T::from(1.0));
+        y[7] = x[7] + x[8] * dt;
+        y[9] = x[9] + x[0] * x[1];
+        y
+    }
+    fn noise(&self, _x: &SVector<f64, 10>, _u: &(), _dt: f64) -> SMatrix<f64, 10, 10> {
+        SMatrix::identity()
+    }
+}
+
+/// A dense 20-state model: every output reads every input, so no two
+/// columns share a colour and the full pass runs.
+#[derive(Clone, Debug)]
+struct Dense;
+
+impl Process for Dense {
+    type State = SVector<f64, 20>;
+    type Input = ();
+    fn predict<T: Real>(&self, x: &SVector<T, 20>, _u: &(), _dt: f64) -> SVector<T, 20> {
+        let s = x.iter().fold(T::from(0.0), |s, v| s + *v * *v);
+        SVector::<T, 20>::from_fn(|i, _| x[i] + s * (0.01 * (i + 1) as f64))
+    }
+    fn noise(&self, _x: &SVector<f64, 20>, _u: &(), _dt: f64) -> SMatrix<f64, 20, 20> {
+        SMatrix::identity()
+    }
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    /// The tracer's pattern covers every non-zero of the full jet pass:
+    /// what the packing's correctness rests on.
+    #[test]
+    fn tracer_covers_the_jets(
+        attitude in uniform3(-3.0..3.0f64),
+        gyro in uniform3(-3.0..3.0f64),
+        accel in uniform3(-30.0..30.0f64),
+        switch in -1.0..1.0f64,
+        rest in uniform3(-2.0..2.0f64),
+    ) {
+        let x = Nav { attitude: UnitQuaternion::from_scaled_axis(Vector3::from(attitude)), ..ins::cruising() };
+        let u = Imu { gyro: Vector3::from(gyro), accel: Vector3::from(accel) };
+        let full = full_pass::<_, 15>(&Strapdown::new(), &x, &u, 0.01);
+        let rows = traced::<_, 15>(&Strapdown::new(), &x, &u, 0.01);
+        for i in 0..15 {
+            for k in 0..15 {
+                prop_assert!(full[(i, k)] == 0.0 || rows[i] >> k & 1 == 1, "F[{i},{k}] = {} outside the pattern", full[(i, k)]);
+            }
+        }
+        let s = SVector::<f64, 10>::from_fn(|i, _| if i == 0 { switch } else { rest[i % 3] + 0.1 * i as f64 });
+        let full = full_pass::<_, 10>(&Switching, &s, &(), 0.1);
+        let rows = traced::<_, 10>(&Switching, &s, &(), 0.1);
+        for i in 0..10 {
+            for k in 0..10 {
+                prop_assert!(full[(i, k)] == 0.0 || rows[i] >> k & 1 == 1);
+            }
+        }
+    }
+
+    /// Packed Jacobians are the full pass's numbers, bit for bit (each
+    /// packed entry is its slot's one structurally non-zero term), on the
+    /// INS, on a model whose pattern switches between calls (the kept
+    /// packings must follow it) and on a dense model (no packing).
+    #[test]
+    fn packed_is_the_full_pass(
+        attitude in uniform3(-3.0..3.0f64),
+        gyro in uniform3(-3.0..3.0f64),
+        accel in uniform3(-30.0..30.0f64),
+        rest in uniform3(-2.0..2.0f64),
+    ) {
+        let x = Nav { attitude: UnitQuaternion::from_scaled_axis(Vector3::from(attitude)), ..ins::cruising() };
+        let u = Imu { gyro: Vector3::from(gyro), accel: Vector3::from(accel) };
+        let (_, packed) = derive_process(&Strapdown::new(), &x, &u, 0.01);
+        prop_assert_eq!(packed, full_pass::<_, 15>(&Strapdown::new(), &x, &u, 0.01));
+        for switch in [0.5, -0.5, 0.25, -0.25] {
+            let s = SVector::<f64, 10>::from_fn(|i, _| if i == 0 { switch } else { rest[i % 3] + 0.1 * i as f64 });
+            let (_, packed) = derive_process(&Switching, &s, &(), 0.1);
+            prop_assert_eq!(packed, full_pass::<_, 10>(&Switching, &s, &(), 0.1));
+            // and against central differences, a method that shares nothing
+            let numeric = estim_core::jacobian::central_difference(&s, 1e-6, |s| Switching.predict::<f64>(s, &(), 0.1));
+            assert_relative_eq!(packed, numeric, epsilon = 1e-6, max_relative = 1e-6);
+        }
+        let d = SVector::<f64, 20>::from_fn(|i, _| rest[i % 3] * 0.3 + 0.01 * i as f64);
+        let (_, dense) = derive_process(&Dense, &d, &(), 0.1);
+        prop_assert_eq!(dense, full_pass::<_, 20>(&Dense, &d, &(), 0.1));
+    }
+}
+
+/// A derivative that is not finite makes the packed pass hand over to the
+/// full one, so such a model gives what it gave before packing: here
+/// `sqrt` at 0 has an infinite slope.
+#[test]
+fn non_finite_derivatives_match_the_full_pass() {
+    #[derive(Clone, Debug)]
+    struct Root;
+    impl Process for Root {
+        type State = SVector<f64, 12>;
+        type Input = ();
+        fn predict<T: Real>(&self, x: &SVector<T, 12>, _u: &(), _dt: f64) -> SVector<T, 12> {
+            let mut y = *x;
+            y[0] = x[0].sqrt() + x[1];
+            y
+        }
+        fn noise(&self, _x: &SVector<f64, 12>, _u: &(), _dt: f64) -> SMatrix<f64, 12, 12> {
+            SMatrix::identity()
+        }
+    }
+    let x = SVector::<f64, 12>::from_fn(|i, _| i as f64);
+    let (_, derived) = derive_process(&Root, &x, &(), 0.1);
+    let full = full_pass::<_, 12>(&Root, &x, &(), 0.1);
+    assert!(derived[(0, 0)].is_infinite());
+    for (a, b) in derived.iter().zip(full.iter()) {
+        assert!(a.to_bits() == b.to_bits(), "{a} vs {b}");
+    }
 }

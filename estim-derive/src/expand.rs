@@ -128,8 +128,10 @@ fn expand(input: &Input) -> TokenStream {
     let total = &layout.total;
     let u = other_scalar(scalar);
     let Locals { d, other, out, v, n, first } = Locals::new();
-    // the number of jet derivatives in `seed`
-    let jets = Ident::new("JETS", Span::mixed_site());
+    // the dual number `seed` and `tangent_jets` work on, and the slots
+    // `seed` puts each direction in
+    let jets = Ident::new("J", Span::mixed_site());
+    let slots = Ident::new("slots", Span::mixed_site());
 
     let mut generics = input.generics.clone();
     generics.make_where_clause().predicates.push(syn::parse_quote!(#scalar: #krate::Real));
@@ -195,20 +197,22 @@ fn expand(input: &Input) -> TokenStream {
                     .copy_from(&<#ty64 as #krate::Space>::unname(&#n.#f));
             });
         }
-        let jet = quote!(#krate::Jet::<#jets>);
+        let jet = quote!(<#jets as #krate::Derivatives>);
         match field.kind {
             Kind::Scalar => {
-                seed.push(quote!(#f: #jet::seeded(#krate::Real::re(&self.#f), #first + #off)));
-                tangent_jets.push(quote!(#out[#off] = #d.#f - #jet::constant(#krate::Real::re(&#other.#f));));
+                seed.push(quote!(#f: #jet::seeded_at(#krate::Real::re(&self.#f), #slots.of(#first + #off))));
+                tangent_jets.push(quote!(#out[#off] = #d.#f - #jet::value(#krate::Real::re(&#other.#f));));
             }
             Kind::Angle => {
-                seed.push(quote!(#f: #krate::wrap_angle(#jet::seeded(#krate::Real::re(&self.#f), #first + #off))));
+                seed.push(quote! {
+                    #f: #krate::wrap_angle(#jet::seeded_at(#krate::Real::re(&self.#f), #slots.of(#first + #off)))
+                });
                 tangent_jets.push(quote! {
-                    #out[#off] = #krate::wrap_angle(#d.#f - #jet::constant(#krate::Real::re(&#other.#f)));
+                    #out[#off] = #krate::wrap_angle(#d.#f - #jet::value(#krate::Real::re(&#other.#f)));
                 });
             }
             Kind::Vector | Kind::Rotation | Kind::Nested => {
-                seed.push(quote_spanned!(span=> #f: #krate::Space::seed::<#jets>(&self.#f, #first + #off)));
+                seed.push(quote_spanned!(span=> #f: #krate::Space::seed::<#jets>(&self.#f, #slots, #first + #off)));
                 tangent_jets.push(quote_spanned! {span=>
                     #out.fixed_rows_mut::<{ #k }>(#off)
                         .copy_from(&#krate::Space::tangent_jets::<#jets>(&#d.#f, &#other.#f));
@@ -275,17 +279,21 @@ fn expand(input: &Input) -> TokenStream {
             /// Field by field, so that each field seeds its own directions
             /// without jet arithmetic on the others.
             #[inline]
-            fn seed<const #jets: usize>(&self, #first: usize) -> #ident<#krate::Jet<#jets>> {
+            fn seed<#jets: #krate::Derivatives>(
+                &self,
+                #slots: #krate::Slots<'_>,
+                #first: usize,
+            ) -> #ident<#jets> {
                 #ident { #(#seed),* }
             }
 
             /// Field by field, each through its own space.
             #[inline]
-            fn tangent_jets<const #jets: usize>(
-                #d: &#ident<#krate::Jet<#jets>>,
+            fn tangent_jets<#jets: #krate::Derivatives>(
+                #d: &#ident<#jets>,
                 #other: &Self,
-            ) -> #krate::Tangent<#ident<#krate::Jet<#jets>>> {
-                let mut #out = <#krate::Tangent<#ident<#krate::Jet<#jets>>>>::zeros();
+            ) -> #krate::Tangent<#ident<#jets>> {
+                let mut #out = <#krate::Tangent<#ident<#jets>>>::zeros();
                 #(#tangent_jets)*
                 #out
             }

@@ -3,7 +3,7 @@
 //! against estim-core's `Space` impls alone.
 #![deny(missing_docs)]
 
-use estim_core::{Dual, Field, FieldKind, Jet, Manifold, Named, Real, Space, Tangent, cov_from_std};
+use estim_core::{Dual, Field, FieldKind, Jet, Manifold, Named, Real, Slots, Space, Tangent, cov_from_std};
 use estim_derive::State;
 use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector3};
 use std::f64::consts::{PI, TAU};
@@ -385,10 +385,10 @@ fn fields_named_like_locals() {
 fn seed_and_tangent_jets_match_the_defaults() {
     fn check<S: Manifold<D>, const D: usize>(x: &S) {
         for first in [0, 2, D - 1] {
-            let fast = x.seed::<16>(first);
+            let fast = x.seed::<Jet<16>>(Slots::Identity, first);
             let delta = SVector::<Jet<16>, D>::from_fn(|i, _| Jet::seeded(0.0, first + i));
             let slow = x.lift::<Jet<16>>().oplus(&delta);
-            let fast_t = S::tangent_jets(&fast, x);
+            let fast_t = S::tangent_jets::<Jet<16>>(&fast, x);
             let slow_t = slow.ominus(&x.lift::<Jet<16>>());
             for (a, b) in fast_t.iter().zip(slow_t.iter()) {
                 assert!(close(a.re, b.re), "value {a} vs {b}");

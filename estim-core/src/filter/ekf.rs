@@ -56,7 +56,7 @@ where
     P: Process<State = S>,
 {
     fn predict(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
-        linearized_predict(&mut self.belief, process, u, dt).map(|_| ())
+        linearized_predict(&mut self.belief, process, u, dt)
     }
 }
 
@@ -81,15 +81,32 @@ where
     }
 }
 
-/// The EKF prediction on `belief`, returning the `F` it used (the smoother
-/// and the error-state filter share it).
+/// The EKF prediction on `belief` (the error-state filter shares it).
 #[inline]
 pub(crate) fn linearized_predict<S, P, const D: usize>(
     belief: &mut Belief<S>,
     process: &P,
     u: &P::Input,
     dt: f64,
-) -> Result<SMatrix<f64, D, D>, Error>
+) -> Result<(), Error>
+where
+    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    P: Process<State = S>,
+{
+    linearized_predict_then(belief, process, u, dt, |_| ())
+}
+
+/// The EKF prediction on `belief`, then `then` on the `F` it used. `F` is
+/// lent, not returned: a 23-state `F` is 4 kB, and returning it through
+/// the layers of a step copied it at each.
+#[inline(always)]
+fn linearized_predict_then<S, P, R, const D: usize>(
+    belief: &mut Belief<S>,
+    process: &P,
+    u: &P::Input,
+    dt: f64,
+    then: impl FnOnce(&SMatrix<f64, D, D>) -> R,
+) -> Result<R, Error>
 where
     S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
     P: Process<State = S>,
@@ -99,7 +116,7 @@ where
     let (fx, f) = process_jacobian::<P, D>(process, x, u, dt);
     let q = process.noise(x, u, dt);
     belief.propagate(fx, &f, &q)?;
-    Ok(f)
+    Ok(then(&f))
 }
 
 /// [`linearized_predict`], recorded as a smoother [`Step`] (the EKF and
@@ -116,8 +133,8 @@ where
     P: Process<State = S>,
 {
     let from = belief.clone();
-    let f = linearized_predict(belief, process, u, dt)?;
-    Ok(Step::linearized(from, &f, belief.clone()))
+    let cross = linearized_predict_then(belief, process, u, dt, |f| from.covariance() * f.transpose())?;
+    Ok(Step::linearized_with(from, cross, belief.clone()))
 }
 
 /// The EKF update on `belief`.

@@ -96,7 +96,7 @@ where
     P: Process<State = S>,
 {
     fn predict(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
-        linearized_predict(&mut self.belief, process, u, dt).map(|_| ())
+        linearized_predict(&mut self.belief, process, u, dt)
     }
 }
 

@@ -1,7 +1,7 @@
 //! Wrapped angles: SO(2) with 1 DOF.
 
-use super::{Field, FieldKind, Space};
-use crate::scalar::{Jet, Real};
+use super::{Field, FieldKind, Slots, Space};
+use crate::scalar::{Derivatives, Real};
 use nalgebra::{Const, SVector};
 use serde::{Deserialize, Serialize};
 
@@ -74,8 +74,8 @@ impl<T: Real> Space for Angle<T> {
         SVector::<T, 1>::new(wrap_angle(self.0 - other.0))
     }
     #[inline(always)]
-    fn seed<const J: usize>(&self, first: usize) -> Angle<Jet<J>> {
-        Angle(wrap_angle(Jet::seeded(self.0.re(), first)))
+    fn seed<J: Derivatives>(&self, slots: Slots<'_>, first: usize) -> Angle<J> {
+        Angle(wrap_angle(J::seeded_at(self.0.re(), slots.of(first))))
     }
     fn origin() -> Self {
         Angle(T::zero())

@@ -6,8 +6,8 @@
 //! and 101. Near the identity both maps switch to their Taylor series so that
 //! dual numbers differentiate them at δ = 0 without dividing by zero.
 
-use super::{Field, FieldKind, Space};
-use crate::scalar::{Jet, Real};
+use super::{Field, FieldKind, Slots, Space};
+use crate::scalar::{Derivatives, Real};
 use nalgebra::{Const, Quaternion, SVector, UnitQuaternion, Vector3};
 
 /// Below this squared angle the series forms are used (their truncation error
@@ -107,61 +107,50 @@ impl<T: Real> Space for UnitQuaternion<T> {
     /// for `q = (w, v)`, written down instead of taken through 16 jet
     /// products.
     #[inline]
-    fn seed<const J: usize>(&self, first: usize) -> UnitQuaternion<Jet<J>> {
+    fn seed<J: Derivatives>(&self, slots: Slots<'_>, first: usize) -> UnitQuaternion<J> {
         let q = self.as_ref();
         let (w, v) = (q.w.re(), Vector3::new(q.i.re(), q.j.re(), q.k.re()));
-        let mut c = [Jet::<J>::constant(w), Jet::constant(v.x), Jet::constant(v.y), Jet::constant(v.z)];
+        let mut c = [J::value(w), J::value(v.x), J::value(v.y), J::value(v.z)];
         for a in 0..3 {
-            let k = first + a;
-            if k >= J {
-                break;
-            }
+            let Some(slot) = slots.of(first + a) else { continue };
             let e = Vector3::<f64>::ith(a, 1.0);
             let d = e * w + v.cross(&e);
-            c[0].eps[k] = -0.5 * v[a];
-            c[1].eps[k] = 0.5 * d.x;
-            c[2].eps[k] = 0.5 * d.y;
-            c[3].eps[k] = 0.5 * d.z;
+            c[0].add_derivative(slot, -0.5 * v[a]);
+            c[1].add_derivative(slot, 0.5 * d.x);
+            c[2].add_derivative(slot, 0.5 * d.y);
+            c[3].add_derivative(slot, 0.5 * d.z);
         }
-        UnitQuaternion::new_unchecked(Quaternion::new(c[0], c[1], c[2], c[3]))
+        let [w, i, j, k] = c;
+        UnitQuaternion::new_unchecked(Quaternion::new(w, i, j, k))
     }
     /// With `r = at⁻¹ ⊗ y` at the identity, `Log(r) = 2 r_v / r_w` to first
     /// order (the terms in `|r_v|²` of the series `Log` vanish with their
     /// derivatives there), so the derivatives are `2 vec(at⁻¹ ⊗ ∂y) / r_w`:
-    /// one constant quaternion times each derivative, no jet products. When
+    /// a constant linear map of `y`'s derivatives, no jet products. When
     /// `at` is not the value of `y` this falls back to the jet `⊟`.
     #[inline]
-    fn tangent_jets<const J: usize>(y: &UnitQuaternion<Jet<J>>, at: &Self) -> Vector3<Jet<J>> {
+    fn tangent_jets<J: Derivatives>(y: &UnitQuaternion<J>, at: &Self) -> Vector3<J> {
         let q = at.as_ref();
         // at⁻¹ = conj(at) for a unit quaternion: (w, -v)
         let (w, v) = (q.w.re(), -Vector3::new(q.i.re(), q.j.re(), q.k.re()));
         let y = y.as_ref();
-        let mul = |a: [f64; 4]| -> [f64; 4] {
-            // (w, v) ⊗ (a0, a1..3)
-            let b = Vector3::new(a[1], a[2], a[3]);
-            let u = b * w + v * a[0] + v.cross(&b);
-            [w * a[0] - v.dot(&b), u.x, u.y, u.z]
-        };
-        let r = mul([y.w.re, y.i.re, y.j.re, y.k.re]);
+        // r = at⁻¹ ⊗ value(y)
+        let b = Vector3::new(y.i.re(), y.j.re(), y.k.re());
+        let rv = b * w + v * y.w.re() + v.cross(&b);
+        let rw = w * y.w.re() - v.dot(&b);
         // `at` is y's value when r is the identity to rounding (|r_v|² ~ 1e-32);
         // anywhere farther the neglected |r_v|² terms would show
-        if !(r[0] > 0.0 && r[1] * r[1] + r[2] * r[2] + r[3] * r[3] < 1e-24) {
-            return log_rotation(&(at.lift::<Jet<J>>().inverse() * UnitQuaternion::new_unchecked(*y)));
+        if !(rw > 0.0 && rv.norm_squared() < 1e-24) {
+            return log_rotation(&(at.lift::<J>().inverse() * UnitQuaternion::new_unchecked(*y)));
         }
-        let scale = 2.0 / r[0];
-        let mut out = Vector3::from_fn(|a, _| Jet::<J>::constant(r[a + 1] * scale));
-        for k in 0..J {
-            let dy = [y.w.eps[k], y.i.eps[k], y.j.eps[k], y.k.eps[k]];
-            if dy.iter().all(|d| *d == 0.0) {
-                // a direction the rotation does not depend on (already 0)
-                continue;
-            }
-            let d = mul(dy);
-            for a in 0..3 {
-                out[a].eps[k] = d[a + 1] * scale;
-            }
-        }
-        out
+        // vec((w, v) ⊗ (∂y_w, ∂y_v)) = w ∂y_v + ∂y_w v + v × ∂y_v, times 2 / r_w
+        let s = 2.0 / rw;
+        let (ws, vs) = (w * s, v * s);
+        Vector3::new(
+            J::linear(rv.x * s, [(vs.x, &y.w), (ws, &y.i), (-vs.z, &y.j), (vs.y, &y.k)]),
+            J::linear(rv.y * s, [(vs.y, &y.w), (vs.z, &y.i), (ws, &y.j), (-vs.x, &y.k)]),
+            J::linear(rv.z * s, [(vs.z, &y.w), (-vs.y, &y.i), (vs.x, &y.j), (ws, &y.k)]),
+        )
     }
     fn origin() -> Self {
         UnitQuaternion::identity()

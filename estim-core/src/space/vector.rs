@@ -1,7 +1,7 @@
 //! Plain real scalars and fixed-size vectors: the flat spaces.
 
-use super::{Field, FieldKind, Space};
-use crate::scalar::{Jet, Real};
+use super::{Field, FieldKind, Slots, Space};
+use crate::scalar::{Derivatives, Real};
 use nalgebra::{Const, SVector};
 
 const SCALAR_FIELDS: &[Field] = &[Field { name: "value", offset: 0, dim: 1, kind: FieldKind::Scalar }];
@@ -27,8 +27,8 @@ impl<T: Real> Space for T {
         SVector::<T, 1>::new(*self - *other)
     }
     #[inline(always)]
-    fn seed<const J: usize>(&self, first: usize) -> Jet<J> {
-        Jet::seeded(self.re(), first)
+    fn seed<J: Derivatives>(&self, slots: Slots<'_>, first: usize) -> J {
+        J::seeded_at(self.re(), slots.of(first))
     }
     fn origin() -> T {
         T::zero()
@@ -65,8 +65,8 @@ impl<T: Real, const N: usize> Space for SVector<T, N> {
         self - other
     }
     #[inline(always)]
-    fn seed<const J: usize>(&self, first: usize) -> SVector<Jet<J>, N> {
-        SVector::<Jet<J>, N>::from_fn(|i, _| Jet::seeded(self[i].re(), first + i))
+    fn seed<J: Derivatives>(&self, slots: Slots<'_>, first: usize) -> SVector<J, N> {
+        SVector::<J, N>::from_fn(|i, _| J::seeded_at(self[i].re(), slots.of(first + i)))
     }
     fn origin() -> Self {
         SVector::<T, N>::zeros()

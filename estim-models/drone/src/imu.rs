@@ -1,8 +1,9 @@
 //! Strapdown prediction from IMU delta-angle and delta-velocity samples.
 
 use crate::state::{GRAVITY, NavState};
-use estim_core::{Cov, Process, Real, Space};
-use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
+use estim_core::space::exp_rotation;
+use estim_core::{Cov, Process, Real};
+use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// One IMU sample, integrated over its interval `dt` (the `dt` given to
@@ -159,16 +160,21 @@ impl Process for Strapdown {
     type Input = Imu;
 
     fn predict<T: Real>(&self, x: &NavState<T>, imu: &Imu, dt: f64) -> NavState<T> {
-        let dt_t = T::from(dt);
-        let dang = imu.delta_angle.map(T::from) - x.gyro_bias * dt_t;
-        let dvel = imu.delta_velocity.map(T::from) - x.accel_bias * dt_t;
-        let mid = x.attitude.oplus(&(dang * T::from(0.5)));
-        let gravity = Vector3::new(T::from(0.0), T::from(0.0), T::from(GRAVITY * dt));
-        let velocity = x.velocity + mid.transform_vector(&dvel) + gravity;
-        let position = x.position + (x.velocity + velocity) * T::from(0.5 * dt);
-        NavState { attitude: x.attitude.oplus(&dang), velocity, position, ..*x }
+        // the biases times plain f64s: over jets a product by a constant
+        // costs half of one by a constant jet
+        let dang = Vector3::from_fn(|i, _| -(x.gyro_bias[i] * dt) + imu.delta_angle[i]);
+        let dvel = Vector3::from_fn(|i, _| -(x.accel_bias[i] * dt) + imu.delta_velocity[i]);
+        // q Exp(δθ) = (q Exp(δθ/2)) Exp(δθ/2): one exponential gives the
+        // mid-interval attitude and the end one
+        let half = exp_rotation(&dang.map(|v| v * 0.5));
+        let mid = x.attitude * half;
+        let mut velocity = x.velocity + mid.transform_vector(&dvel);
+        velocity.z = velocity.z + GRAVITY * dt;
+        let position = x.position + (x.velocity + velocity).map(|v| v * (0.5 * dt));
+        NavState { attitude: mid * half, velocity, position, ..*x }
     }
 
+    #[inline]
     fn noise(&self, _x: &NavState<f64>, _imu: &Imu, dt: f64) -> Cov<NavState<f64>> {
         let l = &self.learning;
         let on = |flag: bool, density: f64| if flag { density * density * dt } else { 0.0 };
@@ -181,13 +187,13 @@ impl Process for Strapdown {
             (NavState::<f64>::MAG_BIAS, on(l.magnetic, self.mag_bias_walk)),
             (NavState::<f64>::WIND, on(l.wind, self.wind_walk)),
         ];
-        let mut q = SMatrix::<f64, 23, 23>::zeros();
+        let mut variances = SVector::<f64, 23>::zeros();
         for (range, variance) in blocks {
             for i in range {
-                q[(i, i)] = variance;
+                variances[i] = variance;
             }
         }
-        q
+        SMatrix::from_diagonal(&variances)
     }
 
     fn jacobian(&self, x: &NavState<f64>, imu: &Imu, dt: f64) -> Option<SMatrix<f64, 23, 23>> {
