@@ -46,7 +46,7 @@ use crate::error::Error;
 use crate::innovation::{Gate, Innovation};
 use crate::model::{Measurement, Process};
 use crate::space::{Cov, Dimension, Manifold, Named, Space};
-use nalgebra::{Const, SMatrix, SVector};
+use nalgebra::{ArrayStorage, Const, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 /// A Gaussian belief on a manifold: the estimate `x` and the covariance `P`
@@ -391,21 +391,28 @@ pub(crate) fn congruence_plus<const R: usize, const C: usize>(
     q: Option<&SMatrix<f64, R, R>>,
 ) -> SMatrix<f64, R, R> {
     let mut out = SMatrix::<f64, R, R>::zeros();
-    congruence_plus_into(a, p, q, &mut out);
+    congruence_plus_into(a, p, q, None, &mut out);
     out
 }
 
 /// [`congruence_plus`] written into `out`: the step's hot path, where a
 /// returned 23×23 matrix was copied once per layer it passed through.
+/// `pattern`, when given, is a superset of `A`'s non-zeros by rows (bit
+/// `k` of row `i`), read instead of `A` itself.
 #[inline(always)]
 pub(crate) fn congruence_plus_into<const R: usize, const C: usize>(
     a: &SMatrix<f64, R, C>,
     p: &SMatrix<f64, C, C>,
     q: Option<&SMatrix<f64, R, R>>,
+    pattern: Option<&[u64; R]>,
     out: &mut SMatrix<f64, R, R>,
 ) {
     if C >= 8 {
-        return sparse_congruence_plus(a, p, q, out);
+        let pattern = match pattern {
+            Some(rows) if C <= 64 => Pattern::from_rows(rows),
+            _ => Pattern::new(a),
+        };
+        return sparse_congruence_plus(a, &pattern, p, q, out);
     }
     let ap = a * p;
     for j in 0..R {
@@ -475,6 +482,27 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
         Self { nz, len }
     }
 
+    /// The pattern of a matrix whose non-zeros are known to lie in
+    /// `rows` (bit `k` of row `i`; `C` ≤ 64): a packed derived Jacobian's,
+    /// which the jets' tracer pass already found, so `A` is not scanned.
+    /// Its entries outside the pattern are exact zeros, so skipping them
+    /// changes no sum; the ones inside that happen to be zero add `0`.
+    #[inline(always)]
+    fn from_rows(rows: &[u64; R]) -> Self {
+        let mut nz = [[0u16; C]; R];
+        let mut len = [0usize; R];
+        for (i, &row) in rows.iter().enumerate() {
+            let mut m = row;
+            while m != 0 {
+                // a mask of C ≤ 64 columns: fewer than C bits
+                nz[i][len[i].min(C - 1)] = m.trailing_zeros() as u16;
+                len[i] += 1;
+                m &= m - 1;
+            }
+        }
+        Self { nz, len }
+    }
+
     /// The non-zero columns of row `i`.
     #[inline(always)]
     fn row(&self, i: usize) -> &[u16] {
@@ -489,20 +517,21 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
         (self.len[i] == 1 && a[(i, k)] == 1.0).then_some(k)
     }
 
-    /// `P Aᵀ` for symmetric `P` into `pa` (zeros on entry): column `i` is `Σ_k a_ik P[:, k]`
+    /// `P Aᵀ` for symmetric `P`: column `i` is `Σ_k a_ik P[:, k]`
     /// (contiguous columns), a copy for a unit row (multiplying by 1 is
     /// exact, so the numbers are those of the dense product).
     #[inline(always)]
-    fn p_at(&self, a: &SMatrix<f64, R, C>, p: &SMatrix<f64, C, C>, pa: &mut SMatrix<f64, C, R>) {
-        for i in 0..R {
-            self.p_at_column(a, p, i, pa.column_mut(i).as_mut_slice());
-        }
+    fn p_at(&self, a: &SMatrix<f64, R, C>, p: &SMatrix<f64, C, C>) -> SMatrix<f64, C, R> {
+        // column by column as values: the matrix is built once, not zeroed
+        // and then written
+        SMatrix::from_data(ArrayStorage(std::array::from_fn(|i| self.p_at_column(a, p, i))))
     }
 
-    /// Column `i` of `P Aᵀ` into `out` (zeros on entry).
+    /// Column `i` of `P Aᵀ`.
     #[inline(always)]
-    fn p_at_column(&self, a: &SMatrix<f64, R, C>, p: &SMatrix<f64, C, C>, i: usize, out: &mut [f64]) {
+    fn p_at_column(&self, a: &SMatrix<f64, R, C>, p: &SMatrix<f64, C, C>, i: usize) -> [f64; C] {
         let p = p.as_slice();
+        let mut out = [0.0; C];
         match self.unit(a, i) {
             Some(k) => out.copy_from_slice(&p[k * C..(k + 1) * C]),
             None => {
@@ -539,6 +568,7 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
                 }
             }
         }
+        out
     }
 }
 
@@ -550,13 +580,12 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
 #[inline(always)]
 fn sparse_congruence_plus<const R: usize, const C: usize>(
     a: &SMatrix<f64, R, C>,
+    pattern: &Pattern<R, C>,
     p: &SMatrix<f64, C, C>,
     q: Option<&SMatrix<f64, R, R>>,
     out: &mut SMatrix<f64, R, R>,
 ) {
-    let pattern = Pattern::new(a);
-    let mut pa = SMatrix::<f64, C, R>::zeros();
-    pattern.p_at(a, p, &mut pa);
+    let pa = pattern.p_at(a, p);
     // (A P Aᵀ)_ij = Σ_k a_jk (P Aᵀ)_ki on the upper triangle, mirrored
     let mut column = [0.0; R];
     for j in 0..R {
@@ -801,13 +830,7 @@ pub(crate) fn joseph_update<const D: usize, const M: usize>(
 ) -> Result<Linearized<D, M>, Error> {
     // U = P Hᵀ, skipping the zeros of H from 8 states up (a GPS fix's H
     // has 3 non-zeros of 69: the same numbers, a twentieth of the products)
-    let u = if D >= 8 {
-        let mut u = SMatrix::<f64, D, M>::zeros();
-        Pattern::new(h).p_at(h, p, &mut u);
-        u
-    } else {
-        p * h.transpose()
-    };
+    let u = if D >= 8 { Pattern::new(h).p_at(h, p) } else { p * h.transpose() };
     let s = h * u + r;
     let mut g = gain(&u, s, y, gate)?;
     // frozen states get no correction: their rows of K are zero, and the
@@ -897,13 +920,27 @@ pub(crate) fn check_process_noise<const D: usize>(q: &SMatrix<f64, D, D>) -> Res
 impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Belief<S> {
     /// Moves the belief to `f(x)` with `P⁺ = F P Fᵀ + Q`; unchanged on error.
     #[inline]
-    pub(crate) fn propagate(&mut self, mut fx: S, f: &SMatrix<f64, D, D>, q: &SMatrix<f64, D, D>) -> Result<(), Error> {
+    pub(crate) fn propagate(&mut self, fx: S, f: &SMatrix<f64, D, D>, q: &SMatrix<f64, D, D>) -> Result<(), Error> {
+        self.propagate_patterned(fx, f, None, q)
+    }
+
+    /// [`Belief::propagate`] given, when known, a superset of `F`'s
+    /// non-zeros (bit `k` of row `i`), which spares the product its scan
+    /// of `F`.
+    #[inline]
+    pub(crate) fn propagate_patterned(
+        &mut self,
+        mut fx: S,
+        f: &SMatrix<f64, D, D>,
+        pattern: Option<&[u64; D]>,
+        q: &SMatrix<f64, D, D>,
+    ) -> Result<(), Error> {
         check_diagonal("process noise Q", q)?;
         fx.normalize();
         // Q's upper triangle, mirrored: a model's Q is not checked for
         // symmetry per step
         let mut p = SMatrix::<f64, D, D>::zeros();
-        congruence_plus_into(f, &self.p, Some(q), &mut p);
+        congruence_plus_into(f, &self.p, Some(q), pattern, &mut p);
         if !(fx.is_finite() && upper_finite(&p)) {
             // name the culprit; the hot path above checked only the result
             return Err(if !fx.is_finite() {

@@ -105,8 +105,23 @@ where
     O: Manifold<MD>,
     G: TangentMap<S, O>,
 {
+    let (gx, jacobian, _) = patterned_pass::<S, O, G, D, MD>(g, x);
+    (gx, jacobian)
+}
+
+/// [`single_pass`], with the pattern the Jacobian was packed by when it
+/// was (a superset of its non-zeros, every entry outside it exactly zero):
+/// the congruence `F P Fᵀ` skips by it instead of scanning `F` again.
+#[inline(always)]
+fn patterned_pass<S, O, G, const D: usize, const MD: usize>(g: &G, x: &S) -> (O, SMatrix<f64, MD, D>, Option<[u64; MD]>)
+where
+    S: Manifold<D>,
+    O: Manifold<MD>,
+    G: TangentMap<S, O>,
+{
     if (PACK_FROM..=64).contains(&D) && MD <= 64 {
-        let packing = Packing::of(&trace::<S, O, G, D, MD>(g, x), D);
+        let rows = trace::<S, O, G, D, MD>(g, x);
+        let packing = Packing::of(&rows, D);
         // the Jacobian is written in place: returned through the passes it
         // was copied at each (a 23-state F is 4 kB)
         let mut jacobian = SMatrix::<f64, MD, D>::zeros();
@@ -118,10 +133,11 @@ where
             _ => None,
         };
         if let Some(gx) = packed {
-            return (gx, jacobian);
+            return (gx, jacobian, Some(rows));
         }
     }
-    full_pass::<S, O, G, D, MD>(g, x)
+    let (gx, jacobian) = full_pass::<S, O, G, D, MD>(g, x);
+    (gx, jacobian, None)
 }
 
 /// From this many tangent directions on, derived Jacobians trace their
@@ -323,6 +339,26 @@ where
     match process.jacobian(x, u, dt) {
         Some(f) => (process.predict::<f64>(x, u, dt), f),
         None => derive_process(process, x, u, dt),
+    }
+}
+
+/// [`process_jacobian`] with the pattern of a packed derived `F` (bit `k`
+/// of row `i`: `F[i, k]` may be non-zero; every other entry is exactly
+/// zero), `None` for an analytic or unpacked one.
+#[inline]
+pub(crate) fn process_jacobian_patterned<P, const D: usize>(
+    process: &P,
+    x: &P::State,
+    u: &P::Input,
+    dt: f64,
+) -> (P::State, SMatrix<f64, D, D>, Option<[u64; D]>)
+where
+    P: Process,
+    P::State: Manifold<D>,
+{
+    match process.jacobian(x, u, dt) {
+        Some(f) => (process.predict::<f64>(x, u, dt), f, None),
+        None => patterned_pass::<_, _, _, D, D>(&ProcessMap { process, u, dt }, x),
     }
 }
 

@@ -3,7 +3,7 @@
 use crate::error::Error;
 use crate::filter::{Belief, Estimator, Predict, Update, check_dt};
 use crate::innovation::Innovation;
-use crate::jacobian::{measurement_jacobian, process_jacobian};
+use crate::jacobian::{measurement_jacobian, process_jacobian_patterned};
 use crate::model::{Measurement, Process};
 use crate::smoother::{PredictStep, Step};
 use crate::space::{Cov, Space};
@@ -113,9 +113,9 @@ where
 {
     check_dt(dt)?;
     let x = belief.state();
-    let (fx, f) = process_jacobian::<P, D>(process, x, u, dt);
+    let (fx, f, pattern) = process_jacobian_patterned::<P, D>(process, x, u, dt);
     let q = process.noise(x, u, dt);
-    belief.propagate(fx, &f, &q)?;
+    belief.propagate_patterned(fx, &f, pattern.as_ref(), &q)?;
     Ok(then(&f))
 }
 
