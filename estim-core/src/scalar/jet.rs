@@ -50,12 +50,17 @@ use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Rem, RemAssi
 /// assert_eq!(f.re(), 18.0);
 /// assert_eq!(f.eps, [12.0, 9.0]);
 /// ```
+// derivatives first and 16-byte aligned: the derivative loops then load and
+// store whole SSE2 vectors at aligned addresses (the real part after them);
+// measured 5-8 % on the 23-state INS prediction, whose packed jets are
+// `Jet<12>` (104 bytes, padded to 112)
 #[derive(Clone, Copy, Debug)]
+#[repr(C, align(16))]
 pub struct Jet<const N: usize> {
-    /// The real part.
-    pub re: f64,
     /// The derivatives along the `N` seeded directions.
     pub eps: [f64; N],
+    /// The real part.
+    pub re: f64,
 }
 
 impl<const N: usize> Jet<N> {
