@@ -125,6 +125,11 @@ pub trait Derivatives: Real {
     /// Value `re` with derivatives `Σ c ∂y` over `terms = [(c, y), ...]`:
     /// a linear map of other numbers' derivatives.
     fn linear<const K: usize>(re: f64, terms: [(f64, &Self); K]) -> Self;
+
+    /// `self - c` for a constant `c`: the derivatives kept as they are
+    /// (what `self - Self::value(c)` gives, without the subtraction of
+    /// zeros), the read-back of a flat output.
+    fn minus_constant(&self, c: f64) -> Self;
 }
 
 impl<const N: usize> Derivatives for Jet<N> {
@@ -156,6 +161,10 @@ impl<const N: usize> Derivatives for Jet<N> {
         }
         Jet { re, eps }
     }
+    #[inline(always)]
+    fn minus_constant(&self, c: f64) -> Self {
+        Jet { re: self.re - c, eps: self.eps }
+    }
 }
 
 impl Derivatives for Tracer {
@@ -170,6 +179,10 @@ impl Derivatives for Tracer {
     #[inline(always)]
     fn linear<const K: usize>(re: f64, terms: [(f64, &Self); K]) -> Self {
         Tracer::depending(re, terms.iter().fold(0, |m, (_, y)| m | y.dependencies()))
+    }
+    #[inline(always)]
+    fn minus_constant(&self, c: f64) -> Self {
+        Tracer::depending(self.re() - c, self.dependencies())
     }
 }
 

@@ -201,14 +201,14 @@ fn expand(input: &Input) -> TokenStream {
         match field.kind {
             Kind::Scalar => {
                 seed.push(quote!(#f: #jet::seeded_at(#krate::Real::re(&self.#f), #slots.of(#first + #off))));
-                tangent_jets.push(quote!(#out[#off] = #d.#f - #jet::value(#krate::Real::re(&#other.#f));));
+                tangent_jets.push(quote!(#out[#off] = #jet::minus_constant(&#d.#f, #krate::Real::re(&#other.#f));));
             }
             Kind::Angle => {
                 seed.push(quote! {
                     #f: #krate::wrap_angle(#jet::seeded_at(#krate::Real::re(&self.#f), #slots.of(#first + #off)))
                 });
                 tangent_jets.push(quote! {
-                    #out[#off] = #krate::wrap_angle(#d.#f - #jet::value(#krate::Real::re(&#other.#f)));
+                    #out[#off] = #krate::wrap_angle(#jet::minus_constant(&#d.#f, #krate::Real::re(&#other.#f)));
                 });
             }
             Kind::Vector | Kind::Rotation | Kind::Nested => {

@@ -30,6 +30,11 @@ impl<T: Real> Space for T {
     fn seed<J: Derivatives>(&self, slots: Slots<'_>, first: usize) -> J {
         J::seeded_at(self.re(), slots.of(first))
     }
+    /// `y - at` with `y`'s derivatives as they are.
+    #[inline(always)]
+    fn tangent_jets<J: Derivatives>(y: &J, at: &T) -> SVector<J, 1> {
+        SVector::<J, 1>::new(y.minus_constant(at.re()))
+    }
     fn origin() -> T {
         T::zero()
     }
@@ -67,6 +72,11 @@ impl<T: Real, const N: usize> Space for SVector<T, N> {
     #[inline(always)]
     fn seed<J: Derivatives>(&self, slots: Slots<'_>, first: usize) -> SVector<J, N> {
         SVector::<J, N>::from_fn(|i, _| J::seeded_at(self[i].re(), slots.of(first + i)))
+    }
+    /// `y - at` with `y`'s derivatives as they are.
+    #[inline(always)]
+    fn tangent_jets<J: Derivatives>(y: &SVector<J, N>, at: &Self) -> SVector<J, N> {
+        SVector::<J, N>::from_fn(|i, _| y[i].minus_constant(at[i].re()))
     }
     fn origin() -> Self {
         SVector::<T, N>::zeros()
