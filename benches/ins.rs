@@ -8,7 +8,8 @@
 //! finite.
 //!
 //! The derived side is the framework's generic path, nothing special to this
-//! model: one forward pass on `Jet` with the manifold ends written down
+//! model: a tracer pass for the pattern, then one forward pass on `Jet`, packed,
+//! with the manifold ends written down
 //! (`estim-core/src/jacobian.rs` explains the choice and what was rejected).
 
 #[path = "../estim-core/tests/support/ins.rs"]

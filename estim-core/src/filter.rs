@@ -434,7 +434,8 @@ pub(crate) fn congruence_plus_into<const R: usize, const C: usize>(
 /// non-zero, so that it reaches any product and the step's finiteness
 /// check): what the sparse products below skip by. Read off `A` on every
 /// call (R·C comparisons, nothing to declare or cache), so it is right for
-/// any model and any step.
+/// any model and any step; or, for a packed derived `F`, taken from the
+/// pattern its jets were traced with ([`Pattern::from_rows`]).
 struct Pattern<const R: usize, const C: usize> {
     /// `nz[i][..len[i]]`: the columns of row `i` that are not zero (`u16`
     /// keeps the table a quarter of `usize`'s; `C` is far below 2¹⁶ here).

@@ -8,8 +8,9 @@
 //!
 //! # How it is made fast
 //!
-//! One forward pass carrying all `D` derivatives, on [`Jet`], with the two
-//! manifold ends of the pass written down instead of differentiated:
+//! One forward pass on [`Jet`] (carrying all `D` derivatives, or fewer
+//! when the Jacobian packs, below), with the two manifold ends of the pass
+//! written down instead of differentiated:
 //!
 //! - **The dual number.** [`Jet`] is a plain `re + [f64; D]` with every
 //!   operation inlined; num-dual's `DualSVec64` wraps its derivatives in an
@@ -24,8 +25,10 @@
 //!   the value of `y` needs only `Log`'s derivative at the identity for a
 //!   rotation. Together the two took `F` from 10k to 5.9k instructions
 //!   and the INS step from 1.40x to about 1.18x the analytic one.
-//! - **The value** `f(x)` is the real part of the same pass, not a second
-//!   evaluation in `f64`.
+//! - **The value** `f(x)` is the real part of the jet pass, not a separate
+//!   evaluation in `f64` (the tracer pass, when there is one, is the other
+//!   evaluation: the model runs twice, so it must be a function of its
+//!   arguments, see [`Process`]).
 //!
 //! - **Packing** (from 9 tangent directions on): a first pass on
 //!   [`Tracer`]s (an `f64` with a bit mask of the directions it depends
@@ -179,7 +182,10 @@ where
     let yt = g.eval::<Tracer>(&x.seed::<Tracer>(Slots::Identity, 0));
     let at: O = yt.lift::<f64>();
     let rows = O::tangent_jets::<Tracer>(&yt, &at);
-    std::array::from_fn(|i| rows[i].dependencies())
+    // directions 0..D only (a space's own `seed` could set more): the
+    // packing and the covariance product index columns by these bits
+    let directions = u64::MAX >> (64 - D);
+    std::array::from_fn(|i| rows[i].dependencies() & directions)
 }
 
 /// A colouring of a Jacobian's columns (Curtis, Powell and Reid, "On the

@@ -16,6 +16,12 @@ use nalgebra::{SMatrix, SVector};
 /// Jacobian `F = ∂[f(x ⊞ δ) ⊟ f(x)]/∂δ`). Write the concrete state type in
 /// the impl (`x: &Pose<T>`), not the projection.
 ///
+/// `predict` must be a function of its arguments (no interior state, no
+/// random draws) that branches on real parts only (comparisons,
+/// [`Real::re`]): a derived Jacobian evaluates it more than once per step,
+/// on a [`Tracer`](crate::Tracer) for its pattern and then on jets, and
+/// trusts the two to take the same path.
+///
 /// # Example
 ///
 /// ```
@@ -77,6 +83,10 @@ pub trait Process {
 ///
 /// A filter is not typed by its measurements: `update` takes any model of its
 /// state, at any rate, in any order.
+///
+/// Like [`Process::predict`], `measure` must be a function of its
+/// arguments that branches on real parts only: a derived `H` evaluates it
+/// on a [`Tracer`](crate::Tracer) and then on jets.
 ///
 /// # Example
 ///

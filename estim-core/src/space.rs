@@ -224,7 +224,9 @@ pub trait Space: Clone + Debug + Sized {
     ///
     /// The default lifts `at` and takes `ominus` in dual arithmetic; a
     /// rotation overrides it with `Log`'s derivative at the identity,
-    /// `2 vec(at⁻¹ ⊗ ∂y)`, instead of a jet product and a jet `Log`.
+    /// `2 vec(at⁻¹ ⊗ ∂y)`, instead of a jet product and a jet `Log`, and
+    /// flat spaces keep `y`'s derivatives as they are
+    /// ([`Derivatives::minus_constant`]).
     #[inline(always)]
     fn tangent_jets<J: Derivatives>(y: &Self::With<J>, at: &Self) -> Tangent<Self::With<J>> {
         y.ominus(&at.lift::<J>())

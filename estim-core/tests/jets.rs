@@ -275,8 +275,8 @@ fn steps_and_comparisons() {
 // ---- packed (coloured) Jacobians --------------------------------------------
 
 /// The full forward pass through the public API, `D` derivatives in their
-/// own slots: what `derive_process` computed before packing, the reference
-/// the packed Jacobians must equal.
+/// own slots (the pass `derive_process` falls back to), the reference the
+/// packed Jacobians must equal.
 fn full_pass<P: Process, const D: usize>(model: &P, x: &P::State, u: &P::Input, dt: f64) -> SMatrix<f64, D, D>
 where
     P::State: Manifold<D>,

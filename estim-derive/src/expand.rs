@@ -130,7 +130,23 @@ fn expand(input: &Input) -> TokenStream {
     let Locals { d, other, out, v, n, first } = Locals::new();
     // the dual number `seed` and `tangent_jets` work on, and the slots
     // `seed` puts each direction in
-    let jets = Ident::new("J", Span::mixed_site());
+    // (a name none of the struct's own generics has: generic parameter
+    // names are not hygienic, so `struct S<J>` would clash with a fixed `J`)
+    let taken: Vec<String> = input
+        .generics
+        .params
+        .iter()
+        .map(|p| match p {
+            syn::GenericParam::Type(t) => t.ident.to_string(),
+            syn::GenericParam::Const(c) => c.ident.to_string(),
+            syn::GenericParam::Lifetime(l) => l.lifetime.ident.to_string(),
+        })
+        .collect();
+    let jet_name = ["J", "K", "Dual", "EstimDual"]
+        .into_iter()
+        .find(|n| !taken.iter().any(|t| t == n))
+        .unwrap_or("EstimDualScalar");
+    let jets = Ident::new(jet_name, Span::mixed_site());
     let slots = Ident::new("slots", Span::mixed_site());
 
     let mut generics = input.generics.clone();

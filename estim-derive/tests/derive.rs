@@ -67,6 +67,16 @@ where
     gyroBias: nalgebra::base::Vector1<U>,
 }
 
+/// A scalar called `J`, the name the generated `seed` gives its dual
+/// number unless the struct has taken it.
+#[derive(State, Clone, Debug)]
+struct Jetted<J> {
+    q: UnitQuaternion<J>,
+    #[angle]
+    psi: J,
+    s: J,
+}
+
 /// Fields named like the generated code's locals.
 #[derive(State, Clone, Debug)]
 struct Locals<T> {
@@ -415,4 +425,5 @@ fn seed_and_tangent_jets_match_the_defaults() {
             v: Vector3::new(1.0, 0.0, 0.0),
         },
     });
+    check::<Jetted<f64>, 5>(&Jetted { q: UnitQuaternion::from_euler_angles(0.3, 0.2, -1.0), psi: 3.0, s: 2.0 });
 }

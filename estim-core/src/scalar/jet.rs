@@ -84,8 +84,9 @@ impl<const N: usize> Jet<N> {
     }
 
     /// Value `re` with derivative `e_index` when `index < N`, a constant
-    /// otherwise: tangent direction `index` of a state seeded into `N`
-    /// derivatives ([`Space::seed`](crate::Space::seed)).
+    /// otherwise (what [`Derivatives::seeded_at`](crate::Derivatives::seeded_at)
+    /// gives for slot `index`, which [`Space::seed`](crate::Space::seed)
+    /// uses).
     #[inline(always)]
     pub fn seeded(re: f64, index: usize) -> Self {
         let mut eps = [0.0; N];
