@@ -342,10 +342,8 @@ where
     P: Process,
     P::State: Manifold<D>,
 {
-    match process.jacobian(x, u, dt) {
-        Some(f) => (process.predict::<f64>(x, u, dt), f),
-        None => derive_process(process, x, u, dt),
-    }
+    let (fx, f, _) = process_jacobian_patterned::<P, D>(process, x, u, dt);
+    (fx, f)
 }
 
 /// [`process_jacobian`] with the pattern of a packed derived `F` (bit `k`
