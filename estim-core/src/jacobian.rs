@@ -59,7 +59,7 @@
 //! later, hence the tracer pass per call (about 25 ns on the INS).
 
 use crate::model::{Measurement, Process};
-use crate::scalar::{Jet, Real, Tracer};
+use crate::scalar::{Derivatives, Jet, Real, Tracer};
 use crate::space::{Manifold, Slots, Space, With};
 use nalgebra::{SMatrix, SVector};
 use std::cell::RefCell;
@@ -153,6 +153,22 @@ const PACK_FROM: usize = 9;
 /// `D`.
 const WIDTHS: [usize; 4] = [4, 8, 12, 16];
 
+/// `g(x)` and the tangent-space derivatives of `g(x ⊞ δ) ⊟ g(x)` over dual
+/// number `J`, `x` seeded by `slots`: the one pass every Jacobian here runs
+/// (on jets, packed or not, and on tracers).
+#[inline(always)]
+fn pass<S, O, G, J: Derivatives, const D: usize, const MD: usize>(g: &G, x: &S, slots: Slots<'_>) -> (O, SVector<J, MD>)
+where
+    S: Manifold<D>,
+    O: Manifold<MD>,
+    G: TangentMap<S, O>,
+{
+    let y = g.eval::<J>(&x.seed::<J>(slots, 0));
+    let gx: O = y.lift::<f64>();
+    let tangent = O::tangent_jets::<J>(&y, &gx);
+    (gx, tangent)
+}
+
 /// One forward pass carrying all `D` derivatives: seeded without jet
 /// arithmetic ([`Space::seed`]), read back the same way
 /// ([`Space::tangent_jets`]), the value `g(x)` the real part of the pass.
@@ -163,9 +179,7 @@ where
     O: Manifold<MD>,
     G: TangentMap<S, O>,
 {
-    let yd = g.eval::<Jet<D>>(&x.seed::<Jet<D>>(Slots::Identity, 0));
-    let gx: O = yd.lift::<f64>();
-    let y = O::tangent_jets::<Jet<D>>(&yd, &gx);
+    let (gx, y) = pass::<S, O, G, Jet<D>, D, MD>(g, x, Slots::Identity);
     (gx, SMatrix::<f64, MD, D>::from_fn(|i, k| y[i].eps[k]))
 }
 
@@ -179,9 +193,7 @@ where
     O: Manifold<MD>,
     G: TangentMap<S, O>,
 {
-    let yt = g.eval::<Tracer>(&x.seed::<Tracer>(Slots::Identity, 0));
-    let at: O = yt.lift::<f64>();
-    let rows = O::tangent_jets::<Tracer>(&yt, &at);
+    let (_, rows) = pass::<S, O, G, Tracer, D, MD>(g, x, Slots::Identity);
     // directions 0..D only (a space's own `seed` could set more): the
     // packing and the covariance product index columns by these bits
     let directions = u64::MAX >> (64 - D);
@@ -292,9 +304,7 @@ where
     O: Manifold<MD>,
     G: TangentMap<S, O>,
 {
-    let yd = g.eval::<Jet<J>>(&x.seed::<Jet<J>>(Slots::Map(&packing.slot), 0));
-    let gx: O = yd.lift::<f64>();
-    let y = O::tangent_jets::<Jet<J>>(&yd, &gx);
+    let (gx, y) = pass::<S, O, G, Jet<J>, D, MD>(g, x, Slots::Map(&packing.slot));
     if !(0..MD).all(|i| y[i].eps.iter().all(|e| e.is_finite())) {
         return None;
     }

@@ -174,7 +174,7 @@ impl Derivatives for Tracer {
     }
     #[inline(always)]
     fn add_derivative(&mut self, slot: usize, _d: f64) {
-        *self = Tracer::linear(self.re(), [(1.0, self), (1.0, &Tracer::variable(0.0, slot))]);
+        *self = Tracer::depending(self.re(), self.dependencies() | Tracer::variable(0.0, slot).dependencies());
     }
     #[inline(always)]
     fn linear<const K: usize>(re: f64, terms: [(f64, &Self); K]) -> Self {

@@ -53,11 +53,6 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Step
         let cross = from.covariance() * f.transpose();
         Self { from, to, cross }
     }
-
-    /// The same from its cross covariance `C = P Fᵀ`, already computed.
-    pub(crate) fn linearized_with(from: Belief<S>, cross: SMatrix<f64, D, D>, to: Belief<S>) -> Self {
-        Self { from, to, cross }
-    }
 }
 
 /// Back-ends that can record a prediction for the smoother.

@@ -133,8 +133,9 @@ where
     P: Process<State = S>,
 {
     let from = belief.clone();
-    let cross = linearized_predict_then(belief, process, u, dt, |f| from.covariance() * f.transpose())?;
-    Ok(Step::linearized_with(from, cross, belief.clone()))
+    // a smoother step keeps F's cross covariance: the copy is its own cost
+    let f = linearized_predict_then(belief, process, u, dt, |f| *f)?;
+    Ok(Step::linearized(from, &f, belief.clone()))
 }
 
 /// The EKF update on `belief`.
