@@ -27,11 +27,11 @@ pub mod prelude {
     pub use estim_core::sigma_points::SigmaPoints;
     pub use estim_core::{
         Angle, Belief, Cov, Ekf, Error, Eskf, Estimator, Gate, Innovation, Jacobian, Kf, LinearModel, LinearSensor,
-        Manifold, Measurement, NO_INPUT, Named, Predict, PredictStep, Process, Real, Rts, Space, State, Tangent, Ukf,
-        Update, With, cov_from_std, cov_from_variance, wrap_angle,
+        Measurement, NO_INPUT, Named, Predict, PredictStep, Process, Real, Rts, Space, State, Tangent, Ukf, Update,
+        With, cov_from_std, cov_from_variance, wrap_angle,
     };
     pub use nalgebra::{
-        Matrix1, Matrix2, Matrix3, Matrix4, Matrix6, SMatrix, SVector, UnitQuaternion, Vector1, Vector2, Vector3,
-        Vector4, Vector6,
+        Const, Matrix1, Matrix2, Matrix3, Matrix4, Matrix6, SMatrix, SVector, UnitQuaternion, Vector1, Vector2,
+        Vector3, Vector4, Vector6,
     };
 }

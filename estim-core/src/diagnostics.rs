@@ -17,7 +17,7 @@
 use crate::chi_square::{average_band, chi_square_quantile};
 use crate::error::Error;
 use crate::innovation::Innovation;
-use crate::space::Space;
+use crate::space::{Space, State};
 use nalgebra::{Const, SMatrix, SVector};
 use std::fmt;
 
@@ -237,8 +237,8 @@ impl InnovationCheck {
     /// definite). On error nothing is recorded.
     pub fn record<O, S, const M: usize, const D: usize>(&mut self, report: &Innovation<O, S>) -> Result<(), Error>
     where
-        O: Space<Scalar = f64, Dim = Const<M>>,
-        S: Space<Scalar = f64, Dim = Const<D>>,
+        O: State<Dim = Const<M>>,
+        S: State<Dim = Const<D>>,
     {
         self.check_dimension(M)?;
         if !report.accepted {

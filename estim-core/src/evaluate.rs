@@ -13,7 +13,7 @@
 //! ```
 //! use estim_core::evaluate::Scorecard;
 //! use estim_core::{Belief, Estimator, Kf, LinearModel, LinearSensor, Predict, Update, NO_INPUT};
-//! use nalgebra::{Matrix1, Vector1};
+//! use nalgebra::{Const, Matrix1, Vector1};
 //!
 //! let still = LinearModel::without_control(Matrix1::new(1.0), Matrix1::new(0.0)).unwrap();
 //! let sensor = LinearSensor::new(Matrix1::new(1.0), Matrix1::new(1.0)).unwrap();
@@ -39,7 +39,8 @@ use crate::chi_square::chi_square_quantile;
 use crate::error::Error;
 use crate::filter::Belief;
 use crate::innovation::Innovation;
-use crate::space::{Manifold, Space};
+use crate::space::{Space, State};
+use nalgebra::Const;
 use std::fmt::Write as _;
 use std::time::Duration;
 
@@ -50,7 +51,7 @@ use std::time::Duration;
 ///
 /// [`Error::NotPositiveDefinite`] when `P` cannot be factored,
 /// [`Error::NonFinite`] for a non-finite truth.
-pub fn nees<S: Manifold<D>, const D: usize>(truth: &S, belief: &Belief<S>) -> Result<f64, Error> {
+pub fn nees<S: State<Dim = Const<D>>, const D: usize>(truth: &S, belief: &Belief<S>) -> Result<f64, Error> {
     if !truth.is_finite() {
         return Err(Error::NonFinite { what: "true state" });
     }
@@ -132,7 +133,7 @@ pub struct Summary {
     pub failures: usize,
 }
 
-impl<S: Space<Scalar = f64, With<f64> = S>> Scorecard<S> {
+impl<S: State> Scorecard<S> {
     /// A scorecard for the methods named, in the order they will be
     /// referred to by index.
     pub fn new(methods: &[&str]) -> Self {
@@ -168,7 +169,7 @@ impl<S: Space<Scalar = f64, With<f64> = S>> Scorecard<S> {
         belief: &Belief<S>,
     ) -> Result<f64, Error>
     where
-        S: Manifold<D>,
+        S: State<Dim = Const<D>>,
     {
         let value = nees(truth, belief)?;
         let e = truth.ominus(belief.state());

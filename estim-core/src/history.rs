@@ -47,8 +47,9 @@
 
 use crate::error::Error;
 use crate::filter::{Belief, Estimator, Predict, Update};
+pub use crate::innovation::Fused;
 use crate::model::{Measurement, Process};
-use crate::space::Space;
+use crate::space::{Space, State};
 use nalgebra::Const;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -71,22 +72,6 @@ fn check_start(now: f64, what: &'static str, span: f64) -> Result<(), Error> {
         return Err(Error::InvalidParameter { what, value: span, expected: "finite and >= 0 s" });
     }
     Ok(())
-}
-
-/// What a fused measurement reports through a [`History`], whatever its
-/// type: the scalar parts of its [`Innovation`](crate::Innovation).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Fused {
-    /// `yᵀ S⁻¹ y`.
-    pub nis: f64,
-    /// The gate's test ratio (at most 1 passes).
-    pub test_ratio: f64,
-    /// Whether the gate let the measurement in.
-    pub accepted: bool,
-    /// The measurement's dimension (the NIS's degrees of freedom).
-    pub dof: usize,
-    /// `ln N(y; 0, S)`.
-    pub log_likelihood: f64,
 }
 
 /// A measurement that knows how to fuse itself into filter `F`.
@@ -145,9 +130,9 @@ pub trait Fuse<F> {
 impl<F, M, const D: usize, const MD: usize> Fuse<F> for (M, M::Output)
 where
     F: Update<M>,
-    F::State: Space<Scalar = f64, Dim = Const<D>>,
+    F::State: State<Dim = Const<D>>,
     M: Measurement<F::State>,
-    M::Output: Space<Scalar = f64, Dim = Const<MD>>,
+    M::Output: State<Dim = Const<MD>>,
 {
     fn fuse(&self, filter: &mut F) -> Result<Fused, Error> {
         filter.update(&self.0, &self.1).map(|r| r.fused())
@@ -160,11 +145,7 @@ where
 /// One prediction step in the window: the belief it produced (before that
 /// instant's measurements) and how.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(bound(
-    serialize = "Belief<S>: Serialize, U: Serialize",
-    deserialize = "Belief<S>: Deserialize<'de>, U: Deserialize<'de>"
-))]
-struct Epoch<S: Space, U> {
+struct Epoch<S: State, U> {
     /// The instant the step ended at.
     time: f64,
     /// The predicted belief at `time`.
@@ -187,10 +168,11 @@ struct Record<Z> {
 /// A filter with a window of its past, for delayed and out-of-order
 /// measurements. See the [module documentation](self).
 #[derive(Clone, Debug, Serialize, Deserialize)]
+// serde infers bounds for type parameters, not for their associated types
 #[serde(bound(
-    serialize = "F: Serialize, P: Serialize, Z: Serialize, Belief<F::State>: Serialize, P::Input: Serialize",
-    deserialize = "F: Deserialize<'de>, P: Deserialize<'de>, Z: Deserialize<'de>, Belief<F::State>: \
-                   Deserialize<'de>, P::Input: Deserialize<'de>"
+    serialize = "F: Serialize, P: Serialize, Z: Serialize, F::State: Serialize, P::Input: Serialize",
+    deserialize = "F: Deserialize<'de>, P: Deserialize<'de>, Z: Deserialize<'de>, F::State: Deserialize<'de>, \
+                   P::Input: Deserialize<'de>"
 ))]
 pub struct History<F: Estimator, P: Process, Z> {
     filter: F,

@@ -2,8 +2,8 @@
 
 use crate::chi_square::chi_square_quantile;
 use crate::error::Error;
-use crate::filter::Ldl;
-use crate::space::{Cov, Dimension, Jacobian, Space, Tangent};
+use crate::linalg::Ldl;
+use crate::space::{Cov, Dimension, Jacobian, Space, State, Tangent};
 use nalgebra::{Const, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
@@ -114,6 +114,22 @@ impl Gate {
     }
 }
 
+/// The scalar parts of an [`Innovation`], the same for every measurement
+/// type: what a [`History`](crate::history::History) reports of a fusion.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Fused {
+    /// `yᵀ S⁻¹ y`.
+    pub nis: f64,
+    /// The gate's test ratio (at most 1 passes).
+    pub test_ratio: f64,
+    /// Whether the gate let the measurement in.
+    pub accepted: bool,
+    /// The measurement's dimension (the NIS's degrees of freedom).
+    pub dof: usize,
+    /// `ln N(y; 0, S)`.
+    pub log_likelihood: f64,
+}
+
 /// What an update did: the innovation, its covariance, the consistency
 /// statistics and the gate's verdict.
 ///
@@ -136,8 +152,8 @@ pub struct Innovation<O: Space, S: Space> {
 
 impl<O, S, const M: usize, const D: usize> Innovation<O, S>
 where
-    O: Space<Scalar = f64, Dim = Const<M>>,
-    S: Space<Scalar = f64, Dim = Const<D>>,
+    O: State<Dim = Const<M>>,
+    S: State<Dim = Const<D>>,
 {
     /// `log N(y; 0, S)`, the measurement's log-likelihood under the prior.
     pub fn log_likelihood(&self) -> f64 {
@@ -149,8 +165,8 @@ where
 
     /// The scalar parts of the report, the same for every measurement type
     /// (what a [`History`](crate::history::History) returns).
-    pub fn fused(&self) -> crate::history::Fused {
-        crate::history::Fused {
+    pub fn fused(&self) -> Fused {
+        Fused {
             nis: self.nis,
             test_ratio: self.test_ratio,
             accepted: self.accepted,

@@ -60,8 +60,8 @@
 
 use crate::model::{Measurement, Process};
 use crate::scalar::{Derivatives, Jet, Real, Tracer};
-use crate::space::{Manifold, Slots, Space, With};
-use nalgebra::{SMatrix, SVector};
+use crate::space::{FieldKind, Slots, Space, State, Tangent, With, right_jacobian};
+use nalgebra::{Const, SMatrix, SVector};
 use std::cell::RefCell;
 use std::rc::Rc;
 
@@ -90,7 +90,7 @@ impl<P: Process> TangentMap<P::State, P::State> for ProcessMap<'_, P> {
 /// A measurement model.
 struct MeasurementMap<'a, M>(&'a M);
 
-impl<S: Space<Scalar = f64, With<f64> = S>, M: Measurement<S>> TangentMap<S, M::Output> for MeasurementMap<'_, M> {
+impl<S: State, M: Measurement<S>> TangentMap<S, M::Output> for MeasurementMap<'_, M> {
     #[inline(always)]
     fn eval<T: Real>(&self, x: &With<S, T>) -> With<M::Output, T> {
         self.0.measure::<T>(x)
@@ -104,8 +104,8 @@ impl<S: Space<Scalar = f64, With<f64> = S>, M: Measurement<S>> TangentMap<S, M::
 #[inline(always)]
 fn single_pass<S, O, G, const D: usize, const MD: usize>(g: &G, x: &S) -> (O, SMatrix<f64, MD, D>)
 where
-    S: Manifold<D>,
-    O: Manifold<MD>,
+    S: State<Dim = Const<D>>,
+    O: State<Dim = Const<MD>>,
     G: TangentMap<S, O>,
 {
     let (gx, jacobian, _) = patterned_pass::<S, O, G, D, MD>(g, x);
@@ -118,8 +118,8 @@ where
 #[inline(always)]
 fn patterned_pass<S, O, G, const D: usize, const MD: usize>(g: &G, x: &S) -> (O, SMatrix<f64, MD, D>, Option<[u64; MD]>)
 where
-    S: Manifold<D>,
-    O: Manifold<MD>,
+    S: State<Dim = Const<D>>,
+    O: State<Dim = Const<MD>>,
     G: TangentMap<S, O>,
 {
     if (PACK_FROM..=64).contains(&D) && MD <= 64 {
@@ -159,8 +159,8 @@ const WIDTHS: [usize; 4] = [4, 8, 12, 16];
 #[inline(always)]
 fn pass<S, O, G, J: Derivatives, const D: usize, const MD: usize>(g: &G, x: &S, slots: Slots<'_>) -> (O, SVector<J, MD>)
 where
-    S: Manifold<D>,
-    O: Manifold<MD>,
+    S: State<Dim = Const<D>>,
+    O: State<Dim = Const<MD>>,
     G: TangentMap<S, O>,
 {
     let y = g.eval::<J>(&x.seed::<J>(slots, 0));
@@ -175,8 +175,8 @@ where
 #[inline(always)]
 fn full_pass<S, O, G, const D: usize, const MD: usize>(g: &G, x: &S) -> (O, SMatrix<f64, MD, D>)
 where
-    S: Manifold<D>,
-    O: Manifold<MD>,
+    S: State<Dim = Const<D>>,
+    O: State<Dim = Const<MD>>,
     G: TangentMap<S, O>,
 {
     let (gx, y) = pass::<S, O, G, Jet<D>, D, MD>(g, x, Slots::Identity);
@@ -189,8 +189,8 @@ where
 #[inline(always)]
 fn trace<S, O, G, const D: usize, const MD: usize>(g: &G, x: &S) -> [u64; MD]
 where
-    S: Manifold<D>,
-    O: Manifold<MD>,
+    S: State<Dim = Const<D>>,
+    O: State<Dim = Const<MD>>,
     G: TangentMap<S, O>,
 {
     let (_, rows) = pass::<S, O, G, Tracer, D, MD>(g, x, Slots::Identity);
@@ -300,8 +300,8 @@ fn packed_pass<S, O, G, const D: usize, const MD: usize, const J: usize>(
     jacobian: &mut SMatrix<f64, MD, D>,
 ) -> Option<O>
 where
-    S: Manifold<D>,
-    O: Manifold<MD>,
+    S: State<Dim = Const<D>>,
+    O: State<Dim = Const<MD>>,
     G: TangentMap<S, O>,
 {
     let (gx, y) = pass::<S, O, G, Jet<J>, D, MD>(g, x, Slots::Map(&packing.slot));
@@ -315,6 +315,95 @@ where
     Some(gx)
 }
 
+/// The map `δ ↦ (at ⊞ δ) ⊟ to` of a space's own `⊞` and `⊟`, from the
+/// tangent at `at` to the tangent at `to`: its Jacobian re-expresses an
+/// error about one point as an error about another (the reset and
+/// transport Jacobians below), through the same pass as a model's.
+struct Chart<'a, S> {
+    at: &'a S,
+    to: &'a S,
+}
+
+impl<S: State<Dim = Const<D>>, const D: usize> TangentMap<SVector<f64, D>, SVector<f64, D>> for Chart<'_, S> {
+    #[inline(always)]
+    fn eval<T: Real>(&self, d: &SVector<T, D>) -> SVector<T, D> {
+        self.at.lift::<T>().oplus(d).ominus(&self.to.lift::<T>())
+    }
+}
+
+/// `∂[(at ⊞ δ) ⊟ to]/∂δ` at `δ = from`, by one full forward pass.
+fn chart_jacobian<S: State<Dim = Const<D>>, const D: usize>(
+    at: &S,
+    from: &SVector<f64, D>,
+    to: &S,
+) -> SMatrix<f64, D, D> {
+    full_pass::<SVector<f64, D>, SVector<f64, D>, _, D, D>(&Chart { at, to }, from).1
+}
+
+/// The ESKF reset Jacobian `G = ∂[(x ⊞ δ) ⊟ (x ⊞ δ̂)]/∂δ` at `δ = δ̂`: the
+/// map from the error about `x` to the error about the new nominal state
+/// `x ⊞ δ̂`, derived by forward-mode autodiff through `⊞` and `⊟`.
+///
+/// After an injection, `P ← G P Gᵀ` keeps the covariance describing the
+/// error at the state it is attached to. Smoothers apply it too when they
+/// move an estimate.
+///
+/// ```
+/// use estim_core::jacobian::reset_jacobian;
+/// use nalgebra::{UnitQuaternion, Vector3, Matrix3};
+///
+/// let q = UnitQuaternion::from_euler_angles(0.3, -0.1, 0.7);
+/// let g = reset_jacobian(&q, &Vector3::new(0.0, 0.0, 0.2));
+/// // a rotation about z leaves the z error alone and turns x, y by half of it
+/// // (to first order, Solà 2017 eq. 287: G = I - [½ δθ]×)
+/// let first_order = Matrix3::new(1.0, 0.1, 0.0, -0.1, 1.0, 0.0, 0.0, 0.0, 1.0);
+/// assert!((g - first_order).amax() < 0.01);
+/// ```
+pub fn reset_jacobian<S: State<Dim = Const<D>>, const D: usize>(x: &S, delta: &Tangent<S>) -> SMatrix<f64, D, D> {
+    // field by field when every field is one of the core's spaces: the
+    // identity on flat fields and angles, the right Jacobian `J_r(δθ̂)` on
+    // rotations (right perturbation). The same matrix the derivation below
+    // gives (tests/jacobians in estim-attitude hold the two together), in a
+    // few dozen operations instead of a dual pass over the whole state.
+    if flat_fields::<S>() {
+        let mut g = SMatrix::<f64, D, D>::identity();
+        for f in S::FIELDS.iter().filter(|f| matches!(f.kind, FieldKind::Rotation)) {
+            let phi = nalgebra::Vector3::new(delta[f.offset], delta[f.offset + 1], delta[f.offset + 2]);
+            g.fixed_view_mut::<3, 3>(f.offset, f.offset).copy_from(&right_jacobian(&phi));
+        }
+        return g;
+    }
+    derived_reset_jacobian(x, delta)
+}
+
+/// Whether every field of `S` is one of the core's spaces (none nested), so
+/// that the reset Jacobian is known field by field.
+pub(crate) fn flat_fields<S: Space>() -> bool {
+    S::FIELDS.iter().all(|f| !matches!(f.kind, FieldKind::Nested))
+}
+
+/// [`reset_jacobian`] by a dual pass through `⊞` and `⊟`: for any state,
+/// nested ones included.
+pub fn derived_reset_jacobian<S: State<Dim = Const<D>>, const D: usize>(
+    x: &S,
+    delta: &Tangent<S>,
+) -> SMatrix<f64, D, D> {
+    chart_jacobian(x, delta, &x.oplus(delta))
+}
+
+/// `J = ∂[(a ⊞ e) ⊟ b]/∂e` at `e = 0`: carries an error about `a` into the
+/// tangent space at `b`, to first order (`P_b = J P_a Jᵀ`). The identity on
+/// flat spaces; derived by autodiff through `⊞` and `⊟`.
+///
+/// ```
+/// use estim_core::jacobian::transport_jacobian;
+/// use nalgebra::{Matrix2, Vector2};
+/// assert_eq!(transport_jacobian(&Vector2::new(1.0, 2.0), &Vector2::new(0.0, 5.0)), Matrix2::identity());
+/// ```
+pub fn transport_jacobian<S: State<Dim = Const<D>>, const D: usize>(a: &S, b: &S) -> SMatrix<f64, D, D> {
+    chart_jacobian(a, &SVector::zeros(), b)
+}
+
 /// `f(x)` and its derived tangent-space Jacobian `F`.
 pub fn derive_process<P, const D: usize>(
     process: &P,
@@ -324,7 +413,7 @@ pub fn derive_process<P, const D: usize>(
 ) -> (P::State, SMatrix<f64, D, D>)
 where
     P: Process,
-    P::State: Manifold<D>,
+    P::State: State<Dim = Const<D>>,
 {
     single_pass::<_, _, _, D, D>(&ProcessMap { process, u, dt }, x)
 }
@@ -332,9 +421,9 @@ where
 /// `h(x)` and its derived tangent-space Jacobian `H`.
 pub fn derive_measurement<S, M, const D: usize, const MD: usize>(sensor: &M, x: &S) -> (M::Output, SMatrix<f64, MD, D>)
 where
-    S: Manifold<D>,
+    S: State<Dim = Const<D>>,
     M: Measurement<S>,
-    M::Output: Manifold<MD>,
+    M::Output: State<Dim = Const<MD>>,
 {
     single_pass::<_, _, _, D, MD>(&MeasurementMap(sensor), x)
 }
@@ -350,7 +439,7 @@ pub fn process_jacobian<P, const D: usize>(
 ) -> (P::State, SMatrix<f64, D, D>)
 where
     P: Process,
-    P::State: Manifold<D>,
+    P::State: State<Dim = Const<D>>,
 {
     let (fx, f, _) = process_jacobian_patterned::<P, D>(process, x, u, dt);
     (fx, f)
@@ -368,7 +457,7 @@ pub(crate) fn process_jacobian_patterned<P, const D: usize>(
 ) -> (P::State, SMatrix<f64, D, D>, Option<[u64; D]>)
 where
     P: Process,
-    P::State: Manifold<D>,
+    P::State: State<Dim = Const<D>>,
 {
     match process.jacobian(x, u, dt) {
         Some(f) => (process.predict::<f64>(x, u, dt), f, None),
@@ -383,9 +472,9 @@ pub fn measurement_jacobian<S, M, const D: usize, const MD: usize>(
     x: &S,
 ) -> (M::Output, SMatrix<f64, MD, D>)
 where
-    S: Manifold<D>,
+    S: State<Dim = Const<D>>,
     M: Measurement<S>,
-    M::Output: Manifold<MD>,
+    M::Output: State<Dim = Const<MD>>,
 {
     match sensor.jacobian(x) {
         Some(h) => (sensor.measure::<f64>(x), h),
@@ -397,8 +486,8 @@ where
 /// independent check the tests hold derived and analytic Jacobians to.
 pub fn central_difference<S, O, G, const D: usize, const MD: usize>(x: &S, step: f64, g: G) -> SMatrix<f64, MD, D>
 where
-    S: Manifold<D>,
-    O: Manifold<MD>,
+    S: State<Dim = Const<D>>,
+    O: State<Dim = Const<MD>>,
     G: Fn(&S) -> O,
 {
     let gx = g(x);
@@ -440,7 +529,7 @@ impl<P: Process> Process for Derived<P> {
 
 impl<S, M> Measurement<S> for Derived<M>
 where
-    S: Space<Scalar = f64, With<f64> = S>,
+    S: State,
     M: Measurement<S>,
 {
     type Output = M::Output;
@@ -492,7 +581,7 @@ pub fn three_way_process<P, const D: usize>(
 ) -> ThreeWay<D, D>
 where
     P: Process,
-    P::State: Manifold<D>,
+    P::State: State<Dim = Const<D>>,
 {
     ThreeWay {
         derived: derive_process(process, x, u, dt).1,
@@ -504,9 +593,9 @@ where
 /// [`ThreeWay`] of measurement `M` at `x`, finite differences with step `step`.
 pub fn three_way_measurement<S, M, const D: usize, const MD: usize>(sensor: &M, x: &S, step: f64) -> ThreeWay<MD, D>
 where
-    S: Manifold<D>,
+    S: State<Dim = Const<D>>,
     M: Measurement<S>,
-    M::Output: Manifold<MD>,
+    M::Output: State<Dim = Const<MD>>,
 {
     ThreeWay {
         derived: derive_measurement(sensor, x).1,

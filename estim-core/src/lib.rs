@@ -20,6 +20,7 @@ pub mod filter;
 pub mod history;
 pub mod innovation;
 pub mod jacobian;
+pub mod linalg;
 pub mod model;
 pub mod scalar;
 pub mod smoother;
@@ -30,17 +31,17 @@ pub use diagnostics::{InnovationCheck, InnovationSummary, NoiseEstimate, Verdict
 pub use error::Error;
 /// `#[derive(State)]`: a named state or measurement layout from a struct.
 pub use estim_derive::State;
-pub use filter::{
-    Belief, Bounded, Ekf, Eskf, Estimator, Kf, Ldl, Predict, Ukf, Update, check_covariance, sigma_points,
-};
-pub use innovation::{Gate, Innovation};
+pub use filter::{Belief, Bounded, Ekf, Eskf, Estimator, Kf, Predict, PredictStep, Step, Ukf, Update, sigma_points};
+pub use innovation::{Fused, Gate, Innovation};
+pub use jacobian::{reset_jacobian, transport_jacobian};
+pub use linalg::{Ldl, check_covariance};
 pub use model::{LinearMeasurement, LinearModel, LinearProcess, LinearSensor, Measurement, NO_INPUT, Process};
 /// The linear algebra crate estim is built on, re-exported so generated code
 /// and users share one version.
 pub use nalgebra;
 pub use scalar::{Derivatives, Dual, Jet, Real, Tracer};
-pub use smoother::{PredictStep, Rts, Step, transport_jacobian};
+pub use smoother::Rts;
 pub use space::{
-    Angle, Cov, Dimension, Field, FieldKind, Jacobian, Manifold, Named, Slots, Space, Tangent, With, cov_from_std,
+    Angle, Cov, Dimension, Field, FieldKind, Jacobian, Named, Slots, Space, State, Tangent, With, cov_from_std,
     cov_from_variance, is_curved, matrix_from_rows, state_from_slice, vector_from_slice, wrap_angle,
 };

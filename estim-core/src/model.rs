@@ -2,10 +2,10 @@
 //! every back-end.
 
 use crate::error::Error;
-use crate::filter::check_finite;
 use crate::innovation::Gate;
+use crate::linalg::check_finite;
 use crate::scalar::Real;
-use crate::space::{Cov, Jacobian, Space, Tangent, With};
+use crate::space::{Cov, Jacobian, State, Tangent, With};
 use nalgebra::{SMatrix, SVector};
 
 /// How the state moves between two instants: `x(t + dt) = f(x(t), u, dt)`,
@@ -47,7 +47,7 @@ use nalgebra::{SMatrix, SVector};
 /// ```
 pub trait Process {
     /// The state: the `f64` member of a [`Space`] family.
-    type State: Space<Scalar = f64, With<f64> = Self::State>;
+    type State: State;
     /// The control input (plain `f64` data: IMU samples, wheel odometry).
     type Input;
 
@@ -108,9 +108,9 @@ pub trait Process {
 /// }
 /// assert_eq!(PositionSensor { std: 1.0 }.measure(&Vector2::new(3.0, 4.0)), 3.0);
 /// ```
-pub trait Measurement<S: Space<Scalar = f64, With<f64> = S>> {
+pub trait Measurement<S: State> {
     /// The measurement space.
-    type Output: Space<Scalar = f64, With<f64> = Self::Output>;
+    type Output: State;
 
     /// `h(x)`: the measurement the state predicts.
     fn measure<T: Real>(&self, x: &With<S, T>) -> With<Self::Output, T>;
@@ -140,7 +140,7 @@ pub trait LinearProcess: Process {
 }
 
 /// A measurement that is linear: `z = H x` on tangent coordinates.
-pub trait LinearMeasurement<S: Space<Scalar = f64, With<f64> = S>>: Measurement<S> {
+pub trait LinearMeasurement<S: State>: Measurement<S> {
     /// The observation matrix `H`.
     fn observation(&self) -> Jacobian<Self::Output, S>;
 }
@@ -170,7 +170,7 @@ impl<const D: usize, const U: usize> LinearModel<D, U> {
     pub fn new(f: SMatrix<f64, D, D>, b: SMatrix<f64, D, U>, q: SMatrix<f64, D, D>) -> Result<Self, Error> {
         check_finite("transition matrix F", f.as_slice())?;
         check_finite("control matrix B", b.as_slice())?;
-        crate::filter::check_covariance("process noise Q", &q, true)?;
+        crate::linalg::check_covariance("process noise Q", &q, true)?;
         Ok(Self { f, b, q })
     }
 
@@ -202,7 +202,7 @@ impl<const D: usize, const U: usize> LinearModel<D, U> {
     ///
     /// As [`LinearModel::new`] for `Q`.
     pub fn set_q(&mut self, q: SMatrix<f64, D, D>) -> Result<(), Error> {
-        crate::filter::check_covariance("process noise Q", &q, true)?;
+        crate::linalg::check_covariance("process noise Q", &q, true)?;
         self.q = q;
         Ok(())
     }
@@ -265,7 +265,7 @@ impl<const D: usize, const M: usize> LinearSensor<D, M> {
     /// symmetric positive semi-definite.
     pub fn new(h: SMatrix<f64, M, D>, r: SMatrix<f64, M, M>) -> Result<Self, Error> {
         check_finite("observation matrix H", h.as_slice())?;
-        crate::filter::check_covariance("measurement noise R", &r, true)?;
+        crate::linalg::check_covariance("measurement noise R", &r, true)?;
         Ok(Self { h, r, gate: Gate::Off })
     }
     /// The same sensor behind an innovation gate.
@@ -287,7 +287,7 @@ impl<const D: usize, const M: usize> LinearSensor<D, M> {
     ///
     /// As [`LinearSensor::new`] for `R`.
     pub fn set_r(&mut self, r: SMatrix<f64, M, M>) -> Result<(), Error> {
-        crate::filter::check_covariance("measurement noise R", &r, true)?;
+        crate::linalg::check_covariance("measurement noise R", &r, true)?;
         self.r = r;
         Ok(())
     }

@@ -22,61 +22,14 @@
 //!   used here).
 
 use crate::error::Error;
-use crate::filter::eskf::dual_rows;
-use crate::filter::{Belief, Predict, congruence, reset_jacobian, symmetrize};
+use crate::filter::Belief;
+pub use crate::filter::{PredictStep, Step};
+use crate::jacobian::{reset_jacobian, transport_jacobian};
+use crate::linalg::{congruence, symmetrize};
 use crate::model::Process;
-use crate::scalar::Jet;
-use crate::space::{Cov, Manifold, Space, is_curved};
-use nalgebra::{Const, SMatrix, SVector};
+use crate::space::{Space, State, is_curved};
+use nalgebra::Const;
 use serde::{Deserialize, Serialize};
-
-/// One recorded prediction: from the filtered belief at `k` to the
-/// predicted belief at `k + 1`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(bound(
-    serialize = "S: Serialize, Cov<S>: Serialize",
-    deserialize = "S: Deserialize<'de>, Cov<S>: Deserialize<'de>"
-))]
-pub struct Step<S: Space> {
-    /// The belief the prediction started from (after that time's updates).
-    pub from: Belief<S>,
-    /// The predicted belief.
-    pub to: Belief<S>,
-    /// `C = Cov(δₖ, δₖ₊₁)`, on the tangent spaces at `from` and `to`.
-    pub cross: Cov<S>,
-}
-
-impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Step<S> {
-    /// The step of a linear or linearised prediction with transition `F`:
-    /// `C = P Fᵀ`.
-    pub fn linearized(from: Belief<S>, f: &SMatrix<f64, D, D>, to: Belief<S>) -> Self {
-        let cross = from.covariance() * f.transpose();
-        Self { from, to, cross }
-    }
-}
-
-/// Back-ends that can record a prediction for the smoother.
-///
-/// # Example
-///
-/// ```
-/// use estim_core::{Ekf, LinearModel, PredictStep, NO_INPUT};
-/// use nalgebra::{Matrix1, Vector1};
-///
-/// let walk = LinearModel::without_control(Matrix1::new(1.0), Matrix1::new(0.5)).unwrap();
-/// let mut f = Ekf::new(Vector1::new(2.0), Matrix1::new(1.0)).unwrap();
-/// let step = f.predict_step(&walk, &NO_INPUT, 1.0).unwrap();
-/// assert!((step.to.covariance()[0] - 1.5).abs() < 1e-12); // 1 + 0.5
-/// assert!((step.cross[0] - 1.0).abs() < 1e-12);           // P Fᵀ with F = 1
-/// ```
-pub trait PredictStep<P: Process>: Predict<P> {
-    /// Predicts as [`Predict::predict`] does and returns the step taken.
-    ///
-    /// # Errors
-    ///
-    /// As [`Predict::predict`]; the filter is unchanged on error.
-    fn predict_step(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<Step<Self::State>, Error>;
-}
 
 /// A Rauch-Tung-Striebel smoother: record a run's predictions with
 /// [`Rts::predict`], then [`Rts::smooth`] once at the end.
@@ -102,21 +55,17 @@ pub trait PredictStep<P: Process>: Predict<P> {
 /// assert!(smoothed[1].covariance()[0] < 2.0 / 3.0);
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(bound(
-    serialize = "S: Serialize, Cov<S>: Serialize",
-    deserialize = "S: Deserialize<'de>, Cov<S>: Deserialize<'de>"
-))]
-pub struct Rts<S: Space> {
+pub struct Rts<S: State> {
     steps: Vec<Step<S>>,
 }
 
-impl<S: Space> Default for Rts<S> {
+impl<S: State> Default for Rts<S> {
     fn default() -> Self {
         Self { steps: Vec::new() }
     }
 }
 
-impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Rts<S> {
+impl<S: State<Dim = Const<D>>, const D: usize> Rts<S> {
     /// An empty recording.
     pub fn new() -> Self {
         Self::default()
@@ -200,24 +149,10 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Rts<
             if !x.is_finite() || p.iter().any(|v| !v.is_finite()) {
                 return Err(Error::NonFinite { what: "smoothed estimate" });
             }
-            next = Belief::from_parts(x, p);
+            next = Belief::new_unchecked(x, p);
             out.push(next.clone());
         }
         out.reverse();
         Ok(out)
     }
-}
-
-/// `J = ∂[(a ⊞ e) ⊟ b]/∂e` at `e = 0`: carries an error about `a` into the
-/// tangent space at `b`, to first order (`P_b = J P_a Jᵀ`). The identity on
-/// flat spaces; derived by autodiff through `⊞` and `⊟`.
-///
-/// ```
-/// use estim_core::transport_jacobian;
-/// use nalgebra::{Matrix2, Vector2};
-/// assert_eq!(transport_jacobian(&Vector2::new(1.0, 2.0), &Vector2::new(0.0, 5.0)), Matrix2::identity());
-/// ```
-pub fn transport_jacobian<S: Manifold<D>, const D: usize>(a: &S, b: &S) -> SMatrix<f64, D, D> {
-    let seeded = SVector::<Jet<D>, D>::from_fn(|i, _| Jet::variable(0.0, i));
-    dual_rows(&a.lift::<Jet<D>>().oplus(&seeded).ominus(&b.lift::<Jet<D>>()))
 }

@@ -20,8 +20,11 @@ pub use angle::{Angle, wrap_angle};
 pub use rotation::{exp_rotation, log_rotation, right_jacobian};
 
 use crate::error::Error;
+use crate::linalg::check_covariance;
 use crate::scalar::{Derivatives, Real};
 use nalgebra::{Const, SMatrix, SVector};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
 use std::fmt::Debug;
 
 /// A tangent dimension, as a type. Implemented for `nalgebra::Const<N>`.
@@ -35,11 +38,11 @@ pub trait Dimension: 'static {
     /// A tangent vector over scalar `U`.
     type Vector<U: Real>: Clone + Copy + Debug + PartialEq;
     /// A matrix with `R` rows and this many columns.
-    type Rows<const R: usize>: Clone + Copy + Debug + PartialEq;
+    type Rows<const R: usize>: Clone + Copy + Debug + PartialEq + Serialize + DeserializeOwned;
     /// A matrix from dimension `C` into this one (this many rows, `C::DIM` columns).
-    type Over<C: Dimension>: Clone + Copy + Debug + PartialEq;
+    type Over<C: Dimension>: Clone + Copy + Debug + PartialEq + Serialize + DeserializeOwned;
     /// A square matrix of this size (a covariance, a Jacobian onto itself).
-    type Square: Clone + Copy + Debug + PartialEq;
+    type Square: Clone + Copy + Debug + PartialEq + Serialize + DeserializeOwned;
 
     /// `diag(v)`.
     fn diagonal(v: &Self::Vector<f64>) -> Self::Square;
@@ -50,6 +53,13 @@ pub trait Dimension: 'static {
     /// The tangent vector `δ = 0` over dual numbers with component `i`
     /// seeded as direction `first + i` ([`Slots`]).
     fn seeded<J: Derivatives>(slots: Slots<'_>, first: usize) -> Self::Vector<J>;
+    /// [`check_covariance`](crate::check_covariance) at this size: that `m`
+    /// is a covariance (positive definite, or semi-definite with `semi`).
+    ///
+    /// # Errors
+    ///
+    /// As [`check_covariance`](crate::check_covariance), naming `what`.
+    fn check_covariance(what: &'static str, m: &Self::Square, semi: bool) -> Result<(), Error>;
 }
 
 impl<const N: usize> Dimension for Const<N> {
@@ -71,6 +81,9 @@ impl<const N: usize> Dimension for Const<N> {
     #[inline(always)]
     fn seeded<J: Derivatives>(slots: Slots<'_>, first: usize) -> SVector<J, N> {
         SVector::<J, N>::from_fn(|i, _| J::seeded_at(0.0, slots.of(first + i)))
+    }
+    fn check_covariance(what: &'static str, m: &SMatrix<f64, N, N>, semi: bool) -> Result<(), Error> {
+        check_covariance(what, m, semi)
     }
 }
 
@@ -273,11 +286,28 @@ pub fn is_curved<S: Space>() -> bool {
     S::FIELDS.iter().any(|f| matches!(f.kind, FieldKind::Rotation | FieldKind::Nested))
 }
 
-/// A space over `f64` whose tangent dimension is `D`: the bound that generic
-/// filter code puts on its state. Implemented for every such space.
-pub trait Manifold<const D: usize>: Space<Scalar = f64, Dim = Const<D>, With<f64> = Self> {}
+/// A state a filter can hold: a [`Space`] over `f64` that is the `f64`
+/// member of its own scalar family (`S::With<f64> = S`), so that a model
+/// written for `Pose<T>` runs on it in `f64` and in dual numbers. The one
+/// bound generic filter code puts on a state (implemented for every such
+/// space); where the code needs the dimension as a constant, it names it as
+/// `S: State<Dim = Const<D>>`.
+///
+/// `#[derive(State)]` makes a struct one; a measurement's value is one too.
+///
+/// ```
+/// use estim_core::{State, Tangent};
+/// use nalgebra::{Const, SMatrix, Vector2};
+///
+/// /// The identity covariance of any state, with its dimension as a constant.
+/// fn unit_covariance<S: State<Dim = Const<D>>, const D: usize>() -> SMatrix<f64, D, D> {
+///     SMatrix::identity()
+/// }
+/// assert_eq!(unit_covariance::<Vector2<f64>, 2>().trace(), 2.0);
+/// ```
+pub trait State: Space<Scalar = f64, With<f64> = Self> {}
 
-impl<S, const D: usize> Manifold<D> for S where S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S> {}
+impl<S: Space<Scalar = f64, With<f64> = S>> State for S {}
 
 /// A value of `S` from its tangent coordinates given as a slice, checking the
 /// length: for states read from files or command lines.
@@ -286,7 +316,10 @@ impl<S, const D: usize> Manifold<D> for S where S: Space<Scalar = f64, Dim = Con
 ///
 /// [`Error::Dimension`] when `values.len()` is not the tangent dimension,
 /// [`Error::NonFinite`] when a value is NaN or infinite.
-pub fn state_from_slice<S: Manifold<D>, const D: usize>(what: &'static str, values: &[f64]) -> Result<S, Error> {
+pub fn state_from_slice<S: State<Dim = Const<D>>, const D: usize>(
+    what: &'static str,
+    values: &[f64],
+) -> Result<S, Error> {
     Ok(S::from_tangent(&vector_from_slice::<D>(what, values)?))
 }
 

@@ -19,10 +19,10 @@ mod models;
 
 use approx::assert_relative_eq;
 use estim_core::jacobian::{derive_measurement, derive_process};
-use estim_core::{Angle, Jet, Manifold, Measurement, Process, Real, Slots, Space, Tracer};
+use estim_core::{Angle, Jet, Measurement, Process, Real, Slots, Space, State, Tracer};
 use ins::{Gps, Imu, Nav, Strapdown};
 use models::{Accelerometer, BobSensor, Gyro, Pendulum};
-use nalgebra::{ComplexField, RealField, SMatrix, SVector, UnitQuaternion, Vector3};
+use nalgebra::{ComplexField, Const, RealField, SMatrix, SVector, UnitQuaternion, Vector3};
 use num_dual::DualSVec64;
 use proptest::array::uniform3;
 use proptest::prelude::*;
@@ -220,7 +220,7 @@ proptest! {
 
 /// `x.seed::<Jet<N>>(Slots::Identity, first)` against `x.lift().oplus(δ)` with `δ_i` seeded as
 /// derivative `first + i`.
-fn check_seed<S: Manifold<D>, const D: usize, const N: usize>(x: &S, first: usize) {
+fn check_seed<S: State<Dim = Const<D>>, const D: usize, const N: usize>(x: &S, first: usize) {
     let fast = x.seed::<Jet<N>>(Slots::Identity, first);
     let delta = SVector::<Jet<N>, D>::from_fn(|i, _| Jet::seeded(0.0, first + i));
     let slow = x.lift::<Jet<N>>().oplus(&delta);
@@ -246,8 +246,8 @@ fn num_dual_jacobian<S, O, const D: usize, const MD: usize>(
     g: impl Fn(&S::With<DualSVec64<D>>) -> O::With<DualSVec64<D>>,
 ) -> SMatrix<f64, MD, D>
 where
-    S: Manifold<D>,
-    O: Manifold<MD>,
+    S: State<Dim = Const<D>>,
+    O: State<Dim = Const<MD>>,
 {
     let delta = SVector::<DualSVec64<D>, D>::from_fn(|i, _| DualSVec64::<D>::from(0.0).derivative(i));
     let y = g(&x.lift::<DualSVec64<D>>().oplus(&delta));
@@ -279,7 +279,7 @@ fn steps_and_comparisons() {
 /// packed Jacobians must equal.
 fn full_pass<P: Process, const D: usize>(model: &P, x: &P::State, u: &P::Input, dt: f64) -> SMatrix<f64, D, D>
 where
-    P::State: Manifold<D>,
+    P::State: State<Dim = Const<D>>,
 {
     let y = model.predict::<Jet<D>>(&x.seed::<Jet<D>>(Slots::Identity, 0), u, dt);
     let at: P::State = y.lift::<f64>();
@@ -291,7 +291,7 @@ where
 /// depend on input `k`.
 fn traced<P: Process, const D: usize>(model: &P, x: &P::State, u: &P::Input, dt: f64) -> [u64; D]
 where
-    P::State: Manifold<D>,
+    P::State: State<Dim = Const<D>>,
 {
     let y = model.predict::<Tracer>(&x.seed::<Tracer>(Slots::Identity, 0), u, dt);
     let at: P::State = y.lift::<f64>();

@@ -3,9 +3,9 @@
 //! against estim-core's `Space` impls alone.
 #![deny(missing_docs)]
 
-use estim_core::{Dual, Field, FieldKind, Jet, Manifold, Named, Real, Slots, Space, Tangent, cov_from_std};
-use estim_derive::State;
-use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector3};
+use estim_core::{Dual, Field, FieldKind, Jet, Named, Real, Slots, Space, State, Tangent, cov_from_std};
+
+use nalgebra::{Const, Quaternion, SVector, UnitQuaternion, Vector3};
 use std::f64::consts::{PI, TAU};
 
 const TOL: f64 = 1e-12;
@@ -19,7 +19,7 @@ fn close_q(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> bool {
 }
 
 /// Statically checks that `S` is a filter state of dimension `D`.
-fn is_manifold<S: Manifold<D>, const D: usize>() {}
+fn is_manifold<S: State<Dim = Const<D>>, const D: usize>() {}
 
 #[derive(State, Clone, Debug, PartialEq)]
 struct Pose<T> {
@@ -393,7 +393,7 @@ fn fields_named_like_locals() {
 /// seeding from several first directions and into more jets than DOF.
 #[test]
 fn seed_and_tangent_jets_match_the_defaults() {
-    fn check<S: Manifold<D>, const D: usize>(x: &S) {
+    fn check<S: State<Dim = Const<D>>, const D: usize>(x: &S) {
         for first in [0, 2, D - 1] {
             let fast = x.seed::<Jet<16>>(Slots::Identity, first);
             let delta = SVector::<Jet<16>, D>::from_fn(|i, _| Jet::seeded(0.0, first + i));

@@ -546,7 +546,7 @@ fn track<F, P, M, const D: usize>(
 ) -> Result<Track, Box<dyn Error>>
 where
     P: Process<Input = Odometry>,
-    P::State: Space<Scalar = f64, Dim = nalgebra::Const<D>, With<f64> = P::State>,
+    P::State: State<Dim = nalgebra::Const<D>>,
     M: Measurement<P::State, Output = f64>,
     F: PredictStep<P> + Update<M>,
 {

@@ -1,11 +1,10 @@
 //! Covariance limits around any back-end.
 
 use crate::error::Error;
-use crate::filter::{Belief, Estimator, Predict, Update};
+use crate::filter::{Belief, Estimator, Predict, PredictStep, Step, Update};
 use crate::innovation::Innovation;
 use crate::model::{Measurement, Process};
-use crate::smoother::{PredictStep, Step};
-use crate::space::Space;
+use crate::space::State;
 use nalgebra::{Const, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
@@ -37,7 +36,7 @@ pub struct Bounded<F, const D: usize> {
 impl<F, S, const D: usize> Bounded<F, D>
 where
     F: Estimator<State = S>,
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
 {
     /// `inner` with variance floors and ceilings per tangent index.
     ///
@@ -84,26 +83,27 @@ where
 impl<F, S, const D: usize> Estimator for Bounded<F, D>
 where
     F: Estimator<State = S>,
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
 {
     type State = S;
     fn belief(&self) -> &Belief<S> {
         self.inner.belief()
     }
+    fn belief_mut(&mut self) -> &mut Belief<S> {
+        self.inner.belief_mut()
+    }
+    /// Resets the wrapped filter, then applies the limits.
     fn reset(&mut self, x: S, p: SMatrix<f64, D, D>) -> Result<(), Error> {
         self.inner.reset(x, p)?;
         self.apply();
         Ok(())
-    }
-    fn restore(&mut self, belief: Belief<S>) {
-        self.inner.restore(belief);
     }
 }
 
 impl<F, S, P, const D: usize> Predict<P> for Bounded<F, D>
 where
     F: Predict<P, State = S>,
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
     P: Process<State = S>,
 {
     fn predict(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
@@ -116,7 +116,7 @@ where
 impl<F, S, P, const D: usize> PredictStep<P> for Bounded<F, D>
 where
     F: PredictStep<P, State = S>,
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
     P: Process<State = S>,
 {
     fn predict_step(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<Step<S>, Error> {
@@ -130,7 +130,7 @@ where
 impl<F, S, M, const D: usize> Update<M> for Bounded<F, D>
 where
     F: Update<M> + Estimator<State = S>,
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
     M: Measurement<S>,
 {
     fn update(&mut self, m: &M, z: &M::Output) -> Result<Innovation<M::Output, S>, Error> {

@@ -1,12 +1,11 @@
 //! The extended Kalman filter on manifolds.
 
 use crate::error::Error;
-use crate::filter::{Belief, Estimator, Predict, Update, check_dt};
+use crate::filter::linearized::{linearized_predict, linearized_predict_step, linearized_update};
+use crate::filter::{Belief, Estimator, Predict, PredictStep, Step, Update};
 use crate::innovation::Innovation;
-use crate::jacobian::{measurement_jacobian, process_jacobian_patterned};
 use crate::model::{Measurement, Process};
-use crate::smoother::{PredictStep, Step};
-use crate::space::{Cov, Space};
+use crate::space::State;
 use nalgebra::{Const, SMatrix};
 use serde::{Deserialize, Serialize};
 
@@ -29,15 +28,11 @@ use serde::{Deserialize, Serialize};
 ///   sound state representations through encapsulation of manifolds",
 ///   Information Fusion 14 (2013): the ⊞ / ⊟ formulation used here.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(bound(
-    serialize = "S: Serialize, Cov<S>: Serialize",
-    deserialize = "S: Deserialize<'de>, Cov<S>: Deserialize<'de>"
-))]
-pub struct Ekf<S: Space> {
+pub struct Ekf<S: State> {
     belief: Belief<S>,
 }
 
-impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Ekf<S> {
+impl<S: State<Dim = Const<D>>, const D: usize> Ekf<S> {
     /// A filter at estimate `x0` with covariance `p0`.
     ///
     /// # Errors
@@ -48,11 +43,19 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Ekf<
     }
 }
 
-estimator_over_belief!(Ekf);
+impl<S: State> Estimator for Ekf<S> {
+    type State = S;
+    fn belief(&self) -> &Belief<S> {
+        &self.belief
+    }
+    fn belief_mut(&mut self) -> &mut Belief<S> {
+        &mut self.belief
+    }
+}
 
 impl<S, P, const D: usize> Predict<P> for Ekf<S>
 where
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
     P: Process<State = S>,
 {
     fn predict(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
@@ -62,7 +65,7 @@ where
 
 impl<S, P, const D: usize> PredictStep<P> for Ekf<S>
 where
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
     P: Process<State = S>,
 {
     fn predict_step(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<Step<S>, Error> {
@@ -72,87 +75,11 @@ where
 
 impl<S, M, const D: usize, const MD: usize> Update<M> for Ekf<S>
 where
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
     M: Measurement<S>,
-    M::Output: Space<Dim = Const<MD>>,
+    M::Output: State<Dim = Const<MD>>,
 {
     fn update(&mut self, m: &M, z: &M::Output) -> Result<Innovation<M::Output, S>, Error> {
         linearized_update(&mut self.belief, m, z, &[])
     }
-}
-
-/// The EKF prediction on `belief` (the error-state filter shares it).
-#[inline]
-pub(crate) fn linearized_predict<S, P, const D: usize>(
-    belief: &mut Belief<S>,
-    process: &P,
-    u: &P::Input,
-    dt: f64,
-) -> Result<(), Error>
-where
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
-    P: Process<State = S>,
-{
-    linearized_predict_then(belief, process, u, dt, |_| ())
-}
-
-/// The EKF prediction on `belief`, then `then` on the `F` it used. `F` is
-/// lent, not returned: a 23-state `F` is 4 kB, and returning it through
-/// the layers of a step copied it at each.
-#[inline(always)]
-fn linearized_predict_then<S, P, R, const D: usize>(
-    belief: &mut Belief<S>,
-    process: &P,
-    u: &P::Input,
-    dt: f64,
-    then: impl FnOnce(&SMatrix<f64, D, D>) -> R,
-) -> Result<R, Error>
-where
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
-    P: Process<State = S>,
-{
-    check_dt(dt)?;
-    let x = belief.state();
-    let (fx, f, pattern) = process_jacobian_patterned::<P, D>(process, x, u, dt);
-    let q = process.noise(x, u, dt);
-    belief.propagate_patterned(fx, &f, pattern.as_ref(), &q)?;
-    Ok(then(&f))
-}
-
-/// [`linearized_predict`], recorded as a smoother [`Step`] (the EKF and
-/// the ESKF share it).
-#[inline]
-pub(crate) fn linearized_predict_step<S, P, const D: usize>(
-    belief: &mut Belief<S>,
-    process: &P,
-    u: &P::Input,
-    dt: f64,
-) -> Result<Step<S>, Error>
-where
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
-    P: Process<State = S>,
-{
-    let from = belief.clone();
-    // a smoother step keeps F's cross covariance: the copy is its own cost
-    let f = linearized_predict_then(belief, process, u, dt, |f| *f)?;
-    Ok(Step::linearized(from, &f, belief.clone()))
-}
-
-/// The EKF update on `belief`.
-#[inline]
-pub(crate) fn linearized_update<S, M, const D: usize, const MD: usize>(
-    belief: &mut Belief<S>,
-    m: &M,
-    z: &M::Output,
-    frozen: &[usize],
-) -> Result<Innovation<M::Output, S>, Error>
-where
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
-    M: Measurement<S>,
-    M::Output: Space<Dim = Const<MD>>,
-{
-    let x = belief.state();
-    let r = m.noise(x);
-    let (hx, h) = measurement_jacobian::<S, M, D, MD>(m, x);
-    belief.correct_frozen(z, &hx, &h, &r, &m.gate(), frozen)
 }

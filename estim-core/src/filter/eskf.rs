@@ -1,14 +1,14 @@
 //! The error-state Kalman filter.
 
 use crate::error::Error;
-use crate::filter::ekf::{linearized_predict, linearized_predict_step, linearized_update};
-use crate::filter::{Belief, Estimator, Predict, Update, congruence};
+use crate::filter::linearized::{linearized_predict, linearized_predict_step, linearized_update};
+use crate::filter::{Belief, Estimator, Predict, PredictStep, Step, Update};
 use crate::innovation::Innovation;
+use crate::jacobian::{flat_fields, reset_jacobian};
+use crate::linalg::{block_congruence, congruence};
 use crate::model::{Measurement, Process};
-use crate::scalar::Jet;
-use crate::smoother::{PredictStep, Step};
-use crate::space::{Cov, FieldKind, Manifold, Space, Tangent, is_curved, right_jacobian};
-use nalgebra::{Const, SMatrix, SVector};
+use crate::space::{FieldKind, Space, State, is_curved, right_jacobian};
+use nalgebra::{Const, SMatrix};
 use serde::{Deserialize, Serialize};
 
 /// The error-state Kalman filter (ESKF).
@@ -41,18 +41,14 @@ use serde::{Deserialize, Serialize};
 /// Solà, "Quaternion kinematics for the error-state Kalman filter",
 /// arXiv:1711.02508 (2017), sections 6 and 7.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(bound(
-    serialize = "S: Serialize, Cov<S>: Serialize",
-    deserialize = "S: Deserialize<'de>, Cov<S>: Deserialize<'de>"
-))]
-pub struct Eskf<S: Space> {
+pub struct Eskf<S: State> {
     belief: Belief<S>,
     /// Tangent indices the updates leave alone (see [`Eskf::freeze`]).
     #[serde(default)]
     frozen: Vec<usize>,
 }
 
-impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Eskf<S> {
+impl<S: State<Dim = Const<D>>, const D: usize> Eskf<S> {
     /// A filter at nominal state `x0` with error covariance `p0`.
     ///
     /// # Errors
@@ -88,11 +84,19 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Eskf
     }
 }
 
-estimator_over_belief!(Eskf);
+impl<S: State> Estimator for Eskf<S> {
+    type State = S;
+    fn belief(&self) -> &Belief<S> {
+        &self.belief
+    }
+    fn belief_mut(&mut self) -> &mut Belief<S> {
+        &mut self.belief
+    }
+}
 
 impl<S, P, const D: usize> Predict<P> for Eskf<S>
 where
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
     P: Process<State = S>,
 {
     fn predict(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
@@ -102,7 +106,7 @@ where
 
 impl<S, P, const D: usize> PredictStep<P> for Eskf<S>
 where
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
     P: Process<State = S>,
 {
     fn predict_step(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<Step<S>, Error> {
@@ -112,7 +116,7 @@ where
 
 impl<S, M, const D: usize, const MD: usize> Update<M> for Eskf<S>
 where
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
     M: Measurement<S>,
     M::Output: Space<Dim = Const<MD>>,
 {
@@ -127,7 +131,7 @@ where
                 // block: P ← G P Gᵀ touches only those rows and columns
                 for f in S::FIELDS.iter().filter(|f| matches!(f.kind, FieldKind::Rotation)) {
                     let phi = nalgebra::Vector3::new(delta[f.offset], delta[f.offset + 1], delta[f.offset + 2]);
-                    block_congruence(&mut self.belief.p, f.offset, &right_jacobian(&phi));
+                    block_congruence(self.belief.covariance_mut_unchecked(), f.offset, &right_jacobian(&phi));
                 }
             } else {
                 let g = reset_jacobian::<S, D>(&before, &delta);
@@ -138,81 +142,4 @@ where
         }
         Ok(report)
     }
-}
-
-/// The ESKF reset Jacobian `G = ∂[(x ⊞ δ) ⊟ (x ⊞ δ̂)]/∂δ` at `δ = δ̂`: the
-/// map from the error about `x` to the error about the new nominal state
-/// `x ⊞ δ̂`, derived by forward-mode autodiff through `⊞` and `⊟`.
-///
-/// After an injection, `P ← G P Gᵀ` keeps the covariance describing the
-/// error at the state it is attached to. Smoothers apply it too when they
-/// move an estimate.
-///
-/// ```
-/// use estim_core::filter::reset_jacobian;
-/// use nalgebra::{UnitQuaternion, Vector3, Matrix3};
-///
-/// let q = UnitQuaternion::from_euler_angles(0.3, -0.1, 0.7);
-/// let g = reset_jacobian(&q, &Vector3::new(0.0, 0.0, 0.2));
-/// // a rotation about z leaves the z error alone and turns x, y by half of it
-/// // (to first order, Solà 2017 eq. 287: G = I - [½ δθ]×)
-/// let first_order = Matrix3::new(1.0, 0.1, 0.0, -0.1, 1.0, 0.0, 0.0, 0.0, 1.0);
-/// assert!((g - first_order).amax() < 0.01);
-/// ```
-pub fn reset_jacobian<S: Manifold<D>, const D: usize>(x: &S, delta: &Tangent<S>) -> SMatrix<f64, D, D> {
-    // field by field when every field is one of the core's spaces: the
-    // identity on flat fields and angles, the right Jacobian `J_r(δθ̂)` on
-    // rotations (right perturbation). The same matrix the derivation below
-    // gives (tests/jacobians in estim-attitude hold the two together), in a
-    // few dozen operations instead of a dual pass over the whole state.
-    if flat_fields::<S>() {
-        let mut g = SMatrix::<f64, D, D>::identity();
-        for f in S::FIELDS.iter().filter(|f| matches!(f.kind, FieldKind::Rotation)) {
-            let phi = nalgebra::Vector3::new(delta[f.offset], delta[f.offset + 1], delta[f.offset + 2]);
-            g.fixed_view_mut::<3, 3>(f.offset, f.offset).copy_from(&right_jacobian(&phi));
-        }
-        return g;
-    }
-    derived_reset_jacobian(x, delta)
-}
-
-/// Whether every field of `S` is one of the core's spaces (none nested), so
-/// that the reset Jacobian is known field by field.
-fn flat_fields<S: Space>() -> bool {
-    S::FIELDS.iter().all(|f| !matches!(f.kind, FieldKind::Nested))
-}
-
-/// `P ← G P Gᵀ` in place, for `G` the identity but for the block `b` at
-/// rows and columns `at..at + B`: only those rows and columns change
-/// (`B` rows of `D` products of `B` terms, instead of a `D×D` congruence),
-/// and the result is exactly symmetric (the block by [`congruence`], the
-/// rest mirrored).
-fn block_congruence<const D: usize, const B: usize>(p: &mut SMatrix<f64, D, D>, at: usize, b: &SMatrix<f64, B, B>) {
-    if at + B > D {
-        return;
-    }
-    let corner = congruence(b, &p.fixed_view::<B, B>(at, at).into_owned());
-    // the block's rows outside the block: b times P's rows at..at + B
-    for j in (0..D).filter(|j| !(at..at + B).contains(j)) {
-        let old = p.fixed_view::<B, 1>(at, j).into_owned();
-        let new = b * old;
-        for a in 0..B {
-            p[(at + a, j)] = new[a];
-            p[(j, at + a)] = new[a];
-        }
-    }
-    p.fixed_view_mut::<B, B>(at, at).copy_from(&corner);
-}
-
-/// [`reset_jacobian`] by a dual pass through `⊞` and `⊟`: for any state,
-/// nested ones included.
-pub fn derived_reset_jacobian<S: Manifold<D>, const D: usize>(x: &S, delta: &Tangent<S>) -> SMatrix<f64, D, D> {
-    let moved = x.oplus(delta);
-    let seeded = SVector::<Jet<D>, D>::from_fn(|i, _| Jet::variable(delta[i], i));
-    dual_rows(&x.lift::<Jet<D>>().oplus(&seeded).ominus(&moved.lift::<Jet<D>>()))
-}
-
-/// The derivative parts of a dual tangent vector, as the rows of a matrix.
-pub(crate) fn dual_rows<const R: usize, const D: usize>(v: &SVector<Jet<D>, R>) -> SMatrix<f64, R, D> {
-    SMatrix::<f64, R, D>::from_fn(|i, k| v[i].eps[k])
 }

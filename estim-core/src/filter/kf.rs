@@ -1,11 +1,11 @@
 //! The linear Kalman filter.
 
 use crate::error::Error;
-use crate::filter::{Belief, Estimator, Predict, Update, check_dt};
+use crate::filter::{Belief, Estimator, Predict, PredictStep, Step, Update};
 use crate::innovation::Innovation;
+use crate::linalg::check_dt;
 use crate::model::{LinearMeasurement, LinearProcess};
-use crate::smoother::{PredictStep, Step};
-use crate::space::{Cov, Space};
+use crate::space::{Space, State};
 use nalgebra::{Const, SMatrix};
 use serde::{Deserialize, Serialize};
 
@@ -22,15 +22,11 @@ use serde::{Deserialize, Serialize};
 /// Kalman, "A New Approach to Linear Filtering and Prediction Problems",
 /// J. Basic Engineering 82 (1960).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(bound(
-    serialize = "S: Serialize, Cov<S>: Serialize",
-    deserialize = "S: Deserialize<'de>, Cov<S>: Deserialize<'de>"
-))]
-pub struct Kf<S: Space> {
+pub struct Kf<S: State> {
     belief: Belief<S>,
 }
 
-impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Kf<S> {
+impl<S: State<Dim = Const<D>>, const D: usize> Kf<S> {
     /// A filter at estimate `x0` with covariance `p0`.
     ///
     /// # Errors
@@ -41,11 +37,19 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Kf<S
     }
 }
 
-estimator_over_belief!(Kf);
+impl<S: State> Estimator for Kf<S> {
+    type State = S;
+    fn belief(&self) -> &Belief<S> {
+        &self.belief
+    }
+    fn belief_mut(&mut self) -> &mut Belief<S> {
+        &mut self.belief
+    }
+}
 
 impl<S, P, const D: usize> Predict<P> for Kf<S>
 where
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
     P: LinearProcess<State = S>,
 {
     fn predict(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
@@ -55,7 +59,7 @@ where
 
 impl<S, P, const D: usize> PredictStep<P> for Kf<S>
 where
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
     P: LinearProcess<State = S>,
 {
     fn predict_step(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<Step<S>, Error> {
@@ -65,7 +69,7 @@ where
     }
 }
 
-impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Kf<S> {
+impl<S: State<Dim = Const<D>>, const D: usize> Kf<S> {
     /// `x⁺ = F x + B u`, `P⁺ = F P Fᵀ + Q`, returning `F`.
     #[inline]
     fn predict_linear<P: LinearProcess<State = S>>(
@@ -86,9 +90,9 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Kf<S
 
 impl<S, M, const D: usize, const MD: usize> Update<M> for Kf<S>
 where
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
     M: LinearMeasurement<S>,
-    M::Output: Space<Dim = Const<MD>>,
+    M::Output: State<Dim = Const<MD>>,
 {
     fn update(&mut self, m: &M, z: &M::Output) -> Result<Innovation<M::Output, S>, Error> {
         let x = self.belief.state();

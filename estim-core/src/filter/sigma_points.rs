@@ -14,8 +14,8 @@
 //!   Manifolds", J. Math. Imaging Vis. 46 (2013): means on the manifold.
 
 use crate::error::Error;
-use crate::space::{Manifold, Space, is_curved};
-use nalgebra::{SMatrix, SVector};
+use crate::space::{Space, State, is_curved};
+use nalgebra::{Const, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 /// Which sigma-point set a [`Ukf`](crate::Ukf) draws.
@@ -140,7 +140,7 @@ impl<T, const D: usize> SigmaSet<T, D> {
     /// `x ⊞ (±columns of chol(c P))`.
     pub fn draw(x: &T, p: &SMatrix<f64, D, D>, w: &Weights) -> Result<Self, Error>
     where
-        T: Manifold<D>,
+        T: State<Dim = Const<D>>,
     {
         let l = (p * w.scale)
             .cholesky()
@@ -165,7 +165,7 @@ impl<T, const D: usize> SigmaSet<T, D> {
     /// `Σ w_i (X_i ⊟ m)` with the given centre weight.
     fn weighted_deviation<const N: usize>(&self, m: &T, w0: f64, w: f64) -> SVector<f64, N>
     where
-        T: Manifold<N>,
+        T: State<Dim = Const<N>>,
     {
         let mut d = self.center.ominus(m) * w0;
         for i in 0..D {
@@ -180,7 +180,7 @@ impl<T, const D: usize> SigmaSet<T, D> {
     /// filterpy takes); rotations iterate.
     pub fn mean<const N: usize>(&self, w: &Weights) -> T
     where
-        T: Manifold<N>,
+        T: State<Dim = Const<N>>,
     {
         let curved = is_curved::<T>();
         let mut m = self.center.clone();
@@ -199,7 +199,7 @@ impl<T, const D: usize> SigmaSet<T, D> {
     /// by the covariance and the cross-covariance.
     pub fn deviations<const N: usize>(&self, m: &T) -> SigmaSet<SVector<f64, N>, D>
     where
-        T: Manifold<N>,
+        T: State<Dim = Const<N>>,
     {
         self.map(|x| x.ominus(m))
     }

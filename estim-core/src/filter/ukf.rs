@@ -1,15 +1,13 @@
 //! The unscented Kalman filter on manifolds.
 
 use crate::error::Error;
+use crate::filter::linearized::{check_measurement, gain};
 use crate::filter::sigma_points::{SigmaPoints, SigmaSet, Weights};
-use crate::filter::{
-    Belief, Estimator, Predict, Update, check_dt, check_measurement, check_process_noise, check_result, gain,
-    symmetrize,
-};
+use crate::filter::{Belief, Estimator, Predict, PredictStep, Step, Update};
 use crate::innovation::Innovation;
+use crate::linalg::{check_dt, check_process_noise, check_result, symmetrize};
 use crate::model::{Measurement, Process};
-use crate::smoother::{PredictStep, Step};
-use crate::space::{Cov, Space};
+use crate::space::{Space, State};
 use nalgebra::{Const, SMatrix};
 use serde::{Deserialize, Serialize};
 
@@ -29,16 +27,12 @@ use serde::{Deserialize, Serialize};
 /// - Wan and van der Merwe, "The Unscented Kalman Filter for Nonlinear
 ///   Estimation", IEEE AS-SPCC (2000), algorithm 3.1.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(bound(
-    serialize = "S: Serialize, Cov<S>: Serialize",
-    deserialize = "S: Deserialize<'de>, Cov<S>: Deserialize<'de>"
-))]
-pub struct Ukf<S: Space> {
+pub struct Ukf<S: State> {
     belief: Belief<S>,
     points: SigmaPoints,
 }
 
-impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Ukf<S> {
+impl<S: State<Dim = Const<D>>, const D: usize> Ukf<S> {
     /// A filter at estimate `x0` with covariance `p0`, drawing `points`.
     ///
     /// # Errors
@@ -63,11 +57,19 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Ukf<
     }
 }
 
-estimator_over_belief!(Ukf);
+impl<S: State> Estimator for Ukf<S> {
+    type State = S;
+    fn belief(&self) -> &Belief<S> {
+        &self.belief
+    }
+    fn belief_mut(&mut self) -> &mut Belief<S> {
+        &mut self.belief
+    }
+}
 
 impl<S, P, const D: usize> Predict<P> for Ukf<S>
 where
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
     P: Process<State = S>,
 {
     fn predict(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
@@ -77,7 +79,7 @@ where
 
 impl<S, P, const D: usize> PredictStep<P> for Ukf<S>
 where
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
     P: Process<State = S>,
 {
     fn predict_step(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<Step<S>, Error> {
@@ -87,7 +89,7 @@ where
     }
 }
 
-impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Ukf<S> {
+impl<S: State<Dim = Const<D>>, const D: usize> Ukf<S> {
     /// The unscented prediction; with `cross`, also the cross-covariance of
     /// the points before and after (zeros otherwise).
     fn predict_unscented<P: Process<State = S>>(
@@ -123,9 +125,9 @@ impl<S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>, const D: usize> Ukf<
 
 impl<S, M, const D: usize, const MD: usize> Update<M> for Ukf<S>
 where
-    S: Space<Scalar = f64, Dim = Const<D>, With<f64> = S>,
+    S: State<Dim = Const<D>>,
     M: Measurement<S>,
-    M::Output: Space<Dim = Const<MD>>,
+    M::Output: State<Dim = Const<MD>>,
 {
     fn update(&mut self, m: &M, z: &M::Output) -> Result<Innovation<M::Output, S>, Error> {
         let x = self.belief.state();

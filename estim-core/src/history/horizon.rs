@@ -2,8 +2,9 @@
 
 use super::{Fused, SAME_TIME, check_start};
 use crate::error::Error;
-use crate::filter::{Predict, check_dt};
+use crate::filter::Predict;
 use crate::history::Fuse;
+use crate::linalg::check_dt;
 use crate::model::Process;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;

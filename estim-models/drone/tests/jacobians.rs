@@ -26,7 +26,7 @@ prop_compose! {
 
 fn check<M: Measurement<NavState<f64>>, const MD: usize>(m: &M, x: &NavState<f64>)
 where
-    M::Output: estim_core::Manifold<MD>,
+    M::Output: estim_core::State<Dim = nalgebra::Const<MD>>,
 {
     let j = three_way_measurement::<_, _, 23, MD>(m, x, 1e-6);
     assert_relative_eq!(j.derived, j.numeric, epsilon = 1e-5, max_relative = 1e-5);

@@ -54,7 +54,8 @@ use crate::bbox::BBox;
 use crate::error::TrackingError;
 use crate::motion::{CvBox, CvBoxState, SortBox, SortState, XyahBox, XyahState};
 use crate::motion::{Cxcywh, Xyah, Xysr};
-use estim_core::{Belief, Estimator, Kf, Manifold, Measurement, Process, Space};
+use estim_core::{Belief, Estimator, Kf, Measurement, Process, Space, State};
+use nalgebra::Const;
 use nalgebra::{Matrix4, SMatrix, SVector, Vector4};
 
 /// The number of measured states: every box model measures the first four
@@ -77,7 +78,7 @@ pub const MEASURED: usize = 4;
 /// ```
 pub trait BankModel<const D: usize> {
     /// The state of the model's per-track [`Kf`].
-    type State: Manifold<D>;
+    type State: State<Dim = Const<D>>;
 
     /// The `(position, velocity)` index pairs of the transition
     /// `F = I + dt Σ e_p e_vᵀ`; each velocity index is itself unmoved.
@@ -182,7 +183,7 @@ impl<const D: usize> TrackBank<D> {
 
     /// Adds a track with the state and covariance of `kf`; returns its
     /// index.
-    pub fn push<S: Manifold<D>>(&mut self, kf: &Kf<S>) -> usize {
+    pub fn push<S: State<Dim = Const<D>>>(&mut self, kf: &Kf<S>) -> usize {
         self.x.push(kf.state().to_tangent());
         self.p.push(*kf.covariance());
         self.x.len() - 1
@@ -190,7 +191,7 @@ impl<const D: usize> TrackBank<D> {
 
     /// Overwrites track `i` with the state and covariance of `kf` (no-op
     /// past the end).
-    pub fn load<S: Manifold<D>>(&mut self, i: usize, kf: &Kf<S>) {
+    pub fn load<S: State<Dim = Const<D>>>(&mut self, i: usize, kf: &Kf<S>) {
         if let (Some(x), Some(p)) = (self.x.get_mut(i), self.p.get_mut(i)) {
             *x = kf.state().to_tangent();
             *p = *kf.covariance();
@@ -206,7 +207,7 @@ impl<const D: usize> TrackBank<D> {
     /// [`TrackingError::InvalidParameter`] past the end; the check's error
     /// as [`TrackingError::Filter`] (none in practice: the bank holds only
     /// beliefs a `Kf` had or a checked step produced).
-    pub fn store<S: Manifold<D>>(&self, i: usize, kf: &mut Kf<S>) -> Result<(), TrackingError> {
+    pub fn store<S: State<Dim = Const<D>>>(&self, i: usize, kf: &mut Kf<S>) -> Result<(), TrackingError> {
         let (Some(x), Some(p)) = (self.x.get(i), self.p.get(i)) else {
             return Err(TrackingError::InvalidParameter {
                 what: "track index",
@@ -250,7 +251,7 @@ impl<const D: usize> TrackBank<D> {
     /// None in practice: the bank only holds beliefs a [`Kf`] accepted or
     /// produced; a [`Kf::new`] failure is passed on as
     /// [`TrackingError::Filter`].
-    pub fn filter<S: Manifold<D>>(&self, i: usize) -> Option<Result<Kf<S>, TrackingError>> {
+    pub fn filter<S: State<Dim = Const<D>>>(&self, i: usize) -> Option<Result<Kf<S>, TrackingError>> {
         let (x, p) = (self.x.get(i)?, self.p.get(i)?);
         Some(Kf::new(S::from_tangent(x), *p).map_err(TrackingError::from))
     }

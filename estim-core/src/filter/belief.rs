@@ -1,0 +1,250 @@
+//! [`Belief`]: the estimate and its covariance a back-end holds, checked on
+//! every way in.
+
+use crate::error::Error;
+use crate::linalg::{all_finite, check_diagonal};
+use crate::space::{Cov, Dimension, State};
+use nalgebra::{Const, SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+/// A Gaussian belief on a manifold: the estimate `x` and the covariance `P`
+/// of the error `δ` in `x_true = x ⊞ δ`.
+///
+/// Every way to make one is checked: [`Belief::new`] for a starting belief,
+/// the back-ends' own steps for the results they produce, and
+/// deserialisation for a snapshot read back, which refuses what could not
+/// have come from a filter (see [`Belief::from_snapshot`]). A `Belief` is
+/// therefore valid wherever it is found, and [`Estimator::restore`](crate::Estimator::restore)
+/// trusts it.
+///
+/// ```
+/// use estim_core::{Belief, Error};
+/// use nalgebra::{Matrix2, Vector2};
+/// let b = Belief::new(Vector2::new(1.0, 2.0), Matrix2::new(2.0, 0.5, 0.5, 1.0)).unwrap();
+/// let json = serde_json::to_string(&b).unwrap();
+/// assert_eq!(serde_json::from_str::<Belief<Vector2<f64>>>(&json).unwrap(), b);
+/// // a snapshot edited into a matrix that is no covariance is refused
+/// let tampered = r#"{"x":[1.0,2.0],"p":[-1.0,5.0,0.0,1.0]}"#;
+/// assert!(serde_json::from_str::<Belief<Vector2<f64>>>(tampered).is_err());
+/// let e = Belief::from_snapshot(Vector2::new(1.0, 2.0), Matrix2::new(-1.0, 0.0, 5.0, 1.0));
+/// assert!(matches!(e, Err(Error::NegativeVariance { index: 0, .. })));
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "Snapshot<S>")]
+pub struct Belief<S: State> {
+    x: S,
+    p: Cov<S>,
+}
+
+/// A [`Belief`] as serialised, before it is checked.
+#[derive(Deserialize)]
+struct Snapshot<S: State> {
+    x: S,
+    p: Cov<S>,
+}
+
+impl<S: State> TryFrom<Snapshot<S>> for Belief<S> {
+    type Error = Error;
+    fn try_from(s: Snapshot<S>) -> Result<Self, Error> {
+        Self::from_snapshot(s.x, s.p)
+    }
+}
+
+impl<S: State> Belief<S> {
+    /// A belief, after checking that `x` is finite and `P` a covariance.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a non-finite `x`, and those of
+    /// [`check_covariance`](crate::check_covariance) for `P` (it must be
+    /// positive definite).
+    pub fn new(x: S, p: Cov<S>) -> Result<Self, Error> {
+        if !x.is_finite() {
+            return Err(Error::NonFinite { what: "state" });
+        }
+        <S::Dim as Dimension>::check_covariance("covariance P", &p, false)?;
+        Ok(Self { x, p })
+    }
+
+    /// A belief read back from a snapshot: what deserialising a `Belief`
+    /// runs. The checks of [`Belief::new`], except that `P` need only be
+    /// positive semi-definite, as a filter's own covariance may become (a
+    /// state measured without noise, say), so that every belief a filter
+    /// held round-trips. A back-end that needs more (the [`Ukf`](crate::Ukf)
+    /// draws a Cholesky factor) checks more when its snapshot is read.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a non-finite `x`, and those of
+    /// [`check_covariance`](crate::check_covariance) for `P`.
+    pub fn from_snapshot(x: S, p: Cov<S>) -> Result<Self, Error> {
+        if !x.is_finite() {
+            return Err(Error::NonFinite { what: "state" });
+        }
+        <S::Dim as Dimension>::check_covariance("covariance P", &p, true)?;
+        Ok(Self { x, p })
+    }
+
+    /// The estimate.
+    pub fn state(&self) -> &S {
+        &self.x
+    }
+
+    /// The covariance on the tangent space.
+    pub fn covariance(&self) -> &Cov<S> {
+        &self.p
+    }
+}
+
+impl<S: State<Dim = Const<D>>, const D: usize> Belief<S> {
+    /// The same belief with every variance kept within `[floor, ceiling]`
+    /// (per tangent index): a variance below its floor is raised by adding
+    /// the difference on the diagonal, one above its ceiling is brought
+    /// down by scaling its row and column (`P ← S P S`, `S` diagonal), so
+    /// correlations are kept and `P` stays positive definite either way.
+    /// Long runs use it to keep unobservable states from collapsing to zero
+    /// variance or growing without bound (PX4 EKF2's covariance limits).
+    ///
+    /// ```
+    /// use estim_core::Belief;
+    /// use nalgebra::{Matrix2, Vector2};
+    /// let b = Belief::new(Vector2::new(0.0, 0.0), Matrix2::new(1e-12, 0.0, 0.0, 100.0)).unwrap();
+    /// let c = b.bounded(&Vector2::new(1e-6, 1e-6), &Vector2::new(10.0, 10.0));
+    /// assert_eq!(c.covariance().diagonal(), Vector2::new(1e-6, 10.0));
+    /// ```
+    pub fn bounded(&self, floor: &SVector<f64, D>, ceiling: &SVector<f64, D>) -> Self {
+        let mut p = self.p;
+        for i in 0..D {
+            if p[(i, i)] < floor[i] {
+                p[(i, i)] = floor[i];
+            }
+        }
+        for i in 0..D {
+            let v = p[(i, i)];
+            if v > ceiling[i] && ceiling[i] > 0.0 {
+                let s = (ceiling[i] / v).sqrt();
+                for j in 0..D {
+                    p[(i, j)] *= s;
+                    p[(j, i)] *= s;
+                }
+                // the diagonal was scaled twice: s² v = ceiling
+            }
+        }
+        Self { x: self.x.clone(), p }
+    }
+
+    /// A belief from the result of a filter step computed outside the core
+    /// (a structured Kalman step specialised to a model), checked as the
+    /// core checks the results of its own steps: a finite state and a
+    /// finite, exactly symmetric covariance with no negative variance. It
+    /// does not factorise `P` (that is the difference from
+    /// [`Belief::new`], which takes arbitrary input): like the core's own
+    /// results, `P` is positive semi-definite by the step's algebra (a
+    /// congruence plus a noise, a Joseph update) from a belief that was.
+    /// Cost: one pass over `P`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a non-finite state or covariance,
+    /// [`Error::NotSymmetric`] when `P` differs from its transpose,
+    /// [`Error::NegativeVariance`] for a negative diagonal entry.
+    ///
+    /// ```
+    /// use estim_core::{Belief, Error};
+    /// use nalgebra::{Matrix2, Vector2};
+    /// let b = Belief::from_step(Vector2::new(1.0, 2.0), Matrix2::new(2.0, 0.5, 0.5, 1.0)).unwrap();
+    /// assert_eq!(b.covariance()[(0, 1)], 0.5);
+    /// let e = Belief::from_step(Vector2::new(1.0, 2.0), Matrix2::new(2.0, 0.5, 0.0, 1.0));
+    /// assert!(matches!(e, Err(Error::NotSymmetric { row: 1, col: 0, .. })));
+    /// let e = Belief::from_step(Vector2::new(1.0, 2.0), Matrix2::new(-2.0, 0.0, 0.0, 1.0));
+    /// assert!(matches!(e, Err(Error::NegativeVariance { index: 0, .. })));
+    /// ```
+    // inlined so that the belief is built where the caller keeps it (see
+    // docs/performance.md)
+    #[inline(always)]
+    pub fn from_step(x: S, p: SMatrix<f64, D, D>) -> Result<Self, Error> {
+        if !x.is_finite() {
+            return Err(Error::NonFinite { what: "state" });
+        }
+        // one branch-free pass on the hot path (finite, bit for bit
+        // symmetric, no negative variance); the failing entry is looked for
+        // only then, and decides (a -0 against a 0 is symmetric there)
+        let mut bad = !all_finite(p.as_slice());
+        for j in 0..D {
+            bad |= p[(j, j)] < 0.0;
+            for i in j + 1..D {
+                bad |= p[(i, j)].to_bits() != p[(j, i)].to_bits();
+            }
+        }
+        if bad {
+            if !all_finite(p.as_slice()) {
+                return Err(Error::NonFinite { what: "covariance P" });
+            }
+            for j in 0..D {
+                for i in j + 1..D {
+                    let difference = (p[(i, j)] - p[(j, i)]).abs();
+                    if difference > 0.0 {
+                        return Err(Error::NotSymmetric { what: "covariance P", row: i, col: j, difference });
+                    }
+                }
+            }
+            check_diagonal("covariance P", &p)?;
+        }
+        Ok(Self { x, p })
+    }
+
+    /// A belief from parts the caller has checked, or that a step
+    /// produced from a valid belief by an algebra that keeps it one.
+    pub(crate) fn new_unchecked(x: S, p: SMatrix<f64, D, D>) -> Self {
+        Self { x, p }
+    }
+
+    /// Overwrites the belief with parts a step checked.
+    pub(crate) fn set_unchecked(&mut self, x: S, p: SMatrix<f64, D, D>) {
+        self.x = x;
+        self.p = p;
+    }
+
+    /// The covariance to write in place, for a step that keeps it valid.
+    pub(crate) fn covariance_mut_unchecked(&mut self) -> &mut SMatrix<f64, D, D> {
+        &mut self.p
+    }
+}
+
+#[cfg(test)]
+mod from_step_tests {
+    use super::*;
+    use crate::{Estimator, Kf, LinearModel, LinearSensor, NO_INPUT, Predict, Update};
+    use nalgebra::{Matrix1, Matrix1x2, Matrix2, Vector1, Vector2};
+
+    /// What the core's own steps produce passes `from_step` unchanged (a
+    /// constant-velocity predict and a position update on `Kf`), and what
+    /// `Belief::new` refuses for being non-finite, asymmetric or of negative
+    /// variance, `from_step` refuses with the same kind of error.
+    #[test]
+    fn a_kf_steps_results_pass_and_bad_parts_do_not() {
+        let model =
+            LinearModel::without_control(Matrix2::new(1.0, 1.0, 0.0, 1.0), Matrix2::new(0.25, 0.5, 0.5, 1.0)).unwrap();
+        let sensor = LinearSensor::new(Matrix1x2::new(1.0, 0.0), Matrix1::new(0.5)).unwrap();
+        let mut kf = Kf::new(Vector2::new(0.0, 1.0), Matrix2::new(2.0, 0.3, 0.3, 1.0)).unwrap();
+        for z in [1.2, 1.9, 3.1] {
+            Predict::predict(&mut kf, &model, &NO_INPUT, 1.0).unwrap();
+            kf.update(&sensor, &Vector1::new(z)).unwrap();
+            let b = kf.belief().clone();
+            assert_eq!(Belief::from_step(*b.state(), *b.covariance()).unwrap(), b);
+        }
+        let (x, p) = (Vector2::new(0.0, 1.0), Matrix2::new(2.0, 0.3, 0.3, 1.0));
+        assert!(matches!(Belief::from_step(Vector2::new(f64::NAN, 1.0), p), Err(Error::NonFinite { what: "state" })));
+        let mut bad = p;
+        bad[(1, 1)] = f64::INFINITY;
+        assert!(matches!(Belief::from_step(x, bad), Err(Error::NonFinite { .. })));
+        assert!(matches!(Belief::new(x, bad), Err(Error::NonFinite { .. })));
+        let mut bad = p;
+        bad[(0, 1)] = 0.3000001;
+        assert!(matches!(Belief::from_step(x, bad), Err(Error::NotSymmetric { row: 1, col: 0, .. })));
+        let mut bad = p;
+        bad[(1, 1)] = -1e-9;
+        assert!(matches!(Belief::from_step(x, bad), Err(Error::NegativeVariance { index: 1, .. })));
+        assert!(matches!(Belief::new(x, bad), Err(Error::NegativeVariance { index: 1, .. })));
+    }
+}

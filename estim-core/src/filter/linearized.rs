@@ -1,0 +1,323 @@
+//! The numerics of the linear and linearised back-ends: the gain and
+//! gate of an update, the Joseph-form covariance update, and the
+//! prediction and update of a [`Belief`] through a transition `F` or an
+//! observation `H` (the model's, or derived by [`crate::jacobian`]).
+//! [`Kf`](crate::Kf), [`Ekf`](crate::Ekf) and [`Eskf`](crate::Eskf) are
+//! this, around their own choice of `F` and `H`.
+
+use crate::error::Error;
+use crate::filter::{Belief, Step};
+use crate::innovation::{Gate, Innovation};
+use crate::jacobian::{measurement_jacobian, process_jacobian_patterned};
+use crate::linalg::{
+    Ldl, Pattern, all_finite, check_diagonal, check_dt, check_finite, congruence_plus_into, upper_finite,
+};
+use crate::model::{Measurement, Process};
+use crate::space::{Space, State};
+use nalgebra::{Const, SMatrix, SVector};
+
+/// The gain, statistics and verdict of a linearised update, before anything is
+/// applied.
+pub(crate) struct Gain<const D: usize, const M: usize> {
+    pub k: SMatrix<f64, D, M>,
+    pub s: SMatrix<f64, M, M>,
+    pub nis: f64,
+    pub test_ratio: f64,
+}
+
+impl<const D: usize, const M: usize> Gain<D, M> {
+    pub(crate) fn accepted(&self) -> bool {
+        self.test_ratio <= 1.0
+    }
+
+    pub(crate) fn report<O, S>(&self, y: SVector<f64, M>) -> Innovation<O, S>
+    where
+        O: State<Dim = Const<M>>,
+        S: State<Dim = Const<D>>,
+    {
+        Innovation {
+            residual: y,
+            covariance: self.s,
+            gain: self.k,
+            nis: self.nis,
+            test_ratio: self.test_ratio,
+            accepted: self.accepted(),
+        }
+    }
+}
+
+/// `K = P_xz S⁻¹`, `NIS = yᵀ S⁻¹ y` and the gate's ratio, by an `L D Lᵀ`
+/// factorisation of `S`.
+#[inline]
+pub(crate) fn gain<const D: usize, const M: usize>(
+    pxz: &SMatrix<f64, D, M>,
+    s: SMatrix<f64, M, M>,
+    y: &SVector<f64, M>,
+    gate: &Gate,
+) -> Result<Gain<D, M>, Error> {
+    let ldl = Ldl::new(&s).ok_or(Error::NotPositiveDefinite { what: "innovation covariance S" })?;
+    let nis = ldl.quadratic(y);
+    if !nis.is_finite() {
+        return Err(Error::NonFinite { what: "innovation y" });
+    }
+    // K = Pxz S⁻¹: row r of K solves S kᵣ = (row r of Pxz)ᵀ (S symmetric)
+    let mut k = SMatrix::<f64, D, M>::zeros();
+    for r in 0..D {
+        k.set_row(r, &ldl.solve(&pxz.row(r).transpose()).transpose());
+    }
+    let test_ratio = gate.test_ratio(y, &s, nis)?;
+    Ok(Gain { k, s, nis, test_ratio })
+}
+
+/// The Joseph-form linearised update:
+/// `P⁺ = (I - K H) P (I - K H)ᵀ + K R Kᵀ`, symmetric and positive
+/// semi-definite for any gain. `p` is `None` when the gate rejected the
+/// measurement (nothing to apply).
+///
+/// # References
+///
+/// Bucy and Joseph, *Filtering for Stochastic Processes with Applications to
+/// Guidance* (1968); Bar-Shalom et al. (2001), eq. 5.2.3-18.
+pub(crate) struct Linearized<const D: usize, const M: usize> {
+    pub gain: Gain<D, M>,
+    pub p: Option<SMatrix<f64, D, D>>,
+}
+
+#[inline]
+pub(crate) fn joseph_update<const D: usize, const M: usize>(
+    p: &SMatrix<f64, D, D>,
+    h: &SMatrix<f64, M, D>,
+    r: &SMatrix<f64, M, M>,
+    y: &SVector<f64, M>,
+    gate: &Gate,
+    frozen: &[usize],
+) -> Result<Linearized<D, M>, Error> {
+    // U = P Hᵀ, skipping the zeros of H from 8 states up (a GPS fix's H
+    // has 3 non-zeros of 69: the same numbers, a twentieth of the products)
+    let u = if D >= 8 { Pattern::new(h).p_at(h, p) } else { p * h.transpose() };
+    let s = h * u + r;
+    let mut g = gain(&u, s, y, gate)?;
+    // frozen states get no correction: their rows of K are zero, and the
+    // Joseph form below is the exact covariance for that (suboptimal) gain,
+    // as in the Schmidt-Kalman filter's "consider" states
+    for &i in frozen {
+        if i < D {
+            g.k.row_mut(i).fill(0.0);
+        }
+    }
+    if !g.accepted() {
+        return Ok(Linearized { gain: g, p: None });
+    }
+    // The Joseph form expanded, with HP = Uᵀ and S = H P Hᵀ + R:
+    // P - K Uᵀ - U Kᵀ + K S Kᵀ = P - K Uᵀ - W Kᵀ with W = U - K S. The same
+    // polynomial in K, so it keeps the Joseph form's property (exact for
+    // any gain, the frozen rows' included, and first-order insensitive to
+    // errors in K), in O(D² M) instead of O(D³), and only the upper
+    // triangle is computed, then mirrored: 2M products per entry, no D×D
+    // temporaries (23 states, a 3-D fix: a third of the earlier expansion).
+    let w = u - g.k * g.s;
+    let mut p_new = SMatrix::<f64, D, D>::zeros();
+    for j in 0..D {
+        for i in 0..=j {
+            let mut v = p[(i, j)];
+            for m in 0..M {
+                v -= g.k[(i, m)] * u[(j, m)] + w[(i, m)] * g.k[(j, m)];
+            }
+            p_new[(i, j)] = v;
+            p_new[(j, i)] = v;
+        }
+    }
+    Ok(Linearized { gain: g, p: Some(p_new) })
+}
+
+/// Names the bad input of an update that produced a non-finite or failed
+/// result (the hot path checks only the result; this runs on failure).
+fn diagnose_update<O: Space, const D: usize, const M: usize>(
+    z: &O,
+    hx: &O,
+    h: &SMatrix<f64, M, D>,
+    r: &SMatrix<f64, M, M>,
+    otherwise: Error,
+) -> Error {
+    if !z.is_finite() {
+        Error::NonFinite { what: "measurement z" }
+    } else if !all_finite(r.as_slice()) {
+        Error::NonFinite { what: "measurement noise R" }
+    } else if !hx.is_finite() {
+        Error::NonFinite { what: "predicted measurement h(x)" }
+    } else if !all_finite(h.as_slice()) {
+        Error::NonFinite { what: "measurement Jacobian H" }
+    } else {
+        otherwise
+    }
+}
+
+/// Checks a measurement value and its noise (used where no result check
+/// follows).
+pub(crate) fn check_measurement<O: Space, const M: usize>(z: &O, r: &SMatrix<f64, M, M>) -> Result<(), Error> {
+    if !z.is_finite() {
+        return Err(Error::NonFinite { what: "measurement z" });
+    }
+    check_finite("measurement noise R", r.as_slice())?;
+    check_diagonal("measurement noise R", r)
+}
+
+impl<S: State<Dim = Const<D>>, const D: usize> Belief<S> {
+    /// Moves the belief to `f(x)` with `P⁺ = F P Fᵀ + Q`; unchanged on error.
+    #[inline]
+    pub(crate) fn propagate(&mut self, fx: S, f: &SMatrix<f64, D, D>, q: &SMatrix<f64, D, D>) -> Result<(), Error> {
+        self.propagate_patterned(fx, f, None, q)
+    }
+
+    /// [`Belief::propagate`] given, when known, a superset of `F`'s
+    /// non-zeros (bit `k` of row `i`), which spares the product its scan
+    /// of `F`.
+    #[inline]
+    pub(crate) fn propagate_patterned(
+        &mut self,
+        mut fx: S,
+        f: &SMatrix<f64, D, D>,
+        pattern: Option<&[u64; D]>,
+        q: &SMatrix<f64, D, D>,
+    ) -> Result<(), Error> {
+        check_diagonal("process noise Q", q)?;
+        fx.normalize();
+        // Q's upper triangle, mirrored: a model's Q is not checked for
+        // symmetry per step
+        let mut p = SMatrix::<f64, D, D>::zeros();
+        congruence_plus_into(f, self.covariance(), Some(q), pattern, &mut p);
+        if !(fx.is_finite() && upper_finite(&p)) {
+            // name the culprit; the hot path above checked only the result
+            return Err(if !fx.is_finite() {
+                Error::NonFinite { what: "predicted state" }
+            } else if !all_finite(f.as_slice()) {
+                Error::NonFinite { what: "process Jacobian F" }
+            } else if !all_finite(q.as_slice()) {
+                Error::NonFinite { what: "process noise Q" }
+            } else {
+                Error::NonFinite { what: "predicted covariance P" }
+            });
+        }
+        // finite already: only the variances are left to check
+        check_diagonal("predicted covariance P", &p)?;
+        self.set_unchecked(fx, p);
+        Ok(())
+    }
+
+    /// Fuses `z` against prediction `hx` with Jacobian `H` (Joseph form);
+    /// unchanged on error and on rejection.
+    #[inline]
+    pub(crate) fn correct<O: State<Dim = Const<M>>, const M: usize>(
+        &mut self,
+        z: &O,
+        hx: &O,
+        h: &SMatrix<f64, M, D>,
+        r: &SMatrix<f64, M, M>,
+        gate: &Gate,
+    ) -> Result<Innovation<O, S>, Error> {
+        self.correct_frozen(z, hx, h, r, gate, &[])
+    }
+
+    /// [`Belief::correct`] leaving the states `frozen` (tangent indices)
+    /// uncorrected.
+    #[inline]
+    pub(crate) fn correct_frozen<O: State<Dim = Const<M>>, const M: usize>(
+        &mut self,
+        z: &O,
+        hx: &O,
+        h: &SMatrix<f64, M, D>,
+        r: &SMatrix<f64, M, M>,
+        gate: &Gate,
+        frozen: &[usize],
+    ) -> Result<Innovation<O, S>, Error> {
+        check_diagonal("measurement noise R", r)?;
+        let y = z.ominus(hx);
+        let lin =
+            joseph_update(self.covariance(), h, r, &y, gate, frozen).map_err(|e| diagnose_update(z, hx, h, r, e))?;
+        let report = lin.gain.report(y);
+        if let Some(p) = lin.p {
+            let x = self.state().oplus(&(lin.gain.k * y));
+            if !(x.is_finite() && all_finite(p.as_slice())) {
+                return Err(diagnose_update(z, hx, h, r, Error::NonFinite { what: "updated state" }));
+            }
+            check_diagonal("updated covariance P", &p)?;
+            self.set_unchecked(x, p);
+        }
+        Ok(report)
+    }
+}
+/// The EKF prediction on `belief` (the error-state filter shares it).
+#[inline]
+pub(crate) fn linearized_predict<S, P, const D: usize>(
+    belief: &mut Belief<S>,
+    process: &P,
+    u: &P::Input,
+    dt: f64,
+) -> Result<(), Error>
+where
+    S: State<Dim = Const<D>>,
+    P: Process<State = S>,
+{
+    linearized_predict_then(belief, process, u, dt, |_| ())
+}
+
+/// The EKF prediction on `belief`, then `then` on the `F` it used. `F` is
+/// lent, not returned: a 23-state `F` is 4 kB, and returning it through
+/// the layers of a step copied it at each.
+#[inline(always)]
+fn linearized_predict_then<S, P, R, const D: usize>(
+    belief: &mut Belief<S>,
+    process: &P,
+    u: &P::Input,
+    dt: f64,
+    then: impl FnOnce(&SMatrix<f64, D, D>) -> R,
+) -> Result<R, Error>
+where
+    S: State<Dim = Const<D>>,
+    P: Process<State = S>,
+{
+    check_dt(dt)?;
+    let x = belief.state();
+    let (fx, f, pattern) = process_jacobian_patterned::<P, D>(process, x, u, dt);
+    let q = process.noise(x, u, dt);
+    belief.propagate_patterned(fx, &f, pattern.as_ref(), &q)?;
+    Ok(then(&f))
+}
+
+/// [`linearized_predict`], recorded as a smoother [`Step`] (the EKF and
+/// the ESKF share it).
+#[inline]
+pub(crate) fn linearized_predict_step<S, P, const D: usize>(
+    belief: &mut Belief<S>,
+    process: &P,
+    u: &P::Input,
+    dt: f64,
+) -> Result<Step<S>, Error>
+where
+    S: State<Dim = Const<D>>,
+    P: Process<State = S>,
+{
+    let from = belief.clone();
+    // a smoother step keeps F's cross covariance: the copy is its own cost
+    let f = linearized_predict_then(belief, process, u, dt, |f| *f)?;
+    Ok(Step::linearized(from, &f, belief.clone()))
+}
+
+/// The EKF update on `belief`.
+#[inline]
+pub(crate) fn linearized_update<S, M, const D: usize, const MD: usize>(
+    belief: &mut Belief<S>,
+    m: &M,
+    z: &M::Output,
+    frozen: &[usize],
+) -> Result<Innovation<M::Output, S>, Error>
+where
+    S: State<Dim = Const<D>>,
+    M: Measurement<S>,
+    M::Output: Space<Dim = Const<MD>>,
+{
+    let x = belief.state();
+    let r = m.noise(x);
+    let (hx, h) = measurement_jacobian::<S, M, D, MD>(m, x);
+    belief.correct_frozen(z, &hx, &h, &r, &m.gate(), frozen)
+}

@@ -1,0 +1,19 @@
+//! The small dense linear algebra every back-end shares, on nalgebra's
+//! fixed-size matrices: the checks a covariance must pass ([`check_covariance`]),
+//! the congruence `A P Aᵀ (+ Q)` kernels that keep a covariance exactly
+//! symmetric (dense, or skipping the zeros of a sparse `A`), and the
+//! `L D Lᵀ` factorisation ([`Ldl`]) every update's gain and NIS come from.
+//!
+//! This layer knows matrices only: no spaces, models or filters (it sits
+//! right above [`crate::error`]).
+
+mod checks;
+mod congruence;
+mod ldl;
+
+pub use checks::check_covariance;
+pub(crate) use checks::{
+    all_finite, check_diagonal, check_dt, check_finite, check_process_noise, check_result, upper_finite,
+};
+pub(crate) use congruence::{Pattern, block_congruence, congruence, congruence_plus_into, symmetrize};
+pub use ldl::Ldl;

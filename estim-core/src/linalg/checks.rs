@@ -1,0 +1,99 @@
+//! Checks of the numbers that enter and leave a step: covariances, time
+//! steps, finiteness. Each failure names what was wrong.
+
+use crate::error::Error;
+use nalgebra::SMatrix;
+
+/// Checks that `m` is a covariance: finite, symmetric (to 1e-9 of its largest
+/// entry), with a non-negative diagonal, and positive definite (or only
+/// semi-definite when `semi` is set, as process and sensor noise may be).
+///
+/// # Errors
+///
+/// [`Error::NonFinite`], [`Error::NotSymmetric`], [`Error::NegativeVariance`]
+/// or [`Error::NotPositiveDefinite`], naming `what`.
+pub fn check_covariance<const N: usize>(what: &'static str, m: &SMatrix<f64, N, N>, semi: bool) -> Result<(), Error> {
+    if m.iter().any(|v| !v.is_finite()) {
+        return Err(Error::NonFinite { what });
+    }
+    let scale = m.amax().max(f64::MIN_POSITIVE);
+    for i in 0..N {
+        if m[(i, i)] < 0.0 {
+            return Err(Error::NegativeVariance { what, index: i, value: m[(i, i)] });
+        }
+        for j in 0..i {
+            let difference = (m[(i, j)] - m[(j, i)]).abs();
+            if difference > 1e-9 * scale {
+                return Err(Error::NotSymmetric { what, row: i, col: j, difference });
+            }
+        }
+    }
+    if m.cholesky().is_some() {
+        return Ok(());
+    }
+    if semi {
+        // semi-definite: zero eigenvalues pass once a jitter far below the
+        // matrix's scale lifts them; negative ones do not
+        let jitter = SMatrix::<f64, N, N>::identity() * (1e-12 * scale);
+        if (m + jitter).cholesky().is_some() {
+            return Ok(());
+        }
+    }
+    Err(Error::NotPositiveDefinite { what })
+}
+
+pub(crate) fn check_dt(dt: f64) -> Result<(), Error> {
+    // NaN is in no range
+    if (0.0..f64::INFINITY).contains(&dt) { Ok(()) } else { Err(Error::InvalidTimeStep { dt }) }
+}
+
+/// Whether every entry of the upper triangle of `p` is finite: all of a
+/// matrix that was mirrored from it, in half the reads.
+#[inline(always)]
+pub(crate) fn upper_finite<const N: usize>(p: &SMatrix<f64, N, N>) -> bool {
+    let mut bad = false;
+    for (j, column) in p.as_slice().chunks_exact(N).enumerate() {
+        bad |= !all_finite(&column[..=j]);
+    }
+    !bad
+}
+
+/// A covariance a step produced: finite with a non-negative diagonal.
+#[inline]
+pub(crate) fn check_result<const N: usize>(what: &'static str, p: &SMatrix<f64, N, N>) -> Result<(), Error> {
+    check_finite(what, p.as_slice())?;
+    check_diagonal(what, p)
+}
+
+/// `Err(NonFinite { what })` unless every value is finite.
+#[inline(always)]
+pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<(), Error> {
+    if all_finite(values) { Ok(()) } else { Err(Error::NonFinite { what }) }
+}
+
+#[inline(always)]
+pub(crate) fn all_finite(values: &[f64]) -> bool {
+    // one pass, no early exit and no chain of float additions (a sum of
+    // `v * 0` waits 4 cycles per value: 0.5 µs on a 23×23 covariance): the
+    // or of independent comparisons vectorises
+    !values.iter().fold(false, |bad, v| bad | !v.is_finite())
+}
+
+/// Checks the noise covariance's diagonal before a step: a negative variance
+/// can hide in a result that looks fine.
+#[inline(always)]
+pub(crate) fn check_diagonal<const N: usize>(what: &'static str, m: &SMatrix<f64, N, N>) -> Result<(), Error> {
+    for i in 0..N {
+        let v = m[(i, i)];
+        if v < 0.0 {
+            return Err(Error::NegativeVariance { what, index: i, value: v });
+        }
+    }
+    Ok(())
+}
+
+/// Checks the process noise a model returned for a step.
+pub(crate) fn check_process_noise<const D: usize>(q: &SMatrix<f64, D, D>) -> Result<(), Error> {
+    check_finite("process noise Q", q.as_slice())?;
+    check_diagonal("process noise Q", q)
+}

@@ -1,0 +1,327 @@
+//! `A P Aᵀ (+ Q)` for symmetric `P`, computed on the upper triangle and
+//! mirrored so that the result is exactly symmetric; from 8 columns up the
+//! zeros of `A` are skipped by a row [`Pattern`].
+
+use nalgebra::{ArrayStorage, SMatrix};
+
+/// `P` made exactly symmetric: the upper triangle mirrored onto the lower.
+/// (Mirroring, not averaging with the transpose: the two halves differ only
+/// by rounding, and copying keeps the additions off the step's dependency
+/// chain, which is what bounds a small filter's step time.)
+#[inline(always)]
+pub(crate) fn symmetrize<const N: usize>(p: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
+    let mut out = *p;
+    for j in 0..N {
+        for i in j + 1..N {
+            out[(i, j)] = p[(j, i)];
+        }
+    }
+    out
+}
+
+/// `A P Aᵀ` for symmetric `P`, exactly symmetric: only the upper triangle
+/// is computed and then mirrored, which also saves the products the lower
+/// half would repeat. From 8 columns up, the zeros of `A` are skipped (see
+/// [`sparse_congruence_plus`]).
+#[inline(always)]
+pub(crate) fn congruence<const R: usize, const C: usize>(
+    a: &SMatrix<f64, R, C>,
+    p: &SMatrix<f64, C, C>,
+) -> SMatrix<f64, R, R> {
+    congruence_plus(a, p, None)
+}
+
+/// `A P Aᵀ + Q` for symmetric `P`, exactly symmetric: the upper triangle of
+/// the sum, mirrored (the same numbers as mirroring `A P Aᵀ + Q` after
+/// the sum, without the two temporaries). `Q` need not be symmetric; its
+/// upper triangle is what counts.
+#[inline(always)]
+pub(crate) fn congruence_plus<const R: usize, const C: usize>(
+    a: &SMatrix<f64, R, C>,
+    p: &SMatrix<f64, C, C>,
+    q: Option<&SMatrix<f64, R, R>>,
+) -> SMatrix<f64, R, R> {
+    let mut out = SMatrix::<f64, R, R>::zeros();
+    congruence_plus_into(a, p, q, None, &mut out);
+    out
+}
+
+/// [`congruence_plus`] written into `out`: the step's hot path, where a
+/// returned 23×23 matrix was copied once per layer it passed through.
+/// `pattern`, when given, is a superset of `A`'s non-zeros by rows (bit
+/// `k` of row `i`), read instead of `A` itself.
+#[inline(always)]
+pub(crate) fn congruence_plus_into<const R: usize, const C: usize>(
+    a: &SMatrix<f64, R, C>,
+    p: &SMatrix<f64, C, C>,
+    q: Option<&SMatrix<f64, R, R>>,
+    pattern: Option<&[u64; R]>,
+    out: &mut SMatrix<f64, R, R>,
+) {
+    if C >= 8 {
+        let pattern = match pattern {
+            Some(rows) if C <= 64 => Pattern::from_rows(rows),
+            _ => Pattern::new(a),
+        };
+        return sparse_congruence_plus(a, &pattern, p, q, out);
+    }
+    let ap = a * p;
+    for j in 0..R {
+        for i in 0..=j {
+            let mut v = 0.0;
+            for k in 0..C {
+                v += ap[(i, k)] * a[(j, k)];
+            }
+            if let Some(q) = q {
+                v += q[(i, j)];
+            }
+            out[(i, j)] = v;
+            out[(j, i)] = v;
+        }
+    }
+}
+
+/// The non-zero columns of each row of a matrix `A` (NaN counts as
+/// non-zero, so that it reaches any product and the step's finiteness
+/// check): what the sparse products below skip by. Read off `A` on every
+/// call (R·C comparisons, nothing to declare or cache), so it is right for
+/// any model and any step; or, for a packed derived `F`, taken from the
+/// pattern its jets were traced with ([`Pattern::from_rows`]).
+pub(crate) struct Pattern<const R: usize, const C: usize> {
+    /// `nz[i][..len[i]]`: the columns of row `i` that are not zero (`u16`
+    /// keeps the table a quarter of `usize`'s; `C` is far below 2¹⁶ here).
+    nz: [[u16; C]; R],
+    len: [usize; R],
+}
+
+impl<const R: usize, const C: usize> Pattern<R, C> {
+    #[inline(always)]
+    pub(crate) fn new(a: &SMatrix<f64, R, C>) -> Self {
+        let mut nz = [[0u16; C]; R];
+        let mut len = [0usize; R];
+        if R <= 64 {
+            // column by column (contiguous): a bit mask of the rows whose
+            // entry is not zero (compares the compiler packs), then one
+            // write per non-zero; a Jacobian's few non-zeros make the
+            // second loop short
+            for (k, column) in a.as_slice().chunks_exact(R).enumerate() {
+                let mut rows = 0u64;
+                for (i, &v) in column.iter().enumerate() {
+                    #[allow(clippy::float_cmp)] // an exact zero is what can be skipped
+                    let keep = v != 0.0;
+                    rows |= u64::from(keep) << i;
+                }
+                while rows != 0 {
+                    let i = rows.trailing_zeros() as usize;
+                    nz[i][len[i]] = k as u16;
+                    len[i] += 1;
+                    rows &= rows - 1;
+                }
+            }
+            return Self { nz, len };
+        }
+        // taller: without branches, every index written and kept only when
+        // its entry is not zero
+        for (k, column) in a.as_slice().chunks_exact(R).enumerate() {
+            for (i, &v) in column.iter().enumerate() {
+                // len[i] ≤ k < C: in bounds
+                nz[i][len[i].min(C - 1)] = k as u16;
+                #[allow(clippy::float_cmp)] // an exact zero is what can be skipped
+                let keep = v != 0.0;
+                len[i] += usize::from(keep);
+            }
+        }
+        Self { nz, len }
+    }
+
+    /// The pattern of a matrix whose non-zeros are known to lie in
+    /// `rows` (bit `k` of row `i`; `C` ≤ 64): a packed derived Jacobian's,
+    /// which the jets' tracer pass already found, so `A` is not scanned.
+    /// Its entries outside the pattern are exact zeros, so skipping them
+    /// changes no sum; the ones inside that happen to be zero add `0`.
+    #[inline(always)]
+    fn from_rows(rows: &[u64; R]) -> Self {
+        let mut nz = [[0u16; C]; R];
+        let mut len = [0usize; R];
+        for (i, &row) in rows.iter().enumerate() {
+            let mut m = row;
+            while m != 0 {
+                // a mask of C ≤ 64 columns: fewer than C bits
+                nz[i][len[i].min(C - 1)] = m.trailing_zeros() as u16;
+                len[i] += 1;
+                m &= m - 1;
+            }
+        }
+        Self { nz, len }
+    }
+
+    /// The non-zero columns of row `i`.
+    #[inline(always)]
+    fn row(&self, i: usize) -> &[u16] {
+        &self.nz[i][..self.len[i]]
+    }
+
+    /// `Some(k)` when row `i` of `a` is the unit vector `e_k`.
+    #[inline(always)]
+    fn unit(&self, a: &SMatrix<f64, R, C>, i: usize) -> Option<usize> {
+        let k = self.nz[i][0] as usize;
+        #[allow(clippy::float_cmp)] // exactly one is what makes a copy exact
+        (self.len[i] == 1 && a[(i, k)] == 1.0).then_some(k)
+    }
+
+    /// `P Aᵀ` for symmetric `P`: column `i` is `Σ_k a_ik P[:, k]`
+    /// (contiguous columns), a copy for a unit row (multiplying by 1 is
+    /// exact, so the numbers are those of the dense product).
+    #[inline(always)]
+    pub(crate) fn p_at(&self, a: &SMatrix<f64, R, C>, p: &SMatrix<f64, C, C>) -> SMatrix<f64, C, R> {
+        // column by column as values: the matrix is built once, not zeroed
+        // and then written
+        SMatrix::from_data(ArrayStorage(std::array::from_fn(|i| self.p_at_column(a, p, i))))
+    }
+
+    /// Column `i` of `P Aᵀ`.
+    #[inline(always)]
+    fn p_at_column(&self, a: &SMatrix<f64, R, C>, p: &SMatrix<f64, C, C>, i: usize) -> [f64; C] {
+        let p = p.as_slice();
+        let mut out = [0.0; C];
+        match self.unit(a, i) {
+            Some(k) => out.copy_from_slice(&p[k * C..(k + 1) * C]),
+            None => {
+                // in blocks of BLOCK entries summed in registers over the
+                // row's non-zeros, then stored once: each entry is
+                // 0 + a_ik1 P[., k1] + a_ik2 P[., k2] + ..., in the row's
+                // order, the numbers of the plain product (a sum kept in
+                // memory instead paid a load and a store per term, and the
+                // stores bounded the product)
+                const BLOCK: usize = 8;
+                let row = self.row(i);
+                let full = C / BLOCK * BLOCK;
+                for start in (0..full).step_by(BLOCK) {
+                    let mut sum = [0.0; BLOCK];
+                    for &k in row {
+                        let k = k as usize;
+                        let aik = a[(i, k)];
+                        // a fixed-size block: the compiler unrolls it (always
+                        // there: start + BLOCK <= C)
+                        let Some(column) = p[k * C + start..].first_chunk::<BLOCK>() else { continue };
+                        for (s, v) in sum.iter_mut().zip(column) {
+                            *s += aik * v;
+                        }
+                    }
+                    out[start..start + BLOCK].copy_from_slice(&sum);
+                }
+                let tail = &mut out[full..];
+                for &k in row {
+                    let k = k as usize;
+                    let (aik, column) = (a[(i, k)], &p[k * C + full..(k + 1) * C]);
+                    for (o, v) in tail.iter_mut().zip(column) {
+                        *o += aik * v;
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// `A P Aᵀ (+ Q)` skipping the zeros of `A`. The Jacobians of bigger models
+/// are mostly structure: an INS's `F` is the identity on its 14 bias, field
+/// and wind rows and has a few 3×3 blocks elsewhere, about 100 non-zeros of
+/// 529, so the product costs `2 nnz(A) C` instead of `~1.5 R C²`: a third of
+/// the dense cost there; a dense `A` costs only the scan more.
+#[inline(always)]
+fn sparse_congruence_plus<const R: usize, const C: usize>(
+    a: &SMatrix<f64, R, C>,
+    pattern: &Pattern<R, C>,
+    p: &SMatrix<f64, C, C>,
+    q: Option<&SMatrix<f64, R, R>>,
+    out: &mut SMatrix<f64, R, R>,
+) {
+    let pa = pattern.p_at(a, p);
+    // (A P Aᵀ)_ij = Σ_k a_jk (P Aᵀ)_ki on the upper triangle, mirrored
+    let mut column = [0.0; R];
+    for j in 0..R {
+        let column = &mut column[..=j];
+        match pattern.unit(a, j) {
+            Some(k) => {
+                for (i, v) in column.iter_mut().enumerate() {
+                    *v = pa[(k, i)];
+                }
+            }
+            None => {
+                // k outside, i inside: the i are independent sums, so
+                // they overlap instead of waiting on one chain of additions
+                // (the same terms in the same order per entry)
+                column.fill(0.0);
+                for &k in pattern.row(j) {
+                    let k = k as usize;
+                    let ajk = a[(j, k)];
+                    for (i, v) in column.iter_mut().enumerate() {
+                        *v += ajk * pa[(k, i)];
+                    }
+                }
+            }
+        }
+        for (i, &c) in column.iter().enumerate() {
+            let v = match q {
+                Some(q) => c + q[(i, j)],
+                None => c,
+            };
+            out[(i, j)] = v;
+            out[(j, i)] = v;
+        }
+    }
+}
+
+/// `P ← G P Gᵀ` in place, for `G` the identity but for the block `b` at
+/// rows and columns `at..at + B`: only those rows and columns change
+/// (`B` rows of `D` products of `B` terms, instead of a `D×D` congruence),
+/// and the result is exactly symmetric (the block by [`congruence`], the
+/// rest mirrored).
+pub(crate) fn block_congruence<const D: usize, const B: usize>(
+    p: &mut SMatrix<f64, D, D>,
+    at: usize,
+    b: &SMatrix<f64, B, B>,
+) {
+    if at + B > D {
+        return;
+    }
+    let corner = congruence(b, &p.fixed_view::<B, B>(at, at).into_owned());
+    // the block's rows outside the block: b times P's rows at..at + B
+    for j in (0..D).filter(|j| !(at..at + B).contains(j)) {
+        let old = p.fixed_view::<B, 1>(at, j).into_owned();
+        let new = b * old;
+        for a in 0..B {
+            p[(at + a, j)] = new[a];
+            p[(j, at + a)] = new[a];
+        }
+    }
+    p.fixed_view_mut::<B, B>(at, at).copy_from(&corner);
+}
+
+#[cfg(test)]
+mod congruence_tests {
+    use super::*;
+
+    /// The sparse path against nalgebra's plain `A P Aᵀ` (a second method),
+    /// on a structured `A` like an INS's (identity rows, a row that copies
+    /// another state, `e_6` in row 3) and on a dense one; a NaN in `A`
+    /// reaches the result.
+    #[test]
+    fn sparse_congruence_is_the_product() {
+        let mut a = SMatrix::<f64, 10, 10>::identity();
+        for (i, j, v) in [(0, 3, 0.5), (1, 7, -2.0), (4, 4, 3.0), (9, 0, 1.5), (5, 8, 0.25), (3, 3, 0.0), (3, 6, 1.0)] {
+            a[(i, j)] = v;
+        }
+        let b = SMatrix::<f64, 10, 10>::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 / 11.0 - 0.4);
+        let p = b * b.transpose() + SMatrix::<f64, 10, 10>::identity();
+        for m in [a, b] {
+            let plain = m * p * m.transpose();
+            let ours = congruence(&m, &p);
+            assert!((ours - plain).amax() < 1e-12 * plain.amax(), "{}", (ours - plain).amax());
+            assert_eq!(ours, ours.transpose());
+        }
+        a[(2, 5)] = f64::NAN;
+        assert!(congruence(&a, &p).iter().any(|v| v.is_nan()));
+    }
+}
