@@ -27,10 +27,46 @@ use serde::{Deserialize, Serialize};
 /// assert_eq!(f.covariance()[0], 3.0); // 11 without the ceiling
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "Snapshot<F, D>")]
 pub struct Bounded<F, const D: usize> {
     inner: F,
     floor: SVector<f64, D>,
     ceiling: SVector<f64, D>,
+}
+
+/// A [`Bounded`] as serialised, before it is checked.
+#[derive(Deserialize)]
+struct Snapshot<F, const D: usize> {
+    inner: F,
+    floor: SVector<f64, D>,
+    ceiling: SVector<f64, D>,
+}
+
+/// A snapshot read back has limits [`Bounded::new`] would take. The
+/// wrapped filter checks its own snapshot; its variances are not held to
+/// the limits again (they were applied by the run that wrote it, and a
+/// ceiling met by scaling may sit an ulp above itself).
+impl<F, const D: usize> TryFrom<Snapshot<F, D>> for Bounded<F, D> {
+    type Error = Error;
+    fn try_from(s: Snapshot<F, D>) -> Result<Self, Error> {
+        check_limits(&s.floor, &s.ceiling)?;
+        Ok(Self { inner: s.inner, floor: s.floor, ceiling: s.ceiling })
+    }
+}
+
+/// Every floor finite and non-negative, every ceiling at least its floor.
+fn check_limits<const D: usize>(floor: &SVector<f64, D>, ceiling: &SVector<f64, D>) -> Result<(), Error> {
+    for i in 0..D {
+        let (lo, hi) = (floor[i], ceiling[i]);
+        if !(lo.is_finite() && lo >= 0.0 && !hi.is_nan() && hi >= lo) {
+            return Err(Error::InvalidParameter {
+                what: "variance limits",
+                value: if lo.is_finite() { hi } else { lo },
+                expected: "0 <= floor <= ceiling, floor finite",
+            });
+        }
+    }
+    Ok(())
 }
 
 impl<F, S, const D: usize> Bounded<F, D>
@@ -45,16 +81,7 @@ where
     /// [`Error::InvalidParameter`] unless every limit is finite (a ceiling
     /// may be infinite), non-negative, and each floor at most its ceiling.
     pub fn new(inner: F, floor: SVector<f64, D>, ceiling: SVector<f64, D>) -> Result<Self, Error> {
-        for i in 0..D {
-            let (lo, hi) = (floor[i], ceiling[i]);
-            if !(lo.is_finite() && lo >= 0.0 && !hi.is_nan() && hi >= lo) {
-                return Err(Error::InvalidParameter {
-                    what: "variance limits",
-                    value: if lo.is_finite() { hi } else { lo },
-                    expected: "0 <= floor <= ceiling, floor finite",
-                });
-            }
-        }
+        check_limits(&floor, &ceiling)?;
         let mut out = Self { inner, floor, ceiling };
         out.apply();
         Ok(out)

@@ -7,7 +7,7 @@ use crate::innovation::Innovation;
 use crate::jacobian::{flat_fields, reset_jacobian};
 use crate::linalg::{block_congruence, congruence};
 use crate::model::{Measurement, Process};
-use crate::space::{FieldKind, Space, State, is_curved, right_jacobian};
+use crate::space::{Dimension, FieldKind, Space, State, is_curved, right_jacobian};
 use nalgebra::{Const, SMatrix};
 use serde::{Deserialize, Serialize};
 
@@ -41,11 +41,39 @@ use serde::{Deserialize, Serialize};
 /// Solà, "Quaternion kinematics for the error-state Kalman filter",
 /// arXiv:1711.02508 (2017), sections 6 and 7.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "Snapshot<S>")]
 pub struct Eskf<S: State> {
     belief: Belief<S>,
     /// Tangent indices the updates leave alone (see [`Eskf::freeze`]).
     #[serde(default)]
     frozen: Vec<usize>,
+}
+
+/// An [`Eskf`] as serialised, before it is checked.
+#[derive(Deserialize)]
+struct Snapshot<S: State> {
+    belief: Belief<S>,
+    #[serde(default)]
+    frozen: Vec<usize>,
+}
+
+/// A snapshot read back holds frozen indices as [`Eskf::freeze`] keeps
+/// them: tangent indices of the state, in increasing order, each once.
+impl<S: State> TryFrom<Snapshot<S>> for Eskf<S> {
+    type Error = Error;
+    fn try_from(s: Snapshot<S>) -> Result<Self, Error> {
+        let dim = <S::Dim as Dimension>::DIM;
+        for (k, &i) in s.frozen.iter().enumerate() {
+            if i >= dim || (k > 0 && s.frozen[k - 1] >= i) {
+                return Err(Error::InvalidParameter {
+                    what: "frozen tangent index",
+                    value: i as f64,
+                    expected: "below the state's dimension, increasing, each once",
+                });
+            }
+        }
+        Ok(Self { belief: s.belief, frozen: s.frozen })
+    }
 }
 
 impl<S: State<Dim = Const<D>>, const D: usize> Eskf<S> {

@@ -7,7 +7,7 @@ use crate::filter::{Belief, Estimator, Predict, PredictStep, Step, Update};
 use crate::innovation::Innovation;
 use crate::linalg::{check_dt, check_process_noise, check_result, symmetrize};
 use crate::model::{Measurement, Process};
-use crate::space::{Space, State};
+use crate::space::{Dimension, Space, State};
 use nalgebra::{Const, SMatrix};
 use serde::{Deserialize, Serialize};
 
@@ -27,9 +27,29 @@ use serde::{Deserialize, Serialize};
 /// - Wan and van der Merwe, "The Unscented Kalman Filter for Nonlinear
 ///   Estimation", IEEE AS-SPCC (2000), algorithm 3.1.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "Snapshot<S>")]
 pub struct Ukf<S: State> {
     belief: Belief<S>,
     points: SigmaPoints,
+}
+
+/// A [`Ukf`] as serialised, before it is checked.
+#[derive(Deserialize)]
+struct Snapshot<S: State> {
+    belief: Belief<S>,
+    points: SigmaPoints,
+}
+
+/// A snapshot read back is checked as [`Ukf::new`] checks its arguments:
+/// sigma-point parameters that give weights for this state, and a
+/// positive definite covariance (every draw factorises it).
+impl<S: State> TryFrom<Snapshot<S>> for Ukf<S> {
+    type Error = Error;
+    fn try_from(s: Snapshot<S>) -> Result<Self, Error> {
+        s.points.weights(<S::Dim as Dimension>::DIM)?;
+        <S::Dim as Dimension>::check_covariance("covariance P", s.belief.covariance(), false)?;
+        Ok(Self { belief: s.belief, points: s.points })
+    }
 }
 
 impl<S: State<Dim = Const<D>>, const D: usize> Ukf<S> {
@@ -50,9 +70,8 @@ impl<S: State<Dim = Const<D>>, const D: usize> Ukf<S> {
     }
 
     fn weights(&self) -> Weights {
-        // `new` validated the parameters and nothing changes them afterwards; a
-        // snapshot edited by hand into bad weights fails the next draw with
-        // `NotPositiveDefinite` rather than panicking
+        // `new` and the snapshot check validated the parameters, and nothing
+        // changes them afterwards
         self.points.weights_unchecked(D)
     }
 }
