@@ -67,53 +67,11 @@ fn bench_frames(c: &mut Criterion) {
     frame_bench(c, "ocsort", OcSort::original);
 }
 
-/// The framework's generic `Kf` step on a box model (predict with the model
-/// as its `Process`, update with its sensor): the reference the box models'
-/// structured step (`BoxModel::advance` / `update`, what the trackers run)
-/// is tested against, timed beside it.
-mod generic {
-    use estim::tracking::motion::{Xyah, Xysr};
-    use estim::tracking::{BBox, SortBox, XyahBox};
-    use estim::{Estimator, Kf, Predict, Update};
-
-    pub trait GenericStep {
-        type Filter;
-        fn kf_predict(&self, f: &mut Self::Filter);
-        fn kf_update(&self, f: &mut Self::Filter, b: &BBox);
-    }
-
-    impl GenericStep for SortBox {
-        type Filter = Kf<estim::tracking::motion::SortState<f64>>;
-        fn kf_predict(&self, f: &mut Self::Filter) {
-            let x = *f.state();
-            if x.s + x.ds <= 0.0 {
-                f.reset(estim::tracking::motion::SortState { ds: 0.0, ..x }, *f.covariance()).unwrap();
-            }
-            Predict::predict(f, self, &(), 1.0).unwrap();
-        }
-        fn kf_update(&self, f: &mut Self::Filter, b: &BBox) {
-            f.update(self.sensor(), &Xysr::from_bbox(b)).unwrap();
-        }
-    }
-
-    impl GenericStep for XyahBox {
-        type Filter = Kf<estim::tracking::motion::XyahState<f64>>;
-        fn kf_predict(&self, f: &mut Self::Filter) {
-            Predict::predict(f, self, &(), 1.0).unwrap();
-        }
-        fn kf_update(&self, f: &mut Self::Filter, b: &BBox) {
-            f.update(self.sensor(), &Xyah::from_bbox(b)).unwrap();
-        }
-    }
-}
-
-/// One track's filter step (predict + update) on each box model: the
-/// box model's own step (`BoxModel`, the structured step of `batch`, what
-/// the trackers pay per object) and, as `/kf`, the framework's generic
-/// `Kf` step on the same model.
+/// One track's filter step (predict + update) on each box model: the box
+/// model's `advance` and `update` on its `Kf`, what the trackers pay per
+/// object.
 fn bench_filters(c: &mut Criterion) {
     use estim::tracking::{BBox, BoxModel, CvBox, SortBox, XyahBox};
-    use generic::GenericStep;
     fn step<M: BoxModel>(c: &mut Criterion, name: &str, m: M) {
         let b0 = BBox::new(100.0, 50.0, 40.0, 100.0).unwrap();
         let z = BBox::new(101.0, 50.5, 40.5, 100.5).unwrap();
@@ -123,21 +81,6 @@ fn bench_filters(c: &mut Criterion) {
                 let mut f = f0.clone();
                 m.advance(&mut f).unwrap();
                 m.update(&mut f, black_box(&z)).unwrap();
-                let out = m.bbox(&f).unwrap();
-                assert!(out.w.is_finite());
-                black_box(out)
-            })
-        });
-    }
-    fn step_kf<M: BoxModel + GenericStep<Filter = <M as BoxModel>::Filter>>(c: &mut Criterion, name: &str, m: M) {
-        let b0 = BBox::new(100.0, 50.0, 40.0, 100.0).unwrap();
-        let z = BBox::new(101.0, 50.5, 40.5, 100.5).unwrap();
-        let f0 = m.initiate(&b0).unwrap();
-        c.bench_function(&format!("filter/{name}/kf"), |b| {
-            b.iter(|| {
-                let mut f = f0.clone();
-                m.kf_predict(&mut f);
-                m.kf_update(&mut f, black_box(&z));
                 let out = m.bbox(&f).unwrap();
                 assert!(out.w.is_finite());
                 black_box(out)
@@ -158,112 +101,8 @@ fn bench_filters(c: &mut Criterion) {
         });
     }
     step(c, "sort-7", SortBox::original());
-    step_kf(c, "sort-7", SortBox::original());
     step(c, "xyah-8", XyahBox::bytetrack());
-    step_kf(c, "xyah-8", XyahBox::bytetrack());
     step(c, "cv-6", CvBox::new(1.0, 1.0, 2.0).unwrap());
-}
-
-/// Every track's filter step of one frame (predict all, update the 98 %
-/// with a detection) for n tracks, four ways: `kf`, the framework's generic
-/// `Kf` step per track; `in-place`, the box model's structured step on each
-/// track's own `Kf` (`BoxModel::advance` / `update`, what the trackers
-/// run); `bank`, the same structured step over a `batch::TrackBank` that
-/// owns the beliefs; and `bank-synced`, a bank borrowed for the step only,
-/// each `Kf` staying the owner (loaded, stepped, written back through the
-/// checked `Belief::from_step`).
-fn bench_bank(c: &mut Criterion) {
-    use estim::tracking::batch::{BankModel, TrackBank};
-    use estim::tracking::{BBox, BoxModel, SortBox, XyahBox};
-    use generic::GenericStep;
-    fn one<M, const D: usize>(c: &mut Criterion, name: &str, m: M)
-    where
-        M: BankModel<D>
-            + BoxModel<Filter = estim::Kf<<M as BankModel<D>>::State>>
-            + GenericStep<Filter = estim::Kf<<M as BankModel<D>>::State>>,
-    {
-        let mut g = c.benchmark_group(format!("bank/{name}"));
-        for n in [10usize, 100, 1000, 10000] {
-            let scene = crowd(n, 2, 11);
-            let kfs: Vec<_> = scene.frames[0].iter().map(|d| m.initiate(&d.bbox).unwrap()).collect();
-            let mut bank = TrackBank::<D>::new();
-            for f in &kfs {
-                bank.push(f);
-            }
-            let dets: Vec<(usize, BBox)> = scene.frames[1].iter().take(kfs.len()).map(|d| d.bbox).enumerate().collect();
-            let finite = |fs: &[estim::Kf<M::State>]| {
-                assert!(fs.iter().all(|f| m.bbox(f).is_some_and(|b| b.w.is_finite())));
-            };
-            g.bench_with_input(BenchmarkId::new("kf", n), &n, |b, _| {
-                b.iter_batched(
-                    || kfs.clone(),
-                    |mut fs| {
-                        for f in fs.iter_mut() {
-                            m.kf_predict(f);
-                        }
-                        for (i, z) in &dets {
-                            m.kf_update(&mut fs[*i], z);
-                        }
-                        finite(&fs);
-                        black_box(fs)
-                    },
-                    BatchSize::LargeInput,
-                )
-            });
-            g.bench_with_input(BenchmarkId::new("in-place", n), &n, |b, _| {
-                b.iter_batched(
-                    || kfs.clone(),
-                    |mut fs| {
-                        for f in fs.iter_mut() {
-                            m.advance(f).unwrap();
-                        }
-                        for (i, z) in &dets {
-                            m.update(&mut fs[*i], z).unwrap();
-                        }
-                        finite(&fs);
-                        black_box(fs)
-                    },
-                    BatchSize::LargeInput,
-                )
-            });
-            g.bench_with_input(BenchmarkId::new("bank-synced", n), &n, |b, _| {
-                b.iter_batched(
-                    || (kfs.clone(), bank.clone()),
-                    |(mut fs, mut bk)| {
-                        for (i, f) in fs.iter().enumerate() {
-                            bk.load(i, f);
-                        }
-                        assert!(bk.predict_all(&m).is_empty());
-                        for (i, f) in fs.iter_mut().enumerate() {
-                            bk.store(i, f).unwrap();
-                        }
-                        assert!(bk.update_pairs(&m, &dets).is_empty());
-                        for (i, _) in &dets {
-                            bk.store(*i, &mut fs[*i]).unwrap();
-                        }
-                        finite(&fs);
-                        black_box(fs)
-                    },
-                    BatchSize::LargeInput,
-                )
-            });
-            g.bench_with_input(BenchmarkId::new("bank", n), &n, |b, _| {
-                b.iter_batched(
-                    || bank.clone(),
-                    |mut bk| {
-                        assert!(bk.predict_all(&m).is_empty());
-                        assert!(bk.update_pairs(&m, &dets).is_empty());
-                        assert!(bk.state(0).is_none_or(|x| x.iter().all(|v| v.is_finite())));
-                        black_box(bk)
-                    },
-                    BatchSize::LargeInput,
-                )
-            });
-        }
-        g.finish();
-    }
-    one::<_, 7>(c, "sort-7", SortBox::original());
-    one::<_, 8>(c, "xyah-8", XyahBox::bytetrack());
 }
 
 /// The assignment on SORT-like cost matrices of n tracks by n detections,
@@ -341,6 +180,6 @@ fn bench_venice(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2));
-    targets = bench_filters, bench_bank, bench_assignment, bench_frames, bench_venice
+    targets = bench_filters, bench_assignment, bench_frames, bench_venice
 }
 criterion_main!(benches);

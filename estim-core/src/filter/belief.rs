@@ -85,6 +85,30 @@ impl<S: State> Belief<S> {
         Ok(Self { x, p })
     }
 
+    /// The same covariance about another estimate `x`: for a model that
+    /// edits its state between steps (SORT stops an area about to turn
+    /// negative from shrinking; ByteTrack holds a lost track's size). `P` was
+    /// valid and stays as it is; only `x` is checked.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a non-finite `x`.
+    ///
+    /// ```
+    /// use estim_core::{Belief, Error};
+    /// use nalgebra::{Matrix2, Vector2};
+    /// let b = Belief::new(Vector2::new(1.0, -3.0), Matrix2::identity()).unwrap();
+    /// let held = b.with_state(Vector2::new(1.0, 0.0)).unwrap();
+    /// assert_eq!((held.state()[1], held.covariance()), (0.0, b.covariance()));
+    /// assert!(matches!(b.with_state(Vector2::new(f64::NAN, 0.0)), Err(Error::NonFinite { .. })));
+    /// ```
+    pub fn with_state(&self, x: S) -> Result<Self, Error> {
+        if !x.is_finite() {
+            return Err(Error::NonFinite { what: "state" });
+        }
+        Ok(Self { x, p: self.p.clone() })
+    }
+
     /// The estimate.
     pub fn state(&self) -> &S {
         &self.x

@@ -10,6 +10,7 @@ use crate::filter::{Belief, Step};
 use crate::innovation::{Gate, Innovation};
 use crate::jacobian::{measurement_jacobian, process_jacobian_patterned};
 use crate::linalg::{
+    SPARSE_FROM,
     Ldl, Pattern, all_finite, check_diagonal, check_dt, check_finite, congruence_plus_into, upper_finite,
 };
 use crate::model::{Measurement, Process};
@@ -92,10 +93,18 @@ pub(crate) fn joseph_update<const D: usize, const M: usize>(
     gate: &Gate,
     frozen: &[usize],
 ) -> Result<Linearized<D, M>, Error> {
-    // U = P Hᵀ, skipping the zeros of H from 8 states up (a GPS fix's H
-    // has 3 non-zeros of 69: the same numbers, a twentieth of the products)
-    let u = if D >= 8 { Pattern::new(h).p_at(h, p) } else { p * h.transpose() };
-    let s = h * u + r;
+    // U = P Hᵀ and S = H U + R, skipping the zeros of H from SPARSE_FROM
+    // states up (a GPS fix's H has 3 non-zeros of 69; a box tracker's
+    // H = [I 0] makes both copies)
+    let (u, s) = if D >= SPARSE_FROM {
+        let pattern = Pattern::new(h);
+        let u = pattern.p_at(h, p);
+        let s = pattern.times(h, &u) + r;
+        (u, s)
+    } else {
+        let u = p * h.transpose();
+        (u, h * u + r)
+    };
     let mut g = gain(&u, s, y, gate)?;
     // frozen states get no correction: their rows of K are zero, and the
     // Joseph form below is the exact covariance for that (suboptimal) gain,

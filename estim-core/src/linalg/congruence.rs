@@ -21,7 +21,7 @@ pub(crate) fn symmetrize<const N: usize>(p: &SMatrix<f64, N, N>) -> SMatrix<f64,
 
 /// `A P Aᵀ` for symmetric `P`, exactly symmetric: only the upper triangle
 /// is computed and then mirrored, which also saves the products the lower
-/// half would repeat. From 8 columns up, the zeros of `A` are skipped (see
+/// half would repeat. From [`SPARSE_FROM`] columns up, the zeros of `A` are skipped (see
 /// [`sparse_congruence_plus`]).
 #[inline(always)]
 pub(crate) fn congruence<const R: usize, const C: usize>(
@@ -46,8 +46,8 @@ pub(crate) fn congruence_plus<const R: usize, const C: usize>(
     out
 }
 
-/// [`congruence_plus`] written into `out`: the step's hot path, where a
-/// returned 23×23 matrix was copied once per layer it passed through.
+/// [`congruence_plus`] written into `out`: the step's hot path, so that the
+/// result is not copied through each layer of the step.
 /// `pattern`, when given, is a superset of `A`'s non-zeros by rows (bit
 /// `k` of row `i`), read instead of `A` itself.
 #[inline(always)]
@@ -58,7 +58,7 @@ pub(crate) fn congruence_plus_into<const R: usize, const C: usize>(
     pattern: Option<&[u64; R]>,
     out: &mut SMatrix<f64, R, R>,
 ) {
-    if C >= 8 {
+    if C >= SPARSE_FROM {
         let pattern = match pattern {
             Some(rows) if C <= 64 => Pattern::from_rows(rows),
             _ => Pattern::new(a),
@@ -87,6 +87,13 @@ pub(crate) fn congruence_plus_into<const R: usize, const C: usize>(
 /// call (R·C comparisons, nothing to declare or cache), so it is right for
 /// any model and any step; or, for a packed derived `F`, taken from the
 /// pattern its jets were traced with ([`Pattern::from_rows`]).
+/// From this many columns on, products with a Jacobian skip its zeros by a
+/// [`Pattern`] (the Jacobians of bigger models are mostly structure: an
+/// INS's `F` is the identity on its bias rows, a box tracker's `F = I + dt`
+/// over its position and velocity pairs and its `H = [I 0]`); below, the
+/// dense product is cheaper than reading the pattern.
+pub(crate) const SPARSE_FROM: usize = 6;
+
 pub(crate) struct Pattern<const R: usize, const C: usize> {
     /// `nz[i][..len[i]]`: the columns of row `i` that are not zero (`u16`
     /// keeps the table a quarter of `usize`'s; `C` is far below 2¹⁶ here).
@@ -167,6 +174,24 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
         let k = self.nz[i][0] as usize;
         #[allow(clippy::float_cmp)] // exactly one is what makes a copy exact
         (self.len[i] == 1 && a[(i, k)] == 1.0).then_some(k)
+    }
+
+    /// `A B` by the rows of `A`: row `i` is `Σ_k a_ik B[k, :]` over the
+    /// row's non-zeros, a copy for a unit row (the numbers of the dense
+    /// product for finite `B`).
+    #[inline(always)]
+    pub(crate) fn times<const K: usize>(&self, a: &SMatrix<f64, R, C>, b: &SMatrix<f64, C, K>) -> SMatrix<f64, R, K> {
+        SMatrix::from_fn(|i, j| match self.unit(a, i) {
+            Some(k) => b[(k, j)],
+            None => {
+                let mut v = 0.0;
+                for &k in self.row(i) {
+                    let k = k as usize;
+                    v += a[(i, k)] * b[(k, j)];
+                }
+                v
+            }
+        })
     }
 
     /// `P Aᵀ` for symmetric `P`: column `i` is `Σ_k a_ik P[:, k]`

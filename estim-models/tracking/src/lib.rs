@@ -2,15 +2,11 @@
 //!
 //! Tracking by detection keeps one Kalman filter per object; here that
 //! filter is the framework's own [`Kf`](estim_core::Kf) running a box model
-//! written as a framework model ([`motion`]). Around it:
+//! written as a framework model ([`motion`]), its products skipping the
+//! zeros of the box models' `F = I + dt` pairs and `H = [I₄ 0]`. Around it:
 //!
 //! - [`assignment`]: exact rectangular linear assignment (Jonker-Volgenant
 //!   shortest augmenting paths), dense or on sparse gated costs;
-//! - [`batch`]: the box models' structured Kalman step (`F = I + dt` pairs,
-//!   `H = [I₄ 0]`), the same filter as the generic `Kf` step to rounding at
-//!   about two thirds of its cost: run in place on each track's `Kf` by the
-//!   box models' `advance` and `update` (what the trackers call), or over a
-//!   structure-of-arrays [`TrackBank`](batch::TrackBank);
 //! - [`cost`]: IoU, GIoU, centre distance, Mahalanobis with a chi-square gate
 //!   from the filter's own `S`, cosine distance between appearance embeddings;
 //! - [`track`]: the track lifecycle (tentative, confirmed, lost, deleted);
@@ -22,7 +18,6 @@
 #![deny(clippy::float_cmp)]
 
 pub mod assignment;
-pub mod batch;
 pub mod bbox;
 pub mod cost;
 pub mod error;

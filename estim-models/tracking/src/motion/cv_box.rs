@@ -5,7 +5,8 @@ use super::{BoxModel, centre_block, mahalanobis_sq};
 use crate::bbox::BBox;
 use crate::error::TrackingError;
 use estim_core::{
-    Cov, Estimator, Jacobian, Kf, LinearMeasurement, LinearProcess, Measurement, Process, Real, Space, State,
+    Cov, Estimator, Jacobian, Kf, LinearMeasurement, LinearProcess, Measurement, Predict, Process, Real, Space, State,
+    Update,
 };
 use nalgebra::{Matrix2, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -158,18 +159,18 @@ impl BoxModel for CvBox {
         Ok(Kf::new(x, p0)?)
     }
 
-    /// The structured step of [`batch`](crate::batch) on the filter's own
-    /// belief ([`predict_filter`](crate::batch::predict_filter)): the same
-    /// as [`Predict::predict`](estim_core::Predict::predict) with this model, to rounding.
+    /// [`Predict::predict`] with this model on the track's [`Kf`] (whose
+    /// products skip the zeros of `F = I + dt` pairs).
     fn advance(&self, f: &mut Self::Filter) -> Result<(), TrackingError> {
-        crate::batch::predict_filter::<_, 6>(self, f)
+        Ok(Predict::predict(f, self, &(), 1.0)?)
     }
 
-    /// The structured Joseph update of [`batch`](crate::batch)
-    /// ([`update_filter`](crate::batch::update_filter)): the same as
-    /// [`Update::update`](estim_core::Update::update) with [`CvBox::sensor`], to rounding.
+    /// [`Update::update`] with [`CvBox::sensor`] (`H = [I₄ 0]`: the filter
+    /// reads `P Hᵀ` and `S` instead of multiplying).
     fn update(&self, f: &mut Self::Filter, b: &BBox) -> Result<(), TrackingError> {
-        crate::batch::update_filter::<_, 6>(self, f, b)
+        b.validate()?;
+        f.update(&self.sensor, &Cxcywh::from_bbox(b))?;
+        Ok(())
     }
 
     fn bbox(&self, f: &Self::Filter) -> Option<BBox> {

@@ -6,8 +6,8 @@ use super::{BoxModel, centre_block, mahalanobis_sq};
 use crate::bbox::BBox;
 use crate::error::TrackingError;
 use estim_core::{
-    Cov, Estimator, Jacobian, Kf, LinearMeasurement, LinearProcess, Measurement, Process, Real, Space, State,
-    check_covariance,
+    Cov, Estimator, Jacobian, Kf, LinearMeasurement, LinearProcess, Measurement, Predict, Process, Real, Space, State,
+    Update, check_covariance,
 };
 use nalgebra::{Matrix2, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -170,21 +170,29 @@ impl BoxModel for SortBox {
         Ok(Kf::new(x, self.p0)?)
     }
 
-    /// The structured step of [`batch`](crate::batch) on the filter's own
-    /// belief ([`predict_filter`](crate::batch::predict_filter)), with
-    /// `sort.py`'s area stop (an area about to turn negative stops
-    /// shrinking, [`BankModel::before_predict`](crate::batch::BankModel::before_predict));
-    /// the same as [`Predict::predict`](estim_core::Predict::predict) with this model after that stop, to
-    /// rounding, at about two thirds of the cost (`bench filter/sort-7`).
+    /// [`Predict::predict`] with this model on the track's [`Kf`] (whose
+    /// products skip the zeros of `F = I + dt` pairs), after `sort.py`'s
+    /// area stop: an area about to turn negative stops shrinking (the rate
+    /// is zeroed first, the covariance kept). Unchanged on error.
     fn advance(&self, f: &mut Self::Filter) -> Result<(), TrackingError> {
-        crate::batch::predict_filter::<_, 7>(self, f)
+        let x = *f.state();
+        if x.s + x.ds <= 0.0 {
+            let before = f.belief().clone();
+            f.restore(before.with_state(SortState { ds: 0.0, ..x })?);
+            return Predict::predict(f, self, &(), 1.0).map_err(|e| {
+                f.restore(before);
+                e.into()
+            });
+        }
+        Ok(Predict::predict(f, self, &(), 1.0)?)
     }
 
-    /// The structured Joseph update of [`batch`](crate::batch)
-    /// ([`update_filter`](crate::batch::update_filter)): the same as
-    /// [`Update::update`](estim_core::Update::update) with [`SortBox::sensor`], to rounding.
+    /// [`Update::update`] with [`SortBox::sensor`] (`H = [I₄ 0]`: the
+    /// filter reads `P Hᵀ` and `S` instead of multiplying).
     fn update(&self, f: &mut Self::Filter, b: &BBox) -> Result<(), TrackingError> {
-        crate::batch::update_filter::<_, 7>(self, f, b)
+        b.validate()?;
+        f.update(&self.sensor, &Xysr::from_bbox(b))?;
+        Ok(())
     }
 
     fn bbox(&self, f: &Self::Filter) -> Option<BBox> {

@@ -5,7 +5,8 @@ use super::{BoxModel, centre_block, mahalanobis_sq};
 use crate::bbox::BBox;
 use crate::error::TrackingError;
 use estim_core::{
-    Cov, Estimator, Jacobian, Kf, LinearMeasurement, LinearProcess, Measurement, Process, Real, Space, State,
+    Cov, Estimator, Jacobian, Kf, LinearMeasurement, LinearProcess, Measurement, Predict, Process, Real, Space, State,
+    Update,
 };
 use nalgebra::{Matrix2, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -162,18 +163,18 @@ impl BoxModel for XyahBox {
         Ok(Kf::new(x, diag8([p, p, 1e-2, p, v, v, 1e-5, v]))?)
     }
 
-    /// The structured step of [`batch`](crate::batch) on the filter's own
-    /// belief ([`predict_filter`](crate::batch::predict_filter)): the same
-    /// as [`Predict::predict`](estim_core::Predict::predict) with this model, to rounding.
+    /// [`Predict::predict`] with this model on the track's [`Kf`] (whose
+    /// products skip the zeros of `F = I + dt` pairs).
     fn advance(&self, f: &mut Self::Filter) -> Result<(), TrackingError> {
-        crate::batch::predict_filter::<_, 8>(self, f)
+        Ok(Predict::predict(f, self, &(), 1.0)?)
     }
 
-    /// The structured Joseph update of [`batch`](crate::batch)
-    /// ([`update_filter`](crate::batch::update_filter)): the same as
-    /// [`Update::update`](estim_core::Update::update) with [`XyahBox::sensor`], to rounding.
+    /// [`Update::update`] with [`XyahBox::sensor`] (`H = [I₄ 0]`: the filter
+    /// reads `P Hᵀ` and `S` instead of multiplying).
     fn update(&self, f: &mut Self::Filter, b: &BBox) -> Result<(), TrackingError> {
-        crate::batch::update_filter::<_, 8>(self, f, b)
+        b.validate()?;
+        f.update(&self.sensor, &Xyah::from_bbox(b))?;
+        Ok(())
     }
 
     fn bbox(&self, f: &Self::Filter) -> Option<BBox> {
@@ -194,11 +195,10 @@ impl BoxModel for XyahBox {
     fn hold_size(&self, f: &mut Self::Filter) {
         let x = *f.state();
         // once held, the rate stays zero while the track coasts: nothing to
-        // do then. The covariance is the filter's own, so the checked
-        // hand-back (no factorisation, unlike `reset`) passes; were it to
-        // fail the filter would keep its state unchanged.
+        // do then. The state was finite, so is the held one (`with_state`
+        // keeps the covariance and checks only the state).
         if x.vh.abs() > 0.0
-            && let Ok(b) = estim_core::Belief::from_step(XyahState { vh: 0.0, ..x }, *f.covariance())
+            && let Ok(b) = f.belief().with_state(XyahState { vh: 0.0, ..x })
         {
             f.restore(b);
         }

@@ -133,8 +133,6 @@ impl<M: BoxModel> Tracker for ByteTrack<M> {
         let low: Vec<&Detection> = dets.iter().filter(|d| d.score > p.low_thresh && d.score < p.track_thresh).collect();
         // the pool (confirmed and lost) is predicted; tracks born last frame
         // are not (byte_tracker.py predicts only the pool)
-        // (in place on each track's own `Kf`, the bank's structured step:
-        // see `Sort::update`)
         let model = &self.model;
         for t in &mut self.tracks {
             if t.status == TrackStatus::Tentative {

@@ -154,8 +154,7 @@ impl<M: BoxModel> Tracker for OcSort<M> {
         self.frame += 1;
         let p = self.params;
         let dets: Vec<&Detection> = all.iter().filter(|d| d.score > p.det_thresh).collect();
-        // predict every track, in place on its own `Kf` (the bank's
-        // structured step: see `Sort::update`)
+        // predict every track on its own `Kf`
         let model = &self.model;
         self.tracks.retain_mut(|t| {
             let ok = model.advance(&mut t.filter).is_ok();

@@ -98,13 +98,7 @@ impl<M: BoxModel, C: Cost<M>> Tracker for Sort<M, C> {
         self.frame += 1;
         // predict; a track whose state is no longer a box is dropped
         // (sort.py's `to_del` for NaN predictions).
-        //
-        // Per track on its own `Kf`, not through `batch::TrackBank`: the
-        // bank steps beliefs it owns twice as fast (`bench bank/`), but each
-        // track's `Kf` owns its belief here (costs, views and the public
-        // `tracks()` read it), and writing a bank's result back into a `Kf`
-        // goes through the checked `reset`, which makes the step about twice as
-        // slow as this loop (`bank/*/bank-synced`).
+
         let model = &self.model;
         self.tracks.retain_mut(|t| {
             let ok = model.advance(&mut t.filter).is_ok();
