@@ -10,7 +10,7 @@
 //! The derived side is the framework's generic path, nothing special to this
 //! model: a tracer pass for the pattern, then one forward pass on `Jet`, packed,
 //! with the manifold ends written down
-//! (`estim-core/src/jacobian.rs` explains the choice and what was rejected).
+//! (`docs/performance.md` explains the choice and what was rejected).
 
 #[path = "../estim-core/tests/support/ins.rs"]
 mod ins;

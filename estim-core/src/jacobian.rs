@@ -6,41 +6,30 @@
 //! `δ`, pushed through the model and measured back with `⊟`. The result is
 //! exact to rounding, for any model written over [`Real`].
 //!
-//! # How it is made fast
+//! # How a derived Jacobian is computed
 //!
-//! One forward pass on [`Jet`] (carrying all `D` derivatives, or fewer
-//! when the Jacobian packs, below), with the two manifold ends of the pass
-//! written down instead of differentiated:
+//! One forward pass on [`Jet`], one derivative slot per tangent direction
+//! (or fewer when the Jacobian packs, below), with the two manifold ends of
+//! the pass written down instead of differentiated:
 //!
-//! - **The dual number.** [`Jet`] is a plain `re + [f64; D]` with every
-//!   operation inlined; num-dual's `DualSVec64` wraps its derivatives in an
-//!   `Option` and pays a branch, a copy and often a call per operation.
-//!   On the 15-DOF strapdown INS of `benches/ins.rs` that alone took the
-//!   process Jacobian from about 27k to 10k instructions.
 //! - **Seeding** ([`Space::seed`]): `x ⊞ δ` at `δ = 0` is `x` with known
 //!   derivatives (the unit vectors for flat fields, `½ q ⊗ (0, e_a)` for a
-//!   rotation), so no jet arithmetic is spent on it; a rotation's
-//!   `q ⊗ Exp(δ)` in jets was a third of the GPS fix's Jacobian.
+//!   rotation), so no jet arithmetic is spent on it.
 //! - **Reading back** ([`Space::tangent_jets`]): `y ⊟ f(x)` where `f(x)` is
 //!   the value of `y` needs only `Log`'s derivative at the identity for a
-//!   rotation. Together the two took `F` from 10k to 5.9k instructions
-//!   and the INS step from 1.40x to about 1.18x the analytic one.
+//!   rotation; flat outputs keep their derivatives as they are.
 //! - **The value** `f(x)` is the real part of the jet pass, not a separate
 //!   evaluation in `f64` (the tracer pass, when there is one, is the other
 //!   evaluation: the model runs twice, so it must be a function of its
 //!   arguments, see [`Process`]).
-//!
 //! - **Packing** (from 9 tangent directions on): a first pass on
 //!   [`Tracer`]s (an `f64` with a bit mask of the directions it depends
 //!   on, taking the same branches as the jets) gives the Jacobian's
 //!   pattern *at this point*; columns that share no row are coloured
 //!   alike (Curtis, Powell and Reid 1974) and one jet slot carries each
 //!   colour, so the pass runs on `Jet<4 | 8 | 12 | 16>` instead of
-//!   `Jet<D>`. The 23-state INS's `F` packs into 11 colours (the 9
-//!   attitude and bias columns, which all reach the velocity rows, one
-//!   for the velocities, fields and wind, one for the positions); a GPS
-//!   velocity fix's `H` into 1 colour, a position fix with its lever arm
-//!   into 4, the magnetometer's into 7. Every entry is its slot's one structurally
+//!   `Jet<D>` (the 23-state INS's `F` packs into 11 colours, a GPS
+//!   velocity fix's `H` into 1). Every entry is its slot's one structurally
 //!   non-zero term, so the numbers are the full pass's bit for bit
 //!   (tests). Because the pattern is traced on every call, a branch
 //!   that changes it (a saturation, a switch) is followed; the
@@ -50,13 +39,15 @@
 //!   what they gave before packing; so do dense Jacobians and states
 //!   above 64 directions (the masks are `u64`).
 //!
-//! What was measured and not kept: chunked forward mode (several passes of
-//! `K < D` derivatives) was slower for every `K` on both dual types, because
-//! each pass repeats the whole model and, with dense derivatives, saves no
-//! arithmetic; with num-dual's optional derivatives it saves some but the
-//! per-operation overhead, paid once per pass, dominates. A pattern
-//! detected once and reused would miss dependencies a branch turns on
-//! later, hence the tracer pass per call (about 25 ns on the INS).
+//! # Cost
+//!
+//! Every operation of the model costs its `f64` counterpart plus `O(W)`
+//! multiply-adds on a jet of width `W`: `W = D` for the full pass, the
+//! number of colours rounded up to 4, 8, 12 or 16 for a packed one, so a
+//! sparse Jacobian costs about its colours' worth of derivatives, not its
+//! columns'. Packing adds the tracer pass, about one `f64` evaluation of
+//! the model. Timings against the analytic Jacobians, and the variants
+//! that were measured and rejected, are in `docs/performance.md`.
 
 use crate::model::{Measurement, Process};
 use crate::scalar::{Derivatives, Jet, Real, Tracer};
@@ -145,7 +136,7 @@ where
 
 /// From this many tangent directions on, derived Jacobians trace their
 /// pattern and pack it. Below, the tracer pass costs about what packing
-/// saves (the 3-state robot's step is 40 % model evaluation).
+/// saves.
 const PACK_FROM: usize = 9;
 
 /// The jet widths a packing may use (each is one more instance of the
@@ -210,8 +201,8 @@ where
 /// A packing is a function of the pattern alone, and a model's pattern
 /// seldom changes from one step to the next, so the packings are kept per
 /// thread, by pattern ([`Packing::of`]): finding one costs a hash and a
-/// comparison of the pattern instead of the colouring's bit loops (about
-/// 200 ns on the 23-state INS, a third of what packing saves).
+/// comparison of the pattern instead of the colouring's `O(R C)` bit
+/// loops.
 struct Packing {
     /// the pattern it was made for, and its number of columns
     rows: Vec<u64>,

@@ -6,8 +6,8 @@
 //! [`Predict`], [`Update`]); the EKF derives every Jacobian it is not given
 //! ([`jacobian`]). Every update reports its innovation and gate verdict
 //! ([`Innovation`], [`Gate`]); every failure is a typed [`Error`] that leaves
-//! the filter as it was. The seed story's first filters (running and moving
-//! average, low-pass) are streaming types in [`classic`].
+//! the filter as it was. The running average, the moving average and the
+//! first-order low-pass are streaming filters in [`classic`].
 #![deny(missing_docs)]
 #![deny(clippy::float_cmp)]
 

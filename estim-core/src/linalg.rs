@@ -15,5 +15,8 @@ pub use checks::check_covariance;
 pub(crate) use checks::{
     all_finite, check_diagonal, check_dt, check_finite, check_process_noise, check_result, upper_finite,
 };
-pub(crate) use congruence::{Pattern, SPARSE_FROM, block_congruence, congruence, congruence_plus_into, symmetrize};
+pub(crate) use congruence::{
+    Pattern, SPARSE_FROM, Structure, block_congruence, congruence, congruence_plus_into, increment, near_identity_fits,
+    symmetrize,
+};
 pub use ldl::Ldl;

@@ -46,7 +46,7 @@ use nalgebra::{SMatrix, SVector};
 /// assert!((next[0] - 2.0).abs() < 1e-12);
 /// ```
 pub trait Process {
-    /// The state: the `f64` member of a [`Space`] family.
+    /// The state: a [`State`] (the `f64` member of its [`Space`](crate::Space) family).
     type State: State;
     /// The control input (plain `f64` data: IMU samples, wheel odometry).
     type Input;
@@ -137,6 +137,55 @@ pub trait LinearProcess: Process {
     fn transition(&self, u: &Self::Input, dt: f64) -> Jacobian<Self::State, Self::State>;
     /// The control term `B u` for this step.
     fn control(&self, u: &Self::Input, dt: f64) -> Tangent<Self::State>;
+
+    /// Where `F` may differ from the identity, as `(row, column)` tangent
+    /// indices, each once, when that is fixed: a discretised kinematic
+    /// model's `F = I + dt Σ e_p e_vᵀ` differs at its (position, velocity)
+    /// pairs only. The [`Kf`](crate::Kf) then computes `F x` and `F P Fᵀ`
+    /// as additions of those rows and columns, `2 n D` products for `n`
+    /// positions instead of a product of matrices. `F` must equal the
+    /// identity everywhere else (checked in debug builds); positions that
+    /// do not fit the state are ignored. `None`, the default: the filter
+    /// reads `F` as it is.
+    ///
+    /// ```
+    /// use estim_core::{Estimator, Kf, LinearModel, LinearProcess, NO_INPUT, Predict};
+    /// use nalgebra::{Matrix2, Vector2};
+    ///
+    /// /// Constant velocity on a line, saying where its F is not the identity.
+    /// struct Cv(LinearModel<2, 0>);
+    /// impl estim_core::Process for Cv {
+    ///     type State = Vector2<f64>;
+    ///     type Input = nalgebra::SVector<f64, 0>;
+    ///     fn predict<T: estim_core::Real>(&self, x: &Vector2<T>, u: &Self::Input, dt: f64) -> Vector2<T> {
+    ///         self.0.predict(x, u, dt)
+    ///     }
+    ///     fn noise(&self, x: &Vector2<f64>, u: &Self::Input, dt: f64) -> Matrix2<f64> {
+    ///         estim_core::Process::noise(&self.0, x, u, dt)
+    ///     }
+    /// }
+    /// impl LinearProcess for Cv {
+    ///     fn transition(&self, u: &Self::Input, dt: f64) -> Matrix2<f64> {
+    ///         self.0.transition(u, dt)
+    ///     }
+    ///     fn control(&self, u: &Self::Input, dt: f64) -> Vector2<f64> {
+    ///         self.0.control(u, dt)
+    ///     }
+    ///     fn transition_pattern(&self) -> Option<&'static [(usize, usize)]> {
+    ///         Some(&[(0, 1)])
+    ///     }
+    /// }
+    /// let model = LinearModel::without_control(Matrix2::new(1.0, 0.1, 0.0, 1.0), Matrix2::identity() * 0.01).unwrap();
+    /// let mut hinted = Kf::new(Vector2::new(0.0, 1.0), Matrix2::identity()).unwrap();
+    /// let mut plain = hinted.clone();
+    /// hinted.predict(&Cv(model.clone()), &NO_INPUT, 0.1).unwrap();
+    /// plain.predict(&model, &NO_INPUT, 0.1).unwrap();
+    /// assert!((hinted.covariance() - plain.covariance()).amax() < 1e-15);
+    /// assert!((hinted.state() - plain.state()).amax() < 1e-15);
+    /// ```
+    fn transition_pattern(&self) -> Option<&'static [(usize, usize)]> {
+        None
+    }
 }
 
 /// A measurement that is linear: `z = H x` on tangent coordinates.

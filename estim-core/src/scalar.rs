@@ -1,10 +1,16 @@
 //! The scalar a model is written over: `f64` for simulation and the UKF, dual
 //! numbers for derived Jacobians ([`Jet`], this crate's own; num-dual's
-//! work too).
+//! work too), and [`Tracer`], which finds a Jacobian's sparsity pattern.
+//! The operations `Jet` and `Tracer` share are written once, as macros
+//! (`scalar/dual_number.rs`, `scalar/elementary.rs`).
 
+mod dual_number;
+mod elementary;
 mod jet;
+mod tracer;
 
-pub use jet::{Jet, Tracer};
+pub use jet::Jet;
+pub use tracer::Tracer;
 
 use nalgebra::RealField;
 use num_dual::{Dual64, DualSVec64};

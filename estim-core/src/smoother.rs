@@ -76,7 +76,7 @@ impl<S: State<Dim = Const<D>>, const D: usize> Rts<S> {
     ///
     /// # Errors
     ///
-    /// As [`Predict::predict`].
+    /// As [`Predict::predict`](crate::Predict::predict).
     pub fn predict<F, P>(&mut self, filter: &mut F, process: &P, u: &P::Input, dt: f64) -> Result<(), Error>
     where
         F: PredictStep<P, State = S>,

@@ -53,12 +53,12 @@ pub trait Dimension: 'static {
     /// The tangent vector `δ = 0` over dual numbers with component `i`
     /// seeded as direction `first + i` ([`Slots`]).
     fn seeded<J: Derivatives>(slots: Slots<'_>, first: usize) -> Self::Vector<J>;
-    /// [`check_covariance`](crate::check_covariance) at this size: that `m`
-    /// is a covariance (positive definite, or semi-definite with `semi`).
+    /// [`check_covariance`] at this size: that `m` is a covariance (positive
+    /// definite, or semi-definite with `semi`).
     ///
     /// # Errors
     ///
-    /// As [`check_covariance`](crate::check_covariance), naming `what`.
+    /// As [`check_covariance`], naming `what`.
     fn check_covariance(what: &'static str, m: &Self::Square, semi: bool) -> Result<(), Error>;
 }
 
@@ -224,8 +224,7 @@ pub trait Space: Clone + Debug + Sized {
     /// The default lifts `self` and adds the seeded `δ` with `oplus`, in
     /// dual arithmetic. The spaces of estim-core and `#[derive(State)]`
     /// override it with the same value and derivatives written down
-    /// directly: a rotation's `q ⊗ Exp(δ)` costs 16 jet products otherwise,
-    /// about a third of a GPS fix's derived Jacobian.
+    /// directly: a rotation's `q ⊗ Exp(δ)` costs 16 jet products otherwise.
     #[inline(always)]
     fn seed<J: Derivatives>(&self, slots: Slots<'_>, first: usize) -> Self::With<J> {
         self.lift::<J>().oplus(&<Self::Dim as Dimension>::seeded::<J>(slots, first))

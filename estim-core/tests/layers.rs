@@ -69,8 +69,8 @@ fn crate_paths(code: &str) -> Vec<String> {
         let name: String = tail.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
         // `$crate::` in a macro and `estim_core::crate` do not occur; a
         // brace group `crate::{a, b}` names root items
-        if tail.starts_with('{') {
-            let group: String = tail[1..].chars().take_while(|c| *c != '}').collect();
+        if let Some(group) = tail.strip_prefix('{') {
+            let group: String = group.chars().take_while(|c| *c != '}').collect();
             out.extend(group.split(',').map(|s| s.trim().split("::").next().unwrap_or("").to_string()));
         } else if !name.is_empty() {
             out.push(name.clone());
@@ -120,7 +120,11 @@ fn modules_import_only_from_layers_below() {
             continue;
         };
         for used in crate_paths(&code(&fs::read_to_string(file).expect("readable source"))) {
-            let target = if layer_of(&used).is_some() { used.clone() } else { exports.get(&used).cloned().unwrap_or_else(|| used.clone()) };
+            let target = if layer_of(&used).is_some() {
+                used.clone()
+            } else {
+                exports.get(&used).cloned().unwrap_or_else(|| used.clone())
+            };
             if target == module {
                 continue;
             }

@@ -2,7 +2,6 @@
 //! every way in.
 
 use crate::error::Error;
-use crate::linalg::{all_finite, check_diagonal};
 use crate::space::{Cov, Dimension, State};
 use nalgebra::{Const, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -106,7 +105,7 @@ impl<S: State> Belief<S> {
         if !x.is_finite() {
             return Err(Error::NonFinite { what: "state" });
         }
-        Ok(Self { x, p: self.p.clone() })
+        Ok(Self { x, p: self.p })
     }
 
     /// The estimate.
@@ -157,66 +156,6 @@ impl<S: State<Dim = Const<D>>, const D: usize> Belief<S> {
         Self { x: self.x.clone(), p }
     }
 
-    /// A belief from the result of a filter step computed outside the core
-    /// (a structured Kalman step specialised to a model), checked as the
-    /// core checks the results of its own steps: a finite state and a
-    /// finite, exactly symmetric covariance with no negative variance. It
-    /// does not factorise `P` (that is the difference from
-    /// [`Belief::new`], which takes arbitrary input): like the core's own
-    /// results, `P` is positive semi-definite by the step's algebra (a
-    /// congruence plus a noise, a Joseph update) from a belief that was.
-    /// Cost: one pass over `P`.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::NonFinite`] for a non-finite state or covariance,
-    /// [`Error::NotSymmetric`] when `P` differs from its transpose,
-    /// [`Error::NegativeVariance`] for a negative diagonal entry.
-    ///
-    /// ```
-    /// use estim_core::{Belief, Error};
-    /// use nalgebra::{Matrix2, Vector2};
-    /// let b = Belief::from_step(Vector2::new(1.0, 2.0), Matrix2::new(2.0, 0.5, 0.5, 1.0)).unwrap();
-    /// assert_eq!(b.covariance()[(0, 1)], 0.5);
-    /// let e = Belief::from_step(Vector2::new(1.0, 2.0), Matrix2::new(2.0, 0.5, 0.0, 1.0));
-    /// assert!(matches!(e, Err(Error::NotSymmetric { row: 1, col: 0, .. })));
-    /// let e = Belief::from_step(Vector2::new(1.0, 2.0), Matrix2::new(-2.0, 0.0, 0.0, 1.0));
-    /// assert!(matches!(e, Err(Error::NegativeVariance { index: 0, .. })));
-    /// ```
-    // inlined so that the belief is built where the caller keeps it (see
-    // docs/performance.md)
-    #[inline(always)]
-    pub fn from_step(x: S, p: SMatrix<f64, D, D>) -> Result<Self, Error> {
-        if !x.is_finite() {
-            return Err(Error::NonFinite { what: "state" });
-        }
-        // one branch-free pass on the hot path (finite, bit for bit
-        // symmetric, no negative variance); the failing entry is looked for
-        // only then, and decides (a -0 against a 0 is symmetric there)
-        let mut bad = !all_finite(p.as_slice());
-        for j in 0..D {
-            bad |= p[(j, j)] < 0.0;
-            for i in j + 1..D {
-                bad |= p[(i, j)].to_bits() != p[(j, i)].to_bits();
-            }
-        }
-        if bad {
-            if !all_finite(p.as_slice()) {
-                return Err(Error::NonFinite { what: "covariance P" });
-            }
-            for j in 0..D {
-                for i in j + 1..D {
-                    let difference = (p[(i, j)] - p[(j, i)]).abs();
-                    if difference > 0.0 {
-                        return Err(Error::NotSymmetric { what: "covariance P", row: i, col: j, difference });
-                    }
-                }
-            }
-            check_diagonal("covariance P", &p)?;
-        }
-        Ok(Self { x, p })
-    }
-
     /// A belief from parts the caller has checked, or that a step
     /// produced from a valid belief by an algebra that keeps it one.
     pub(crate) fn new_unchecked(x: S, p: SMatrix<f64, D, D>) -> Self {
@@ -224,6 +163,7 @@ impl<S: State<Dim = Const<D>>, const D: usize> Belief<S> {
     }
 
     /// Overwrites the belief with parts a step checked.
+    #[inline(always)]
     pub(crate) fn set_unchecked(&mut self, x: S, p: SMatrix<f64, D, D>) {
         self.x = x;
         self.p = p;
@@ -236,15 +176,16 @@ impl<S: State<Dim = Const<D>>, const D: usize> Belief<S> {
 }
 
 #[cfg(test)]
-mod from_step_tests {
+mod snapshot_tests {
     use super::*;
     use crate::{Estimator, Kf, LinearModel, LinearSensor, NO_INPUT, Predict, Update};
     use nalgebra::{Matrix1, Matrix1x2, Matrix2, Vector1, Vector2};
 
-    /// What the core's own steps produce passes `from_step` unchanged (a
-    /// constant-velocity predict and a position update on `Kf`), and what
-    /// `Belief::new` refuses for being non-finite, asymmetric or of negative
-    /// variance, `from_step` refuses with the same kind of error.
+    /// What the core's own steps produce passes the snapshot check
+    /// unchanged (a constant-velocity predict and a position update on
+    /// `Kf`), and what `Belief::new` refuses for being non-finite,
+    /// asymmetric or of negative variance, the snapshot check refuses with
+    /// the same kind of error.
     #[test]
     fn a_kf_steps_results_pass_and_bad_parts_do_not() {
         let model =
@@ -255,20 +196,23 @@ mod from_step_tests {
             Predict::predict(&mut kf, &model, &NO_INPUT, 1.0).unwrap();
             kf.update(&sensor, &Vector1::new(z)).unwrap();
             let b = kf.belief().clone();
-            assert_eq!(Belief::from_step(*b.state(), *b.covariance()).unwrap(), b);
+            assert_eq!(Belief::from_snapshot(*b.state(), *b.covariance()).unwrap(), b);
         }
         let (x, p) = (Vector2::new(0.0, 1.0), Matrix2::new(2.0, 0.3, 0.3, 1.0));
-        assert!(matches!(Belief::from_step(Vector2::new(f64::NAN, 1.0), p), Err(Error::NonFinite { what: "state" })));
+        assert!(matches!(
+            Belief::from_snapshot(Vector2::new(f64::NAN, 1.0), p),
+            Err(Error::NonFinite { what: "state" })
+        ));
         let mut bad = p;
         bad[(1, 1)] = f64::INFINITY;
-        assert!(matches!(Belief::from_step(x, bad), Err(Error::NonFinite { .. })));
+        assert!(matches!(Belief::from_snapshot(x, bad), Err(Error::NonFinite { .. })));
         assert!(matches!(Belief::new(x, bad), Err(Error::NonFinite { .. })));
         let mut bad = p;
-        bad[(0, 1)] = 0.3000001;
-        assert!(matches!(Belief::from_step(x, bad), Err(Error::NotSymmetric { row: 1, col: 0, .. })));
+        bad[(0, 1)] = 0.31;
+        assert!(matches!(Belief::from_snapshot(x, bad), Err(Error::NotSymmetric { row: 1, col: 0, .. })));
         let mut bad = p;
         bad[(1, 1)] = -1e-9;
-        assert!(matches!(Belief::from_step(x, bad), Err(Error::NegativeVariance { index: 1, .. })));
+        assert!(matches!(Belief::from_snapshot(x, bad), Err(Error::NegativeVariance { index: 1, .. })));
         assert!(matches!(Belief::new(x, bad), Err(Error::NegativeVariance { index: 1, .. })));
     }
 }

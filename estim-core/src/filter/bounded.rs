@@ -31,6 +31,7 @@ use serde::{Deserialize, Serialize};
 pub struct Bounded<F, const D: usize> {
     inner: F,
     floor: SVector<f64, D>,
+    #[serde(with = "ceiling_or_none")]
     ceiling: SVector<f64, D>,
 }
 
@@ -39,7 +40,28 @@ pub struct Bounded<F, const D: usize> {
 struct Snapshot<F, const D: usize> {
     inner: F,
     floor: SVector<f64, D>,
+    #[serde(with = "ceiling_or_none")]
     ceiling: SVector<f64, D>,
+}
+
+/// Ceilings as serialised: `null` for none (an infinite ceiling), since
+/// JSON has no infinity.
+mod ceiling_or_none {
+    use nalgebra::SVector;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer, const D: usize>(c: &SVector<f64, D>, s: S) -> Result<S::Ok, S::Error> {
+        let entries: Vec<Option<f64>> = c.iter().map(|v| (*v != f64::INFINITY).then_some(*v)).collect();
+        entries.serialize(s)
+    }
+
+    pub fn deserialize<'de, De: Deserializer<'de>, const D: usize>(d: De) -> Result<SVector<f64, D>, De::Error> {
+        let entries = Vec::<Option<f64>>::deserialize(d)?;
+        if entries.len() != D {
+            return Err(serde::de::Error::invalid_length(entries.len(), &"one ceiling per tangent index"));
+        }
+        Ok(SVector::from_iterator(entries.into_iter().map(|v| v.unwrap_or(f64::INFINITY))))
+    }
 }
 
 /// A snapshot read back has limits [`Bounded::new`] would take. The

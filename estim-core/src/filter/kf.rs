@@ -3,7 +3,7 @@
 use crate::error::Error;
 use crate::filter::{Belief, Estimator, Predict, PredictStep, Step, Update};
 use crate::innovation::Innovation;
-use crate::linalg::check_dt;
+use crate::linalg::{Structure, check_dt, increment, near_identity_fits};
 use crate::model::{LinearMeasurement, LinearProcess};
 use crate::space::{Space, State};
 use nalgebra::{Const, SMatrix};
@@ -53,7 +53,7 @@ where
     P: LinearProcess<State = S>,
 {
     fn predict(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
-        self.predict_linear(process, u, dt).map(|_| ())
+        self.predict_linear(process, u, dt, |_| ())
     }
 }
 
@@ -64,27 +64,44 @@ where
 {
     fn predict_step(&mut self, process: &P, u: &P::Input, dt: f64) -> Result<Step<S>, Error> {
         let from = self.belief.clone();
-        let f = self.predict_linear(process, u, dt)?;
+        let f = self.predict_linear(process, u, dt, |f| *f)?;
         Ok(Step::linearized(from, &f, self.belief.clone()))
     }
 }
 
 impl<S: State<Dim = Const<D>>, const D: usize> Kf<S> {
-    /// `x⁺ = F x + B u`, `P⁺ = F P Fᵀ + Q`, returning `F`.
-    #[inline]
-    fn predict_linear<P: LinearProcess<State = S>>(
+    /// `x⁺ = F x + B u`, `P⁺ = F P Fᵀ + Q`, then `then` on the `F` it used
+    /// (lent: a returned `F` is copied out, which a small filter's step
+    /// notices).
+    #[inline(always)]
+    fn predict_linear<P: LinearProcess<State = S>, R>(
         &mut self,
         process: &P,
         u: &P::Input,
         dt: f64,
-    ) -> Result<SMatrix<f64, D, D>, Error> {
+        then: impl FnOnce(&SMatrix<f64, D, D>) -> R,
+    ) -> Result<R, Error> {
         check_dt(dt)?;
         let x = self.belief.state();
         let f = process.transition(u, dt);
-        let fx = S::from_tangent(&(f * x.to_tangent() + process.control(u, dt)));
         let q = process.noise(x, u, dt);
-        self.belief.propagate(fx, &f, &q)?;
-        Ok(f)
+        let t = x.to_tangent();
+        match process.transition_pattern() {
+            // F = I + E: F x = x + E x, and F P Fᵀ by row and column additions
+            Some(positions) if near_identity_fits::<D, D>(positions) => {
+                let mut ft = t;
+                for &(i, c) in positions {
+                    ft[i] += increment(&f, i, c) * t[c];
+                }
+                let fx = S::from_tangent(&(ft + process.control(u, dt)));
+                self.belief.propagate_structured(fx, &f, Structure::NearIdentity(positions), &q)?;
+            }
+            _ => {
+                let fx = S::from_tangent(&(f * t + process.control(u, dt)));
+                self.belief.propagate(fx, &f, &q)?;
+            }
+        }
+        Ok(then(&f))
     }
 }
 

@@ -10,8 +10,8 @@ use crate::filter::{Belief, Step};
 use crate::innovation::{Gate, Innovation};
 use crate::jacobian::{measurement_jacobian, process_jacobian_patterned};
 use crate::linalg::{
-    SPARSE_FROM,
-    Ldl, Pattern, all_finite, check_diagonal, check_dt, check_finite, congruence_plus_into, upper_finite,
+    Ldl, Pattern, SPARSE_FROM, Structure, all_finite, check_diagonal, check_dt, check_finite, congruence_plus_into,
+    upper_finite,
 };
 use crate::model::{Measurement, Process};
 use crate::space::{Space, State};
@@ -175,18 +175,19 @@ impl<S: State<Dim = Const<D>>, const D: usize> Belief<S> {
     /// Moves the belief to `f(x)` with `P⁺ = F P Fᵀ + Q`; unchanged on error.
     #[inline]
     pub(crate) fn propagate(&mut self, fx: S, f: &SMatrix<f64, D, D>, q: &SMatrix<f64, D, D>) -> Result<(), Error> {
-        self.propagate_patterned(fx, f, None, q)
+        self.propagate_structured(fx, f, Structure::Unknown, q)
     }
 
-    /// [`Belief::propagate`] given, when known, a superset of `F`'s
-    /// non-zeros (bit `k` of row `i`), which spares the product its scan
-    /// of `F`.
-    #[inline]
-    pub(crate) fn propagate_patterned(
+    /// [`Belief::propagate`] given what is known of `F`'s non-zeros
+    /// ([`Structure`]), which spares the product its scan of `F`. Always
+    /// inlined, so that a model's fixed [`Structure::NearIdentity`]
+    /// positions are constants in the products.
+    #[inline(always)]
+    pub(crate) fn propagate_structured(
         &mut self,
         mut fx: S,
         f: &SMatrix<f64, D, D>,
-        pattern: Option<&[u64; D]>,
+        structure: Structure<'_, D>,
         q: &SMatrix<f64, D, D>,
     ) -> Result<(), Error> {
         check_diagonal("process noise Q", q)?;
@@ -194,7 +195,7 @@ impl<S: State<Dim = Const<D>>, const D: usize> Belief<S> {
         // Q's upper triangle, mirrored: a model's Q is not checked for
         // symmetry per step
         let mut p = SMatrix::<f64, D, D>::zeros();
-        congruence_plus_into(f, self.covariance(), Some(q), pattern, &mut p);
+        congruence_plus_into(f, self.covariance(), Some(q), structure, &mut p);
         if !(fx.is_finite() && upper_finite(&p)) {
             // name the culprit; the hot path above checked only the result
             return Err(if !fx.is_finite() {
@@ -289,7 +290,8 @@ where
     let x = belief.state();
     let (fx, f, pattern) = process_jacobian_patterned::<P, D>(process, x, u, dt);
     let q = process.noise(x, u, dt);
-    belief.propagate_patterned(fx, &f, pattern.as_ref(), &q)?;
+    let structure = pattern.as_ref().map_or(Structure::Unknown, Structure::Rows);
+    belief.propagate_structured(fx, &f, structure, &q)?;
     Ok(then(&f))
 }
 

@@ -74,8 +74,8 @@ pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<(), Err
 #[inline(always)]
 pub(crate) fn all_finite(values: &[f64]) -> bool {
     // one pass, no early exit and no chain of float additions (a sum of
-    // `v * 0` waits 4 cycles per value: 0.5 µs on a 23×23 covariance): the
-    // or of independent comparisons vectorises
+    // `v * 0` waits on every addition): the or of independent comparisons
+    // vectorises
     !values.iter().fold(false, |bad, v| bad | !v.is_finite())
 }
 

@@ -42,25 +42,30 @@ pub(crate) fn congruence_plus<const R: usize, const C: usize>(
     q: Option<&SMatrix<f64, R, R>>,
 ) -> SMatrix<f64, R, R> {
     let mut out = SMatrix::<f64, R, R>::zeros();
-    congruence_plus_into(a, p, q, None, &mut out);
+    congruence_plus_into(a, p, q, Structure::Unknown, &mut out);
     out
 }
 
 /// [`congruence_plus`] written into `out`: the step's hot path, so that the
 /// result is not copied through each layer of the step.
-/// `pattern`, when given, is a superset of `A`'s non-zeros by rows (bit
-/// `k` of row `i`), read instead of `A` itself.
+/// `structure` is what is known of `A`'s non-zeros (a wrong
+/// [`Structure::NearIdentity`] that does not fit `A`'s size is ignored).
 #[inline(always)]
 pub(crate) fn congruence_plus_into<const R: usize, const C: usize>(
     a: &SMatrix<f64, R, C>,
     p: &SMatrix<f64, C, C>,
     q: Option<&SMatrix<f64, R, R>>,
-    pattern: Option<&[u64; R]>,
+    structure: Structure<'_, R>,
     out: &mut SMatrix<f64, R, R>,
 ) {
+    if let Structure::NearIdentity(positions) = structure
+        && near_identity_fits::<R, C>(positions)
+    {
+        return near_identity_congruence_plus(a, positions, p, q, out);
+    }
     if C >= SPARSE_FROM {
-        let pattern = match pattern {
-            Some(rows) if C <= 64 => Pattern::from_rows(rows),
+        let pattern = match structure {
+            Structure::Rows(rows) if C <= 64 => Pattern::from_rows(rows),
             _ => Pattern::new(a),
         };
         return sparse_congruence_plus(a, &pattern, p, q, out);
@@ -81,18 +86,107 @@ pub(crate) fn congruence_plus_into<const R: usize, const C: usize>(
     }
 }
 
-/// The non-zero columns of each row of a matrix `A` (NaN counts as
-/// non-zero, so that it reaches any product and the step's finiteness
-/// check): what the sparse products below skip by. Read off `A` on every
-/// call (R·C comparisons, nothing to declare or cache), so it is right for
-/// any model and any step; or, for a packed derived `F`, taken from the
-/// pattern its jets were traced with ([`Pattern::from_rows`]).
 /// From this many columns on, products with a Jacobian skip its zeros by a
 /// [`Pattern`] (the Jacobians of bigger models are mostly structure: an
 /// INS's `F` is the identity on its bias rows, a box tracker's `F = I + dt`
 /// over its position and velocity pairs and its `H = [I 0]`); below, the
 /// dense product is cheaper than reading the pattern.
 pub(crate) const SPARSE_FROM: usize = 6;
+
+/// The non-zero columns of each row of a matrix `A` (NaN counts as
+/// non-zero, so that it reaches any product and the step's finiteness
+/// check): what the sparse products below skip by. Read off `A` on every
+/// call (R·C comparisons, nothing to declare or cache), so it is right for
+/// any model and any step; or, for a packed derived `F`, taken from the
+/// pattern its jets were traced with ([`Pattern::from_rows`]).
+/// What a congruence knows beforehand of where `A` is not zero.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Structure<'a, const R: usize> {
+    /// Nothing: from [`SPARSE_FROM`] columns up, `A` is scanned.
+    Unknown,
+    /// A superset of `A`'s non-zeros by rows (bit `k` of row `i`), as a
+    /// packed derived Jacobian's traced pattern gives it.
+    Rows(&'a [u64; R]),
+    /// `A = I + E`, square, with `E`'s non-zeros at these distinct
+    /// `(row, column)` positions at most (a linear model's
+    /// [`transition_pattern`](crate::LinearProcess::transition_pattern)).
+    NearIdentity(&'a [(usize, usize)]),
+}
+
+/// `E`'s entry of `A = I + E` at `(i, c)`.
+#[inline(always)]
+pub(crate) fn increment<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>, i: usize, c: usize) -> f64 {
+    if i == c { a[(i, c)] - 1.0 } else { a[(i, c)] }
+}
+
+/// Whether `positions` can describe a square `A = I + E` of this size.
+#[inline(always)]
+pub(crate) fn near_identity_fits<const R: usize, const C: usize>(positions: &[(usize, usize)]) -> bool {
+    R == C && R <= 64 && positions.iter().all(|&(i, c)| i < R && c < C)
+}
+
+/// `A P Aᵀ (+ Q)` for symmetric `P` and `A = I + E`, `E` non-zero at most
+/// at `positions` (checked by [`near_identity_fits`]): `B = P Aᵀ = P + P Eᵀ`
+/// column by column (column `i` gains `e_ic P[:, c]`, contiguous), then
+/// `A B = B + E B` on the upper triangle (row `i` gains `e_ic B[c, :]`),
+/// mirrored. `2 nnz(E) C` products and a few copies of `P`.
+#[inline(always)]
+fn near_identity_congruence_plus<const R: usize, const C: usize>(
+    a: &SMatrix<f64, R, C>,
+    positions: &[(usize, usize)],
+    p: &SMatrix<f64, C, C>,
+    q: Option<&SMatrix<f64, R, R>>,
+    out: &mut SMatrix<f64, R, R>,
+) {
+    debug_assert!((0..R).all(|i| (0..C).all(|c| {
+        #[allow(clippy::float_cmp)] // exactly the identity outside the positions
+        let identity = increment(a, i, c) == 0.0;
+        identity || positions.contains(&(i, c))
+    })));
+    // B = P Aᵀ = P + P Eᵀ differs from P only in the columns E has rows
+    // in: those are built here (column i gains e_ic P[:, c]), the others
+    // read from P where they are (a copy of all of P, then read back in
+    // parts, waits on the copy's wide stores)
+    let ps = p.as_slice();
+    let mut changed = [[0.0; C]; C];
+    let mut is_changed = 0u64;
+    for &(i, c) in positions {
+        let e = increment(a, i, c);
+        let column = &mut changed[i];
+        if is_changed >> i & 1 == 0 {
+            for (x, v) in column.iter_mut().enumerate() {
+                *v = ps[i * C + x];
+            }
+            is_changed |= 1 << i;
+        }
+        for (x, v) in column.iter_mut().enumerate() {
+            *v += e * ps[c * C + x];
+        }
+    }
+    let b = |x: usize, j: usize| if is_changed >> j & 1 == 1 { changed[j][x] } else { ps[j * C + x] };
+    // R = C: B's upper triangle is the result's before E's row additions
+    for j in 0..R {
+        for i in 0..=j {
+            out[(i, j)] = b(i, j);
+        }
+    }
+    for &(i, c) in positions {
+        let e = increment(a, i, c);
+        for j in i..R {
+            out[(i, j)] += e * b(c, j);
+        }
+    }
+    for j in 0..R {
+        for i in 0..=j {
+            let v = match q {
+                Some(q) => out[(i, j)] + q[(i, j)],
+                None => out[(i, j)],
+            };
+            out[(i, j)] = v;
+            out[(j, i)] = v;
+        }
+    }
+}
 
 pub(crate) struct Pattern<const R: usize, const C: usize> {
     /// `nz[i][..len[i]]`: the columns of row `i` that are not zero (`u16`

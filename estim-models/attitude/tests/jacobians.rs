@@ -5,8 +5,8 @@
 use approx::assert_relative_eq;
 use estim_attitude::{Attitude, GyroDriven, VectorSensor, right_jacobian};
 use estim_core::Space;
-use estim_core::jacobian::{derived_reset_jacobian, reset_jacobian};
 use estim_core::jacobian::{central_difference, three_way_measurement, three_way_process};
+use estim_core::jacobian::{derived_reset_jacobian, reset_jacobian};
 use nalgebra::{Matrix3, Matrix6, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 

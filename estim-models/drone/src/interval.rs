@@ -102,9 +102,9 @@ impl Interval {
 
 /// `rts.smooth(last)` for the INS state: the same call, compiled in this
 /// crate. Generic code is compiled where it is instantiated, so a debug
-/// build of a caller runs the 23-state smoother unoptimised (about 3 ms a
-/// step, against tens of µs); through this function it runs at this
-/// crate's optimisation level.
+/// build of a caller would run the 23-state smoother unoptimised, orders
+/// of magnitude slower; through this function it runs at this crate's
+/// optimisation level.
 ///
 /// # Errors
 ///

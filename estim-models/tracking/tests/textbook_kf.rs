@@ -35,7 +35,11 @@ where
 }
 
 /// The Joseph-form update with dense products and `S⁻¹` by Cholesky.
-fn textbook_update<M, S, const D: usize, const MD: usize>(f: &mut Kf<S>, sensor: &M, z: &M::Output) -> Result<(), TrackingError>
+fn textbook_update<M, S, const D: usize, const MD: usize>(
+    f: &mut Kf<S>,
+    sensor: &M,
+    z: &M::Output,
+) -> Result<(), TrackingError>
 where
     S: State<Dim = Const<D>>,
     M: LinearMeasurement<S>,

@@ -123,6 +123,10 @@ impl LinearProcess for CvBox {
     fn control(&self, _u: &(), _dt: f64) -> SVector<f64, 6> {
         SVector::<f64, 6>::zeros()
     }
+    /// `F = I + dt` at the (position, velocity) pairs only.
+    fn transition_pattern(&self) -> Option<&'static [(usize, usize)]> {
+        Some(&[(0, 4), (1, 5)])
+    }
 }
 
 impl Measurement<CvBoxState<f64>> for CvBoxSensor {

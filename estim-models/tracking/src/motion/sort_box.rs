@@ -139,6 +139,10 @@ impl LinearProcess for SortBox {
     fn control(&self, _u: &(), _dt: f64) -> SVector<f64, 7> {
         SVector::<f64, 7>::zeros()
     }
+    /// `F = I + dt` at the (position, velocity) pairs only.
+    fn transition_pattern(&self) -> Option<&'static [(usize, usize)]> {
+        Some(&[(0, 4), (1, 5), (2, 6)])
+    }
 }
 
 impl Measurement<SortState<f64>> for SortSensor {

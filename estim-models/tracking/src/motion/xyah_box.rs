@@ -130,6 +130,10 @@ impl LinearProcess for XyahBox {
     fn control(&self, _u: &(), _dt: f64) -> SVector<f64, 8> {
         SVector::<f64, 8>::zeros()
     }
+    /// `F = I + dt` at the (position, velocity) pairs only.
+    fn transition_pattern(&self) -> Option<&'static [(usize, usize)]> {
+        Some(&[(0, 4), (1, 5), (2, 6), (3, 7)])
+    }
 }
 
 impl Measurement<XyahState<f64>> for XyahSensor {
