@@ -54,10 +54,11 @@ pub trait Estimator {
     /// The estimate and its covariance.
     fn belief(&self) -> &Belief<Self::State>;
 
-    /// The belief to write: the one place a back-end's estimate changes
-    /// from outside its own steps ([`Estimator::reset`] and
-    /// [`Estimator::restore`] go through it). Only another [`Belief`] can
-    /// be written, and every way to make one is checked.
+    /// The belief to write: what the default [`Estimator::reset`] and
+    /// [`Estimator::restore`] write through. Only another [`Belief`] can be
+    /// written, and every way to make one is checked; write through
+    /// `reset` or `restore`, which a back-end may adapt to what it keeps
+    /// ([`Bounded`] applies its limits there).
     fn belief_mut(&mut self) -> &mut Belief<Self::State>;
 
     /// The estimate.
@@ -89,7 +90,10 @@ pub trait Estimator {
 
     /// Puts back a belief this or another filter had (a [`Belief`] was
     /// checked when it was made, so nothing is checked again): how a
-    /// history rewinds.
+    /// history rewinds. A back-end that needs more than a belief's checks
+    /// reports it at its next step ([`Ukf`] needs `P` positive definite,
+    /// and refuses a semi-definite one then with
+    /// [`Error::NotPositiveDefinite`]).
     fn restore(&mut self, belief: Belief<Self::State>) {
         *self.belief_mut() = belief;
     }

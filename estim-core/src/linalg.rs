@@ -16,7 +16,7 @@ pub(crate) use checks::{
     all_finite, check_diagonal, check_dt, check_finite, check_process_noise, check_result, upper_finite,
 };
 pub(crate) use congruence::{
-    Pattern, SPARSE_FROM, Structure, block_congruence, congruence, congruence_plus_into, increment, near_identity_fits,
-    symmetrize,
+    Pattern, SPARSE_FROM, Structure, block_congruence, congruence, congruence_plus_into, near_identity_holds,
+    selection, symmetrize,
 };
 pub use ldl::Ldl;

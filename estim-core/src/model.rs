@@ -138,14 +138,17 @@ pub trait LinearProcess: Process {
     /// The control term `B u` for this step.
     fn control(&self, u: &Self::Input, dt: f64) -> Tangent<Self::State>;
 
-    /// Where `F` may differ from the identity, as `(row, column)` tangent
-    /// indices, each once, when that is fixed: a discretised kinematic
-    /// model's `F = I + dt Σ e_p e_vᵀ` differs at its (position, velocity)
-    /// pairs only. The [`Kf`](crate::Kf) then computes `F x` and `F P Fᵀ`
-    /// as additions of those rows and columns, `2 n D` products for `n`
-    /// positions instead of a product of matrices. `F` must equal the
-    /// identity everywhere else (checked in debug builds); positions that
-    /// do not fit the state are ignored. `None`, the default: the filter
+    /// Where `F` may differ from the identity, as off-diagonal
+    /// `(row, column)` tangent indices, each once, when they are fixed: a
+    /// discretised kinematic model's `F = I + dt Σ e_p e_vᵀ` differs at its
+    /// (position, velocity) pairs only. A hint for speed: when `F` is the
+    /// identity everywhere else (the [`Kf`](crate::Kf) checks, `D²`
+    /// comparisons), `F x` and `F P Fᵀ` are computed as additions of those
+    /// rows and columns, `2 n D` products for `n` positions instead of a
+    /// product of matrices; when it is not (a diagonal entry other than 1,
+    /// an entry outside the positions, a position repeated or outside the
+    /// state), the filter uses the product as without the hint, so a wrong
+    /// hint costs speed, never accuracy. `None`, the default: the filter
     /// reads `F` as it is.
     ///
     /// ```

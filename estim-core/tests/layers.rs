@@ -41,15 +41,26 @@ fn sources(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// The code of a file: comment lines dropped, and everything from a
-/// `#[cfg(test)]` module on (tests may reach across layers).
+/// The code of a file: comment lines dropped, and every `#[cfg(test)]`
+/// module (tests may reach across layers) cut out up to its closing brace.
 fn code(text: &str) -> String {
     let mut out = String::new();
     let mut lines = text.lines().peekable();
     while let Some(line) = lines.next() {
         let t = line.trim_start();
         if t.starts_with("#[cfg(test)]") && lines.peek().is_some_and(|next| next.trim_start().starts_with("mod ")) {
-            break;
+            // skip to the brace that closes the module (`mod tests;` has none)
+            let mut depth = 0i32;
+            let mut opened = false;
+            for body in lines.by_ref() {
+                let body = body.split("//").next().unwrap_or("");
+                depth += body.matches('{').count() as i32 - body.matches('}').count() as i32;
+                opened |= body.contains('{');
+                if (opened && depth <= 0) || (!opened && body.trim_end().ends_with(';')) {
+                    break;
+                }
+            }
+            continue;
         }
         if t.starts_with("//") {
             continue;
@@ -60,6 +71,26 @@ fn code(text: &str) -> String {
     out
 }
 
+/// The first segments of the paths in a brace group's content, split at
+/// its top-level commas: `a::{x, y}, b::Z` gives `a`, `b`.
+fn group_heads(group: &str) -> Vec<String> {
+    let mut heads = Vec::new();
+    let (mut depth, mut start) = (0, 0);
+    for (i, ch) in group.char_indices() {
+        match ch {
+            '{' => depth += 1,
+            '}' => depth -= 1,
+            ',' if depth == 0 => {
+                heads.push(group[start..i].trim().split("::").next().unwrap_or("").to_string());
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    heads.push(group[start..].trim().split("::").next().unwrap_or("").to_string());
+    heads
+}
+
 /// The `crate::name` paths in `code`.
 fn crate_paths(code: &str) -> Vec<String> {
     let mut out = Vec::new();
@@ -67,11 +98,21 @@ fn crate_paths(code: &str) -> Vec<String> {
     while let Some(at) = rest.find("crate::") {
         let tail = &rest[at + "crate::".len()..];
         let name: String = tail.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
-        // `$crate::` in a macro and `estim_core::crate` do not occur; a
-        // brace group `crate::{a, b}` names root items
+        // a brace group `crate::{a, b::{c, d}}` names root items and modules
         if let Some(group) = tail.strip_prefix('{') {
-            let group: String = group.chars().take_while(|c| *c != '}').collect();
-            out.extend(group.split(',').map(|s| s.trim().split("::").next().unwrap_or("").to_string()));
+            let mut depth = 1;
+            let end = group
+                .char_indices()
+                .find(|&(_, ch)| {
+                    depth += match ch {
+                        '{' => 1,
+                        '}' => -1,
+                        _ => 0,
+                    };
+                    depth == 0
+                })
+                .map_or(group.len(), |(i, _)| i);
+            out.extend(group_heads(&group[..end]));
         } else if !name.is_empty() {
             out.push(name.clone());
         }
@@ -149,6 +190,10 @@ fn an_upward_import_is_caught() {
                 #[cfg(test)]\nmod tests { use crate::history::History; }\n";
     assert_eq!(crate_paths(&code(text)), ["space", "filter"]);
     assert_eq!(crate_paths("use crate::{Kf, jacobian::derive_process};"), ["Kf", "jacobian"]);
+    assert_eq!(crate_paths("use crate::{filter::{Belief, Kf}, space::State};"), ["filter", "space"]);
+    // a test module in the middle of a file is cut out, the code after it kept
+    let middle = "use crate::error::Error;\n#[cfg(test)]\nmod tests {\n    use crate::filter::Kf;\n}\nfn g() { crate::space::origin(); }\n";
+    assert_eq!(crate_paths(&code(middle)), ["error", "space"]);
     let exports = root_exports("pub use filter::{Belief, Kf};\npub use space::State;");
     assert_eq!(exports.get("Kf").map(String::as_str), Some("filter"));
     assert_eq!(exports.get("State").map(String::as_str), Some("space"));

@@ -10,11 +10,11 @@ use serde::{Deserialize, Serialize};
 /// of the error `δ` in `x_true = x ⊞ δ`.
 ///
 /// Every way to make one is checked: [`Belief::new`] for a starting belief,
-/// the back-ends' own steps for the results they produce, and
+/// the back-ends' own steps for the results they produce (finite, no
+/// negative variance; positive semi-definite by their algebra), and
 /// deserialisation for a snapshot read back, which refuses what could not
-/// have come from a filter (see [`Belief::from_snapshot`]). A `Belief` is
-/// therefore valid wherever it is found, and [`Estimator::restore`](crate::Estimator::restore)
-/// trusts it.
+/// have come from a filter (see [`Belief::from_snapshot`]), so that
+/// [`Estimator::restore`](crate::Estimator::restore) can trust it.
 ///
 /// ```
 /// use estim_core::{Belief, Error};
@@ -138,7 +138,9 @@ impl<S: State<Dim = Const<D>>, const D: usize> Belief<S> {
     pub fn bounded(&self, floor: &SVector<f64, D>, ceiling: &SVector<f64, D>) -> Self {
         let mut p = self.p;
         for i in 0..D {
-            if p[(i, i)] < floor[i] {
+            // a floor that is no number (infinite, NaN) is no floor: the
+            // belief stays one
+            if floor[i].is_finite() && p[(i, i)] < floor[i] {
                 p[(i, i)] = floor[i];
             }
         }

@@ -147,6 +147,11 @@ where
         self.apply();
         Ok(())
     }
+    /// Restores the wrapped filter, then applies the limits.
+    fn restore(&mut self, belief: Belief<S>) {
+        self.inner.restore(belief);
+        self.apply();
+    }
 }
 
 impl<F, S, P, const D: usize> Predict<P> for Bounded<F, D>

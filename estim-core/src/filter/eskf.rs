@@ -7,7 +7,7 @@ use crate::innovation::Innovation;
 use crate::jacobian::{flat_fields, reset_jacobian};
 use crate::linalg::{block_congruence, congruence};
 use crate::model::{Measurement, Process};
-use crate::space::{Dimension, FieldKind, Space, State, is_curved, right_jacobian};
+use crate::space::{Dimension, FieldKind, State, is_curved, right_jacobian};
 use nalgebra::{Const, SMatrix};
 use serde::{Deserialize, Serialize};
 
@@ -146,7 +146,7 @@ impl<S, M, const D: usize, const MD: usize> Update<M> for Eskf<S>
 where
     S: State<Dim = Const<D>>,
     M: Measurement<S>,
-    M::Output: Space<Dim = Const<MD>>,
+    M::Output: State<Dim = Const<MD>>,
 {
     fn update(&mut self, m: &M, z: &M::Output) -> Result<Innovation<M::Output, S>, Error> {
         let before = self.belief.state().clone();

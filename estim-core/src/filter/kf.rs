@@ -3,7 +3,7 @@
 use crate::error::Error;
 use crate::filter::{Belief, Estimator, Predict, PredictStep, Step, Update};
 use crate::innovation::Innovation;
-use crate::linalg::{Structure, check_dt, increment, near_identity_fits};
+use crate::linalg::{Structure, check_dt, near_identity_holds};
 use crate::model::{LinearMeasurement, LinearProcess};
 use crate::space::{Space, State};
 use nalgebra::{Const, SMatrix};
@@ -88,10 +88,10 @@ impl<S: State<Dim = Const<D>>, const D: usize> Kf<S> {
         let t = x.to_tangent();
         match process.transition_pattern() {
             // F = I + E: F x = x + E x, and F P Fᵀ by row and column additions
-            Some(positions) if near_identity_fits::<D, D>(positions) => {
+            Some(positions) if near_identity_holds(&f, positions) => {
                 let mut ft = t;
                 for &(i, c) in positions {
-                    ft[i] += increment(&f, i, c) * t[c];
+                    ft[i] += f[(i, c)] * t[c];
                 }
                 let fx = S::from_tangent(&(ft + process.control(u, dt)));
                 self.belief.propagate_structured(fx, &f, Structure::NearIdentity(positions), &q)?;

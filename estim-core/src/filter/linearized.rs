@@ -11,7 +11,7 @@ use crate::innovation::{Gate, Innovation};
 use crate::jacobian::{measurement_jacobian, process_jacobian_patterned};
 use crate::linalg::{
     Ldl, Pattern, SPARSE_FROM, Structure, all_finite, check_diagonal, check_dt, check_finite, congruence_plus_into,
-    upper_finite,
+    selection, upper_finite,
 };
 use crate::model::{Measurement, Process};
 use crate::space::{Space, State};
@@ -94,12 +94,17 @@ pub(crate) fn joseph_update<const D: usize, const M: usize>(
     frozen: &[usize],
 ) -> Result<Linearized<D, M>, Error> {
     // U = P Hᵀ and S = H U + R, skipping the zeros of H from SPARSE_FROM
-    // states up (a GPS fix's H has 3 non-zeros of 69; a box tracker's
-    // H = [I 0] makes both copies)
+    // states up (a GPS fix's H has 3 non-zeros of 69), or read off P when
+    // H selects states (a box tracker's H = [I 0]): the numbers of the
+    // dense product either way
     let (u, s) = if D >= SPARSE_FROM {
         let pattern = Pattern::new(h);
         let u = pattern.p_at(h, p);
         let s = pattern.times(h, &u) + r;
+        (u, s)
+    } else if let Some(k) = selection(h) {
+        let u = SMatrix::<f64, D, M>::from_fn(|i, m| p[(i, k[m])]);
+        let s = SMatrix::<f64, M, M>::from_fn(|m, n| u[(k[m], n)]) + r;
         (u, s)
     } else {
         let u = p * h.transpose();
@@ -325,7 +330,7 @@ pub(crate) fn linearized_update<S, M, const D: usize, const MD: usize>(
 where
     S: State<Dim = Const<D>>,
     M: Measurement<S>,
-    M::Output: Space<Dim = Const<MD>>,
+    M::Output: State<Dim = Const<MD>>,
 {
     let x = belief.state();
     let r = m.noise(x);

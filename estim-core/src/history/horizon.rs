@@ -116,7 +116,12 @@ impl<F, P: Process, Z> TryFrom<Snapshot<F, P, Z>> for Horizon<F, P, Z> {
         // inputs end after the horizon, in order, by the present
         let mut last = s.time;
         for (end, _, dt) in &s.inputs {
-            if !(end.is_finite() && *end >= last - SAME_TIME && *end <= s.now + SAME_TIME && dt.is_finite()) {
+            if !(end.is_finite()
+                && *end >= last - SAME_TIME
+                && *end <= s.now + SAME_TIME
+                && dt.is_finite()
+                && *dt >= 0.0)
+            {
                 return bad("buffered input end", *end);
             }
             last = *end;

@@ -1,6 +1,8 @@
 //! `A P Aᵀ (+ Q)` for symmetric `P`, computed on the upper triangle and
-//! mirrored so that the result is exactly symmetric; from 8 columns up the
-//! zeros of `A` are skipped by a row [`Pattern`].
+//! mirrored so that the result is exactly symmetric: as row and column
+//! additions when `A` is the identity but for a few known entries
+//! ([`Structure::NearIdentity`]), skipping the zeros of `A` by a row
+//! [`Pattern`] from [`SPARSE_FROM`] columns up, densely below.
 
 use nalgebra::{ArrayStorage, SMatrix};
 
@@ -48,8 +50,7 @@ pub(crate) fn congruence_plus<const R: usize, const C: usize>(
 
 /// [`congruence_plus`] written into `out`: the step's hot path, so that the
 /// result is not copied through each layer of the step.
-/// `structure` is what is known of `A`'s non-zeros (a wrong
-/// [`Structure::NearIdentity`] that does not fit `A`'s size is ignored).
+/// `structure` is what is known of `A`'s non-zeros.
 #[inline(always)]
 pub(crate) fn congruence_plus_into<const R: usize, const C: usize>(
     a: &SMatrix<f64, R, C>,
@@ -58,9 +59,7 @@ pub(crate) fn congruence_plus_into<const R: usize, const C: usize>(
     structure: Structure<'_, R>,
     out: &mut SMatrix<f64, R, R>,
 ) {
-    if let Structure::NearIdentity(positions) = structure
-        && near_identity_fits::<R, C>(positions)
-    {
+    if let Structure::NearIdentity(positions) = structure {
         return near_identity_congruence_plus(a, positions, p, q, out);
     }
     if C >= SPARSE_FROM {
@@ -88,17 +87,35 @@ pub(crate) fn congruence_plus_into<const R: usize, const C: usize>(
 
 /// From this many columns on, products with a Jacobian skip its zeros by a
 /// [`Pattern`] (the Jacobians of bigger models are mostly structure: an
-/// INS's `F` is the identity on its bias rows, a box tracker's `F = I + dt`
-/// over its position and velocity pairs and its `H = [I 0]`); below, the
-/// dense product is cheaper than reading the pattern.
-pub(crate) const SPARSE_FROM: usize = 6;
+/// INS's `F` is the identity on its bias rows); below, the dense product is
+/// cheaper than reading the pattern for the denser Jacobians small models
+/// have (a 6-state attitude filter's, measured: docs/performance.md).
+pub(crate) const SPARSE_FROM: usize = 8;
 
-/// The non-zero columns of each row of a matrix `A` (NaN counts as
-/// non-zero, so that it reaches any product and the step's finiteness
-/// check): what the sparse products below skip by. Read off `A` on every
-/// call (R·C comparisons, nothing to declare or cache), so it is right for
-/// any model and any step; or, for a packed derived `F`, taken from the
-/// pattern its jets were traced with ([`Pattern::from_rows`]).
+/// `Some(k)` when every row `m` of `h` is the unit vector `e_{k[m]}`: a
+/// sensor that reads states directly (a position fix, a box detection's
+/// `H = [I 0]`), whose `P Hᵀ` and `H P Hᵀ` are reads of `P`. `M D`
+/// comparisons.
+#[inline(always)]
+pub(crate) fn selection<const M: usize, const D: usize>(h: &SMatrix<f64, M, D>) -> Option<[usize; M]> {
+    let mut k = [0; M];
+    for (m, k) in k.iter_mut().enumerate() {
+        let mut found = None;
+        for d in 0..D {
+            let v = h[(m, d)];
+            #[allow(clippy::float_cmp)] // exactly a unit row is what is read instead of multiplied
+            let (zero, one) = (v == 0.0, v == 1.0);
+            if one && found.is_none() {
+                found = Some(d);
+            } else if !zero {
+                return None;
+            }
+        }
+        *k = found?;
+    }
+    Some(k)
+}
+
 /// What a congruence knows beforehand of where `A` is not zero.
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Structure<'a, const R: usize> {
@@ -107,26 +124,51 @@ pub(crate) enum Structure<'a, const R: usize> {
     /// A superset of `A`'s non-zeros by rows (bit `k` of row `i`), as a
     /// packed derived Jacobian's traced pattern gives it.
     Rows(&'a [u64; R]),
-    /// `A = I + E`, square, with `E`'s non-zeros at these distinct
-    /// `(row, column)` positions at most (a linear model's
+    /// `A = I + E`, square, with `E`'s non-zeros at these off-diagonal
+    /// `(row, column)` positions only, as [`near_identity_holds`] found (a
+    /// linear model's
     /// [`transition_pattern`](crate::LinearProcess::transition_pattern)).
     NearIdentity(&'a [(usize, usize)]),
 }
 
-/// `E`'s entry of `A = I + E` at `(i, c)`.
+/// Whether `A = I + E` with `E` non-zero only at `positions`: `A` square
+/// (at most 64 rows), the positions inside it, off the diagonal and each
+/// listed once, and every other entry of `A` exactly the identity's (a NaN
+/// anywhere else fails). `R C` comparisons without branches; for a
+/// model's fixed positions and an `A` it builds in the same inlined code,
+/// the compiler can decide most of them.
 #[inline(always)]
-pub(crate) fn increment<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>, i: usize, c: usize) -> f64 {
-    if i == c { a[(i, c)] - 1.0 } else { a[(i, c)] }
+pub(crate) fn near_identity_holds<const R: usize, const C: usize>(
+    a: &SMatrix<f64, R, C>,
+    positions: &[(usize, usize)],
+) -> bool {
+    if R != C || R > 64 {
+        return false;
+    }
+    // the listed entries of each column, as a mask of rows
+    let mut listed = [0u64; C];
+    for &(i, c) in positions {
+        if i >= R || c >= C || i == c || listed[c] >> i & 1 == 1 {
+            return false;
+        }
+        listed[c] |= 1 << i;
+    }
+    let mut stray = 0u64;
+    for (j, column) in a.as_slice().chunks_exact(R).enumerate() {
+        let mut nonzero = 0u64;
+        for (i, &v) in column.iter().enumerate() {
+            let e = if i == j { v - 1.0 } else { v };
+            #[allow(clippy::float_cmp)] // exactly the identity is what is skipped
+            let keep = e != 0.0;
+            nonzero |= u64::from(keep) << i;
+        }
+        stray |= nonzero & !listed[j];
+    }
+    stray == 0
 }
 
-/// Whether `positions` can describe a square `A = I + E` of this size.
-#[inline(always)]
-pub(crate) fn near_identity_fits<const R: usize, const C: usize>(positions: &[(usize, usize)]) -> bool {
-    R == C && R <= 64 && positions.iter().all(|&(i, c)| i < R && c < C)
-}
-
-/// `A P Aᵀ (+ Q)` for symmetric `P` and `A = I + E`, `E` non-zero at most
-/// at `positions` (checked by [`near_identity_fits`]): `B = P Aᵀ = P + P Eᵀ`
+/// `A P Aᵀ (+ Q)` for symmetric `P` and `A = I + E`, `E` non-zero only at
+/// the off-diagonal `positions` ([`near_identity_holds`]): `B = P Aᵀ = P + P Eᵀ`
 /// column by column (column `i` gains `e_ic P[:, c]`, contiguous), then
 /// `A B = B + E B` on the upper triangle (row `i` gains `e_ic B[c, :]`),
 /// mirrored. `2 nnz(E) C` products and a few copies of `P`.
@@ -138,11 +180,6 @@ fn near_identity_congruence_plus<const R: usize, const C: usize>(
     q: Option<&SMatrix<f64, R, R>>,
     out: &mut SMatrix<f64, R, R>,
 ) {
-    debug_assert!((0..R).all(|i| (0..C).all(|c| {
-        #[allow(clippy::float_cmp)] // exactly the identity outside the positions
-        let identity = increment(a, i, c) == 0.0;
-        identity || positions.contains(&(i, c))
-    })));
     // B = P Aᵀ = P + P Eᵀ differs from P only in the columns E has rows
     // in: those are built here (column i gains e_ic P[:, c]), the others
     // read from P where they are (a copy of all of P, then read back in
@@ -151,7 +188,7 @@ fn near_identity_congruence_plus<const R: usize, const C: usize>(
     let mut changed = [[0.0; C]; C];
     let mut is_changed = 0u64;
     for &(i, c) in positions {
-        let e = increment(a, i, c);
+        let e = a[(i, c)];
         let column = &mut changed[i];
         if is_changed >> i & 1 == 0 {
             for (x, v) in column.iter_mut().enumerate() {
@@ -171,7 +208,7 @@ fn near_identity_congruence_plus<const R: usize, const C: usize>(
         }
     }
     for &(i, c) in positions {
-        let e = increment(a, i, c);
+        let e = a[(i, c)];
         for j in i..R {
             out[(i, j)] += e * b(c, j);
         }
@@ -188,6 +225,12 @@ fn near_identity_congruence_plus<const R: usize, const C: usize>(
     }
 }
 
+/// The non-zero columns of each row of a matrix `A` (NaN counts as
+/// non-zero, so that it reaches any product and the step's finiteness
+/// check): what the sparse products below skip by. Read off `A` on every
+/// call (R·C comparisons, nothing to declare or cache), so it is right for
+/// any model and any step; or, for a packed derived `F`, taken from the
+/// pattern its jets were traced with ([`Pattern::from_rows`]).
 pub(crate) struct Pattern<const R: usize, const C: usize> {
     /// `nz[i][..len[i]]`: the columns of row `i` that are not zero (`u16`
     /// keeps the table a quarter of `usize`'s; `C` is far below 2¹⁶ here).

@@ -4,10 +4,11 @@ use nalgebra::{SMatrix, SVector};
 
 /// The factorisation `S = L D Lᵀ` (unit lower `L`, diagonal `D`) of a small
 /// symmetric matrix, without square roots; `None` unless every pivot is
-/// positive (the matrix is positive definite). Every update's gain and NIS
-/// come from it; it is public so that a step written outside the core (the
-/// tracking crate's structured box update) factorises its innovation
-/// covariance with the same numbers.
+/// positive (the matrix is positive definite). Every update's gain and NIS,
+/// and an [`Innovation`](crate::Innovation)'s likelihood and whitened
+/// residual, come from it: code that needs the same numbers from an
+/// innovation covariance (a Mahalanobis distance, say) uses it too. Cost:
+/// `M³ / 6` multiply-adds, a solve `M²`.
 ///
 /// ```
 /// use estim_core::Ldl;
