@@ -95,4 +95,19 @@ pub enum Error {
         /// The samples given.
         found: usize,
     },
+    /// A model's Jacobian disagrees with central differences at a point
+    /// ([`check_process_jacobian`](crate::jacobian::check_process_jacobian)).
+    #[error("the {which} Jacobian's entry ({row}, {col}) is {value:e}, central differences give {numeric:e}")]
+    JacobianMismatch {
+        /// `"derived"` (by autodiff) or `"analytic"` (the model's own).
+        which: &'static str,
+        /// The output tangent index.
+        row: usize,
+        /// The input tangent index.
+        col: usize,
+        /// The entry of the Jacobian checked.
+        value: f64,
+        /// The entry by central differences.
+        numeric: f64,
+    },
 }

@@ -56,6 +56,9 @@ use nalgebra::{Const, SMatrix, SVector};
 use std::cell::RefCell;
 use std::rc::Rc;
 
+mod check;
+pub use check::{check_measurement_jacobian, check_process_jacobian};
+
 /// A map between spaces written once over any scalar: what the Jacobian
 /// machinery differentiates (a process with its input and step fixed, or a
 /// measurement).

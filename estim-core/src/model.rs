@@ -22,6 +22,14 @@ use nalgebra::{SMatrix, SVector};
 /// on a [`Tracer`](crate::Tracer) for its pattern and then on jets, and
 /// trusts the two to take the same path.
 ///
+/// Rotate with the spaces' own operations (`q.oplus(&phi)` for
+/// `q ⊗ Exp(φ)`): a function that branches on its argument's value can
+/// drop the dual parts there, as nalgebra's
+/// `UnitQuaternion::from_scaled_axis` does at a zero angle, and the derived
+/// Jacobian then comes out wrong without an error.
+/// [`check_process_jacobian`](crate::jacobian::check_process_jacobian)
+/// catches that in a model's tests.
+///
 /// # Example
 ///
 /// ```
@@ -86,7 +94,9 @@ pub trait Process {
 ///
 /// Like [`Process::predict`], `measure` must be a function of its
 /// arguments that branches on real parts only: a derived `H` evaluates it
-/// on a [`Tracer`](crate::Tracer) and then on jets.
+/// on a [`Tracer`](crate::Tracer) and then on jets. Rotate with the
+/// spaces' own operations there too, and check a new model's `H` with
+/// [`check_measurement_jacobian`](crate::jacobian::check_measurement_jacobian).
 ///
 /// # Example
 ///

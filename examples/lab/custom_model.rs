@@ -249,7 +249,10 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
     //
     // The derived Jacobian can be held against one worked out by hand (a
     // model may also hand its own to the filter through
-    // `Process::jacobian`; here it does not need to).
+    // `Process::jacobian`; here it does not need to), and, in one call,
+    // against central differences: the check to keep in a model's tests
+    // (it catches a model whose derived F is silently wrong, such as one
+    // that rotates with nalgebra's `from_scaled_axis` instead of `oplus`).
     // ---------------------------------------------------------------------
     let at = Pendulum { theta: 1.1, omega: -0.7 };
     let (_, derived) = estim::jacobian::derive_process(&swing, &at, &(), DT);
@@ -257,6 +260,7 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
     let dw_domega = 1.0 - swing.damping * DT;
     let by_hand = Matrix2::new(1.0 + DT * dw_dtheta, DT * dw_domega, dw_dtheta, dw_domega);
     let jacobian_gap = (derived - by_hand).amax();
+    let numeric_check = estim::jacobian::check_process_jacobian(&swing, &at, &(), DT, 1e-6);
 
     let mut out = Report::new("custom_model");
     out.line(format!(
@@ -310,6 +314,13 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
         at.theta,
         at.omega,
         agreement(jacobian_gap)
+    ));
+    out.line(format!(
+        "check_process_jacobian against central differences: {}",
+        match &numeric_check {
+            Ok(()) => "agrees to 1e-6".to_string(),
+            Err(e) => format!("{e}"),
+        }
     ));
     out.line("");
 
