@@ -55,11 +55,28 @@ where
     Ok(f.reset(x, p)?)
 }
 
+/// What the textbook wrapper takes from the box model as it is: the start,
+/// the box read-out and the gate (only the steps are the textbook's).
+macro_rules! delegated {
+    () => {
+        fn initiate(&self, b: &BBox) -> Result<Self::Filter, TrackingError> {
+            self.0.initiate(b)
+        }
+        fn bbox(&self, f: &Self::Filter) -> Option<BBox> {
+            self.0.bbox(f)
+        }
+        fn mahalanobis(&self, f: &Self::Filter, b: &BBox) -> Result<f64, TrackingError> {
+            self.0.mahalanobis(f, b)
+        }
+        fn centre_covariance(&self, f: &Self::Filter) -> Matrix2<f64> {
+            self.0.centre_covariance(f)
+        }
+    };
+}
+
 impl BoxModel for Textbook<SortBox> {
     type Filter = Kf<SortState<f64>>;
-    fn initiate(&self, b: &BBox) -> Result<Self::Filter, TrackingError> {
-        self.0.initiate(b)
-    }
+    delegated!();
     fn advance(&self, f: &mut Self::Filter) -> Result<(), TrackingError> {
         let x = *f.state();
         if x.s + x.ds <= 0.0 {
@@ -72,37 +89,17 @@ impl BoxModel for Textbook<SortBox> {
         b.validate()?;
         textbook_update(f, self.0.sensor(), &Xysr::from_bbox(b))
     }
-    fn bbox(&self, f: &Self::Filter) -> Option<BBox> {
-        self.0.bbox(f)
-    }
-    fn mahalanobis(&self, f: &Self::Filter, b: &BBox) -> Result<f64, TrackingError> {
-        self.0.mahalanobis(f, b)
-    }
-    fn centre_covariance(&self, f: &Self::Filter) -> Matrix2<f64> {
-        self.0.centre_covariance(f)
-    }
 }
 
 impl BoxModel for Textbook<XyahBox> {
     type Filter = Kf<XyahState<f64>>;
-    fn initiate(&self, b: &BBox) -> Result<Self::Filter, TrackingError> {
-        self.0.initiate(b)
-    }
+    delegated!();
     fn advance(&self, f: &mut Self::Filter) -> Result<(), TrackingError> {
         textbook_predict(f, &self.0)
     }
     fn update(&self, f: &mut Self::Filter, b: &BBox) -> Result<(), TrackingError> {
         b.validate()?;
         textbook_update(f, self.0.sensor(), &Xyah::from_bbox(b))
-    }
-    fn bbox(&self, f: &Self::Filter) -> Option<BBox> {
-        self.0.bbox(f)
-    }
-    fn mahalanobis(&self, f: &Self::Filter, b: &BBox) -> Result<f64, TrackingError> {
-        self.0.mahalanobis(f, b)
-    }
-    fn centre_covariance(&self, f: &Self::Filter) -> Matrix2<f64> {
-        self.0.centre_covariance(f)
     }
     fn hold_size(&self, f: &mut Self::Filter) {
         let x = *f.state();
@@ -114,24 +111,13 @@ impl BoxModel for Textbook<XyahBox> {
 
 impl BoxModel for Textbook<CvBox> {
     type Filter = Kf<CvBoxState<f64>>;
-    fn initiate(&self, b: &BBox) -> Result<Self::Filter, TrackingError> {
-        self.0.initiate(b)
-    }
+    delegated!();
     fn advance(&self, f: &mut Self::Filter) -> Result<(), TrackingError> {
         textbook_predict(f, &self.0)
     }
     fn update(&self, f: &mut Self::Filter, b: &BBox) -> Result<(), TrackingError> {
         b.validate()?;
         textbook_update(f, self.0.sensor(), &Cxcywh::from_bbox(b))
-    }
-    fn bbox(&self, f: &Self::Filter) -> Option<BBox> {
-        self.0.bbox(f)
-    }
-    fn mahalanobis(&self, f: &Self::Filter, b: &BBox) -> Result<f64, TrackingError> {
-        self.0.mahalanobis(f, b)
-    }
-    fn centre_covariance(&self, f: &Self::Filter) -> Matrix2<f64> {
-        self.0.centre_covariance(f)
     }
 }
 
