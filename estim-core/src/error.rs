@@ -110,4 +110,13 @@ pub enum Error {
         /// The entry by central differences.
         numeric: f64,
     },
+    /// A block of a growing state that does not exist
+    /// (`estim_core::growing::GrowingEkf`, feature `growing`).
+    #[error("block {index} does not exist: the state has {len} blocks")]
+    NoSuchBlock {
+        /// The index asked for.
+        index: usize,
+        /// How many blocks there are.
+        len: usize,
+    },
 }

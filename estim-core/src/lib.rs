@@ -17,6 +17,8 @@ pub mod diagnostics;
 pub mod error;
 pub mod evaluate;
 pub mod filter;
+#[cfg(feature = "growing")]
+pub mod growing;
 pub mod history;
 pub mod innovation;
 pub mod jacobian;

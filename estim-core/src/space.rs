@@ -13,10 +13,12 @@
 //! the right `SVector` / `SMatrix` for any concrete space.
 
 mod angle;
+mod joint;
 mod rotation;
 mod vector;
 
 pub use angle::{Angle, wrap_angle};
+pub use joint::Joint;
 pub use rotation::{exp_rotation, log_rotation, right_jacobian};
 
 use crate::error::Error;

@@ -23,7 +23,7 @@ const LAYERS: &[&[&str]] = &[
     &["model"],
     &["jacobian"],
     &["filter"],
-    &["smoother", "history", "diagnostics", "evaluate"],
+    &["smoother", "history", "diagnostics", "evaluate", "growing"],
 ];
 
 fn layer_of(module: &str) -> Option<usize> {
