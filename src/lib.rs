@@ -22,6 +22,12 @@ pub use estim_drone as drone;
 #[cfg(feature = "tracking")]
 pub use estim_tracking as tracking;
 
+/// EKF-SLAM: landmarks in a growing state on faer, range-bearing sensing,
+/// nearest-neighbour and JCBB association, the Victoria Park reader
+/// (crate `estim-slam`).
+#[cfg(feature = "slam")]
+pub use estim_slam as slam;
+
 /// Everything a model or a filter loop needs: `use estim::prelude::*;`.
 pub mod prelude {
     pub use estim_core::sigma_points::SigmaPoints;

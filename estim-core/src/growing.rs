@@ -37,7 +37,7 @@ pub use inverse::{InverseJacobian, InverseMeasurement};
 
 use crate::error::Error;
 use crate::filter::{Belief, check_measurement};
-use crate::innovation::Innovation;
+use crate::innovation::{Gate, Innovation};
 use crate::jacobian::{measurement_jacobian, process_jacobian};
 use crate::linalg::{Ldl, all_finite, check_dt, check_finite, check_process_noise, check_result};
 use crate::model::{Measurement, Process};
@@ -280,7 +280,38 @@ where
         model.check_input(u, dt)?;
         let q = model.noise(&self.fixed, u, dt);
         check_process_noise(&q)?;
-        let (mut fx, f) = process_jacobian::<P, DF>(model, &self.fixed, u, dt);
+        let (fx, f) = process_jacobian::<P, DF>(model, &self.fixed, u, dt);
+        self.propagate(fx, &f, &q)
+    }
+
+    /// [`predict`](Self::predict) with the covariance carried by a given
+    /// `F` instead of the model's Jacobian at the estimate (the mean still
+    /// moves by the model): for first-estimates Jacobians (Huang, Mourikis
+    /// and Roumeliotis, IJRR 29(5), 2010), which evaluate `F` where the
+    /// filter first estimated each state so that the linearised system
+    /// keeps the nonlinear one's unobservable directions.
+    ///
+    /// # Errors
+    ///
+    /// As [`predict`](Self::predict), and [`Error::NonFinite`] for a
+    /// non-finite `f`; nothing changes on error.
+    pub fn predict_linearized<P: Process<State = F>>(
+        &mut self,
+        model: &P,
+        u: &P::Input,
+        dt: f64,
+        f: &SMatrix<f64, DF, DF>,
+    ) -> Result<(), Error> {
+        check_dt(dt)?;
+        model.check_input(u, dt)?;
+        let q = model.noise(&self.fixed, u, dt);
+        check_process_noise(&q)?;
+        let fx = model.predict::<f64>(&self.fixed, u, dt);
+        self.propagate(fx, f, &q)
+    }
+
+    /// Moves the fixed part to `fx` and the covariance by `f` and `q`.
+    fn propagate(&mut self, mut fx: F, f: &SMatrix<f64, DF, DF>, q: &SMatrix<f64, DF, DF>) -> Result<(), Error> {
         check_finite("process Jacobian F", f.as_slice())?;
         fx.normalize();
         if !fx.is_finite() {
@@ -346,29 +377,133 @@ where
         let r = sensor.noise(&x);
         check_measurement(z, &r)?;
         let (hx, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MD>(sensor, &x);
-        self.correct(index, z, &hx, &h, &r, sensor)
+        if !hx.is_finite() {
+            return Err(Error::NonFinite { what: "predicted measurement h(x)" });
+        }
+        self.correct(index, z.ominus(&hx), &h, &r, &sensor.gate())
     }
 
-    /// The update with `h(x)` and `H` given (the sensor supplies `R` and
-    /// its gate): the numerics behind [`update`](Self::update).
-    fn correct<M, const D: usize, const MD: usize>(
+    /// [`update`](Self::update) with `H` taken at `at` instead of at the
+    /// estimate (the residual is still `z ⊟ h(x)` at the estimate): for
+    /// first-estimates Jacobians, `at` holds the fixed part's and the
+    /// block's first estimates.
+    ///
+    /// # Errors
+    ///
+    /// As [`update`](Self::update), and a non-finite `at`; nothing changes
+    /// on error.
+    pub fn update_linearized<M, const D: usize, const MD: usize>(
         &mut self,
         index: usize,
-        z: &M::Output,
-        hx: &M::Output,
-        h: &SMatrix<f64, MD, D>,
-        r: &SMatrix<f64, MD, MD>,
         sensor: &M,
+        z: &M::Output,
+        at: &Joint<F, B, D>,
     ) -> Result<Innovation<M::Output, Joint<F, B, D>>, Error>
     where
         M: Measurement<Joint<F, B, D>>,
         M::Output: State<Dim = Const<MD>>,
     {
+        let x = self.joint::<D>(index)?;
+        if !at.is_finite() {
+            return Err(Error::NonFinite { what: "linearisation point" });
+        }
+        let r = sensor.noise(&x);
+        check_measurement(z, &r)?;
+        let hx = sensor.measure::<f64>(&x);
         if !hx.is_finite() {
             return Err(Error::NonFinite { what: "predicted measurement h(x)" });
         }
+        let (_, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MD>(sensor, at);
+        self.correct(index, z.ominus(&hx), &h, &r, &sensor.gate())
+    }
+
+    /// [`update`](Self::update) as an iterated EKF: the joint estimate is
+    /// moved to the Gauss-Newton optimum of the measurement and its prior,
+    /// `x_{k+1} = x₀ ⊞ K_k (z ⊟ h(x_k) + H_k (x_k ⊟ x₀))` with `H_k` and
+    /// `K_k` at `x_k`, until the step is below `1e-9` of the joint state's
+    /// scale or after `iterations` steps; then the whole state is corrected
+    /// and the covariance updated once, with the last linearisation. Each
+    /// iteration costs a Jacobian and `O(D²)`; the update itself costs as
+    /// [`update`](Self::update). With `iterations = 1` it is `update`.
+    /// The report's residual is the last iteration's `z ⊟ h(x_k) + H_k (x_k ⊟ x₀)`.
+    ///
+    /// Worth it where `h` bends within the prior's spread: a bearing
+    /// measured from a robot whose heading is uncertain, a landmark seen
+    /// far away.
+    ///
+    /// # References
+    ///
+    /// Bell and Cathey, *The iterated Kalman filter update as a Gauss-Newton
+    /// method*, IEEE TAC 38(2), 1993.
+    ///
+    /// # Errors
+    ///
+    /// As [`update`](Self::update); nothing changes on error.
+    pub fn update_iterated<M, const D: usize, const MD: usize>(
+        &mut self,
+        index: usize,
+        sensor: &M,
+        z: &M::Output,
+        iterations: usize,
+    ) -> Result<Innovation<M::Output, Joint<F, B, D>>, Error>
+    where
+        M: Measurement<Joint<F, B, D>>,
+        M::Output: State<Dim = Const<MD>>,
+    {
+        let x0 = self.joint::<D>(index)?;
+        let r = sensor.noise(&x0);
+        check_measurement(z, &r)?;
+        let p = self.joint_covariance::<D>(index)?;
+        let mut x = x0.clone();
+        let mut last = None;
+        for _ in 0..iterations.max(1) {
+            let (hx, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MD>(sensor, &x);
+            if !hx.is_finite() {
+                return Err(Error::NonFinite { what: "predicted measurement h(x)" });
+            }
+            check_finite("measurement Jacobian H", h.as_slice())?;
+            let y = z.ominus(&hx) + h * x.ominus(&x0);
+            let s = h * p * h.transpose() + r;
+            let ldl = Ldl::new(&s).ok_or(Error::NotPositiveDefinite { what: "innovation covariance S" })?;
+            let pht = p * h.transpose();
+            let mut k = SMatrix::<f64, D, MD>::zeros();
+            for row in 0..D {
+                k.set_row(row, &ldl.solve(&pht.row(row).transpose()).transpose());
+            }
+            let next = x0.oplus(&(k * y));
+            let step = next.ominus(&x).amax();
+            let scale = x.ominus(&x0).amax().max(1.0);
+            last = Some((y, h));
+            if !next.is_finite() {
+                break;
+            }
+            x = next;
+            if step <= 1e-9 * scale {
+                break;
+            }
+        }
+        let (y, h) = last.expect("at least one iteration");
+        self.correct(index, y, &h, &r, &sensor.gate())
+    }
+
+    /// The update with the innovation `y` and `H` given (the sensor
+    /// supplies `R` and its gate): the numerics behind
+    /// [`update`](Self::update) and [`update_iterated`](Self::update_iterated).
+    fn correct<O, const D: usize, const MD: usize>(
+        &mut self,
+        index: usize,
+        y: SVector<f64, MD>,
+        h: &SMatrix<f64, MD, D>,
+        r: &SMatrix<f64, MD, MD>,
+        gate: &Gate,
+    ) -> Result<Innovation<O, Joint<F, B, D>>, Error>
+    where
+        O: State<Dim = Const<MD>>,
+    {
         check_finite("measurement Jacobian H", h.as_slice())?;
-        let y: SVector<f64, MD> = z.ominus(hx);
+        if !all_finite(y.as_slice()) {
+            return Err(Error::NonFinite { what: "innovation y" });
+        }
         let n = self.dim();
         let cols = self.joint_columns::<D>(index);
         // the D columns of P that H reads, then U = P Hᵀ, then K = U S⁻¹,
@@ -396,7 +531,7 @@ where
         if !nis.is_finite() {
             return Err(Error::NonFinite { what: "innovation y" });
         }
-        let test_ratio = sensor.gate().test_ratio(&y, &s, nis)?;
+        let test_ratio = gate.test_ratio(&y, &s, nis)?;
         for i in 0..n {
             let ki = ldl.solve(&SVector::<f64, MD>::from_fn(|m, _| u[m * n + i]));
             for m in 0..MD {

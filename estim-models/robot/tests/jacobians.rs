@@ -5,8 +5,8 @@ use approx::assert_relative_eq;
 use estim_core::jacobian::{derive_measurement, three_way_measurement, three_way_process};
 use estim_core::{Measurement, Process, Space};
 use estim_robot::{
-    Beacon, CalibratedRangeBeacon, Odometry, OdometryMotion, OdometryNoise, Pose, RangeBeacon, RangingOdometry,
-    RangingPose, Twist, Unicycle,
+    Beacon, CalibratedRangeBeacon, Compounding, Increment, Odometry, OdometryMotion, OdometryNoise, Pose, RangeBeacon,
+    RangingOdometry, RangingPose, Twist, Unicycle,
 };
 use nalgebra::{Matrix2, Matrix3, Vector2};
 use proptest::prelude::*;
@@ -27,6 +27,28 @@ proptest! {
         let (derived, analytic, numeric) = (j.derived, j.analytic.unwrap(), j.numeric);
         assert_relative_eq!(derived, analytic, epsilon = 1e-12);
         assert_relative_eq!(derived, numeric, epsilon = 1e-6);
+    }
+
+    #[test]
+    fn compounding(x in pose(), dx in -2.0..2.0f64, dy in -1.0..1.0f64, dtheta in -0.5..0.5f64) {
+        let u = Increment { dx, dy, dtheta, covariance: Matrix3::identity() * 1e-4 };
+        let j = three_way_process(&Compounding, &x, &u, 0.1, 1e-6);
+        let (derived, analytic, numeric) = (j.derived, j.analytic.unwrap(), j.numeric);
+        assert_relative_eq!(derived, analytic, epsilon = 1e-12);
+        assert_relative_eq!(derived, numeric, epsilon = 1e-6);
+        // Q = J Σ Jᵀ with J = ∂(x ⊕ u)/∂u by central differences of the step in u
+        let cov = Matrix3::new(2e-4, 1e-5, 0.0, 1e-5, 1e-4, 2e-6, 0.0, 2e-6, 5e-5);
+        let u = Increment { covariance: cov, ..u };
+        let step = |du: [f64; 3]| Compounding.predict::<f64>(&x, &Increment { dx: dx + du[0], dy: dy + du[1], dtheta: dtheta + du[2], ..u }, 0.1);
+        let mut ju = Matrix3::zeros();
+        for k in 0..3 {
+            let mut e = [0.0; 3];
+            e[k] = 1e-6;
+            let plus = step(e).ominus(&step([0.0; 3]));
+            let minus = step([-e[0], -e[1], -e[2]]).ominus(&step([0.0; 3]));
+            ju.set_column(k, &((plus - minus) / 2e-6));
+        }
+        assert_relative_eq!(Compounding.noise(&x, &u, 0.1), ju * cov * ju.transpose(), epsilon = 1e-12);
     }
 
     #[test]

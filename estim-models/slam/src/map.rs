@@ -1,0 +1,453 @@
+//! [`Slam`]: a growing filter with landmark ids, scans of readings paired
+//! by nearest neighbour or JCBB, new landmarks made behind two gates, and
+//! pruning of landmarks seen too rarely.
+
+use crate::association::{Association, Fit, Gates, jcbb, nearest_neighbour};
+use estim_core::chi_square::chi_square_quantile;
+use estim_core::growing::{GrowingEkf, InverseMeasurement};
+use estim_core::jacobian::measurement_jacobian;
+use estim_core::space::Joint;
+use estim_core::{Error, Fused, Ldl, Measurement, Process, State};
+use nalgebra::{Const, DMatrix, DVector, SMatrix, SVector};
+use std::collections::HashMap;
+
+/// What became of one reading.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Sighting {
+    /// It was fused into landmark `id`.
+    Fused {
+        /// The landmark's id.
+        id: u64,
+        /// The update's statistics.
+        fused: Fused,
+    },
+    /// It made landmark `id`.
+    Made {
+        /// The new landmark's id.
+        id: u64,
+    },
+    /// The sensor's own gate refused it for landmark `id`.
+    Gated {
+        /// The landmark's id.
+        id: u64,
+        /// The update's statistics.
+        fused: Fused,
+    },
+    /// It paired with no landmark and was too close to one to make another.
+    Ignored,
+}
+
+/// EKF-SLAM on a [`GrowingEkf`]: the fixed part `F` (the robot) and
+/// landmarks `B`, each with an id that stays while the filter's places
+/// move on removal.
+///
+/// Readings come one at a time with a known id ([`observe`](Self::observe)),
+/// or as a scan to associate ([`scan`](Self::scan)). Ids of landmarks made
+/// by a scan count up from 0 (or from past the largest known id).
+#[derive(Clone, Debug)]
+pub struct Slam<F: State, B: State> {
+    ekf: GrowingEkf<F, B>,
+    ids: Vec<u64>,
+    places: HashMap<u64, usize>,
+    sightings: Vec<u32>,
+    made: Vec<u64>,
+    scans: u64,
+    next_id: u64,
+    iterations: usize,
+    /// With first-estimates Jacobians: each landmark's first estimate, and
+    /// the fixed part as the latest prediction left it.
+    first_estimates: Option<FirstEstimates<F, B>>,
+}
+
+#[derive(Clone, Debug)]
+struct FirstEstimates<F, B> {
+    blocks: Vec<B>,
+    predicted: F,
+}
+
+/// A robot state whose motion's first-estimates Jacobian is known: `Φ`
+/// from the state the previous prediction gave and the one this
+/// prediction gives (Huang, Mourikis and Roumeliotis, IJRR 29(5), 2010).
+pub trait FirstEstimateMotion: State + Sized {
+    /// `Φ_k` with the first estimates `before = x̂_{k|k-1}` and
+    /// `after = x̂_{k+1|k}`, as an `n × n` matrix of the fixed part.
+    fn first_estimate_transition(before: &Self, after: &Self) -> nalgebra::DMatrix<f64>;
+}
+
+impl FirstEstimateMotion for estim_robot::Pose<f64> {
+    /// `[[I, J (p_after - p_before)], [0, 1]]`, `J` the rotation by 90°: the
+    /// Jacobian of any rigid planar motion `p' = p + R(θ) d`, `θ' = θ + δ`
+    /// (unicycle, odometry, compounding), with the displacement taken
+    /// between first estimates so that products of `Φ` telescope.
+    fn first_estimate_transition(before: &Self, after: &Self) -> nalgebra::DMatrix<f64> {
+        let (dx, dy) = (after.x - before.x, after.y - before.y);
+        nalgebra::DMatrix::from_row_slice(3, 3, &[1.0, 0.0, -dy, 0.0, 1.0, dx, 0.0, 0.0, 1.0])
+    }
+}
+
+impl<F, B, const DF: usize, const DB: usize> Slam<F, B>
+where
+    F: State<Dim = Const<DF>>,
+    B: State<Dim = Const<DB>>,
+{
+    /// SLAM from a filter with no landmarks yet.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] when the filter already has blocks
+    /// (they would have no ids).
+    pub fn new(ekf: GrowingEkf<F, B>) -> Result<Self, Error> {
+        if !ekf.is_empty() {
+            return Err(Error::InvalidParameter {
+                what: "blocks of the filter given to Slam::new",
+                value: ekf.len() as f64,
+                expected: "none: landmarks are added through Slam",
+            });
+        }
+        Ok(Self {
+            ekf,
+            ids: Vec::new(),
+            places: HashMap::new(),
+            sightings: Vec::new(),
+            made: Vec::new(),
+            scans: 0,
+            next_id: 0,
+            iterations: 1,
+            first_estimates: None,
+        })
+    }
+
+    /// The same SLAM fusing every reading by an iterated update of up to
+    /// `iterations` Gauss-Newton steps ([`GrowingEkf::update_iterated`];
+    /// 1, the default, is the plain EKF update).
+    pub fn with_iterations(mut self, iterations: usize) -> Self {
+        self.iterations = iterations.max(1);
+        self
+    }
+
+    /// The same SLAM with first-estimates Jacobians: every observation's
+    /// `H` taken at the robot's latest prediction and the landmark's first
+    /// estimate; predictions then go through
+    /// [`predict_first_estimates`](Self::predict_first_estimates).
+    pub fn with_first_estimates(mut self) -> Self {
+        let predicted = self.ekf.fixed().clone();
+        self.first_estimates = Some(FirstEstimates { blocks: self.ekf.blocks().to_vec(), predicted });
+        self
+    }
+
+    /// The filter.
+    pub fn filter(&self) -> &GrowingEkf<F, B> {
+        &self.ekf
+    }
+
+    /// The robot's estimate.
+    pub fn robot(&self) -> &F {
+        self.ekf.fixed()
+    }
+
+    /// The number of landmarks.
+    pub fn len(&self) -> usize {
+        self.ids.len()
+    }
+
+    /// Whether the map is empty.
+    pub fn is_empty(&self) -> bool {
+        self.ids.is_empty()
+    }
+
+    /// Landmark `id`'s estimate and covariance, if the map has it.
+    pub fn landmark(&self, id: u64) -> Option<(&B, SMatrix<f64, DB, DB>)> {
+        let &place = self.places.get(&id)?;
+        Some((self.ekf.block(place), self.ekf.block_covariance(place).ok()?))
+    }
+
+    /// Every landmark's id, estimate and covariance, in the filter's order.
+    pub fn landmarks(&self) -> impl Iterator<Item = (u64, &B, SMatrix<f64, DB, DB>)> + '_ {
+        self.ids.iter().enumerate().map(|(place, &id)| {
+            let p = self.ekf.block_covariance(place).expect("every id has a place");
+            (id, self.ekf.block(place), p)
+        })
+    }
+
+    /// How many readings landmark `id` has taken (the one that made it
+    /// included).
+    pub fn sightings(&self, id: u64) -> Option<u32> {
+        self.places.get(&id).map(|&p| self.sightings[p])
+    }
+
+    /// Moves the robot ([`GrowingEkf::predict`]).
+    ///
+    /// # Errors
+    ///
+    /// Those of [`GrowingEkf::predict`]; nothing changes on error.
+    pub fn predict<P: Process<State = F>>(&mut self, model: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
+        self.ekf.predict(model, u, dt)
+    }
+
+    /// Moves the robot with the first-estimates transition
+    /// ([`FirstEstimateMotion`]) when the SLAM was made
+    /// [`with_first_estimates`](Self::with_first_estimates), as
+    /// [`predict`](Self::predict) otherwise.
+    ///
+    /// # Errors
+    ///
+    /// Those of [`GrowingEkf::predict_linearized`]; nothing changes on error.
+    pub fn predict_first_estimates<P: Process<State = F>>(
+        &mut self,
+        model: &P,
+        u: &P::Input,
+        dt: f64,
+    ) -> Result<(), Error>
+    where
+        F: FirstEstimateMotion,
+    {
+        let Some(first) = &self.first_estimates else {
+            return self.predict(model, u, dt);
+        };
+        let mut after = model.predict::<f64>(self.ekf.fixed(), u, dt);
+        after.normalize();
+        let phi = F::first_estimate_transition(&first.predicted, &after);
+        let phi = SMatrix::<f64, DF, DF>::from_fn(|i, j| phi[(i, j)]);
+        self.ekf.predict_linearized(model, u, dt, &phi)?;
+        if let Some(first) = &mut self.first_estimates {
+            first.predicted = self.ekf.fixed().clone();
+        }
+        Ok(())
+    }
+
+    /// Fuses reading `z` of landmark `id` (known association), or makes
+    /// the landmark from it when the map does not have it yet.
+    ///
+    /// # Errors
+    ///
+    /// Those of [`GrowingEkf::update`] and [`GrowingEkf::augment`];
+    /// nothing changes on error.
+    pub fn observe<M, Z, const D: usize>(&mut self, id: u64, sensor: &M, z: &Z) -> Result<Sighting, Error>
+    where
+        M: Measurement<Joint<F, B, D>, Output = Z> + InverseMeasurement<F, B, Reading = Z>,
+        Z: State<Dim = Const<DB>>,
+    {
+        match self.places.get(&id) {
+            Some(&place) => self.fuse(place, sensor, z),
+            None => {
+                self.make(id, sensor, z)?;
+                Ok(Sighting::Made { id })
+            }
+        }
+    }
+
+    fn fuse<M, Z, const D: usize, const MZ: usize>(
+        &mut self,
+        place: usize,
+        sensor: &M,
+        z: &Z,
+    ) -> Result<Sighting, Error>
+    where
+        M: Measurement<Joint<F, B, D>, Output = Z>,
+        Z: State<Dim = Const<MZ>>,
+    {
+        let report = match &self.first_estimates {
+            Some(first) => {
+                let at = Joint::new(first.predicted.clone(), first.blocks[place].clone());
+                self.ekf.update_linearized(place, sensor, z, &at)?
+            }
+            None => self.ekf.update_iterated(place, sensor, z, self.iterations)?,
+        };
+        let (id, fused) = (self.ids[place], report.fused());
+        if report.accepted {
+            self.sightings[place] += 1;
+            Ok(Sighting::Fused { id, fused })
+        } else {
+            Ok(Sighting::Gated { id, fused })
+        }
+    }
+
+    fn make<M, Z, const D: usize>(&mut self, id: u64, sensor: &M, z: &Z) -> Result<(), Error>
+    where
+        M: Measurement<Joint<F, B, D>, Output = Z> + InverseMeasurement<F, B, Reading = Z>,
+        Z: State<Dim = Const<DB>>,
+    {
+        let place = self.ekf.augment(sensor, z)?;
+        if let Some(first) = &mut self.first_estimates {
+            first.blocks.push(self.ekf.block(place).clone());
+        }
+        self.places.insert(id, place);
+        self.ids.push(id);
+        self.sightings.push(1);
+        self.made.push(self.scans);
+        self.next_id = self.next_id.max(id + 1);
+        Ok(())
+    }
+
+    /// Associates the readings of one scan with the map by `association`,
+    /// fuses the pairs one after another, makes a landmark of each reading
+    /// outside `gates.augment` of every landmark, then prunes
+    /// ([`prune`](Self::prune)). Returns what became of each reading, in
+    /// order.
+    ///
+    /// The fits are computed once, on the estimate before the scan: for
+    /// each reading and landmark, `y = z ⊟ h(x)`, `S = H P_jj Hᵀ + R` and
+    /// its NIS, `O(L D²)` for `L` landmarks.
+    ///
+    /// # Errors
+    ///
+    /// A non-finite reading, bad gates, and those of the updates; a failed
+    /// scan leaves the pairs fused before the failure in place.
+    pub fn scan<M, Z, const D: usize>(
+        &mut self,
+        sensor: &M,
+        readings: &[Z],
+        association: Association,
+        gates: &Gates,
+    ) -> Result<Vec<Sighting>, Error>
+    where
+        M: Measurement<Joint<F, B, D>, Output = Z> + InverseMeasurement<F, B, Reading = Z>,
+        Z: State<Dim = Const<DB>>,
+    {
+        if readings.iter().any(|z| !z.is_finite()) {
+            return Err(Error::NonFinite { what: "scan reading" });
+        }
+        let models: Vec<Vec<Model<DB, D>>> = readings.iter().map(|z| self.models(sensor, z)).collect();
+        let fits: Vec<Vec<Fit>> = models.iter().map(|m| m.iter().map(|m| m.fit).collect()).collect();
+        let pairs = match association {
+            Association::NearestNeighbour => nearest_neighbour(&fits, gates.pair),
+            Association::Jcbb => {
+                let mut threshold = Vec::new();
+                let mut joint =
+                    |h: &[Option<usize>]| self.joint_nis(&models, h, gates.joint_probability, &mut threshold);
+                jcbb(&fits, gates.pair, &mut joint)
+            }
+        };
+        let least_nis: Vec<f64> = fits.iter().map(|f| f.iter().map(|f| f.nis).fold(f64::INFINITY, f64::min)).collect();
+        let ids: Vec<u64> = pairs.iter().map(|p| p.map(|place| self.ids[place]).unwrap_or(u64::MAX)).collect();
+        let mut out = Vec::with_capacity(readings.len());
+        for (i, z) in readings.iter().enumerate() {
+            let sighting = match pairs[i] {
+                // places do not move within a scan (nothing is removed), but
+                // go by id all the same
+                Some(_) => self.fuse(self.places[&ids[i]], sensor, z)?,
+                None if least_nis[i] > gates.augment => {
+                    let id = self.next_id;
+                    self.make(id, sensor, z)?;
+                    Sighting::Made { id }
+                }
+                None => Sighting::Ignored,
+            };
+            out.push(sighting);
+        }
+        self.scans += 1;
+        self.prune(gates);
+        Ok(out)
+    }
+
+    /// Removes the landmarks that have taken fewer than
+    /// `gates.min_sightings` readings once `gates.probation` scans have
+    /// passed since they were made. Returns their ids.
+    pub fn prune(&mut self, gates: &Gates) -> Vec<u64> {
+        let mut pruned = Vec::new();
+        let mut place = 0;
+        while place < self.ids.len() {
+            let old = self.scans.saturating_sub(self.made[place]) > gates.probation;
+            if old && self.sightings[place] < gates.min_sightings {
+                pruned.push(self.ids[place]);
+                self.remove_place(place);
+            } else {
+                place += 1;
+            }
+        }
+        pruned
+    }
+
+    /// Removes landmark `id` from the map, returning its last estimate.
+    pub fn remove(&mut self, id: u64) -> Option<B> {
+        let place = *self.places.get(&id)?;
+        Some(self.remove_place(place))
+    }
+
+    fn remove_place(&mut self, place: usize) -> B {
+        let b = self.ekf.remove(place).expect("a place of the map");
+        if let Some(first) = &mut self.first_estimates {
+            first.blocks.swap_remove(place);
+        }
+        self.places.remove(&self.ids[place]);
+        self.ids.swap_remove(place);
+        self.sightings.swap_remove(place);
+        self.made.swap_remove(place);
+        if place < self.ids.len() {
+            self.places.insert(self.ids[place], place);
+        }
+        b
+    }
+
+    /// Reading `z` against every landmark: the linearised model of each.
+    fn models<M, Z, const D: usize, const MZ: usize>(&self, sensor: &M, z: &Z) -> Vec<Model<MZ, D>>
+    where
+        M: Measurement<Joint<F, B, D>, Output = Z>,
+        Z: State<Dim = Const<MZ>>,
+    {
+        (0..self.ekf.len())
+            .filter_map(|place| {
+                let x = self.ekf.joint::<D>(place).ok()?;
+                let (hx, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MZ>(sensor, &x);
+                let r = sensor.noise(&x);
+                let y = z.ominus(&hx);
+                let p = self.ekf.joint_covariance::<D>(place).ok()?;
+                let s = h * p * h.transpose() + r;
+                let ldl = Ldl::new(&s)?;
+                let nis = ldl.quadratic(&y);
+                nis.is_finite().then(|| Model { fit: Fit { place, nis, score: nis + ldl.log_det() }, y, h, r })
+            })
+            .collect()
+    }
+
+    /// The joint NIS of a hypothesis if it passes the joint chi-square
+    /// test: `S_H` stacked from `H_a P_ab H_bᵀ (+ R_a on the diagonal)`.
+    fn joint_nis<const MZ: usize, const D: usize>(
+        &self,
+        models: &[Vec<Model<MZ, D>>],
+        hypothesis: &[Option<usize>],
+        probability: f64,
+        thresholds: &mut Vec<f64>,
+    ) -> Option<f64> {
+        let chosen: Vec<&Model<MZ, D>> = hypothesis
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| p.and_then(|place| models[i].iter().find(|m| m.fit.place == place)))
+            .collect();
+        let k = chosen.len();
+        while thresholds.len() < k {
+            let dof = (MZ * (thresholds.len() + 1)) as f64;
+            thresholds.push(chi_square_quantile(probability, dof).ok()?);
+        }
+        let cols: Vec<[usize; D]> = chosen.iter().map(|m| self.columns::<D>(m.fit.place)).collect();
+        let mut s = DMatrix::<f64>::zeros(k * MZ, k * MZ);
+        let mut y = DVector::<f64>::zeros(k * MZ);
+        for a in 0..k {
+            y.rows_mut(a * MZ, MZ).copy_from(&chosen[a].y);
+            for b in 0..=a {
+                let pab = SMatrix::<f64, D, D>::from_fn(|i, j| self.ekf.covariance(cols[a][i], cols[b][j]));
+                let mut block = chosen[a].h * pab * chosen[b].h.transpose();
+                if a == b {
+                    block += chosen[a].r;
+                }
+                s.view_mut((a * MZ, b * MZ), (MZ, MZ)).copy_from(&block);
+                s.view_mut((b * MZ, a * MZ), (MZ, MZ)).copy_from(&block.transpose());
+            }
+        }
+        let nis = y.dot(&s.cholesky()?.solve(&y));
+        (nis < thresholds[k - 1]).then_some(nis)
+    }
+
+    fn columns<const D: usize>(&self, place: usize) -> [usize; D] {
+        let o = self.ekf.offset(place);
+        std::array::from_fn(|k| if k < DF { k } else { o + k - DF })
+    }
+}
+
+/// A reading linearised against one landmark.
+struct Model<const MZ: usize, const D: usize> {
+    fit: Fit,
+    y: SVector<f64, MZ>,
+    h: SMatrix<f64, MZ, D>,
+    r: SMatrix<f64, MZ, MZ>,
+}

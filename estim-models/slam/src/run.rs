@@ -1,0 +1,253 @@
+//! A whole dataset through EKF-SLAM, or through odometry alone: the poses at
+//! every pose id, the map at every landmark id, and the counts of what
+//! became of the sightings.
+
+use crate::association::{Association, Gates};
+use crate::dataset::{Dataset, DatasetError, Record};
+use crate::map::{Sighting, Slam};
+use crate::sensor::{Point, RangeBearingSensor};
+use estim_core::Process;
+use estim_core::growing::GrowingEkf;
+use estim_robot::{Compounding, Pose, RangeBearing};
+use nalgebra::{Matrix2, Matrix3};
+use std::collections::HashMap;
+
+/// The result of a run: poses by id in the order visited, the map, and
+/// what became of the sightings.
+#[derive(Clone, Debug, Default)]
+pub struct Run {
+    /// Every pose id of the file, with the estimate when the robot was
+    /// there (filtered: the map seen up to then), in order.
+    pub poses: Vec<(u64, Pose<f64>)>,
+    /// The final map: a landmark id, its estimate and covariance. With
+    /// known association the ids are the file's; otherwise each map
+    /// landmark carries the file id most of its sightings had, and only
+    /// the landmark with most of a file id's sightings is listed for it.
+    pub landmarks: Vec<(u64, Point, Matrix2<f64>)>,
+    /// Landmarks made.
+    pub made: usize,
+    /// Sightings fused into a landmark.
+    pub fused: usize,
+    /// Sightings the gates refused (paired with nothing and too near a
+    /// landmark to make one, or refused by the sensor's gate).
+    pub rejected: usize,
+    /// Landmarks pruned for being seen too rarely.
+    pub pruned: usize,
+    /// The share of sightings given to the map landmark of their own file
+    /// id (the one with most of that id's sightings, whose own majority is
+    /// that id), the making one included: 1 with known association.
+    pub association_agreement: f64,
+    /// The final robot covariance.
+    pub robot_covariance: Matrix3<f64>,
+}
+
+/// How a dataset is run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunOptions {
+    /// `None`: the file's landmark ids; otherwise how scans are associated.
+    pub association: Option<Association>,
+    /// The gates of association and landmark making.
+    pub gates: Gates,
+    /// First-estimates Jacobians ([`Slam::with_first_estimates`]).
+    pub first_estimates: bool,
+    /// Gauss-Newton steps per update ([`Slam::with_iterations`]; 1 is the
+    /// plain EKF; not used with first estimates, whose `H` is fixed).
+    pub iterations: usize,
+}
+
+impl Default for RunOptions {
+    /// Known association, Bailey's gates, first-estimates Jacobians (on
+    /// Victoria Park they bring the map from 19 m to 4 m RMS of the batch
+    /// optimum: `tests/victoria_park.rs`, `docs/performance.md`).
+    fn default() -> Self {
+        Self { association: None, gates: Gates::default(), first_estimates: true, iterations: 1 }
+    }
+}
+
+/// GTSAM's range-bearing noise for a sighting whose vehicle-frame point has
+/// covariance `c`: `σ_r = √c₁₁`, `σ_b = √(c₁₁ / 10)` (its
+/// `examples/Data/victoria_park.txt` reader: 0.63 m and 0.2 rad there).
+pub fn gtsam_sensor(c: &Matrix2<f64>) -> Result<RangeBearingSensor, estim_core::Error> {
+    RangeBearingSensor::new(c[(0, 0)].sqrt(), (c[(0, 0)] / 10.0).sqrt())
+}
+
+/// A sighting's vehicle-frame point as range and bearing.
+pub fn reading(at: &Point) -> RangeBearing<f64> {
+    RangeBearing { range: at.norm(), bearing: at.y.atan2(at.x) }
+}
+
+fn line_error(line: u64, message: impl std::fmt::Display) -> DatasetError {
+    DatasetError::Line { line, message: message.to_string() }
+}
+
+/// Where the run starts: the first odometry record's start pose.
+fn first_pose(data: &Dataset) -> u64 {
+    data.records
+        .iter()
+        .map(|r| match r {
+            Record::Odometry { from, .. } => *from,
+            Record::Landmark { pose, .. } => *pose,
+        })
+        .next()
+        .unwrap_or(0)
+}
+
+/// Odometry alone: every pose compounded from the first, at the origin.
+///
+/// # Errors
+///
+/// [`DatasetError::Line`] for an odometry record that does not start where
+/// the robot is.
+pub fn dead_reckoning(data: &Dataset) -> Result<Vec<(u64, Pose<f64>)>, DatasetError> {
+    let mut at = first_pose(data);
+    let mut x = Pose::new(0.0, 0.0, 0.0);
+    let mut poses = vec![(at, x)];
+    for r in &data.records {
+        if let Record::Odometry { line, from, to, increment } = r {
+            if *from != at {
+                return Err(line_error(*line, format!("odometry from pose {from}, but the robot is at pose {at}")));
+            }
+            x = Compounding.predict::<f64>(&x, increment, 0.0);
+            at = *to;
+            poses.push((at, x));
+        }
+    }
+    Ok(poses)
+}
+
+/// EKF-SLAM over a whole dataset: pose increments through
+/// [`Compounding`], the sightings of each pose as one scan (range and
+/// bearing with GTSAM's noise, [`gtsam_sensor`]), associated by their file
+/// ids or as `options` say. The robot starts at the origin with zero
+/// covariance.
+///
+/// # Errors
+///
+/// [`DatasetError::Line`] for a record out of order (odometry that does not
+/// start at the robot, a sighting from another pose) or one the filter
+/// refuses, naming the line.
+pub fn run_slam(data: &Dataset, options: &RunOptions) -> Result<Run, DatasetError> {
+    let (association, gates) = (options.association, &options.gates);
+    let start = GrowingEkf::<Pose<f64>, Point>::new(Pose::new(0.0, 0.0, 0.0), Matrix3::zeros())
+        .map_err(|e| line_error(0, e))?;
+    let mut slam = Slam::new(start).map_err(|e| line_error(0, e))?.with_iterations(options.iterations);
+    if options.first_estimates {
+        slam = slam.with_first_estimates();
+    }
+    let mut at = first_pose(data);
+    let mut run = Run { poses: vec![(at, *slam.robot())], ..Run::default() };
+    // the sightings of the pose the robot is at: (line, file id, reading, sensor)
+    let mut scan: Vec<(u64, u64, RangeBearing<f64>, RangeBearingSensor)> = Vec::new();
+    // file ids of the sightings each map landmark took
+    let mut taken: HashMap<u64, Vec<u64>> = HashMap::new();
+    for r in data.records.iter().map(Some).chain([None]) {
+        if !matches!(r, Some(Record::Landmark { .. })) && !scan.is_empty() {
+            fuse_scan(&mut slam, &scan, association, gates, &mut run, &mut taken)?;
+            scan.clear();
+        }
+        match r {
+            Some(Record::Odometry { line, from, to, increment }) => {
+                if *from != at {
+                    return Err(line_error(*line, format!("odometry from pose {from}, but the robot is at pose {at}")));
+                }
+                slam.predict_first_estimates(&Compounding, increment, 0.0).map_err(|e| line_error(*line, e))?;
+                at = *to;
+                run.poses.push((at, *slam.robot()));
+            }
+            Some(Record::Landmark { line, pose, landmark, at: point, covariance }) => {
+                if *pose != at {
+                    return Err(line_error(
+                        *line,
+                        format!("a sighting from pose {pose}, but the robot is at pose {at}"),
+                    ));
+                }
+                let sensor = gtsam_sensor(covariance).map_err(|e| line_error(*line, e))?;
+                scan.push((*line, *landmark, reading(point), sensor));
+            }
+            None => {}
+        }
+    }
+    // the poses as filtered, then the map as it ended
+    run.robot_covariance = slam.filter().fixed_covariance();
+    finish_map(&slam, association.is_some(), &taken, &mut run);
+    Ok(run)
+}
+
+fn fuse_scan(
+    slam: &mut Slam<Pose<f64>, Point>,
+    scan: &[(u64, u64, RangeBearing<f64>, RangeBearingSensor)],
+    association: Option<Association>,
+    gates: &Gates,
+    run: &mut Run,
+    taken: &mut HashMap<u64, Vec<u64>>,
+) -> Result<(), DatasetError> {
+    let line = scan[0].0;
+    let sightings: Vec<Sighting> = match association {
+        None => scan
+            .iter()
+            .map(|(line, id, z, sensor)| slam.observe(*id, sensor, z).map_err(|e| line_error(*line, e)))
+            .collect::<Result<_, _>>()?,
+        Some(method) => {
+            // one sensor per scan: the file gives every sighting of a pose
+            // the same noise (a scan of mixed noise is associated with its
+            // first line's)
+            let readings: Vec<RangeBearing<f64>> = scan.iter().map(|s| s.2).collect();
+            let before = slam.len();
+            let out = slam.scan(&scan[0].3, &readings, method, gates).map_err(|e| line_error(line, e))?;
+            run.pruned += before + out.iter().filter(|s| matches!(s, Sighting::Made { .. })).count() - slam.len();
+            out
+        }
+    };
+    for (s, (_, file_id, _, _)) in sightings.iter().zip(scan) {
+        match s {
+            Sighting::Made { id } => {
+                run.made += 1;
+                taken.entry(*id).or_default().push(*file_id);
+            }
+            Sighting::Fused { id, .. } => {
+                run.fused += 1;
+                taken.entry(*id).or_default().push(*file_id);
+            }
+            Sighting::Gated { .. } | Sighting::Ignored => run.rejected += 1,
+        }
+    }
+    Ok(())
+}
+
+/// The map by file id, and the share of sightings that went to their own
+/// file id's landmark.
+fn finish_map(slam: &Slam<Pose<f64>, Point>, associated: bool, taken: &HashMap<u64, Vec<u64>>, run: &mut Run) {
+    let total = taken.values().map(Vec::len).sum::<usize>() + run.rejected;
+    if !associated {
+        run.landmarks = slam.landmarks().map(|(id, b, p)| (id, *b, p)).collect();
+        run.association_agreement = if total == 0 { 1.0 } else { (total - run.rejected) as f64 / total as f64 };
+        return;
+    }
+    // each map landmark's majority file id, then each file id's landmark:
+    // the one with most of its sightings
+    let mut best: HashMap<u64, (u64, usize)> = HashMap::new();
+    for (&map_id, files) in taken {
+        if slam.landmark(map_id).is_none() {
+            continue;
+        }
+        let mut counts: HashMap<u64, usize> = HashMap::new();
+        for f in files {
+            *counts.entry(*f).or_default() += 1;
+        }
+        let (&majority, _) =
+            counts.iter().max_by_key(|(f, c)| (**c, std::cmp::Reverse(**f))).expect("a landmark has a sighting");
+        let n = counts[&majority];
+        let entry = best.entry(majority).or_insert((map_id, 0));
+        if n > entry.1 || (n == entry.1 && map_id < entry.0) {
+            *entry = (map_id, n);
+        }
+    }
+    run.association_agreement =
+        if total == 0 { 1.0 } else { best.values().map(|(_, n)| n).sum::<usize>() as f64 / total as f64 };
+    let mut landmarks: Vec<(u64, Point, Matrix2<f64>)> = best
+        .iter()
+        .filter_map(|(&file_id, &(map_id, _))| slam.landmark(map_id).map(|(b, p)| (file_id, *b, p)))
+        .collect();
+    landmarks.sort_by_key(|l| l.0);
+    run.landmarks = landmarks;
+}

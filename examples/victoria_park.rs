@@ -1,0 +1,77 @@
+//! Victoria Park: a car among trees in a Sydney park, mapped by EKF-SLAM
+//! with its 151 trees in the state, against odometry alone.
+//!
+//! ```text
+//! cargo run --release --example victoria_park -- [FILE] [--association known|nn|jcbb] [--out DIR]
+//! ```
+//!
+//! reads a GTSAM planar SLAM file (`ODOMETRY` and `LANDMARK` lines; by
+//! default `../shared/data/victoria_park/victoria_park.txt`), runs it
+//! whole through [`estim::slam::run_slam`] (pose increments compounded,
+//! the sightings of each pose as one scan, range and bearing with GTSAM's
+//! noise), and with odometry alone. `--linearization fej` (the default)
+//! takes every Jacobian at first estimates (Huang, Mourikis and
+//! Roumeliotis 2010); `standard` at the latest estimate, as the textbook
+//! EKF does. `--association known` (the default)
+//! uses the file's tree ids; `nn` and `jcbb` ignore them and associate by
+//! nearest neighbour or by joint compatibility, the ids then only scoring
+//! the result ("agreement": the share of sightings given to their own
+//! tree's landmark).
+//!
+//! Prints the time and counts of each run, writes `DIR/poses.csv`
+//! (`id,x,y,theta` at every pose id of the file), `DIR/landmarks.csv`
+//! (`id,x,y` by the file's tree ids) and `DIR/dead_reckoning_poses.csv`,
+//! all in the frame of the first pose (default `DIR`:
+//! `target/victoria_park`). The plot of track and map with 95 % ellipses
+//! goes to `target/plots/victoria_park_map.svg`.
+
+#[path = "lab/report.rs"]
+mod report;
+#[path = "plot/svg.rs"]
+mod svg;
+#[path = "lab/victoria_park.rs"]
+mod victoria_park;
+
+use clap::Parser;
+use estim::slam::{Association, RunOptions};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// EKF-SLAM over a GTSAM planar SLAM file (Victoria Park).
+#[derive(Parser)]
+struct Args {
+    /// The dataset file.
+    #[arg(default_value = victoria_park::DEFAULT_FILE)]
+    file: PathBuf,
+    /// How sightings are paired with trees: the file's ids, nearest
+    /// neighbour, or JCBB.
+    #[arg(long, default_value = "known", value_parser = ["known", "nn", "jcbb"])]
+    association: String,
+    /// Linearise at first estimates (FEJ, consistent) or at the latest
+    /// estimate (the standard EKF).
+    #[arg(long, default_value = "fej", value_parser = ["fej", "standard"])]
+    linearization: String,
+    /// Where the CSVs go.
+    #[arg(long, default_value = "target/victoria_park")]
+    out: PathBuf,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let association = match args.association.as_str() {
+        "nn" => Some(Association::NearestNeighbour),
+        "jcbb" => Some(Association::Jcbb),
+        _ => None,
+    };
+    let options = RunOptions { association, first_estimates: args.linearization == "fej", ..RunOptions::default() };
+    match victoria_park::run_on(&args.file, &[options], &args.out) {
+        Ok(report) => {
+            report.print();
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("victoria_park: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
