@@ -1,0 +1,97 @@
+//! EKF-SLAM on the growing state: one update (a range-bearing sighting of
+//! one landmark) and one prediction (a pose increment) against the number
+//! of landmarks, 100 to 2000; the floor under the update (one read and write
+//! pass over the stored covariance triangle, which the update cannot beat);
+//! adding and removing a landmark at 1000; and the whole Victoria Park file.
+//!
+//! `cargo bench --bench slam`. The update and prediction run on the same
+//! filter again and again (the readings are the predicted ones, so the
+//! estimate stays put; the cost does not depend on the values). The growth
+//! exponents are fitted from these medians in `docs/performance.md`.
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use estim::Measurement;
+use estim::growing::GrowingEkf;
+use estim::robot::{Compounding, Increment, Pose};
+use estim::slam::{Point, PoseAndPoint, RangeBearingSensor, RunOptions, read_dataset, run_slam};
+use nalgebra::{Matrix2, Matrix3, Vector2};
+use std::hint::black_box;
+use std::time::Duration;
+
+const COUNTS: [usize; 5] = [100, 250, 500, 1000, 2000];
+
+/// A filter with `n` landmarks on a ring, correlated with the pose by one
+/// round of sightings.
+fn map(n: usize) -> GrowingEkf<Pose<f64>, Point> {
+    let mut f = GrowingEkf::<Pose<f64>, Point>::new(Pose::new(0.0, 0.0, 0.0), Matrix3::identity() * 0.01).unwrap();
+    for i in 0..n {
+        let a = i as f64 * 2.399;
+        let r = 5.0 + (i % 40) as f64;
+        f.push(Vector2::new(r * a.cos(), r * a.sin()), Matrix2::identity() * 0.5).unwrap();
+    }
+    let sensor = RangeBearingSensor::new(0.1, 0.01).unwrap();
+    for i in (0..n).step_by((n / 50).max(1)) {
+        let z = sensor.measure::<f64>(&f.joint::<5>(i).unwrap());
+        f.update(i, &sensor, &z).unwrap();
+    }
+    f
+}
+
+fn bench_growing(c: &mut Criterion) {
+    let sensor = RangeBearingSensor::new(0.1, 0.01).unwrap();
+    let analytic = sensor.analytic();
+    let step = Increment { dx: 0.5, dy: 0.0, dtheta: 0.01, covariance: Matrix3::from_diagonal(&nalgebra::Vector3::new(1e-4, 4e-6, 4e-6)) };
+    let mut g = c.benchmark_group("slam");
+    g.warm_up_time(Duration::from_millis(500));
+    for n in COUNTS {
+        let mut f = map(n);
+        let i = n / 2;
+        let at: PoseAndPoint = f.joint::<5>(i).unwrap();
+        let z = sensor.measure::<f64>(&at);
+        g.bench_with_input(BenchmarkId::new("update", n), &n, |b, _| {
+            b.iter(|| black_box(f.update(i, black_box(&sensor), black_box(&z)).unwrap().nis))
+        });
+        g.bench_with_input(BenchmarkId::new("update-analytic", n), &n, |b, _| {
+            b.iter(|| black_box(f.update(i, black_box(&analytic), black_box(&z)).unwrap().nis))
+        });
+        g.bench_with_input(BenchmarkId::new("predict", n), &n, |b, _| {
+            b.iter(|| f.predict(black_box(&Compounding), black_box(&step), 0.0).unwrap())
+        });
+        // the floor: every stored entry read and written once (P ← 1.0 · P)
+        let mut m = f.covariance_matrix();
+        g.bench_with_input(BenchmarkId::new("triangle-pass", n), &n, |b, _| {
+            b.iter(|| {
+                for j in 0..m.ncols() {
+                    for v in &mut m.col_as_slice_mut(j)[j..] {
+                        *v = black_box(1.0) * *v;
+                    }
+                }
+            })
+        });
+        if n == 1000 {
+            g.bench_function("augment-and-remove/1000", |b| {
+                let z = estim::robot::RangeBearing { range: 7.0, bearing: 0.3 };
+                b.iter(|| {
+                    let k = f.augment(black_box(&sensor), black_box(&z)).unwrap();
+                    black_box(f.remove(k).unwrap())
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+fn bench_victoria_park(c: &mut Criterion) {
+    let file = std::path::Path::new("../shared/data/victoria_park/victoria_park.txt");
+    let Ok(data) = read_dataset(file) else {
+        eprintln!("victoria park skipped: no file at {}", file.display());
+        return;
+    };
+    let mut g = c.benchmark_group("victoria-park");
+    g.sample_size(10);
+    g.bench_function("whole-file/known-fej", |b| b.iter(|| black_box(run_slam(&data, &RunOptions::default()).unwrap().fused)));
+    g.finish();
+}
+
+criterion_group!(benches, bench_growing, bench_victoria_park);
+criterion_main!(benches);
