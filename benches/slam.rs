@@ -40,7 +40,12 @@ fn map(n: usize) -> GrowingEkf<Pose<f64>, Point> {
 fn bench_growing(c: &mut Criterion) {
     let sensor = RangeBearingSensor::new(0.1, 0.01).unwrap();
     let analytic = sensor.analytic();
-    let step = Increment { dx: 0.5, dy: 0.0, dtheta: 0.01, covariance: Matrix3::from_diagonal(&nalgebra::Vector3::new(1e-4, 4e-6, 4e-6)) };
+    let step = Increment {
+        dx: 0.5,
+        dy: 0.0,
+        dtheta: 0.01,
+        covariance: Matrix3::from_diagonal(&nalgebra::Vector3::new(1e-4, 4e-6, 4e-6)),
+    };
     let mut g = c.benchmark_group("slam");
     g.warm_up_time(Duration::from_millis(500));
     for n in COUNTS {
@@ -63,7 +68,7 @@ fn bench_growing(c: &mut Criterion) {
             b.iter(|| {
                 for j in 0..m.ncols() {
                     for v in &mut m.col_as_slice_mut(j)[j..] {
-                        *v = black_box(1.0) * *v;
+                        *v *= black_box(1.0);
                     }
                 }
             })
@@ -89,7 +94,9 @@ fn bench_victoria_park(c: &mut Criterion) {
     };
     let mut g = c.benchmark_group("victoria-park");
     g.sample_size(10);
-    g.bench_function("whole-file/known-fej", |b| b.iter(|| black_box(run_slam(&data, &RunOptions::default()).unwrap().fused)));
+    g.bench_function("whole-file/known-fej", |b| {
+        b.iter(|| black_box(run_slam(&data, &RunOptions::default()).unwrap().fused))
+    });
     g.finish();
 }
 

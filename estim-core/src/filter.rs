@@ -20,6 +20,7 @@ pub use bounded::Bounded;
 pub use ekf::Ekf;
 pub use eskf::Eskf;
 pub use kf::Kf;
+#[cfg(feature = "growing")]
 pub(crate) use linearized::check_measurement;
 pub use ukf::Ukf;
 

@@ -24,6 +24,7 @@ pub mod innovation;
 pub mod jacobian;
 pub mod linalg;
 pub mod model;
+pub mod random;
 pub mod scalar;
 pub mod smoother;
 pub mod space;

@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 /// own layer or above.
 const LAYERS: &[&[&str]] = &[
     &["error"],
-    &["linalg", "chi_square", "classic"],
+    &["linalg", "chi_square", "classic", "random"],
     &["scalar"],
     &["space"],
     &["innovation"],

@@ -1,6 +1,7 @@
 //! Ground-robot models for estim: a unicycle (differential drive) driven by
 //! speed and turn rate or by wheel odometry, pose increments compounded
-//! ([`Compounding`]: a pose graph's odometry edges), beacons seen by range and
+//! ([`Compounding`]: a pose graph's odometry edges), a car-like kinematic
+//! bicycle ([`Bicycle`]), beacons seen by range and
 //! bearing or by range alone, and a ranger whose scale and offset the filter
 //! calibrates.
 //!
@@ -9,12 +10,14 @@
 #![deny(missing_docs)]
 
 pub mod beacon;
+pub mod bicycle;
 pub mod compounding;
 pub mod odometry;
 pub mod ranging;
 pub mod unicycle;
 
 pub use beacon::{Beacon, RangeBeacon, RangeBearing};
+pub use bicycle::{Bicycle, Steer};
 pub use compounding::{Compounding, Increment};
 pub use odometry::{Odometry, OdometryMotion, OdometryNoise, odometry_step};
 pub use ranging::{CalibratedRangeBeacon, RangingOdometry, RangingPose};

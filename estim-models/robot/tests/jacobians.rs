@@ -5,8 +5,8 @@ use approx::assert_relative_eq;
 use estim_core::jacobian::{derive_measurement, three_way_measurement, three_way_process};
 use estim_core::{Measurement, Process, Space};
 use estim_robot::{
-    Beacon, CalibratedRangeBeacon, Compounding, Increment, Odometry, OdometryMotion, OdometryNoise, Pose, RangeBeacon,
-    RangingOdometry, RangingPose, Twist, Unicycle,
+    Beacon, Bicycle, CalibratedRangeBeacon, Compounding, Increment, Odometry, OdometryMotion, OdometryNoise, Pose,
+    RangeBeacon, RangingOdometry, RangingPose, Steer, Twist, Unicycle,
 };
 use nalgebra::{Matrix2, Matrix3, Vector2};
 use proptest::prelude::*;
@@ -27,6 +27,23 @@ proptest! {
         let (derived, analytic, numeric) = (j.derived, j.analytic.unwrap(), j.numeric);
         assert_relative_eq!(derived, analytic, epsilon = 1e-12);
         assert_relative_eq!(derived, numeric, epsilon = 1e-6);
+    }
+
+    #[test]
+    fn bicycle(x in pose(), v in 0.0..5.0f64, g in -0.5..0.5f64, dt in 0.0..0.2f64) {
+        let m = Bicycle::new(4.0, 0.3, 0.05).unwrap();
+        let u = Steer { speed: v, steering: g };
+        let j = three_way_process(&m, &x, &u, dt, 1e-6);
+        let (derived, analytic, numeric) = (j.derived, j.analytic.unwrap(), j.numeric);
+        assert_relative_eq!(derived, analytic, epsilon = 1e-12);
+        assert_relative_eq!(derived, numeric, epsilon = 1e-6);
+        // Q = G_u Σ_u G_uᵀ with G_u = ∂f/∂(V, G) by central differences in the controls
+        let step = |dv: f64, dg: f64| m.predict::<f64>(&x, &Steer { speed: v + dv, steering: g + dg }, dt);
+        let h = 1e-6;
+        let mut gu = nalgebra::Matrix3x2::zeros();
+        gu.set_column(0, &((step(h, 0.0).ominus(&step(0.0, 0.0)) - step(-h, 0.0).ominus(&step(0.0, 0.0))) / (2.0 * h)));
+        gu.set_column(1, &((step(0.0, h).ominus(&step(0.0, 0.0)) - step(0.0, -h).ominus(&step(0.0, 0.0))) / (2.0 * h)));
+        assert_relative_eq!(m.noise(&x, &u, dt), gu * m.control_covariance() * gu.transpose(), epsilon = 1e-10);
     }
 
     #[test]

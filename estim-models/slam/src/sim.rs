@@ -1,0 +1,254 @@
+//! A simulator in the style of Tim Bailey's EKF-SLAM simulator (2004): a
+//! car-like vehicle steered round a course of waypoints among point
+//! landmarks, noisy controls at 40 Hz, range-bearing readings of the
+//! landmarks in front within 30 m every 8 control steps; and the filter
+//! run over it, with the pose's NEES after every scan.
+
+use crate::association::{Association, Gates};
+use crate::map::{Sighting, Slam};
+use crate::sensor::{Point, RangeBearingSensor};
+use estim_core::growing::GrowingEkf;
+use estim_core::random::SplitMix64;
+use estim_core::{Error, Ldl, Process, Space, wrap_angle};
+use estim_robot::{Bicycle, Pose, RangeBearing, Steer};
+use nalgebra::{Matrix3, Vector2};
+
+/// The simulation's settings; the default is Bailey's `configfile.m`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimConfig {
+    /// Speed, m/s (3).
+    pub speed: f64,
+    /// Wheelbase, m (4).
+    pub wheelbase: f64,
+    /// Steering limit, rad (30°).
+    pub max_steering: f64,
+    /// Steering rate limit, rad/s (20°/s).
+    pub steering_rate: f64,
+    /// Control period, s (0.025).
+    pub dt: f64,
+    /// A scan every this many control steps (8).
+    pub observe_every: usize,
+    /// Sensor range, m (30).
+    pub max_range: f64,
+    /// Speed noise std, m/s (0.3).
+    pub speed_std: f64,
+    /// Steering noise std, rad (3°).
+    pub steering_std: f64,
+    /// Range noise std, m (0.1).
+    pub range_std: f64,
+    /// Bearing noise std, rad (1°).
+    pub bearing_std: f64,
+    /// A waypoint is reached within this distance, m (1).
+    pub waypoint_radius: f64,
+    /// Laps of the course (1).
+    pub laps: usize,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        let deg = std::f64::consts::PI / 180.0;
+        Self {
+            speed: 3.0,
+            wheelbase: 4.0,
+            max_steering: 30.0 * deg,
+            steering_rate: 20.0 * deg,
+            dt: 0.025,
+            observe_every: 8,
+            max_range: 30.0,
+            speed_std: 0.3,
+            steering_std: 3.0 * deg,
+            range_std: 0.1,
+            bearing_std: deg,
+            waypoint_radius: 1.0,
+            laps: 1,
+        }
+    }
+}
+
+impl SimConfig {
+    /// The vehicle model the filter runs, with the controls' noise.
+    pub fn vehicle(&self) -> Result<Bicycle, Error> {
+        Bicycle::new(self.wheelbase, self.speed_std, self.steering_std)
+    }
+
+    /// The sensor model the filter runs.
+    pub fn sensor(&self) -> Result<RangeBearingSensor, Error> {
+        RangeBearingSensor::new(self.range_std, self.bearing_std)
+    }
+}
+
+/// Where the landmarks are and the course the vehicle drives.
+#[derive(Clone, Debug, PartialEq)]
+pub struct World {
+    /// The landmarks (their index is their id).
+    pub landmarks: Vec<Point>,
+    /// The waypoints, driven in order and back to the first.
+    pub waypoints: Vec<Point>,
+}
+
+impl World {
+    /// A course like Bailey's example map: a closed loop of 12 waypoints
+    /// round a 120 × 80 m field, and `landmarks` points scattered within
+    /// 25 m of it (seeded).
+    pub fn course(landmarks: usize, seed: u64) -> World {
+        let waypoints = (0..12)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 12.0;
+                Vector2::new(60.0 * a.cos(), 40.0 * a.sin())
+            })
+            .collect();
+        let mut rng = SplitMix64::new(seed);
+        let landmarks = (0..landmarks)
+            .map(|_| {
+                let a = rng.uniform() * std::f64::consts::TAU;
+                let off = 25.0 * (2.0 * rng.uniform() - 1.0);
+                Vector2::new((60.0 + off) * a.cos(), (40.0 + off) * a.sin())
+            })
+            .collect();
+        World { landmarks, waypoints }
+    }
+}
+
+/// One control step of a simulation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimStep {
+    /// The vehicle's true pose after the step.
+    pub truth: Pose<f64>,
+    /// The controls the filter is given (the true ones plus noise).
+    pub control: Steer,
+    /// The scan at the end of the step, if any: each landmark's id and
+    /// its noisy reading.
+    pub readings: Option<Vec<(usize, RangeBearing<f64>)>>,
+}
+
+/// Drives the course (Bailey's `compute_steering`: steer at the current
+/// waypoint, rate- and angle-limited) from the first waypoint heading to
+/// the second, and records every step. Deterministic for a seed.
+pub fn simulate(world: &World, config: &SimConfig, seed: u64) -> Vec<SimStep> {
+    let mut rng = SplitMix64::new(seed);
+    let car = Bicycle::new(config.wheelbase, 0.0, 0.0).expect("a positive wheelbase");
+    let w = &world.waypoints;
+    let start = w[0];
+    let heading = (w[1].y - start.y).atan2(w[1].x - start.x);
+    let mut x = Pose::new(start.x, start.y, heading);
+    let (mut target, mut laps, mut steering) = (1 % w.len(), 0, 0.0_f64);
+    let mut steps = Vec::new();
+    let max_steps = 1_000_000;
+    while laps < config.laps && steps.len() < max_steps {
+        let wp = w[target];
+        if (wp.x - x.x).hypot(wp.y - x.y) < config.waypoint_radius {
+            target = (target + 1) % w.len();
+            if target == 1 {
+                laps += 1;
+            }
+            continue;
+        }
+        let wanted = wrap_angle((wp.y - x.y).atan2(wp.x - x.x) - x.heading - steering);
+        let most = config.steering_rate * config.dt;
+        steering = (steering + wanted.clamp(-most, most)).clamp(-config.max_steering, config.max_steering);
+        let truth = Steer { speed: config.speed, steering };
+        x = car.predict::<f64>(&x, &truth, config.dt);
+        x.normalize();
+        let control = Steer {
+            speed: truth.speed + config.speed_std * rng.normal(),
+            steering: truth.steering + config.steering_std * rng.normal(),
+        };
+        let readings = ((steps.len() + 1) % config.observe_every == 0).then(|| {
+            world
+                .landmarks
+                .iter()
+                .enumerate()
+                .filter_map(|(id, l)| {
+                    let (dx, dy) = (l.x - x.x, l.y - x.y);
+                    let ahead = dx * x.heading.cos() + dy * x.heading.sin() > 0.0;
+                    let range = dx.hypot(dy);
+                    (ahead && range < config.max_range).then(|| {
+                        let z = RangeBearing {
+                            range: range + config.range_std * rng.normal(),
+                            bearing: wrap_angle(dy.atan2(dx) - x.heading + config.bearing_std * rng.normal()),
+                        };
+                        (id, z)
+                    })
+                })
+                .collect()
+        });
+        steps.push(SimStep { truth: x, control, readings });
+    }
+    steps
+}
+
+/// A filter's run over a simulation.
+#[derive(Clone, Debug, Default)]
+pub struct SimRun {
+    /// `(time, NEES of the pose)` after every scan:
+    /// `(x ⊟ x̂)ᵀ P_rr⁻¹ (x ⊟ x̂)`, 3 degrees of freedom.
+    pub nees: Vec<(f64, f64)>,
+    /// The estimated pose after every step.
+    pub poses: Vec<Pose<f64>>,
+    /// The final map: landmark id (the true one with known association),
+    /// estimate and covariance.
+    pub map: Vec<(u64, Point, nalgebra::Matrix2<f64>)>,
+    /// Readings given to a landmark other than their own (by the map
+    /// landmark's first reading), with association.
+    pub wrong: usize,
+    /// Readings fused or that made a landmark.
+    pub used: usize,
+}
+
+/// Runs EKF-SLAM over `steps` from the true start (zero covariance), with
+/// the simulation's models, first-estimates Jacobians or the standard
+/// ones, and known association (`None`) or `association`.
+///
+/// # Errors
+///
+/// Those of the filter's steps.
+pub fn run_simulation(
+    steps: &[SimStep],
+    start: Pose<f64>,
+    config: &SimConfig,
+    first_estimates: bool,
+    association: Option<Association>,
+) -> Result<SimRun, Error> {
+    let vehicle = config.vehicle()?;
+    let sensor = config.sensor()?;
+    let mut slam = Slam::new(GrowingEkf::<Pose<f64>, Point>::new(start, Matrix3::zeros())?)?;
+    if first_estimates {
+        slam = slam.with_first_estimates();
+    }
+    let mut run = SimRun::default();
+    let mut owner: std::collections::HashMap<u64, usize> = std::collections::HashMap::new();
+    for (k, step) in steps.iter().enumerate() {
+        slam.predict_first_estimates(&vehicle, &step.control, config.dt)?;
+        if let Some(readings) = &step.readings {
+            let sightings: Vec<Sighting> = match association {
+                None => {
+                    readings.iter().map(|(id, z)| slam.observe(*id as u64, &sensor, z)).collect::<Result<_, _>>()?
+                }
+                Some(a) => {
+                    let zs: Vec<RangeBearing<f64>> = readings.iter().map(|r| r.1).collect();
+                    slam.scan(&sensor, &zs, a, &Gates::default())?
+                }
+            };
+            for (s, (truth, _)) in sightings.iter().zip(readings) {
+                match s {
+                    Sighting::Made { id } => {
+                        owner.insert(*id, *truth);
+                        run.used += 1;
+                    }
+                    Sighting::Fused { id, .. } => {
+                        run.used += 1;
+                        run.wrong += usize::from(owner.get(id) != Some(truth));
+                    }
+                    _ => {}
+                }
+            }
+            let e = step.truth.ominus(slam.robot());
+            let p = slam.filter().fixed_covariance();
+            let nees = Ldl::new(&p).map_or(f64::NAN, |f| f.quadratic(&e));
+            run.nees.push(((k + 1) as f64 * config.dt, nees));
+        }
+        run.poses.push(*slam.robot());
+    }
+    run.map = slam.landmarks().map(|(id, b, p)| (id, *b, p)).collect();
+    Ok(run)
+}
