@@ -16,7 +16,10 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 /// odometry that wrongly says the robot moved 1.2 m left (it did not), with
 /// a 1.5 m standard deviation across. The robot reads both trees from
 /// where it really is.
-fn scene() -> (Slam<Pose<f64>, Vector2<f64>>, RangeBearingSensor, [RangeBearing<f64>; 2]) {
+/// The map, the sensor and the two readings.
+type Scene = (Slam<Pose<f64>, Vector2<f64>>, RangeBearingSensor, [RangeBearing<f64>; 2]);
+
+fn scene() -> Scene {
     let precise = RangeBearingSensor::new(0.01, 0.001).unwrap();
     let sensor = RangeBearingSensor::new(0.3, 0.01).unwrap();
     let mut slam = Slam::new(GrowingEkf::new(Pose::new(0.0, 0.0, 0.0), Matrix3::zeros()).unwrap()).unwrap();
