@@ -2,7 +2,8 @@
 //! one landmark) and one prediction (a pose increment) against the number
 //! of landmarks, 100 to 2000; the floor under the update (one read and write
 //! pass over the stored covariance triangle, which the update cannot beat);
-//! adding and removing a landmark at 1000; and the whole Victoria Park file.
+//! adding and removing a landmark at 1000; and the whole Victoria Park file
+//! (one run, and the default's nine that choose the odometry noise).
 //!
 //! `cargo bench --bench slam`. The update and prediction run on the same
 //! filter again and again (the readings are the predicted ones, so the
@@ -13,7 +14,7 @@ use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use estim::Measurement;
 use estim::growing::GrowingEkf;
 use estim::robot::{Compounding, Increment, Pose};
-use estim::slam::{Point, PoseAndPoint, RangeBearingSensor, RunOptions, read_dataset, run_slam};
+use estim::slam::{NoiseScale, Point, PoseAndPoint, RangeBearingSensor, RunOptions, read_dataset, run_slam};
 use nalgebra::{Matrix2, Matrix3, Vector2};
 use std::hint::black_box;
 use std::time::Duration;
@@ -94,7 +95,10 @@ fn bench_victoria_park(c: &mut Criterion) {
     };
     let mut g = c.benchmark_group("victoria-park");
     g.sample_size(10);
-    g.bench_function("whole-file/known-fej", |b| {
+    // one run, and the default: nine runs to choose the odometry noise factor
+    let once = RunOptions { odometry_scale: NoiseScale::Given(1.0), ..RunOptions::default() };
+    g.bench_function("whole-file/known-fej", |b| b.iter(|| black_box(run_slam(&data, &once).unwrap().fused)));
+    g.bench_function("whole-file/known-fej-tuned", |b| {
         b.iter(|| black_box(run_slam(&data, &RunOptions::default()).unwrap().fused))
     });
     g.finish();

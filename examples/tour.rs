@@ -56,12 +56,16 @@ mod px4_flight;
 mod report;
 #[path = "lab/robot_beacons.rs"]
 mod robot_beacons;
+#[path = "lab/slam_lab.rs"]
+mod slam_lab;
 #[path = "lab/sonar_velocity.rs"]
 mod sonar_velocity;
 #[path = "plot/svg.rs"]
 mod svg;
 #[path = "lab/tracking_lab.rs"]
 mod tracking_lab;
+#[path = "lab/victoria_park.rs"]
+mod victoria_park;
 
 use report::{Report, Table};
 use std::error::Error;
@@ -81,6 +85,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         compare::run,
         drone_ins::run,
         tracking_lab::run,
+        slam_lab::run,
     ];
     // plaza reads recorded data, which may not be there
     let plaza_data = std::path::Path::new(plaza::DEFAULT_DIR).is_dir();
@@ -95,6 +100,10 @@ fn main() -> Result<(), Box<dyn Error>> {
     let kitti_data = std::path::Path::new(kitti_ins::DEFAULT_DIR).is_dir();
     if kitti_data {
         examples.push(kitti_ins::run);
+    }
+    let victoria_data = std::path::Path::new(victoria_park::DEFAULT_FILE).is_file();
+    if victoria_data {
+        examples.push(victoria_park::run);
     }
     let started = Instant::now();
     let mut table = Table::new(&["example", "headline (quick run)", "plots"]);
@@ -123,6 +132,12 @@ fn main() -> Result<(), Box<dyn Error>> {
     }
     if !kitti_data {
         println!("kitti_ins skipped: no data at {} (run it with `--example kitti_ins -- DIR`)", kitti_ins::DEFAULT_DIR);
+    }
+    if !victoria_data {
+        println!(
+            "victoria_park skipped: no data at {} (run it with `--example victoria_park -- FILE`)",
+            victoria_park::DEFAULT_FILE
+        );
     }
     if let Some(dir) = dir {
         println!("plots in {}", dir.display());

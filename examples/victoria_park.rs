@@ -12,7 +12,10 @@
 //! noise), and with odometry alone. `--linearization fej` (the default)
 //! takes every Jacobian at first estimates (Huang, Mourikis and
 //! Roumeliotis 2010); `standard` at the latest estimate, as the textbook
-//! EKF does. `--association known` (the default)
+//! EKF does. `--odometry-noise ml` (the default) scales the file's odometry
+//! covariances by the factor of greatest innovation likelihood (on
+//! Victoria Park about 30: the file's are too tight for an EKF); a number
+//! gives the factor. `--association known` (the default)
 //! uses the file's tree ids; `nn` and `jcbb` ignore them and associate by
 //! nearest neighbour or by joint compatibility, the ids then only scoring
 //! the result ("agreement": the share of sightings given to their own
@@ -33,7 +36,7 @@ mod svg;
 mod victoria_park;
 
 use clap::Parser;
-use estim::slam::{Association, RunOptions};
+use estim::slam::{Association, NoiseScale, RunOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -51,6 +54,11 @@ struct Args {
     /// estimate (the standard EKF).
     #[arg(long, default_value = "fej", value_parser = ["fej", "standard"])]
     linearization: String,
+    /// The factor on the file's odometry covariances: a number, or `ml`
+    /// for the factor of greatest innovation likelihood (known association
+    /// only; the file's otherwise).
+    #[arg(long, default_value = "ml")]
+    odometry_noise: String,
     /// Where the CSVs go.
     #[arg(long, default_value = "target/victoria_park")]
     out: PathBuf,
@@ -63,7 +71,22 @@ fn main() -> ExitCode {
         "jcbb" => Some(Association::Jcbb),
         _ => None,
     };
-    let options = RunOptions { association, first_estimates: args.linearization == "fej", ..RunOptions::default() };
+    let odometry_scale = match args.odometry_noise.as_str() {
+        "ml" => NoiseScale::MaxLikelihood,
+        factor => match factor.parse::<f64>() {
+            Ok(k) => NoiseScale::Given(k),
+            Err(_) => {
+                eprintln!("victoria_park: --odometry-noise takes `ml` or a number, not `{factor}`");
+                return ExitCode::from(2);
+            }
+        },
+    };
+    let options = RunOptions {
+        association,
+        first_estimates: args.linearization == "fej",
+        odometry_scale,
+        ..RunOptions::default()
+    };
     match victoria_park::run_on(&args.file, &[options], &args.out) {
         Ok(report) => {
             report.print();

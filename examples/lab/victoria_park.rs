@@ -3,7 +3,7 @@
 
 use crate::report::{Report, Table};
 use crate::svg::{BLACK, BLUE, GRAY, GREEN, ORANGE, Plot};
-use estim::slam::{Association, Run, RunOptions, dead_reckoning, read_dataset, run_slam};
+use estim::slam::{Association, NoiseScale, Run, RunOptions, dead_reckoning, read_dataset, run_slam};
 use std::error::Error;
 use std::fs;
 use std::io::Write;
@@ -18,10 +18,11 @@ pub const DEFAULT_FILE: &str = "../shared/data/victoria_park/victoria_park.txt";
 /// JCBB, on the bundled file.
 #[allow(dead_code)] // the tour's entry
 pub fn run(_quick: bool) -> Result<Report, Box<dyn Error>> {
-    let fej = RunOptions::default();
+    let tuned = RunOptions::default();
+    let fej = RunOptions { odometry_scale: NoiseScale::Given(1.0), ..tuned };
     let standard = RunOptions { first_estimates: false, ..fej };
     let jcbb = RunOptions { association: Some(Association::Jcbb), ..fej };
-    run_on(Path::new(DEFAULT_FILE), &[fej, standard, jcbb], Path::new("target/victoria_park"))
+    run_on(Path::new(DEFAULT_FILE), &[tuned, fej, standard, jcbb], Path::new("target/victoria_park"))
 }
 
 /// The label of a run.
@@ -53,18 +54,19 @@ pub fn run_on(file: &Path, runs_wanted: &[RunOptions], out: &Path) -> Result<Rep
     let t = Instant::now();
     let dr = dead_reckoning(&data)?;
     let dr_s = t.elapsed().as_secs_f64();
-    let mut table =
-        Table::new(&["run", "time s", "landmarks", "made", "fused", "rejected", "agreement %", "end σ_xy m"]);
-    table.row([
-        "dead reckoning".into(),
-        format!("{dr_s:.3}"),
-        "-".into(),
-        "-".into(),
-        "-".into(),
-        "-".into(),
-        "-".into(),
-        "-".into(),
+    let mut table = Table::new(&[
+        "run",
+        "odometry noise",
+        "time s",
+        "landmarks",
+        "made",
+        "fused",
+        "rejected",
+        "agreement %",
+        "end σ_xy m",
     ]);
+    let dash = || "-".to_string();
+    table.row(["dead reckoning".into(), dash(), format!("{dr_s:.3}"), dash(), dash(), dash(), dash(), dash(), dash()]);
     let mut runs: Vec<(RunOptions, Run)> = Vec::new();
     for options in runs_wanted {
         let t = Instant::now();
@@ -73,6 +75,12 @@ pub fn run_on(file: &Path, runs_wanted: &[RunOptions], out: &Path) -> Result<Rep
         let p = run.robot_covariance;
         table.row([
             format!("EKF-SLAM, {}", name(options)),
+            match options.odometry_scale {
+                NoiseScale::MaxLikelihood if options.association.is_none() => {
+                    format!("x{:.1} (most likely)", run.odometry_scale)
+                }
+                _ => format!("x{:.1}", run.odometry_scale),
+            },
             format!("{seconds:.3}"),
             run.landmarks.len().to_string(),
             run.made.to_string(),
@@ -84,6 +92,12 @@ pub fn run_on(file: &Path, runs_wanted: &[RunOptions], out: &Path) -> Result<Rep
         runs.push((*options, run));
     }
     report.table(&table);
+    report.line(
+        "agreement: the share of sightings given to the map landmark of their own tree id (known ids: 100 %); \
+         the file gives some trees two ids (108 and 756 lie 0.07 m apart and are never seen together), \
+         which any association by position merges. The most likely odometry noise factor is chosen from \
+         nine runs (1 to 100): its time is theirs.",
+    );
     let (first, main) = runs.first().ok_or("no run asked for")?;
     fs::create_dir_all(out)?;
     write_poses(&out.join("poses.csv"), &main.poses)?;

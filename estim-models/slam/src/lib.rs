@@ -38,6 +38,6 @@ pub mod sim;
 pub use association::{Association, Gates};
 pub use dataset::{Dataset, DatasetError, Record, read_dataset};
 pub use map::{FirstEstimateMotion, Sighting, Slam};
-pub use run::{Run, RunOptions, dead_reckoning, gtsam_sensor, reading, run_slam};
+pub use run::{NoiseScale, Run, RunOptions, dead_reckoning, gtsam_sensor, reading, run_slam};
 pub use sensor::{Point, PoseAndPoint, RangeBearingSensor};
 pub use sim::{SimConfig, SimRun, SimStep, World, run_simulation, simulate};

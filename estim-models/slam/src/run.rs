@@ -39,6 +39,24 @@ pub struct Run {
     pub association_agreement: f64,
     /// The final robot covariance.
     pub robot_covariance: Matrix3<f64>,
+    /// The factor the odometry covariances were run with.
+    pub odometry_scale: f64,
+    /// `Σ ln N(y; 0, S)` over the fused sightings.
+    pub log_likelihood: f64,
+}
+
+/// The factor on the file's odometry covariances.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum NoiseScale {
+    /// This factor (1: the file's covariances as they are).
+    Given(f64),
+    /// The factor of greatest innovation likelihood, `Σ ln N(y; 0, S)` over
+    /// every fused sighting (the prediction-error decomposition of the
+    /// measurements' likelihood, Schweppe 1965; Bar-Shalom, Li and
+    /// Kirubarajan 2001, 10.3), on a grid of 9 factors from 1 to 100 (four
+    /// per decade). Only with known association, whose likelihoods compare
+    /// across factors; with association it is the file's (factor 1).
+    MaxLikelihood,
 }
 
 /// How a dataset is run.
@@ -53,14 +71,24 @@ pub struct RunOptions {
     /// Gauss-Newton steps per update ([`Slam::with_iterations`]; 1 is the
     /// plain EKF; not used with first estimates, whose `H` is fixed).
     pub iterations: usize,
+    /// The factor on the odometry covariances.
+    pub odometry_scale: NoiseScale,
 }
 
 impl Default for RunOptions {
-    /// Known association, Bailey's gates, first-estimates Jacobians (on
-    /// Victoria Park they bring the map from 19 m to 4 m RMS of the batch
-    /// optimum: `tests/victoria_park.rs`, `docs/performance.md`).
+    /// Known association, Bailey's gates, first-estimates Jacobians, the
+    /// odometry noise's factor of greatest likelihood (on Victoria Park,
+    /// first estimates bring the map from 19 m to 4 m RMS of the batch
+    /// optimum and the tuned noise on to 2: `tests/victoria_park.rs`,
+    /// `docs/performance.md`).
     fn default() -> Self {
-        Self { association: None, gates: Gates::default(), first_estimates: true, iterations: 1 }
+        Self {
+            association: None,
+            gates: Gates::default(),
+            first_estimates: true,
+            iterations: 1,
+            odometry_scale: NoiseScale::MaxLikelihood,
+        }
     }
 }
 
@@ -127,6 +155,26 @@ pub fn dead_reckoning(data: &Dataset) -> Result<Vec<(u64, Pose<f64>)>, DatasetEr
 /// start at the robot, a sighting from another pose) or one the filter
 /// refuses, naming the line.
 pub fn run_slam(data: &Dataset, options: &RunOptions) -> Result<Run, DatasetError> {
+    match (options.odometry_scale, options.association) {
+        (NoiseScale::Given(k), _) => run_scaled(data, options, k),
+        (NoiseScale::MaxLikelihood, Some(_)) => run_scaled(data, options, 1.0),
+        (NoiseScale::MaxLikelihood, None) => {
+            let mut best: Option<Run> = None;
+            for k in 0..=8 {
+                let run = run_scaled(data, options, 10f64.powf(k as f64 / 4.0))?;
+                if best.as_ref().is_none_or(|b| run.log_likelihood > b.log_likelihood) {
+                    best = Some(run);
+                }
+            }
+            Ok(best.expect("nine runs"))
+        }
+    }
+}
+
+fn run_scaled(data: &Dataset, options: &RunOptions, odometry_scale: f64) -> Result<Run, DatasetError> {
+    if !(odometry_scale > 0.0 && odometry_scale.is_finite()) {
+        return Err(line_error(0, format!("odometry noise factor {odometry_scale} is not finite and positive")));
+    }
     let (association, gates) = (options.association, &options.gates);
     let start = GrowingEkf::<Pose<f64>, Point>::new(Pose::new(0.0, 0.0, 0.0), Matrix3::zeros())
         .map_err(|e| line_error(0, e))?;
@@ -135,7 +183,7 @@ pub fn run_slam(data: &Dataset, options: &RunOptions) -> Result<Run, DatasetErro
         slam = slam.with_first_estimates();
     }
     let mut at = first_pose(data);
-    let mut run = Run { poses: vec![(at, *slam.robot())], ..Run::default() };
+    let mut run = Run { poses: vec![(at, *slam.robot())], odometry_scale, ..Run::default() };
     // the sightings of the pose the robot is at: (line, file id, reading, sensor)
     let mut scan: Vec<(u64, u64, RangeBearing<f64>, RangeBearingSensor)> = Vec::new();
     // file ids of the sightings each map landmark took
@@ -150,7 +198,9 @@ pub fn run_slam(data: &Dataset, options: &RunOptions) -> Result<Run, DatasetErro
                 if *from != at {
                     return Err(line_error(*line, format!("odometry from pose {from}, but the robot is at pose {at}")));
                 }
-                slam.predict_first_estimates(&Compounding, increment, 0.0).map_err(|e| line_error(*line, e))?;
+                let mut increment = *increment;
+                increment.covariance *= odometry_scale;
+                slam.predict_first_estimates(&Compounding, &increment, 0.0).map_err(|e| line_error(*line, e))?;
                 at = *to;
                 run.poses.push((at, *slam.robot()));
             }
@@ -204,8 +254,9 @@ fn fuse_scan(
                 run.made += 1;
                 taken.entry(*id).or_default().push(*file_id);
             }
-            Sighting::Fused { id, .. } => {
+            Sighting::Fused { id, fused } => {
                 run.fused += 1;
+                run.log_likelihood += fused.log_likelihood;
                 taken.entry(*id).or_default().push(*file_id);
             }
             Sighting::Gated { .. } | Sighting::Ignored => run.rejected += 1,

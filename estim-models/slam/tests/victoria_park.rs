@@ -13,7 +13,7 @@
 #![allow(clippy::needless_range_loop)] // Jacobian entries by index, as written in the math
 
 use estim_robot::Pose;
-use estim_slam::{Dataset, Record, Run, RunOptions, dead_reckoning, read_dataset, reading, run_slam};
+use estim_slam::{Dataset, NoiseScale, Record, Run, RunOptions, dead_reckoning, read_dataset, reading, run_slam};
 use faer::Mat;
 use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
@@ -229,11 +229,13 @@ fn estimate(b: &Batch, run: &Run) -> Vec<f64> {
 #[ignore = "a batch Gauss-Newton over 21,000 unknowns: run in release by .ci/run"]
 fn known_association_is_within_10_m_of_the_batch_optimum() {
     let d = data();
-    let fej = run_slam(&d, &RunOptions::default()).unwrap();
-    let standard = run_slam(&d, &RunOptions { first_estimates: false, ..RunOptions::default() }).unwrap();
+    let tuned = run_slam(&d, &RunOptions::default()).unwrap();
+    let as_given = RunOptions { odometry_scale: NoiseScale::Given(1.0), ..RunOptions::default() };
+    let fej = run_slam(&d, &as_given).unwrap();
+    let standard = run_slam(&d, &RunOptions { first_estimates: false, ..as_given }).unwrap();
     let first = fej.poses[0].0;
     let (b, tree_start) = batch(&fej);
-    let (x_fej, x_standard) = (estimate(&b, &fej), estimate(&b, &standard));
+    let (x_tuned, x_fej, x_standard) = (estimate(&b, &tuned), estimate(&b, &fej), estimate(&b, &standard));
     let (optimum, iterations) = gauss_newton(&d, &b, first, x_fej.clone());
     // the same optimum from the other start: the oracle does not depend on it
     let (again, _) = gauss_newton(&d, &b, first, x_standard.clone());
@@ -258,9 +260,15 @@ fn known_association_is_within_10_m_of_the_batch_optimum() {
     let tree_rms = |x: &[f64]| rms(x, &optimum, 2, tree_start..b.n);
     let cost_at = |x: &[f64]| cost(&residuals(&d, &b, x, first, None));
     println!("Gauss-Newton: {iterations} iterations, cost at the optimum {c_opt:.1}");
-    for (name, x) in [("EKF, FEJ", &x_fej), ("EKF, standard", &x_standard), ("dead reckoning", &x_dr)] {
+    let tuned_name = format!("EKF, FEJ, odometry noise x{:.1} (most likely)", tuned.odometry_scale);
+    for (name, x) in [
+        (tuned_name.as_str(), &x_tuned),
+        ("EKF, FEJ, the file's noise", &x_fej),
+        ("EKF, standard, the file's noise", &x_standard),
+        ("dead reckoning", &x_dr),
+    ] {
         println!(
-            "{name:>15}: poses {:7.2} m RMS, trees {:7.2} m RMS from the optimum; cost {:.3e} ({:.0}x the optimum's)",
+            "{name:>44}: poses {:7.2} m RMS, trees {:7.2} m RMS from the optimum; cost {:.3e} ({:.0}x the optimum's)",
             pose_rms(x),
             tree_rms(x),
             cost_at(x),
@@ -268,8 +276,10 @@ fn known_association_is_within_10_m_of_the_batch_optimum() {
         );
     }
     assert!(iterations < 30, "Gauss-Newton did not converge");
-    assert!(c_opt <= cost_at(&x_fej) && c_opt <= cost_at(&x_standard), "the optimum costs least");
-    // the target: under 10 m RMS over poses and over trees
+    assert!([&x_tuned, &x_fej, &x_standard].iter().all(|x| c_opt <= cost_at(x)), "the optimum costs least");
+    // the target, for the default run and for FEJ with the file's noise:
+    // under 10 m RMS over poses and over trees
+    assert!(pose_rms(&x_tuned) < 10.0 && tree_rms(&x_tuned) < 10.0);
     assert!(pose_rms(&x_fej) < 10.0 && tree_rms(&x_fej) < 10.0);
     // first estimates keep the map consistent: closer than the standard EKF's
     assert!(tree_rms(&x_fej) < tree_rms(&x_standard));
