@@ -552,16 +552,21 @@ where
         if !report.accepted {
             return Ok(report);
         }
-        // the correction δ = K y, checked whole before anything moves
-        let delta: Vec<f64> = (0..n).map(|i| (0..MD).map(|m| k[m * n + i] * y[m]).sum()).collect();
-        check_finite("state correction K y", &delta)?;
+        // the correction δ = K y, checked whole before anything moves, in
+        // the scratch the gathered columns held (no longer needed)
+        let (columns, rest) = self.work.split_at_mut(D * n);
+        let (u, k) = rest.split_at(MD * n);
+        let delta = &mut columns[..n];
+        for (i, d) in delta.iter_mut().enumerate() {
+            *d = (0..MD).map(|m| k[m * n + i] * y[m]).sum();
+        }
+        check_finite("state correction K y", delta)?;
         self.fixed = self.fixed.oplus(&Tangent::<F>::from_fn(|a, _| delta[a]));
         self.fixed.normalize();
         for (b, d) in self.blocks.iter_mut().zip(delta[DF..].chunks_exact(DB)) {
             *b = b.oplus(&Tangent::<B>::from_fn(|a, _| d[a]));
             b.normalize();
         }
-        let (u, k) = self.work[D * n..].split_at(MD * n);
         self.p.subtract_product(k, u, MD);
         Ok(report)
     }
@@ -602,18 +607,18 @@ where
         // row a of the new block against every old direction j: Σ_k G_f[a, k] P[k, j]
         let n = self.dim();
         self.work.clear();
-        self.work.resize(DB * n, 0.0);
-        let mut column = vec![0.0; n];
+        self.work.resize((DB + 1) * n, 0.0);
+        let (cross, column) = self.work.split_at_mut(DB * n);
         for kk in 0..DF {
-            self.p.column_into(kk, &mut column);
+            self.p.column_into(kk, column);
             for a in 0..DB {
                 let gak = gf[(a, kk)];
-                for (o, p) in self.work[a * n..(a + 1) * n].iter_mut().zip(&column) {
+                for (o, p) in cross[a * n..(a + 1) * n].iter_mut().zip(column.iter()) {
                     *o += gak * p;
                 }
             }
         }
-        check_finite("new block cross covariance", &self.work)?;
+        check_finite("new block cross covariance", cross)?;
         self.append(b, &pbb);
         for a in 0..DB {
             for j in 0..n {
