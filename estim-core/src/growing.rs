@@ -4,7 +4,7 @@
 //! filter ([`GrowingEkf`]): the state of EKF-SLAM.
 //!
 //! Models are the ones written for everything else: the motion model is a
-//! [`Process`] on the fixed part, an observation a [`Measurement`] of the
+//! [`Process`] on the fixed part, an observation a [`Measurement`](crate::Measurement) of the
 //! fixed part and one block (a [`Joint`] space, its `H` derived on those few
 //! directions), a new block's initialiser an [`InverseMeasurement`]. The
 //! back-end does the `O(n)` and `O(n²)` work around them, exploiting that
@@ -18,7 +18,7 @@
 //!
 //! The covariance is one dense symmetric matrix on faer, of which the lower
 //! triangle is stored column by column (so the update streams through it
-//! once); the small innovation covariance is factorised by [`Ldl`]. This
+//! once); the small innovation covariance is factorised by [`Ldl`](crate::Ldl). This
 //! module is compiled with estim-core's `growing` feature (which brings in
 //! faer).
 //!
@@ -29,23 +29,22 @@
 //! localization and map building (SLAM) problem*, IEEE T-RA 17(3), 2001;
 //! Bailey et al., *Consistency of the EKF-SLAM algorithm*, IROS 2006.
 
+mod blocks;
 mod inverse;
 mod lower;
 mod snapshot;
+mod update;
 
 pub use inverse::{InverseJacobian, InverseMeasurement};
 
 use crate::error::Error;
-use crate::filter::{Belief, check_measurement};
-use crate::innovation::{Gate, Innovation};
-use crate::jacobian::{measurement_jacobian, process_jacobian};
-use crate::linalg::{Ldl, all_finite, check_dt, check_finite, check_process_noise, check_result};
-use crate::model::{Measurement, Process};
-use crate::space::{Cov, Joint, Space, State, Tangent};
-use inverse::Inverted;
+use crate::filter::Belief;
+use crate::jacobian::process_jacobian;
+use crate::linalg::{check_dt, check_finite, check_process_noise, check_result};
+use crate::model::Process;
+use crate::space::{Cov, Joint, State, Sum};
 use lower::Lower;
-use nalgebra::{Const, SMatrix, SVector};
-use std::marker::PhantomData;
+use nalgebra::{Const, SMatrix};
 
 /// An extended Kalman filter on a state that grows: a fixed part `F` and
 /// blocks `B` (all of one type), with one covariance over all of them.
@@ -126,8 +125,9 @@ where
     ///
     /// # Errors
     ///
-    /// Those of [`Belief::new`]: a non-finite `fixed`, or a `p` that is not
-    /// a covariance.
+    /// [`Error::NonFinite`] for a non-finite `fixed`, and those of
+    /// [`check_covariance`](crate::check_covariance) for `p`, which may be
+    /// semi-definite (a robot placed exactly at the origin of its map).
     pub fn new(fixed: F, p: Cov<F>) -> Result<Self, Error> {
         check_finite("initial covariance P", p.as_slice())?;
         if !fixed.is_finite() {
@@ -234,12 +234,13 @@ where
     }
 
     /// The fixed part and block `index` as one value of their joint space,
-    /// what a [`Measurement`] of a block sees.
+    /// what a [`Measurement`](crate::Measurement) of a block sees.
     ///
     /// # Errors
     ///
     /// [`Error::NoSuchBlock`] past the end.
     pub fn joint<const D: usize>(&self, index: usize) -> Result<Joint<F, B, D>, Error> {
+        let () = Sum::<DF, DB, D>::HOLDS;
         self.check_index(index)?;
         Ok(Joint::new(self.fixed.clone(), self.blocks[index].clone()))
     }
@@ -257,6 +258,7 @@ where
     }
 
     fn joint_columns<const D: usize>(&self, index: usize) -> [usize; D] {
+        let () = Sum::<DF, DB, D>::HOLDS;
         let o = self.offset(index);
         std::array::from_fn(|k| if k < DF { k } else { o + k - DF })
     }
@@ -344,346 +346,6 @@ where
         }
         self.fixed = fx;
         Ok(())
-    }
-
-    /// Fuses reading `z` of block `index` by `sensor`, a measurement of the
-    /// joint space (fixed part, block): `H` (the model's, or derived on the
-    /// `D` joint directions) has no other columns, so `S = H P_jj Hᵀ + R`
-    /// costs `O(D²)`, the gain `O(n D m)`, and the covariance
-    /// `P ← P - K S Kᵀ` one pass over the stored triangle. Every block moves
-    /// by its share of the gain.
-    ///
-    /// The report's `gain` holds the rows of `K` for the joint space (the
-    /// fixed part, then block `index`); the gain of the other blocks is not
-    /// kept. A reading the sensor's gate rejects changes nothing.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::NoSuchBlock`] for a block past the end, a non-finite `z`,
-    /// `R`, `h(x)` or `H`, an `R` with a negative variance, an `S` that is
-    /// not positive definite, a gate built for another dimension. The filter
-    /// is unchanged on error.
-    pub fn update<M, const D: usize, const MD: usize>(
-        &mut self,
-        index: usize,
-        sensor: &M,
-        z: &M::Output,
-    ) -> Result<Innovation<M::Output, Joint<F, B, D>>, Error>
-    where
-        M: Measurement<Joint<F, B, D>>,
-        M::Output: State<Dim = Const<MD>>,
-    {
-        let x = self.joint::<D>(index)?;
-        let r = sensor.noise(&x);
-        check_measurement(z, &r)?;
-        let (hx, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MD>(sensor, &x);
-        if !hx.is_finite() {
-            return Err(Error::NonFinite { what: "predicted measurement h(x)" });
-        }
-        self.correct(index, z.ominus(&hx), &h, &r, &sensor.gate())
-    }
-
-    /// [`update`](Self::update) with `H` taken at `at` instead of at the
-    /// estimate (the residual is still `z ⊟ h(x)` at the estimate): for
-    /// first-estimates Jacobians, `at` holds the fixed part's and the
-    /// block's first estimates.
-    ///
-    /// # Errors
-    ///
-    /// As [`update`](Self::update), and a non-finite `at`; nothing changes
-    /// on error.
-    pub fn update_linearized<M, const D: usize, const MD: usize>(
-        &mut self,
-        index: usize,
-        sensor: &M,
-        z: &M::Output,
-        at: &Joint<F, B, D>,
-    ) -> Result<Innovation<M::Output, Joint<F, B, D>>, Error>
-    where
-        M: Measurement<Joint<F, B, D>>,
-        M::Output: State<Dim = Const<MD>>,
-    {
-        let x = self.joint::<D>(index)?;
-        if !at.is_finite() {
-            return Err(Error::NonFinite { what: "linearisation point" });
-        }
-        let r = sensor.noise(&x);
-        check_measurement(z, &r)?;
-        let hx = sensor.measure::<f64>(&x);
-        if !hx.is_finite() {
-            return Err(Error::NonFinite { what: "predicted measurement h(x)" });
-        }
-        let (_, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MD>(sensor, at);
-        self.correct(index, z.ominus(&hx), &h, &r, &sensor.gate())
-    }
-
-    /// [`update`](Self::update) as an iterated EKF: the joint estimate is
-    /// moved to the Gauss-Newton optimum of the measurement and its prior,
-    /// `x_{k+1} = x₀ ⊞ K_k (z ⊟ h(x_k) + H_k (x_k ⊟ x₀))` with `H_k` and
-    /// `K_k` at `x_k`, until the step is below `1e-9` of the joint state's
-    /// scale or after `iterations` steps; then the whole state is corrected
-    /// and the covariance updated once, with the last linearisation. Each
-    /// iteration costs a Jacobian and `O(D²)`; the update itself costs as
-    /// [`update`](Self::update). With `iterations = 1` it is `update`.
-    /// The report's residual is the last iteration's `z ⊟ h(x_k) + H_k (x_k ⊟ x₀)`.
-    ///
-    /// Worth it where `h` bends within the prior's spread: a bearing
-    /// measured from a robot whose heading is uncertain, a landmark seen
-    /// far away.
-    ///
-    /// # References
-    ///
-    /// Bell and Cathey, *The iterated Kalman filter update as a Gauss-Newton
-    /// method*, IEEE TAC 38(2), 1993.
-    ///
-    /// # Errors
-    ///
-    /// As [`update`](Self::update); nothing changes on error.
-    pub fn update_iterated<M, const D: usize, const MD: usize>(
-        &mut self,
-        index: usize,
-        sensor: &M,
-        z: &M::Output,
-        iterations: usize,
-    ) -> Result<Innovation<M::Output, Joint<F, B, D>>, Error>
-    where
-        M: Measurement<Joint<F, B, D>>,
-        M::Output: State<Dim = Const<MD>>,
-    {
-        let x0 = self.joint::<D>(index)?;
-        let r = sensor.noise(&x0);
-        check_measurement(z, &r)?;
-        let p = self.joint_covariance::<D>(index)?;
-        let mut x = x0.clone();
-        let mut last = None;
-        for _ in 0..iterations.max(1) {
-            let (hx, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MD>(sensor, &x);
-            if !hx.is_finite() {
-                return Err(Error::NonFinite { what: "predicted measurement h(x)" });
-            }
-            check_finite("measurement Jacobian H", h.as_slice())?;
-            let y = z.ominus(&hx) + h * x.ominus(&x0);
-            let s = h * p * h.transpose() + r;
-            let ldl = Ldl::new(&s).ok_or(Error::NotPositiveDefinite { what: "innovation covariance S" })?;
-            let pht = p * h.transpose();
-            let mut k = SMatrix::<f64, D, MD>::zeros();
-            for row in 0..D {
-                k.set_row(row, &ldl.solve(&pht.row(row).transpose()).transpose());
-            }
-            let next = x0.oplus(&(k * y));
-            let step = next.ominus(&x).amax();
-            let scale = x.ominus(&x0).amax().max(1.0);
-            last = Some((y, h));
-            if !next.is_finite() {
-                break;
-            }
-            x = next;
-            if step <= 1e-9 * scale {
-                break;
-            }
-        }
-        let (y, h) = last.expect("at least one iteration");
-        self.correct(index, y, &h, &r, &sensor.gate())
-    }
-
-    /// The update with the innovation `y` and `H` given (the sensor
-    /// supplies `R` and its gate): the numerics behind
-    /// [`update`](Self::update) and [`update_iterated`](Self::update_iterated).
-    fn correct<O, const D: usize, const MD: usize>(
-        &mut self,
-        index: usize,
-        y: SVector<f64, MD>,
-        h: &SMatrix<f64, MD, D>,
-        r: &SMatrix<f64, MD, MD>,
-        gate: &Gate,
-    ) -> Result<Innovation<O, Joint<F, B, D>>, Error>
-    where
-        O: State<Dim = Const<MD>>,
-    {
-        check_finite("measurement Jacobian H", h.as_slice())?;
-        if !all_finite(y.as_slice()) {
-            return Err(Error::NonFinite { what: "innovation y" });
-        }
-        let n = self.dim();
-        let cols = self.joint_columns::<D>(index);
-        // the D columns of P that H reads, then U = P Hᵀ, then K = U S⁻¹,
-        // each n × (D | MD | MD) column-major in the scratch space
-        self.work.clear();
-        self.work.resize((D + 2 * MD) * n, 0.0);
-        let (columns, rest) = self.work.split_at_mut(D * n);
-        let (u, k) = rest.split_at_mut(MD * n);
-        for (c, out) in cols.iter().zip(columns.chunks_exact_mut(n)) {
-            self.p.column_into(*c, out);
-        }
-        let pjj = SMatrix::<f64, D, D>::from_fn(|a, b| columns[b * n + cols[a]]);
-        let s = h * pjj * h.transpose() + r;
-        let s = (s + s.transpose()) * 0.5;
-        for (m, um) in u.chunks_exact_mut(n).enumerate() {
-            for (kk, column) in columns.chunks_exact(n).enumerate() {
-                let hmk = h[(m, kk)];
-                for (o, p) in um.iter_mut().zip(column) {
-                    *o += hmk * p;
-                }
-            }
-        }
-        let ldl = Ldl::new(&s).ok_or(Error::NotPositiveDefinite { what: "innovation covariance S" })?;
-        let nis = ldl.quadratic(&y);
-        if !nis.is_finite() {
-            return Err(Error::NonFinite { what: "innovation y" });
-        }
-        let test_ratio = gate.test_ratio(&y, &s, nis)?;
-        for i in 0..n {
-            let ki = ldl.solve(&SVector::<f64, MD>::from_fn(|m, _| u[m * n + i]));
-            for m in 0..MD {
-                k[m * n + i] = ki[m];
-            }
-        }
-        if !all_finite(k) {
-            return Err(Error::NonFinite { what: "gain K" });
-        }
-        let report = Innovation {
-            residual: y,
-            covariance: s,
-            gain: SMatrix::<f64, D, MD>::from_fn(|a, m| k[m * n + cols[a]]),
-            nis,
-            test_ratio,
-            accepted: test_ratio <= 1.0,
-        };
-        if !report.accepted {
-            return Ok(report);
-        }
-        // the correction δ = K y, checked whole before anything moves, in
-        // the scratch the gathered columns held (no longer needed)
-        let (columns, rest) = self.work.split_at_mut(D * n);
-        let (u, k) = rest.split_at(MD * n);
-        let delta = &mut columns[..n];
-        for (i, d) in delta.iter_mut().enumerate() {
-            *d = (0..MD).map(|m| k[m * n + i] * y[m]).sum();
-        }
-        check_finite("state correction K y", delta)?;
-        self.fixed = self.fixed.oplus(&Tangent::<F>::from_fn(|a, _| delta[a]));
-        self.fixed.normalize();
-        for (b, d) in self.blocks.iter_mut().zip(delta[DF..].chunks_exact(DB)) {
-            *b = b.oplus(&Tangent::<B>::from_fn(|a, _| d[a]));
-            b.normalize();
-        }
-        self.p.subtract_product(k, u, MD);
-        Ok(report)
-    }
-
-    /// Adds a block from a reading `z` of it: `b = g(f, z)` by `sensor`'s
-    /// inverse model, with `G_f = ∂g/∂f` and `G_z = ∂g/∂z` (analytic or
-    /// derived), `P_bb = G_f P_ff G_fᵀ + G_z R G_zᵀ` and the cross terms
-    /// `P_b· = G_f P_f·` (`R` the sensor's noise at `(f, b)`). Returns the
-    /// new block's index. Cost `O(dim F · dim B · n)`.
-    ///
-    /// # Errors
-    ///
-    /// A non-finite `z`, `R`, block or Jacobian; an `R` with a negative
-    /// variance. The filter is unchanged on error.
-    pub fn augment<M, Z, const D: usize>(&mut self, sensor: &M, z: &Z) -> Result<usize, Error>
-    where
-        M: Measurement<Joint<F, B, D>, Output = Z> + InverseMeasurement<F, B, Reading = Z>,
-        Z: State<Dim = Const<DB>>,
-    {
-        if !z.is_finite() {
-            return Err(Error::NonFinite { what: "measurement z" });
-        }
-        let at = Joint::<F, Z, D>::new(self.fixed.clone(), z.clone());
-        let (mut b, g) =
-            measurement_jacobian::<Joint<F, Z, D>, Inverted<M, B>, D, DB>(&Inverted(sensor, PhantomData), &at);
-        b.normalize();
-        if !b.is_finite() {
-            return Err(Error::NonFinite { what: "new block g(x, z)" });
-        }
-        check_finite("inverse measurement Jacobian G", g.as_slice())?;
-        let r = sensor.noise(&Joint::new(self.fixed.clone(), b.clone()));
-        check_measurement(z, &r)?;
-        let gf = g.fixed_columns::<DF>(0).into_owned();
-        let gz = g.fixed_columns::<DB>(DF).into_owned();
-        let pbb = gf * self.fixed_covariance() * gf.transpose() + gz * r * gz.transpose();
-        let pbb = (pbb + pbb.transpose()) * 0.5;
-        check_result("new block covariance", &pbb)?;
-        // row a of the new block against every old direction j: Σ_k G_f[a, k] P[k, j]
-        let n = self.dim();
-        self.work.clear();
-        self.work.resize((DB + 1) * n, 0.0);
-        let (cross, column) = self.work.split_at_mut(DB * n);
-        for kk in 0..DF {
-            self.p.column_into(kk, column);
-            for a in 0..DB {
-                let gak = gf[(a, kk)];
-                for (o, p) in cross[a * n..(a + 1) * n].iter_mut().zip(column.iter()) {
-                    *o += gak * p;
-                }
-            }
-        }
-        check_finite("new block cross covariance", cross)?;
-        self.append(b, &pbb);
-        for a in 0..DB {
-            for j in 0..n {
-                self.p.set(n + a, j, self.work[a * n + j]);
-            }
-        }
-        Ok(self.blocks.len() - 1)
-    }
-
-    /// Adds block `b` with covariance `p`, uncorrelated with everything
-    /// else (a landmark whose position is known independently). Returns its
-    /// index. Cost `O(n)` amortised.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::NonFinite`] for a non-finite `b`; those of
-    /// [`check_covariance`](crate::check_covariance) (semi-definite allowed)
-    /// for `p`. The filter is unchanged on error.
-    pub fn push(&mut self, b: B, p: Cov<B>) -> Result<usize, Error> {
-        if !b.is_finite() {
-            return Err(Error::NonFinite { what: "new block" });
-        }
-        crate::linalg::check_covariance("new block covariance", &p, true)?;
-        self.append(b, &p);
-        Ok(self.blocks.len() - 1)
-    }
-
-    /// Appends `b` with covariance `p`, its cross terms zero.
-    fn append(&mut self, b: B, p: &SMatrix<f64, DB, DB>) {
-        let n = self.dim();
-        self.p.grow(DB);
-        for j in 0..DB {
-            for i in j..DB {
-                self.p.set(n + i, n + j, p[(i, j)]);
-            }
-        }
-        self.blocks.push(b);
-    }
-
-    /// Removes block `index` and its rows and columns of the covariance;
-    /// the last block takes its place (its index becomes `index`), as
-    /// `Vec::swap_remove`. Returns the removed block. Cost `O(n)`.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::NoSuchBlock`] past the end (the filter is unchanged).
-    pub fn remove(&mut self, index: usize) -> Result<B, Error> {
-        self.check_index(index)?;
-        let last = self.blocks.len() - 1;
-        if index != last {
-            let (o, ol) = (self.offset(index), self.offset(last));
-            for a in 0..DB {
-                for j in (0..ol).filter(|j| !(o..o + DB).contains(j)) {
-                    let v = self.p.get(ol + a, j);
-                    self.p.set(o + a, j, v);
-                }
-                for b in 0..=a {
-                    let v = self.p.get(ol + a, ol + b);
-                    self.p.set(o + a, o + b, v);
-                }
-            }
-            self.blocks.swap(index, last);
-        }
-        self.p.shrink(DB);
-        Ok(self.blocks.pop().expect("checked: at least one block"))
     }
 }
 

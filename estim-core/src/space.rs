@@ -19,6 +19,8 @@ mod vector;
 
 pub use angle::{Angle, wrap_angle};
 pub use joint::Joint;
+#[cfg(feature = "growing")]
+pub(crate) use joint::Sum;
 pub use rotation::{exp_rotation, log_rotation, right_jacobian};
 
 use crate::error::Error;

@@ -454,3 +454,42 @@ fn snapshots_round_trip_bit_for_bit_and_bad_ones_are_refused() {
     assert!((0..5).all(|i| (ok.covariance(i, i) - 1.0).abs() < 1e-15));
     let _ = ok.fixed().oplus(&Vector3::zeros());
 }
+
+/// A perfect reading (`R = 0`) of a block known exactly rounds the updated
+/// variance below zero: the update refuses it (a filter whose own snapshot
+/// it would refuse to read back must not be made) and changes nothing.
+#[test]
+fn an_update_whose_result_is_not_a_covariance_is_refused() {
+    struct Offset(f64);
+    impl Measurement<Joint<f64, f64, 2>> for Offset {
+        type Output = f64;
+        fn measure<T: Real>(&self, x: &Joint<T, T, 2>) -> T {
+            x.block - x.fixed
+        }
+        fn noise(&self, _x: &Joint<f64, f64, 2>) -> Cov<f64> {
+            nalgebra::Matrix1::new(self.0)
+        }
+    }
+    let mut refused = 0;
+    for k in 0..200 {
+        let mut g = GrowingEkf::<f64, f64>::new(0.0, nalgebra::Matrix1::new(0.1)).unwrap();
+        g.push(1.0, nalgebra::Matrix1::new(0.4)).unwrap();
+        g.update(0, &Offset(0.0), &(1.0 + 0.01 * k as f64)).unwrap();
+        g.push(2.0, nalgebra::Matrix1::new(0.0)).unwrap();
+        let before = serde_json::to_string(&g).unwrap();
+        match g.update(1, &Offset(0.0), &(2.5 + 0.003 * k as f64)) {
+            Ok(_) => {
+                // accepted: then its snapshot reads back
+                let text = serde_json::to_string(&g).unwrap();
+                assert!(serde_json::from_str::<GrowingEkf<f64, f64>>(&text).is_ok());
+            }
+            Err(e) => {
+                assert!(matches!(e, Error::NegativeVariance { what: "updated covariance P", .. }), "{e}");
+                assert_eq!(serde_json::to_string(&g).unwrap(), before);
+                refused += 1;
+            }
+        }
+    }
+    // the reviewer's reproduction rounded below zero in about 45 % of cases
+    assert!(refused > 0);
+}

@@ -38,7 +38,7 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
     let mut mean = [Vec::new(), Vec::new()];
     let mut example: Option<(Vec<Pose<f64>>, SimRun)> = None;
     for seed in 0..runs {
-        let steps = simulate(&world, &cfg, 100 + seed);
+        let steps = simulate(&world, &cfg, 100 + seed)?;
         for (k, fej) in [false, true].into_iter().enumerate() {
             let run = run_simulation(&steps, start(&world), &cfg, fej, None)?;
             mean[k].resize(run.nees.len(), (0.0, 0.0));
@@ -72,7 +72,7 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
     ));
     report.table(&table);
     // association on one run
-    let steps = simulate(&world, &cfg, 7);
+    let steps = simulate(&world, &cfg, 7)?;
     let mut assoc = Table::new(&["association", "readings used", "given to the wrong landmark", "landmarks"]);
     for (name, a) in [
         ("known ids", None),
@@ -120,7 +120,7 @@ fn pose_rmse(world: &World, cfg: &SimConfig, fej: bool) -> Result<f64, Box<dyn E
     let mut sum = 0.0;
     let mut n = 0;
     for seed in 0..5 {
-        let steps = simulate(world, cfg, 500 + seed);
+        let steps = simulate(world, cfg, 500 + seed)?;
         let run = run_simulation(&steps, start(world), cfg, fej, None)?;
         for (s, p) in steps.iter().zip(&run.poses) {
             sum += (s.truth.x - p.x).powi(2) + (s.truth.y - p.y).powi(2);

@@ -43,10 +43,10 @@ impl<F, B, const D: usize> Joint<F, B, D> {
 
 /// Refuses, at compile time, a `Joint` whose `D` is not the sum of its
 /// parts' dimensions.
-struct Sum<const DF: usize, const DB: usize, const D: usize>;
+pub(crate) struct Sum<const DF: usize, const DB: usize, const D: usize>;
 
 impl<const DF: usize, const DB: usize, const D: usize> Sum<DF, DB, D> {
-    const HOLDS: () = assert!(D == DF + DB, "Joint<F, B, D>: D must be dim F + dim B");
+    pub(crate) const HOLDS: () = assert!(D == DF + DB, "Joint<F, B, D>: D must be dim F + dim B");
 }
 
 /// `(a, b)` as one vector.

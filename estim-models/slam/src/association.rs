@@ -3,6 +3,7 @@
 //! the scan's readings together, so that a pairing that fits alone but not
 //! with the others is refused.
 
+use estim_core::Error;
 use serde::{Deserialize, Serialize};
 
 /// How the readings of a scan are paired with landmarks.
@@ -42,6 +43,28 @@ pub struct Gates {
     pub probation: u64,
 }
 
+impl Gates {
+    /// Checks the gates: `pair` and `augment` finite and positive,
+    /// `augment` not below `pair`, `joint_probability` in (0, 1).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] naming the first that is not.
+    pub fn check(&self) -> Result<(), Error> {
+        let bad = |what, value, expected| Err(Error::InvalidParameter { what, value, expected });
+        if !(self.pair > 0.0 && self.pair.is_finite()) {
+            return bad("pairing gate", self.pair, "finite and positive");
+        }
+        if !(self.augment >= self.pair && self.augment.is_finite()) {
+            return bad("augmentation gate", self.augment, "finite and not below the pairing gate");
+        }
+        if !(self.joint_probability > 0.0 && self.joint_probability < 1.0) {
+            return bad("joint compatibility probability", self.joint_probability, "in (0, 1)");
+        }
+        Ok(())
+    }
+}
+
 impl Default for Gates {
     /// Bailey's gates (4 and 25), JCBB at 99 %, no pruning.
     fn default() -> Self {
@@ -68,9 +91,21 @@ pub(crate) fn nearest_neighbour(fits: &[Vec<Fit>], pair: f64) -> Vec<Option<usiz
         .collect()
 }
 
-/// JCBB over the readings' individually compatible fits. `joint_passes`
-/// says whether a hypothesis (a place or none per reading) passes the joint
-/// test and gives its joint NIS.
+/// How many joint tests one scan's JCBB may make before it keeps the best
+/// hypothesis found so far.
+pub const JCBB_BUDGET: usize = 20_000;
+
+/// JCBB over the readings' individually compatible fits. `joint` says
+/// whether a hypothesis (a place or none per reading) passes the joint test
+/// and gives its joint NIS.
+///
+/// Branch and bound on two things: a branch that cannot reach the best
+/// number of pairings is cut (Neira and Tardós's bound), and so is one that
+/// can only tie it with a joint NIS already no lower than the best's (the
+/// joint NIS of a hypothesis never falls as pairs are added: each adds a
+/// Schur complement's quadratic form). Candidates are tried in order of
+/// their own NIS, so good hypotheses come first. After [`JCBB_BUDGET`]
+/// joint tests the search stops with the best it has.
 pub(crate) fn jcbb(
     fits: &[Vec<Fit>],
     pair: f64,
@@ -84,8 +119,13 @@ pub(crate) fn jcbb(
             c.into_iter().map(|f| f.place).collect()
         })
         .collect();
-    let mut search =
-        Search { candidates: &candidates, best: vec![None; fits.len()], best_pairs: 0, best_nis: f64::INFINITY };
+    let mut search = Search {
+        candidates: &candidates,
+        best: vec![None; fits.len()],
+        best_pairs: 0,
+        best_nis: f64::INFINITY,
+        budget: JCBB_BUDGET,
+    };
     let mut hypothesis = Vec::with_capacity(fits.len());
     search.descend(&mut hypothesis, 0.0, joint);
     search.best
@@ -96,6 +136,7 @@ struct Search<'a> {
     best: Vec<Option<usize>>,
     best_pairs: usize,
     best_nis: f64,
+    budget: usize,
 }
 
 impl Search<'_> {
@@ -107,6 +148,10 @@ impl Search<'_> {
     ) {
         let i = hypothesis.len();
         let pairs = hypothesis.iter().flatten().count();
+        let potential = pairs + (self.candidates.len() - i);
+        if potential < self.best_pairs || (potential == self.best_pairs && nis >= self.best_nis) {
+            return;
+        }
         if i == self.candidates.len() {
             if pairs > self.best_pairs || (pairs == self.best_pairs && pairs > 0 && nis < self.best_nis) {
                 self.best = hypothesis.clone();
@@ -119,15 +164,19 @@ impl Search<'_> {
             if hypothesis.contains(&Some(place)) {
                 continue;
             }
+            if self.budget == 0 {
+                break;
+            }
+            self.budget -= 1;
             hypothesis.push(Some(place));
             if let Some(joint_nis) = joint(hypothesis) {
                 self.descend(hypothesis, joint_nis, joint);
             }
             hypothesis.pop();
         }
-        // the star branch (reading i paired with nothing) while it can
-        // still match the best: pairs so far plus every reading left
-        if pairs + (self.candidates.len() - i - 1) >= self.best_pairs {
+        // the star branch (reading i paired with nothing), bounded at the
+        // next node
+        {
             hypothesis.push(None);
             self.descend(hypothesis, nis, joint);
             hypothesis.pop();

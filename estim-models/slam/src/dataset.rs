@@ -8,13 +8,14 @@
 //!   `(x, y)` in the vehicle frame, and the upper triangle of that point's
 //!   covariance.
 //!
-//! Read with the csv crate into serde rows; a bad line is reported by its
-//! number.
+//! Fields are separated by any whitespace (as GTSAM reads them), each line
+//! deserialised by serde through the csv crate's records; a bad line is
+//! reported by its number.
 
 use estim_core::check_covariance;
 use estim_robot::Increment;
 use nalgebra::{Matrix2, Matrix3};
-use std::io::Read;
+use std::io::{BufRead, Read};
 use std::path::Path;
 
 /// One line of a dataset.
@@ -93,9 +94,10 @@ type LandmarkRow = (String, u64, u64, f64, f64, f64, f64, f64);
 ///
 /// # Errors
 ///
-/// [`DatasetError::Io`] when the file cannot be read, [`DatasetError::Line`]
-/// for a line of another kind, a missing or extra field, a field that is
-/// not a number (or not finite), or a covariance that is not one.
+/// [`DatasetError::Io`] when the file cannot be opened, [`DatasetError::Line`]
+/// for a line that cannot be read, of another kind, with a field missing or
+/// extra, a field that is not a number (or not finite), or a covariance
+/// that is not one.
 pub fn read_dataset(path: impl AsRef<Path>) -> Result<Dataset, DatasetError> {
     let path = path.as_ref();
     let file =
@@ -118,25 +120,21 @@ pub fn read_dataset(path: impl AsRef<Path>) -> Result<Dataset, DatasetError> {
 ///
 /// As [`read_dataset`], without the file.
 pub fn parse_dataset(reader: impl Read) -> Result<Dataset, DatasetError> {
-    let mut csv = csv::ReaderBuilder::new()
-        .delimiter(b' ')
-        .has_headers(false)
-        .flexible(true)
-        .trim(csv::Trim::All)
-        .from_reader(reader);
     let mut records = Vec::new();
-    let mut row = csv::StringRecord::new();
-    let mut line = 0;
-    loop {
-        let more =
-            csv.read_record(&mut row).map_err(|e| DatasetError::Line { line: line + 1, message: e.to_string() })?;
-        if !more {
-            break;
-        }
-        line = row.position().map_or(line + 1, |p| p.line());
+    // lines are split here (so that CRLF endings, blank lines, tabs and runs
+    // of spaces are read as GTSAM reads them, and every line keeps its
+    // number); each line's fields become a csv record, deserialised by serde
+    for (index, text) in std::io::BufReader::new(reader).lines().enumerate() {
+        let line = index as u64 + 1;
+        let text = text.map_err(|e| DatasetError::Line { line, message: e.to_string() })?;
+        let fields: Vec<&str> = text.split_whitespace().collect();
         let bad = |message: String| DatasetError::Line { line, message };
-        match row.get(0) {
+        let row = csv::StringRecord::from(fields.clone());
+        match fields.first().copied() {
             Some("ODOMETRY") => {
+                if fields.len() != 12 {
+                    return Err(bad(format!("an ODOMETRY record has 12 fields, this one {}", fields.len())));
+                }
                 let (_, from, to, dx, dy, dtheta, c11, c12, c13, c22, c23, c33): OdometryRow = row
                     .deserialize(None)
                     .map_err(|e| bad(format!("an ODOMETRY record needs `i j dx dy dθ` and 6 covariances: {e}")))?;
@@ -146,6 +144,9 @@ pub fn parse_dataset(reader: impl Read) -> Result<Dataset, DatasetError> {
                 records.push(Record::Odometry { line, from, to, increment: Increment { dx, dy, dtheta, covariance } });
             }
             Some("LANDMARK") => {
+                if fields.len() != 8 {
+                    return Err(bad(format!("a LANDMARK record has 8 fields, this one {}", fields.len())));
+                }
                 let (_, pose, landmark, x, y, c11, c12, c22): LandmarkRow = row
                     .deserialize(None)
                     .map_err(|e| bad(format!("a LANDMARK record needs `i j x y` and 3 covariances: {e}")))?;
@@ -154,7 +155,7 @@ pub fn parse_dataset(reader: impl Read) -> Result<Dataset, DatasetError> {
                 check_covariance("landmark covariance", &covariance, false).map_err(|e| bad(e.to_string()))?;
                 records.push(Record::Landmark { line, pose, landmark, at: nalgebra::Vector2::new(x, y), covariance });
             }
-            Some("") | None => {}
+            None => {}
             Some(other) => return Err(bad(format!("unknown record `{other}` (expected ODOMETRY or LANDMARK)"))),
         }
     }

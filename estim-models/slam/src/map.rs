@@ -175,13 +175,21 @@ where
         self.places.get(&id).map(|&p| self.sightings[p])
     }
 
-    /// Moves the robot ([`GrowingEkf::predict`]).
+    /// Moves the robot ([`GrowingEkf::predict`]), `F` at the estimate.
+    /// With first estimates, use
+    /// [`predict_first_estimates`](Self::predict_first_estimates) instead:
+    /// here the robot's stored prediction (where the observations' `H` are
+    /// taken) moves along, but `F` is the standard one.
     ///
     /// # Errors
     ///
     /// Those of [`GrowingEkf::predict`]; nothing changes on error.
     pub fn predict<P: Process<State = F>>(&mut self, model: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
-        self.ekf.predict(model, u, dt)
+        self.ekf.predict(model, u, dt)?;
+        if let Some(first) = &mut self.first_estimates {
+            first.predicted = self.ekf.fixed().clone();
+        }
+        Ok(())
     }
 
     /// Moves the robot with the first-estimates transition
@@ -275,8 +283,20 @@ where
         self.ids.push(id);
         self.sightings.push(1);
         self.made.push(self.scans);
-        self.next_id = self.next_id.max(id + 1);
+        self.next_id = self.next_id.max(id.saturating_add(1));
         Ok(())
+    }
+
+    /// An id for a landmark a scan makes: past every id given so far.
+    fn fresh_id(&self) -> Result<u64, Error> {
+        if self.places.contains_key(&self.next_id) {
+            return Err(Error::InvalidParameter {
+                what: "landmark id",
+                value: self.next_id as f64,
+                expected: "a free id: ids up to u64::MAX are taken",
+            });
+        }
+        Ok(self.next_id)
     }
 
     /// Associates the readings of one scan with the map by `association`,
@@ -289,10 +309,17 @@ where
     /// each reading and landmark, `y = z ⊟ h(x)`, `S = H P_jj Hᵀ + R` and
     /// its NIS, `O(L D²)` for `L` landmarks.
     ///
+    /// Readings of one landmark the map does not have yet make one landmark
+    /// each (they are not gated against each other).
+    ///
     /// # Errors
     ///
-    /// A non-finite reading, bad gates, and those of the updates; a failed
-    /// scan leaves the pairs fused before the failure in place.
+    /// A non-finite reading, bad gates ([`Gates::check`]), a sensor gate
+    /// built for another dimension, a reading whose landmark could not be
+    /// made ([`GrowingEkf::check_augment`]), or no free id: all checked
+    /// before anything changes, so such a scan changes nothing. An update
+    /// whose result the filter refuses (an overflow, a variance rounded
+    /// below zero) fails the scan with the readings before it applied.
     pub fn scan<M, Z, const D: usize>(
         &mut self,
         sensor: &M,
@@ -304,8 +331,14 @@ where
         M: Measurement<Joint<F, B, D>, Output = Z> + InverseMeasurement<F, B, Reading = Z>,
         Z: State<Dim = Const<DB>>,
     {
+        gates.check()?;
         if readings.iter().any(|z| !z.is_finite()) {
             return Err(Error::NonFinite { what: "scan reading" });
+        }
+        if let estim_core::Gate::ChiSquare { dof, .. } = sensor.gate()
+            && dof != DB
+        {
+            return Err(Error::GateDimension { gate: dof, measurement: DB });
         }
         let models: Vec<Vec<Model<DB, D>>> = readings.iter().map(|z| self.models(sensor, z)).collect();
         let fits: Vec<Vec<Fit>> = models.iter().map(|m| m.iter().map(|m| m.fit).collect()).collect();
@@ -320,14 +353,33 @@ where
         };
         let least_nis: Vec<f64> = fits.iter().map(|f| f.iter().map(|f| f.nis).fold(f64::INFINITY, f64::min)).collect();
         let ids: Vec<u64> = pairs.iter().map(|p| p.map(|place| self.ids[place]).unwrap_or(u64::MAX)).collect();
+        // what would make a landmark is checked before anything moves
+        let making: Vec<bool> =
+            (0..readings.len()).map(|i| pairs[i].is_none() && least_nis[i] > gates.augment).collect();
+        for (z, _) in readings.iter().zip(&making).filter(|(_, m)| **m) {
+            self.ekf.check_augment(sensor, z)?;
+        }
+        // ids count up from past every id given, so they are free unless the
+        // count ran into u64::MAX
+        let count = making.iter().filter(|m| **m).count() as u64;
+        if count > 0 && self.next_id.checked_add(count - 1).is_none() {
+            return Err(Error::InvalidParameter {
+                what: "landmark id",
+                value: self.next_id as f64,
+                expected: "free ids for the landmarks the scan makes",
+            });
+        }
+        if count > 0 {
+            self.fresh_id()?;
+        }
         let mut out = Vec::with_capacity(readings.len());
         for (i, z) in readings.iter().enumerate() {
             let sighting = match pairs[i] {
                 // places do not move within a scan (nothing is removed), but
                 // go by id all the same
                 Some(_) => self.fuse(self.places[&ids[i]], sensor, z)?,
-                None if least_nis[i] > gates.augment => {
-                    let id = self.next_id;
+                None if making[i] => {
+                    let id = self.fresh_id()?;
                     self.make(id, sensor, z)?;
                     Sighting::Made { id }
                 }

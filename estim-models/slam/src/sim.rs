@@ -121,17 +121,72 @@ pub struct SimStep {
     pub readings: Option<Vec<(usize, RangeBearing<f64>)>>,
 }
 
+impl SimConfig {
+    /// Checks the settings: every number finite, the speed, the control
+    /// period, the steering limits, the range and the waypoint radius
+    /// positive, the noises not negative, a scan every 1 or more steps.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] naming the first that is not.
+    pub fn check(&self) -> Result<(), Error> {
+        let positive = [
+            ("speed", self.speed),
+            ("control period", self.dt),
+            ("steering limit", self.max_steering),
+            ("steering rate limit", self.steering_rate),
+            ("sensor range", self.max_range),
+            ("waypoint radius", self.waypoint_radius),
+            ("wheelbase", self.wheelbase),
+        ];
+        for (what, value) in positive {
+            if !(value > 0.0 && value.is_finite()) {
+                return Err(Error::InvalidParameter { what, value, expected: "finite and positive" });
+            }
+        }
+        let noises = [
+            ("speed noise", self.speed_std),
+            ("steering noise", self.steering_std),
+            ("range noise", self.range_std),
+            ("bearing noise", self.bearing_std),
+        ];
+        for (what, value) in noises {
+            if !(value >= 0.0 && value.is_finite()) {
+                return Err(Error::InvalidParameter { what, value, expected: "finite and not negative" });
+            }
+        }
+        if self.observe_every == 0 {
+            return Err(Error::InvalidParameter { what: "steps per scan", value: 0.0, expected: "at least 1" });
+        }
+        Ok(())
+    }
+}
+
 /// Drives the course (Bailey's `compute_steering`: steer at the current
 /// waypoint, rate- and angle-limited) from the first waypoint heading to
-/// the second, and records every step. Deterministic for a seed.
-pub fn simulate(world: &World, config: &SimConfig, seed: u64) -> Vec<SimStep> {
+/// the second, and records every step. Deterministic for a seed. Stops
+/// after `config.laps` laps, or a million steps.
+///
+/// # Errors
+///
+/// Those of [`SimConfig::check`]; [`Error::InvalidParameter`] for a world
+/// with fewer than 2 waypoints or a non-finite waypoint or landmark.
+pub fn simulate(world: &World, config: &SimConfig, seed: u64) -> Result<Vec<SimStep>, Error> {
+    config.check()?;
+    if world.waypoints.len() < 2 {
+        let n = world.waypoints.len() as f64;
+        return Err(Error::InvalidParameter { what: "waypoints", value: n, expected: "at least 2" });
+    }
+    if !world.waypoints.iter().chain(&world.landmarks).all(|p| p.is_finite()) {
+        return Err(Error::NonFinite { what: "world point" });
+    }
     let mut rng = SplitMix64::new(seed);
-    let car = Bicycle::new(config.wheelbase, 0.0, 0.0).expect("a positive wheelbase");
+    let car = Bicycle::new(config.wheelbase, 0.0, 0.0)?;
     let w = &world.waypoints;
     let start = w[0];
     let heading = (w[1].y - start.y).atan2(w[1].x - start.x);
     let mut x = Pose::new(start.x, start.y, heading);
-    let (mut target, mut laps, mut steering) = (1 % w.len(), 0, 0.0_f64);
+    let (mut target, mut laps, mut steering) = (1, 0, 0.0_f64);
     let mut steps = Vec::new();
     let max_steps = 1_000_000;
     while laps < config.laps && steps.len() < max_steps {
@@ -174,7 +229,7 @@ pub fn simulate(world: &World, config: &SimConfig, seed: u64) -> Vec<SimStep> {
         });
         steps.push(SimStep { truth: x, control, readings });
     }
-    steps
+    Ok(steps)
 }
 
 /// A filter's run over a simulation.

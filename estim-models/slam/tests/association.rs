@@ -94,3 +94,51 @@ fn landmarks_seen_too_rarely_are_pruned() {
     assert!(slam.landmark(2).is_none() && slam.landmark(0).is_some() && slam.landmark(1).is_some());
     assert_eq!(slam.filter().dim(), 7);
 }
+
+/// What a scan refuses, it refuses before anything changes: the filter's
+/// snapshot, the map's size and the sightings are as they were.
+#[test]
+fn a_refused_scan_changes_nothing() {
+    let (mut slam, sensor, readings) = scene();
+    let snapshot =
+        |s: &Slam<Pose<f64>, Vector2<f64>>| (serde_json::to_string(s.filter()).unwrap(), s.len(), s.sightings(0));
+    let before = snapshot(&slam);
+    // a reading whose landmark would be 1e200 m away: its covariance overflows
+    let huge = RangeBearing { range: 1e200, bearing: 0.0 };
+    let out = slam.scan(
+        &sensor,
+        &[readings[0], RangeBearing { range: 20.0, bearing: 1.0 }, huge],
+        Association::Jcbb,
+        &Gates::default(),
+    );
+    assert!(matches!(out, Err(estim_core::Error::NonFinite { .. })), "{out:?}");
+    assert_eq!(snapshot(&slam), before);
+    // bad gates
+    for gates in [
+        Gates { joint_probability: 2.0, ..Gates::default() },
+        Gates { pair: f64::NAN, ..Gates::default() },
+        Gates { augment: 1.0, ..Gates::default() },
+    ] {
+        let out = slam.scan(&sensor, &readings, Association::Jcbb, &gates);
+        assert!(matches!(out, Err(estim_core::Error::InvalidParameter { .. })), "{out:?}");
+    }
+    // a sensor gate for 3 degrees of freedom on 2-D readings
+    let wrong_gate = sensor.with_gate(estim_core::Gate::chi_square(0.99, 3).unwrap());
+    let out = slam.scan(&wrong_gate, &readings, Association::NearestNeighbour, &Gates::default());
+    assert!(matches!(out, Err(estim_core::Error::GateDimension { gate: 3, measurement: 2 })), "{out:?}");
+    assert_eq!(snapshot(&slam), before);
+}
+
+/// Ids up to `u64::MAX` are the caller's; when they are taken, a scan that
+/// would make a landmark says so instead of overflowing.
+#[test]
+fn ids_at_the_end_of_the_range_are_refused_not_overflowed() {
+    let (mut slam, sensor, _) = scene();
+    slam.observe(u64::MAX, &sensor, &RangeBearing { range: 8.0, bearing: 2.0 }).unwrap();
+    let before = (serde_json::to_string(slam.filter()).unwrap(), slam.len());
+    let far = RangeBearing { range: 30.0, bearing: -1.0 };
+    let out = slam.scan(&sensor, &[far], Association::Jcbb, &Gates::default());
+    assert!(matches!(out, Err(estim_core::Error::InvalidParameter { what: "landmark id", .. })), "{out:?}");
+    assert_eq!((serde_json::to_string(slam.filter()).unwrap(), slam.len()), before);
+    assert!(slam.landmark(u64::MAX).is_some());
+}

@@ -24,7 +24,7 @@ fn start(world: &World) -> Pose<f64> {
 fn mean_nees(world: &World, cfg: &SimConfig, first_estimates: bool) -> Vec<f64> {
     let mut mean: Vec<f64> = Vec::new();
     for seed in 0..RUNS {
-        let steps = simulate(world, cfg, 100 + seed);
+        let steps = simulate(world, cfg, 100 + seed).unwrap();
         let run = run_simulation(&steps, start(world), cfg, first_estimates, None).unwrap();
         mean.resize(run.nees.len(), 0.0);
         for (m, (_, n)) in mean.iter_mut().zip(&run.nees) {
@@ -64,10 +64,27 @@ fn known_and_jcbb_association_agree_on_the_simulator() {
     // so JCBB pairs every reading as the true ids do
     let cfg = SimConfig::default();
     let world = World::course(35, 1);
-    let steps = simulate(&world, &cfg, 7);
+    let steps = simulate(&world, &cfg, 7).unwrap();
     let known = run_simulation(&steps, start(&world), &cfg, true, None).unwrap();
     let jcbb = run_simulation(&steps, start(&world), &cfg, true, Some(Association::Jcbb)).unwrap();
     assert_eq!(known.wrong, 0);
     assert!(jcbb.wrong as f64 <= 0.01 * jcbb.used as f64, "{} wrong of {}", jcbb.wrong, jcbb.used);
     assert!(jcbb.map.len() <= known.map.len() + 1, "{} landmarks for {}", jcbb.map.len(), known.map.len());
+}
+
+#[test]
+fn a_bad_simulation_is_an_error_not_a_panic() {
+    let world = World::course(5, 1);
+    for cfg in [
+        SimConfig { observe_every: 0, ..SimConfig::default() },
+        SimConfig { dt: f64::NAN, ..SimConfig::default() },
+        SimConfig { wheelbase: 0.0, ..SimConfig::default() },
+        SimConfig { bearing_std: -1.0, ..SimConfig::default() },
+    ] {
+        assert!(matches!(simulate(&world, &cfg, 1), Err(estim_core::Error::InvalidParameter { .. })));
+    }
+    let lonely = World { waypoints: world.waypoints[..1].to_vec(), ..world.clone() };
+    assert!(simulate(&lonely, &SimConfig::default(), 1).is_err());
+    let nowhere = World { waypoints: vec![], ..world };
+    assert!(simulate(&nowhere, &SimConfig::default(), 1).is_err());
 }

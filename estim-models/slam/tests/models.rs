@@ -161,3 +161,26 @@ fn three_d_points_through_the_same_generic_code() {
     let nees = Ldl::new(&slam.filter().fixed_covariance()).unwrap().quadratic(&e);
     assert!(nees < 22.5, "body NEES {nees:.1} (χ²(6) 99.9 % is 22.5)");
 }
+
+/// The reader against lines written to break it: each error names the line
+/// it is on (counted by hand here), whatever the line endings or spacing.
+#[test]
+fn the_reader_names_the_bad_line() {
+    use estim_slam::dataset::parse_dataset;
+    let odo = "ODOMETRY 0 1 0.5 0 0.01 0.0001 0 0 4e-06 0 4e-06";
+    let line_of = |text: &str| match parse_dataset(text.as_bytes()) {
+        Err(estim_slam::DatasetError::Line { line, .. }) => Some(line),
+        _ => None,
+    };
+    assert_eq!(line_of(&format!("{odo}\r\n{odo}\r\nODOMETRY 1 2 x 0 0 1 0 0 1 0 1\r\n")), Some(3));
+    assert_eq!(line_of(&format!("{odo}\n\n\n\nLANDMARK 1 9 3 4 0.4 0 -0.4\n")), Some(5));
+    assert_eq!(line_of(&format!("{odo} 7\n")), Some(1));
+    assert_eq!(line_of("LANDMARK 1 9 3 4 0.4 0\n"), Some(1));
+    assert_eq!(line_of(&format!("{odo}\nODOMETRY 1 2 \"0.5\" 0 0 1 0 0 1 0 1\n")), Some(2));
+    // tabs, runs of spaces and a leading space read as GTSAM reads them
+    let spaced = " ODOMETRY\t0 1   0.5 0 0.01 0.0001 0 0 4e-06 0 4e-06\r\n";
+    let d = parse_dataset(spaced.as_bytes()).unwrap();
+    assert_eq!(d.odometry_count(), 1);
+    let d = parse_dataset(format!("{odo}\r\n\r\nLANDMARK 1 9 3 4 0.4 0 0.4\r\n").as_bytes()).unwrap();
+    assert!(matches!(d.records[1], estim_slam::Record::Landmark { line: 3, .. }));
+}
