@@ -46,14 +46,27 @@ where
         M: Measurement<Joint<F, B, D>>,
         M::Output: State<Dim = Const<MD>>,
     {
+        let (x, r) = self.reading::<M, D, MD>(index, sensor, z)?;
+        let (hx, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MD>(sensor, &x);
+        self.correct(index, z.ominus(predicted(&hx)?), &h, &r, &sensor.gate())
+    }
+
+    /// The joint estimate a reading of block `index` sees and the
+    /// sensor's `R` there, both checked.
+    fn reading<M, const D: usize, const MD: usize>(
+        &self,
+        index: usize,
+        sensor: &M,
+        z: &M::Output,
+    ) -> Result<(Joint<F, B, D>, SMatrix<f64, MD, MD>), Error>
+    where
+        M: Measurement<Joint<F, B, D>>,
+        M::Output: State<Dim = Const<MD>>,
+    {
         let x = self.joint::<D>(index)?;
         let r = sensor.noise(&x);
         check_measurement(z, &r)?;
-        let (hx, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MD>(sensor, &x);
-        if !hx.is_finite() {
-            return Err(Error::NonFinite { what: "predicted measurement h(x)" });
-        }
-        self.correct(index, z.ominus(&hx), &h, &r, &sensor.gate())
+        Ok((x, r))
     }
 
     /// [`update`](Self::update) with `H` taken at `at` instead of at the
@@ -76,18 +89,13 @@ where
         M: Measurement<Joint<F, B, D>>,
         M::Output: State<Dim = Const<MD>>,
     {
-        let x = self.joint::<D>(index)?;
         if !at.is_finite() {
             return Err(Error::NonFinite { what: "linearisation point" });
         }
-        let r = sensor.noise(&x);
-        check_measurement(z, &r)?;
+        let (x, r) = self.reading::<M, D, MD>(index, sensor, z)?;
         let hx = sensor.measure::<f64>(&x);
-        if !hx.is_finite() {
-            return Err(Error::NonFinite { what: "predicted measurement h(x)" });
-        }
         let (_, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MD>(sensor, at);
-        self.correct(index, z.ominus(&hx), &h, &r, &sensor.gate())
+        self.correct(index, z.ominus(predicted(&hx)?), &h, &r, &sensor.gate())
     }
 
     /// [`update`](Self::update) as an iterated EKF: the joint estimate is
@@ -123,19 +131,14 @@ where
         M: Measurement<Joint<F, B, D>>,
         M::Output: State<Dim = Const<MD>>,
     {
-        let x0 = self.joint::<D>(index)?;
-        let r = sensor.noise(&x0);
-        check_measurement(z, &r)?;
+        let (x0, r) = self.reading::<M, D, MD>(index, sensor, z)?;
         let p = self.joint_covariance::<D>(index)?;
         let mut x = x0.clone();
         let mut last = None;
         for _ in 0..iterations.max(1) {
             let (hx, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MD>(sensor, &x);
-            if !hx.is_finite() {
-                return Err(Error::NonFinite { what: "predicted measurement h(x)" });
-            }
             check_finite("measurement Jacobian H", h.as_slice())?;
-            let y = z.ominus(&hx) + h * x.ominus(&x0);
+            let y = z.ominus(predicted(&hx)?) + h * x.ominus(&x0);
             let s = h * p * h.transpose() + r;
             let ldl = Ldl::new(&s).ok_or(Error::NotPositiveDefinite { what: "innovation covariance S" })?;
             let pht = p * h.transpose();
@@ -267,4 +270,9 @@ where
         self.p.subtract_product(k, u, MD);
         Ok(report)
     }
+}
+
+/// `h(x)`, if it is finite.
+fn predicted<O: Space>(hx: &O) -> Result<&O, Error> {
+    if hx.is_finite() { Ok(hx) } else { Err(Error::NonFinite { what: "predicted measurement h(x)" }) }
 }
