@@ -87,6 +87,43 @@ fn bench_growing(c: &mut Criterion) {
     g.finish();
 }
 
+/// JCBB on one dense scan: 12 readings of a 15 x 15 grid of landmarks 1 m
+/// apart, the robot 0.45 m uncertain, several candidates per reading (the
+/// search is bounded; see `estim_slam::association::JCBB_BUDGET`).
+fn bench_jcbb(c: &mut Criterion) {
+    use estim::slam::{Association, Gates, Slam};
+    let precise = RangeBearingSensor::new(0.05, 0.005).unwrap();
+    let sensor = RangeBearingSensor::new(0.3, 0.03).unwrap();
+    let start = GrowingEkf::<Pose<f64>, Point>::new(Pose::new(0.0, 0.0, 0.0), Matrix3::zeros()).unwrap();
+    let mut slam = Slam::new(start).unwrap();
+    let grid: Vec<Vector2<f64>> =
+        (0..225).map(|k| Vector2::new(3.0 + (k % 15) as f64, (k / 15) as f64 - 7.0)).collect();
+    for (id, p) in grid.iter().enumerate() {
+        let z = precise.measure::<f64>(&PoseAndPoint::new(Pose::new(0.0, 0.0, 0.0), *p));
+        slam.observe(id as u64, &precise, &z).unwrap();
+    }
+    let blur = Increment {
+        dx: 0.0,
+        dy: 0.0,
+        dtheta: 0.0,
+        covariance: Matrix3::from_diagonal(&nalgebra::Vector3::new(0.2, 0.2, 1e-4)),
+    };
+    slam.predict(&Compounding, &blur, 0.0).unwrap();
+    let readings: Vec<_> = grid[100..112]
+        .iter()
+        .map(|p| sensor.measure::<f64>(&PoseAndPoint::new(Pose::new(0.0, 0.0, 0.0), *p)))
+        .collect();
+    let mut g = c.benchmark_group("slam");
+    g.sample_size(10);
+    g.bench_function("jcbb/12-readings-225-landmarks", |b| {
+        b.iter(|| {
+            let mut s = slam.clone();
+            black_box(s.scan(&sensor, black_box(&readings), Association::Jcbb, &Gates::default()).unwrap().len())
+        })
+    });
+    g.finish();
+}
+
 fn bench_victoria_park(c: &mut Criterion) {
     let file = std::path::Path::new("../shared/data/victoria_park/victoria_park.txt");
     let Ok(data) = read_dataset(file) else {
@@ -104,5 +141,5 @@ fn bench_victoria_park(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_growing, bench_victoria_park);
+criterion_group!(benches, bench_growing, bench_jcbb, bench_victoria_park);
 criterion_main!(benches);
