@@ -40,7 +40,7 @@ pub use inverse::{InverseJacobian, InverseMeasurement};
 use crate::error::Error;
 use crate::filter::Belief;
 use crate::jacobian::process_jacobian;
-use crate::linalg::{check_dt, check_finite, check_process_noise, check_result};
+use crate::linalg::{check_dt, check_finite, check_process_noise, check_result, congruence_plus};
 use crate::model::Process;
 use crate::space::{Cov, Joint, State, Sum};
 use lower::Lower;
@@ -129,11 +129,10 @@ where
     /// [`check_covariance`](crate::check_covariance) for `p`, which may be
     /// semi-definite (a robot placed exactly at the origin of its map).
     pub fn new(fixed: F, p: Cov<F>) -> Result<Self, Error> {
-        check_finite("initial covariance P", p.as_slice())?;
+        crate::linalg::check_covariance("initial covariance P", &p, true)?;
         if !fixed.is_finite() {
             return Err(Error::NonFinite { what: "initial state x" });
         }
-        crate::linalg::check_covariance("initial covariance P", &p, true)?;
         Ok(Self::with_fixed(fixed, &p))
     }
 
@@ -252,9 +251,23 @@ where
     ///
     /// [`Error::NoSuchBlock`] past the end.
     pub fn joint_covariance<const D: usize>(&self, index: usize) -> Result<SMatrix<f64, D, D>, Error> {
-        self.check_index(index)?;
-        let cols = self.joint_columns::<D>(index);
-        Ok(SMatrix::<f64, D, D>::from_fn(|a, b| self.p.get(cols[a], cols[b])))
+        self.joint_cross_covariance(index, index)
+    }
+
+    /// The covariance between the joint state of block `a` (fixed part,
+    /// then block `a`: rows) and that of block `b` (columns), `D × D`:
+    /// what stacks the innovation covariance of several readings of one
+    /// scan (JCBB's joint test). `joint_covariance(a)` is
+    /// `joint_cross_covariance(a, a)`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NoSuchBlock`] when either is past the end.
+    pub fn joint_cross_covariance<const D: usize>(&self, a: usize, b: usize) -> Result<SMatrix<f64, D, D>, Error> {
+        self.check_index(a)?;
+        self.check_index(b)?;
+        let (ra, cb) = (self.joint_columns::<D>(a), self.joint_columns::<D>(b));
+        Ok(SMatrix::<f64, D, D>::from_fn(|i, j| self.p.get(ra[i], cb[j])))
     }
 
     fn joint_columns<const D: usize>(&self, index: usize) -> [usize; D] {
@@ -319,8 +332,7 @@ where
         if !fx.is_finite() {
             return Err(Error::NonFinite { what: "predicted state" });
         }
-        let pff = f * self.fixed_covariance() * f.transpose() + q;
-        let pff = (pff + pff.transpose()) * 0.5;
+        let pff = congruence_plus(f, &self.fixed_covariance(), Some(q));
         check_result("predicted covariance", &pff)?;
         // P_bf ← P_bf Fᵀ, into scratch first so that a failure changes nothing:
         // new column r of the stored rows DF..n is Σ_k F[r, k] · column k

@@ -15,6 +15,8 @@ pub use checks::check_covariance;
 pub(crate) use checks::{
     all_finite, check_diagonal, check_dt, check_finite, check_process_noise, check_result, upper_finite,
 };
+#[cfg(feature = "growing")]
+pub(crate) use congruence::congruence_plus;
 pub(crate) use congruence::{
     Pattern, SPARSE_FROM, Structure, block_congruence, congruence, congruence_plus_into, near_identity_holds,
     selection, symmetrize,

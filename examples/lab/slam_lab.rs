@@ -9,17 +9,13 @@ use estim::robot::Pose;
 use estim::slam::{Association, SimConfig, SimRun, World, run_simulation, simulate};
 use std::error::Error;
 
-fn start(world: &World) -> Pose<f64> {
-    let (a, b) = (world.waypoints[0], world.waypoints[1]);
-    Pose::new(a.x, a.y, (b.y - a.y).atan2(b.x - a.x))
-}
-
 /// Runs the lab: `quick` does 10 Monte-Carlo runs of two laps, the full
 /// lab 50 of three.
 pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
     let (runs, laps) = if quick { (10, 2) } else { (50, 3) };
     let cfg = SimConfig { laps, ..SimConfig::default() };
     let world = World::course(35, 1);
+    let start = world.start().ok_or("a course of two waypoints or more")?;
     let mut report = Report::new("slam_lab");
     report.line(format!(
         "Bailey-style simulator: {} landmarks, {laps} laps of a 120 x 80 m course at {} m/s, \
@@ -40,7 +36,7 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
     for seed in 0..runs {
         let steps = simulate(&world, &cfg, 100 + seed)?;
         for (k, fej) in [false, true].into_iter().enumerate() {
-            let run = run_simulation(&steps, start(&world), &cfg, fej, None)?;
+            let run = run_simulation(&steps, start, &cfg, fej, None)?;
             mean[k].resize(run.nees.len(), (0.0, 0.0));
             for (m, (t, n)) in mean[k].iter_mut().zip(&run.nees) {
                 *m = (*t, m.1 + n / runs as f64);
@@ -79,7 +75,7 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
         ("nearest neighbour", Some(Association::NearestNeighbour)),
         ("JCBB", Some(Association::Jcbb)),
     ] {
-        let r = run_simulation(&steps, start(&world), &cfg, true, a)?;
+        let r = run_simulation(&steps, start, &cfg, true, a)?;
         assoc.row([name.to_string(), r.used.to_string(), r.wrong.to_string(), r.map.len().to_string()]);
     }
     report.line("association on one run (FEJ):");
@@ -117,11 +113,12 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
 
 /// The pose RMSE over every step of 5 runs.
 fn pose_rmse(world: &World, cfg: &SimConfig, fej: bool) -> Result<f64, Box<dyn Error>> {
+    let start = world.start().ok_or("a course of two waypoints or more")?;
     let mut sum = 0.0;
     let mut n = 0;
     for seed in 0..5 {
         let steps = simulate(world, cfg, 500 + seed)?;
-        let run = run_simulation(&steps, start(world), cfg, fej, None)?;
+        let run = run_simulation(&steps, start, cfg, fej, None)?;
         for (s, p) in steps.iter().zip(&run.poses) {
             sum += (s.truth.x - p.x).powi(2) + (s.truth.y - p.y).powi(2);
             n += 1;

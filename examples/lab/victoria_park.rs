@@ -6,7 +6,6 @@ use crate::svg::{BLACK, BLUE, GRAY, GREEN, ORANGE, Plot};
 use estim::slam::{Association, NoiseScale, Run, RunOptions, dead_reckoning, read_dataset, run_slam};
 use std::error::Error;
 use std::fs;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -155,6 +154,5 @@ fn write_landmarks(path: &PathBuf, run: &Run) -> Result<(), Box<dyn Error>> {
         w.write_record([id.to_string(), b.x.to_string(), b.y.to_string()])?;
     }
     w.flush()?;
-    std::io::stdout().flush()?;
     Ok(())
 }

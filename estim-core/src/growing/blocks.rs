@@ -6,7 +6,7 @@ use super::inverse::{InverseMeasurement, Inverted};
 use crate::error::Error;
 use crate::filter::check_measurement;
 use crate::jacobian::measurement_jacobian;
-use crate::linalg::{check_finite, check_result};
+use crate::linalg::{check_finite, check_result, congruence, congruence_plus};
 use crate::model::Measurement;
 use crate::space::{Cov, Joint, State};
 use nalgebra::{Const, SMatrix};
@@ -99,8 +99,7 @@ where
         check_measurement(z, &r)?;
         let gf = g.fixed_columns::<DF>(0).into_owned();
         let gz = g.fixed_columns::<DB>(DF).into_owned();
-        let pbb = gf * self.fixed_covariance() * gf.transpose() + gz * r * gz.transpose();
-        let pbb = (pbb + pbb.transpose()) * 0.5;
+        let pbb = congruence_plus(&gf, &self.fixed_covariance(), Some(&congruence(&gz, &r)));
         check_result("new block covariance", &pbb)?;
         Ok((b, pbb, gf))
     }
@@ -157,9 +156,8 @@ where
                     self.p.set(o + a, o + b, v);
                 }
             }
-            self.blocks.swap(index, last);
         }
         self.p.shrink(DB);
-        Ok(self.blocks.pop().expect("checked: at least one block"))
+        Ok(self.blocks.swap_remove(index))
     }
 }

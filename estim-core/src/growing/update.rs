@@ -4,10 +4,10 @@
 
 use super::GrowingEkf;
 use crate::error::Error;
-use crate::filter::check_measurement;
+use crate::filter::{check_measurement, gain};
 use crate::innovation::{Gate, Innovation};
 use crate::jacobian::measurement_jacobian;
-use crate::linalg::{Ldl, all_finite, check_finite};
+use crate::linalg::{Ldl, all_finite, check_finite, congruence_plus};
 use crate::model::Measurement;
 use crate::space::{Joint, Space, State, Tangent};
 use nalgebra::{Const, SMatrix, SVector};
@@ -134,31 +134,21 @@ where
         let (x0, r) = self.reading::<M, D, MD>(index, sensor, z)?;
         let p = self.joint_covariance::<D>(index)?;
         let mut x = x0.clone();
-        let mut last = None;
-        for _ in 0..iterations.max(1) {
+        let mut iteration = 1;
+        // the last linearisation, and the innovation there
+        let (y, h) = loop {
             let (hx, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MD>(sensor, &x);
             check_finite("measurement Jacobian H", h.as_slice())?;
             let y = z.ominus(predicted(&hx)?) + h * x.ominus(&x0);
-            let s = h * p * h.transpose() + r;
-            let ldl = Ldl::new(&s).ok_or(Error::NotPositiveDefinite { what: "innovation covariance S" })?;
-            let pht = p * h.transpose();
-            let mut k = SMatrix::<f64, D, MD>::zeros();
-            for row in 0..D {
-                k.set_row(row, &ldl.solve(&pht.row(row).transpose()).transpose());
-            }
+            let k = gain(&(p * h.transpose()), congruence_plus(&h, &p, Some(&r)), &y, &Gate::Off)?.k;
             let next = x0.oplus(&(k * y));
-            let step = next.ominus(&x).amax();
-            let scale = x.ominus(&x0).amax().max(1.0);
-            last = Some((y, h));
-            if !next.is_finite() {
-                break;
+            let converged = next.ominus(&x).amax() <= 1e-9 * x.ominus(&x0).amax().max(1.0);
+            if iteration >= iterations || converged || !next.is_finite() {
+                break (y, h);
             }
             x = next;
-            if step <= 1e-9 * scale {
-                break;
-            }
-        }
-        let (y, h) = last.expect("at least one iteration");
+            iteration += 1;
+        };
         self.correct(index, y, &h, &r, &sensor.gate())
     }
 
@@ -192,8 +182,7 @@ where
             self.p.column_into(*c, out);
         }
         let pjj = SMatrix::<f64, D, D>::from_fn(|a, b| columns[b * n + cols[a]]);
-        let s = h * pjj * h.transpose() + r;
-        let s = (s + s.transpose()) * 0.5;
+        let s = congruence_plus(h, &pjj, Some(r));
         check_finite("innovation covariance S", s.as_slice())?;
         for (m, um) in u.chunks_exact_mut(n).enumerate() {
             for (kk, column) in columns.chunks_exact(n).enumerate() {

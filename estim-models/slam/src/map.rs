@@ -7,7 +7,7 @@ use estim_core::chi_square::chi_square_quantile;
 use estim_core::growing::{GrowingEkf, InverseMeasurement};
 use estim_core::jacobian::measurement_jacobian;
 use estim_core::space::Joint;
-use estim_core::{Error, Fused, Ldl, Measurement, Process, State};
+use estim_core::{Error, Fused, Jacobian, Ldl, Measurement, Process, State};
 use nalgebra::{Const, DMatrix, DVector, SMatrix, SVector};
 use std::collections::HashMap;
 
@@ -70,8 +70,8 @@ struct FirstEstimates<F, B> {
 /// prediction gives (Huang, Mourikis and Roumeliotis, IJRR 29(5), 2010).
 pub trait FirstEstimateMotion: State + Sized {
     /// `Φ_k` with the first estimates `before = x̂_{k|k-1}` and
-    /// `after = x̂_{k+1|k}`, as an `n × n` matrix of the fixed part.
-    fn first_estimate_transition(before: &Self, after: &Self) -> nalgebra::DMatrix<f64>;
+    /// `after = x̂_{k+1|k}`.
+    fn first_estimate_transition(before: &Self, after: &Self) -> Jacobian<Self, Self>;
 }
 
 impl FirstEstimateMotion for estim_robot::Pose<f64> {
@@ -79,9 +79,9 @@ impl FirstEstimateMotion for estim_robot::Pose<f64> {
     /// Jacobian of any rigid planar motion `p' = p + R(θ) d`, `θ' = θ + δ`
     /// (unicycle, odometry, compounding), with the displacement taken
     /// between first estimates so that products of `Φ` telescope.
-    fn first_estimate_transition(before: &Self, after: &Self) -> nalgebra::DMatrix<f64> {
+    fn first_estimate_transition(before: &Self, after: &Self) -> nalgebra::Matrix3<f64> {
         let (dx, dy) = (after.x - before.x, after.y - before.y);
-        nalgebra::DMatrix::from_row_slice(3, 3, &[1.0, 0.0, -dy, 0.0, 1.0, dx, 0.0, 0.0, 1.0])
+        nalgebra::Matrix3::new(1.0, 0.0, -dy, 0.0, 1.0, dx, 0.0, 0.0, 1.0)
     }
 }
 
@@ -163,9 +163,10 @@ where
 
     /// Every landmark's id, estimate and covariance, in the filter's order.
     pub fn landmarks(&self) -> impl Iterator<Item = (u64, &B, SMatrix<f64, DB, DB>)> + '_ {
+        // ids and the filter's blocks have one length: every place is a block
         self.ids.iter().enumerate().map(|(place, &id)| {
-            let p = self.ekf.block_covariance(place).expect("every id has a place");
-            (id, self.ekf.block(place), p)
+            let o = self.ekf.offset(place);
+            (id, self.ekf.block(place), self.ekf.covariance_block::<DB, DB>(o, o))
         })
     }
 
@@ -215,7 +216,6 @@ where
         let mut after = model.predict::<f64>(self.ekf.fixed(), u, dt);
         after.normalize();
         let phi = F::first_estimate_transition(&first.predicted, &after);
-        let phi = SMatrix::<f64, DF, DF>::from_fn(|i, j| phi[(i, j)]);
         self.ekf.predict_linearized(model, u, dt, &phi)?;
         if let Some(first) = &mut self.first_estimates {
             first.predicted = self.ekf.fixed().clone();
@@ -352,7 +352,6 @@ where
             }
         };
         let least_nis: Vec<f64> = fits.iter().map(|f| f.iter().map(|f| f.nis).fold(f64::INFINITY, f64::min)).collect();
-        let ids: Vec<u64> = pairs.iter().map(|p| p.map(|place| self.ids[place]).unwrap_or(u64::MAX)).collect();
         // what would make a landmark is checked before anything moves
         let making: Vec<bool> =
             (0..readings.len()).map(|i| pairs[i].is_none() && least_nis[i] > gates.augment).collect();
@@ -375,9 +374,9 @@ where
         let mut out = Vec::with_capacity(readings.len());
         for (i, z) in readings.iter().enumerate() {
             let sighting = match pairs[i] {
-                // places do not move within a scan (nothing is removed), but
-                // go by id all the same
-                Some(_) => self.fuse(self.places[&ids[i]], sensor, z)?,
+                // places do not move within a scan: new landmarks are
+                // appended, and pruning comes after
+                Some(place) => self.fuse(place, sensor, z)?,
                 None if making[i] => {
                     let id = self.fresh_id()?;
                     self.make(id, sensor, z)?;
@@ -417,7 +416,9 @@ where
     }
 
     fn remove_place(&mut self, place: usize) -> B {
-        let b = self.ekf.remove(place).expect("a place of the map");
+        // callers pass a place from `places` or below `ids.len()`, which
+        // are the filter's blocks: the removal cannot fail
+        let b = self.ekf.remove(place).expect("a place of the map is a block of the filter");
         if let Some(first) = &mut self.first_estimates {
             first.blocks.swap_remove(place);
         }
@@ -471,13 +472,12 @@ where
             let dof = (MZ * (thresholds.len() + 1)) as f64;
             thresholds.push(chi_square_quantile(probability, dof).ok()?);
         }
-        let cols: Vec<[usize; D]> = chosen.iter().map(|m| self.columns::<D>(m.fit.place)).collect();
         let mut s = DMatrix::<f64>::zeros(k * MZ, k * MZ);
         let mut y = DVector::<f64>::zeros(k * MZ);
         for a in 0..k {
             y.rows_mut(a * MZ, MZ).copy_from(&chosen[a].y);
             for b in 0..=a {
-                let pab = SMatrix::<f64, D, D>::from_fn(|i, j| self.ekf.covariance(cols[a][i], cols[b][j]));
+                let pab = self.ekf.joint_cross_covariance::<D>(chosen[a].fit.place, chosen[b].fit.place).ok()?;
                 let mut block = chosen[a].h * pab * chosen[b].h.transpose();
                 if a == b {
                     block += chosen[a].r;
@@ -488,11 +488,6 @@ where
         }
         let nis = y.dot(&s.cholesky()?.solve(&y));
         (nis < thresholds[k - 1]).then_some(nis)
-    }
-
-    fn columns<const D: usize>(&self, place: usize) -> [usize; D] {
-        let o = self.ekf.offset(place);
-        std::array::from_fn(|k| if k < DF { k } else { o + k - DF })
     }
 }
 

@@ -108,6 +108,15 @@ fn line_error(line: u64, message: impl std::fmt::Display) -> DatasetError {
     DatasetError::Line { line, message: message.to_string() }
 }
 
+/// Refuses an odometry record that does not start where the robot is.
+fn check_from(line: u64, from: u64, at: u64) -> Result<(), DatasetError> {
+    if from == at {
+        Ok(())
+    } else {
+        Err(line_error(line, format!("odometry from pose {from}, but the robot is at pose {at}")))
+    }
+}
+
 /// Where the run starts: the first odometry record's start pose.
 fn first_pose(data: &Dataset) -> u64 {
     data.records
@@ -132,9 +141,7 @@ pub fn dead_reckoning(data: &Dataset) -> Result<Vec<(u64, Pose<f64>)>, DatasetEr
     let mut poses = vec![(at, x)];
     for r in &data.records {
         if let Record::Odometry { line, from, to, increment } = r {
-            if *from != at {
-                return Err(line_error(*line, format!("odometry from pose {from}, but the robot is at pose {at}")));
-            }
+            check_from(*line, *from, at)?;
             x = Compounding.predict::<f64>(&x, increment, 0.0);
             at = *to;
             poses.push((at, x));
@@ -159,14 +166,14 @@ pub fn run_slam(data: &Dataset, options: &RunOptions) -> Result<Run, DatasetErro
         (NoiseScale::Given(k), _) => run_scaled(data, options, k),
         (NoiseScale::MaxLikelihood, Some(_)) => run_scaled(data, options, 1.0),
         (NoiseScale::MaxLikelihood, None) => {
-            let mut best: Option<Run> = None;
-            for k in 0..=8 {
+            let mut best = run_scaled(data, options, 1.0)?;
+            for k in 1..=8 {
                 let run = run_scaled(data, options, 10f64.powf(k as f64 / 4.0))?;
-                if best.as_ref().is_none_or(|b| run.log_likelihood > b.log_likelihood) {
-                    best = Some(run);
+                if run.log_likelihood > best.log_likelihood {
+                    best = run;
                 }
             }
-            Ok(best.expect("nine runs"))
+            Ok(best)
         }
     }
 }
@@ -195,9 +202,7 @@ fn run_scaled(data: &Dataset, options: &RunOptions, odometry_scale: f64) -> Resu
         }
         match r {
             Some(Record::Odometry { line, from, to, increment }) => {
-                if *from != at {
-                    return Err(line_error(*line, format!("odometry from pose {from}, but the robot is at pose {at}")));
-                }
+                check_from(*line, *from, at)?;
                 let mut increment = *increment;
                 increment.covariance *= odometry_scale;
                 slam.predict_first_estimates(&Compounding, &increment, 0.0).map_err(|e| line_error(*line, e))?;
@@ -285,9 +290,9 @@ fn finish_map(slam: &Slam<Pose<f64>, Point>, associated: bool, taken: &HashMap<u
         for f in files {
             *counts.entry(*f).or_default() += 1;
         }
-        let (&majority, _) =
-            counts.iter().max_by_key(|(f, c)| (**c, std::cmp::Reverse(**f))).expect("a landmark has a sighting");
-        let n = counts[&majority];
+        let Some((&majority, &n)) = counts.iter().max_by_key(|(f, c)| (**c, std::cmp::Reverse(**f))) else {
+            continue;
+        };
         let entry = best.entry(majority).or_insert((map_id, 0));
         if n > entry.1 || (n == entry.1 && map_id < entry.0) {
             *entry = (map_id, n);

@@ -87,6 +87,13 @@ pub struct World {
 }
 
 impl World {
+    /// Where the vehicle starts: on the first waypoint, heading for the
+    /// second (`None` with fewer than two).
+    pub fn start(&self) -> Option<Pose<f64>> {
+        let (a, b) = (self.waypoints.first()?, self.waypoints.get(1)?);
+        Some(Pose::new(a.x, a.y, (b.y - a.y).atan2(b.x - a.x)))
+    }
+
     /// A course like Bailey's example map: a closed loop of 12 waypoints
     /// round a 120 × 80 m field, and `landmarks` points scattered within
     /// 25 m of it (seeded).
@@ -173,19 +180,16 @@ impl SimConfig {
 /// with fewer than 2 waypoints or a non-finite waypoint or landmark.
 pub fn simulate(world: &World, config: &SimConfig, seed: u64) -> Result<Vec<SimStep>, Error> {
     config.check()?;
-    if world.waypoints.len() < 2 {
+    let Some(mut x) = world.start() else {
         let n = world.waypoints.len() as f64;
         return Err(Error::InvalidParameter { what: "waypoints", value: n, expected: "at least 2" });
-    }
+    };
     if !world.waypoints.iter().chain(&world.landmarks).all(|p| p.is_finite()) {
         return Err(Error::NonFinite { what: "world point" });
     }
     let mut rng = SplitMix64::new(seed);
     let car = Bicycle::new(config.wheelbase, 0.0, 0.0)?;
     let w = &world.waypoints;
-    let start = w[0];
-    let heading = (w[1].y - start.y).atan2(w[1].x - start.x);
-    let mut x = Pose::new(start.x, start.y, heading);
     let (mut target, mut laps, mut steering) = (1, 0, 0.0_f64);
     let mut steps = Vec::new();
     let max_steps = 1_000_000;

@@ -10,22 +10,16 @@
 //! Jacobians keep the NEES in the band.
 
 use estim_core::chi_square::average_band;
-use estim_robot::Pose;
 use estim_slam::{Association, SimConfig, World, run_simulation, simulate};
 
 const RUNS: u64 = 20;
-
-fn start(world: &World) -> Pose<f64> {
-    let (a, b) = (world.waypoints[0], world.waypoints[1]);
-    Pose::new(a.x, a.y, (b.y - a.y).atan2(b.x - a.x))
-}
 
 /// The mean NEES per scan over the runs.
 fn mean_nees(world: &World, cfg: &SimConfig, first_estimates: bool) -> Vec<f64> {
     let mut mean: Vec<f64> = Vec::new();
     for seed in 0..RUNS {
         let steps = simulate(world, cfg, 100 + seed).unwrap();
-        let run = run_simulation(&steps, start(world), cfg, first_estimates, None).unwrap();
+        let run = run_simulation(&steps, world.start().unwrap(), cfg, first_estimates, None).unwrap();
         mean.resize(run.nees.len(), 0.0);
         for (m, (_, n)) in mean.iter_mut().zip(&run.nees) {
             *m += n / RUNS as f64;
@@ -65,8 +59,8 @@ fn known_and_jcbb_association_agree_on_the_simulator() {
     let cfg = SimConfig::default();
     let world = World::course(35, 1);
     let steps = simulate(&world, &cfg, 7).unwrap();
-    let known = run_simulation(&steps, start(&world), &cfg, true, None).unwrap();
-    let jcbb = run_simulation(&steps, start(&world), &cfg, true, Some(Association::Jcbb)).unwrap();
+    let known = run_simulation(&steps, world.start().unwrap(), &cfg, true, None).unwrap();
+    let jcbb = run_simulation(&steps, world.start().unwrap(), &cfg, true, Some(Association::Jcbb)).unwrap();
     assert_eq!(known.wrong, 0);
     assert!(jcbb.wrong as f64 <= 0.01 * jcbb.used as f64, "{} wrong of {}", jcbb.wrong, jcbb.used);
     assert!(jcbb.map.len() <= known.map.len() + 1, "{} landmarks for {}", jcbb.map.len(), known.map.len());
