@@ -30,11 +30,13 @@
 //! Bailey et al., *Consistency of the EKF-SLAM algorithm*, IROS 2006.
 
 mod blocks;
+mod compressed;
 mod inverse;
 mod lower;
 mod snapshot;
 mod update;
 
+pub use compressed::CompressedEkf;
 pub use inverse::{InverseJacobian, InverseMeasurement};
 
 use crate::error::Error;
@@ -291,12 +293,25 @@ where
     /// negative-variance `Q`, a non-finite `F` or result. The filter is
     /// unchanged on error.
     pub fn predict<P: Process<State = F>>(&mut self, model: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
+        let (fx, f, q) = self.motion(model, u, dt)?;
+        self.propagate(fx, &f, &q)
+    }
+
+    /// The checked motion of the fixed part: where `model` takes it, `F`
+    /// there (analytic or derived) and `Q`.
+    #[allow(clippy::type_complexity)]
+    fn motion<P: Process<State = F>>(
+        &self,
+        model: &P,
+        u: &P::Input,
+        dt: f64,
+    ) -> Result<(F, SMatrix<f64, DF, DF>, SMatrix<f64, DF, DF>), Error> {
         check_dt(dt)?;
         model.check_input(u, dt)?;
         let q = model.noise(&self.fixed, u, dt);
         check_process_noise(&q)?;
         let (fx, f) = process_jacobian::<P, DF>(model, &self.fixed, u, dt);
-        self.propagate(fx, &f, &q)
+        Ok((fx, f, q))
     }
 
     /// [`predict`](Self::predict) with the covariance carried by a given
@@ -317,12 +332,22 @@ where
         dt: f64,
         f: &SMatrix<f64, DF, DF>,
     ) -> Result<(), Error> {
+        let (fx, q) = self.motion_linearized(model, u, dt)?;
+        self.propagate(fx, f, &q)
+    }
+
+    /// The checked motion of the fixed part without its Jacobian.
+    fn motion_linearized<P: Process<State = F>>(
+        &self,
+        model: &P,
+        u: &P::Input,
+        dt: f64,
+    ) -> Result<(F, SMatrix<f64, DF, DF>), Error> {
         check_dt(dt)?;
         model.check_input(u, dt)?;
         let q = model.noise(&self.fixed, u, dt);
         check_process_noise(&q)?;
-        let fx = model.predict::<f64>(&self.fixed, u, dt);
-        self.propagate(fx, f, &q)
+        Ok((model.predict::<f64>(&self.fixed, u, dt), q))
     }
 
     /// Moves the fixed part to `fx` and the covariance by `f` and `q`.

@@ -17,8 +17,9 @@
 #![cfg(feature = "growing")]
 #![deny(clippy::float_cmp)]
 
-use estim_core::growing::{GrowingEkf, InverseMeasurement};
+use estim_core::growing::{CompressedEkf, GrowingEkf, InverseMeasurement};
 use estim_core::jacobian::{central_difference, check_measurement_jacobian};
+use estim_core::random::SplitMix64;
 use estim_core::space::Joint;
 use estim_core::{Cov, Ekf, Error, Estimator, Measurement, Predict, Process, Real, Space, State, Update, wrap_angle};
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, SMatrix, SVector, Vector2, Vector3};
@@ -492,4 +493,139 @@ fn an_update_whose_result_is_not_a_covariance_is_refused() {
     }
     // the reviewer's reproduction rounded below zero in about 45 % of cases
     assert!(refused > 0);
+}
+
+// ---------------------------------------------------------------------------
+// The compressed filter (Guivant and Nebot 2001) against the full one
+// ---------------------------------------------------------------------------
+
+/// A ring of landmarks, the robot driving round inside it.
+fn ring(n: usize) -> Vec<Vector2<f64>> {
+    (0..n)
+        .map(|i| {
+            let a = i as f64 * std::f64::consts::TAU / n as f64;
+            Vector2::new(8.0 * a.cos() + 0.3 * (i % 3) as f64, 8.0 * a.sin())
+        })
+        .collect()
+}
+
+fn assert_close(a: &GrowingEkf<Pose<f64>, Vector2<f64>>, b: &GrowingEkf<Pose<f64>, Vector2<f64>>, step: &str) {
+    assert_eq!(a.len(), b.len(), "{step}: blocks");
+    let scale = (0..b.dim()).map(|i| b.covariance(i, i)).fold(0.0, f64::max);
+    for i in 0..b.dim() {
+        for j in 0..=i {
+            let (x, y) = (a.covariance(i, j), b.covariance(i, j));
+            assert!((x - y).abs() <= 1e-10 * scale, "{step}: P({i}, {j}) = {x:e} against {y:e}");
+        }
+    }
+    let f = |g: &GrowingEkf<Pose<f64>, Vector2<f64>>| {
+        let mut v = vec![g.fixed().x, g.fixed().y, g.fixed().heading];
+        g.blocks().iter().for_each(|b| v.extend(b.iter()));
+        v
+    };
+    for (x, y) in f(a).iter().zip(&f(b)) {
+        assert!((x - y).abs() <= 1e-10 * (1.0 + y.abs()), "{step}: state {x} against {y}");
+    }
+}
+
+/// The compressed filter's whole map after leaving an area is the full
+/// filter's (the paper's claim: the same estimate, to rounding), with
+/// landmarks made inside areas, readings of the area only, and areas
+/// re-entered every few steps; inside an area its local filter is the full
+/// filter's fixed part and area blocks.
+#[test]
+fn the_compressed_filter_leaves_each_area_where_the_full_filter_is() {
+    let truth = ring(16);
+    let start = GrowingEkf::new(Pose { x: 0.0, y: 0.0, heading: 0.0 }, Matrix3::zeros()).unwrap();
+    let (mut full, mut compressed) = (start.clone(), CompressedEkf::new(start));
+    let mut rng = SplitMix64::new(7);
+    let mut robot = Pose { x: 0.0, y: 0.0, heading: 0.0 };
+    // the whole place of each true landmark once made
+    let mut made: Vec<Option<usize>> = vec![None; truth.len()];
+    let (mut areas, mut outside) = (0, 0);
+    for step in 0..120 {
+        let u = Drive { v: 1.0, w: 0.25 };
+        robot = Unicycle.predict::<f64>(&robot, &u, 0.5);
+        full.predict(&Unicycle, &u, 0.5).unwrap();
+        compressed.predict(&Unicycle, &u, 0.5).unwrap();
+        if step % 10 == 0 {
+            // a new area: the made landmarks within 9 m of the robot's estimate
+            compressed.leave().unwrap();
+            assert_close(compressed.whole().unwrap(), &full, &format!("leaving at step {step}"));
+            let at = compressed.local().fixed();
+            let near: Vec<usize> = (0..compressed.whole_len())
+                .filter(|&p| (compressed.local().block(p) - Vector2::new(at.x, at.y)).norm() < 9.0)
+                .collect();
+            compressed.enter(&near).unwrap();
+            areas += 1;
+            outside = outside.max(compressed.whole_len() - near.len());
+        }
+        for (i, l) in truth.iter().enumerate() {
+            let true_joint = Joint::<Pose<f64>, Vector2<f64>, 5>::new(robot, *l);
+            let mut z = Sighting.measure(&true_joint);
+            if z.range > 6.0 {
+                continue;
+            }
+            z.range += 0.1 * rng.normal();
+            z.bearing += 0.02 * rng.normal();
+            let local = (0..compressed.local().len()).find(|&b| compressed.whole_place(b) == made[i]);
+            match (made[i], local) {
+                (None, _) => {
+                    let place = full.augment(&Sighting, &z).unwrap();
+                    let index = compressed.augment(&Sighting, &z).unwrap();
+                    assert_eq!(compressed.whole_place(index), Some(place));
+                    made[i] = Some(place);
+                }
+                (Some(place), Some(index)) => {
+                    let a = full.update(place, &Sighting, &z).unwrap();
+                    let b = compressed.update(index, &Sighting, &z).unwrap();
+                    assert!((a.nis - b.nis).abs() <= 1e-9 * (1.0 + a.nis), "step {step}: NIS {} {}", a.nis, b.nis);
+                }
+                // outside the area: not seen (the areas are wider than the sensor's range)
+                (Some(_), None) => panic!("step {step}: landmark {i} in range but outside the area"),
+            }
+        }
+        // inside the area, the local filter is the full filter's restriction
+        let local = compressed.local();
+        assert!(
+            (local.fixed().x - full.fixed().x).abs() < 1e-10
+                && (local.fixed().heading - full.fixed().heading).abs() < 1e-10
+        );
+        for b in 0..local.len() {
+            let w = compressed.whole_place(b).unwrap();
+            assert!((local.block(b) - full.block(w)).norm() < 1e-10, "step {step}: block {b}");
+            let (ol, ow) = (local.offset(b), full.offset(w));
+            assert!((local.covariance(ol, 0) - full.covariance(ow, 0)).abs() < 1e-10);
+        }
+    }
+    // the check means something: areas left landmarks out, and landmarks
+    // were made inside them
+    assert!(areas == 12 && outside >= 3 && full.len() >= 8, "{areas} areas, {outside} outside, {}", full.len());
+    let whole = compressed.into_whole().unwrap();
+    assert_close(&whole, &full, "end");
+}
+
+/// The compressed filter's own bad input: places past the end or given
+/// twice are refused before the area changes, and a bad reading in an area
+/// changes nothing (the local filter, the auxiliary matrices: the whole map
+/// after leaving is the same as without the bad reading).
+#[test]
+fn the_compressed_filter_refuses_bad_areas_and_bad_readings() {
+    let g = growing();
+    let mut c = CompressedEkf::new(g.clone());
+    assert!(matches!(c.enter(&[0, 3]), Err(Error::NoSuchBlock { index: 3, len: 3 })));
+    assert!(matches!(c.enter(&[1, 1]), Err(Error::InvalidParameter { .. })));
+    assert!(!c.in_area());
+    c.enter(&[1]).unwrap();
+    let mut twin = c.clone();
+    let z = RangeBearing { range: 5.0, bearing: 0.2 };
+    c.update(0, &Sighting, &z).unwrap();
+    twin.update(0, &Sighting, &z).unwrap();
+    let nan = RangeBearing { range: f64::NAN, bearing: 0.0 };
+    assert!(matches!(c.update(0, &Sighting, &nan), Err(Error::NonFinite { .. })));
+    assert!(matches!(c.update(1, &Sighting, &z), Err(Error::NoSuchBlock { index: 1, len: 1 })));
+    assert!(matches!(c.predict(&Unicycle, &Drive { v: 1.0, w: 0.0 }, -1.0), Err(Error::InvalidTimeStep { .. })));
+    assert!(c.augment(&Sighting, &nan).is_err());
+    assert_eq!(c.whole_len(), 3);
+    assert_eq!(json(&c.into_whole().unwrap()), json(&twin.into_whole().unwrap()));
 }

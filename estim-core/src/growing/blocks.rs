@@ -33,6 +33,17 @@ where
         Z: State<Dim = Const<DB>>,
     {
         let (b, pbb, gf) = self.new_block::<M, Z, D>(sensor, z)?;
+        self.attach(b, &pbb, &gf)
+    }
+
+    /// Appends block `b` made with `G_f`: its covariance `pbb` and the
+    /// cross terms `G_f P_f·`.
+    pub(super) fn attach(
+        &mut self,
+        b: B,
+        pbb: &SMatrix<f64, DB, DB>,
+        gf: &SMatrix<f64, DB, DF>,
+    ) -> Result<usize, Error> {
         // row a of the new block against every old direction j: Σ_k G_f[a, k] P[k, j]
         let n = self.dim();
         self.work.clear();
@@ -48,7 +59,7 @@ where
             }
         }
         check_finite("new block cross covariance", cross)?;
-        self.append(b, &pbb);
+        self.append(b, pbb);
         for a in 0..DB {
             for j in 0..n {
                 self.p.set(n + a, j, self.work[a * n + j]);
@@ -75,7 +86,7 @@ where
 
     /// The block a reading makes, its covariance and `G_f`, checked.
     #[allow(clippy::type_complexity)]
-    fn new_block<M, Z, const D: usize>(
+    pub(super) fn new_block<M, Z, const D: usize>(
         &self,
         sensor: &M,
         z: &Z,

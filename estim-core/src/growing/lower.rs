@@ -47,6 +47,12 @@ impl Lower {
         }
     }
 
+    /// The stored matrix, to write through faer (only its lower triangle
+    /// is meaningful).
+    pub(crate) fn matrix_mut(&mut self) -> faer::MatMut<'_, f64> {
+        self.m.as_mut()
+    }
+
     /// Rows `j..n` of column `j`: the stored part of the column.
     #[inline(always)]
     pub(crate) fn lower_column(&self, j: usize) -> &[f64] {

@@ -53,7 +53,7 @@ where
 
     /// The joint estimate a reading of block `index` sees and the
     /// sensor's `R` there, both checked.
-    fn reading<M, const D: usize, const MD: usize>(
+    pub(super) fn reading<M, const D: usize, const MD: usize>(
         &self,
         index: usize,
         sensor: &M,
@@ -155,7 +155,7 @@ where
     /// The update with the innovation `y` and `H` given (the sensor
     /// supplies `R` and its gate): the numerics behind
     /// [`update`](Self::update) and [`update_iterated`](Self::update_iterated).
-    fn correct<O, const D: usize, const MD: usize>(
+    pub(super) fn correct<O, const D: usize, const MD: usize>(
         &mut self,
         index: usize,
         y: SVector<f64, MD>,
@@ -259,9 +259,17 @@ where
         self.p.subtract_product(k, u, MD);
         Ok(report)
     }
+
+    /// The whole gain `K` of the last accepted [`correct`](Self::correct),
+    /// `n × MD` column-major: it stays in the scratch space until the next
+    /// step.
+    pub(super) fn last_gain<const D: usize, const MD: usize>(&self) -> &[f64] {
+        let n = self.dim();
+        &self.work[(D + MD) * n..(D + 2 * MD) * n]
+    }
 }
 
 /// `h(x)`, if it is finite.
-fn predicted<O: Space>(hx: &O) -> Result<&O, Error> {
+pub(super) fn predicted<O: Space>(hx: &O) -> Result<&O, Error> {
     if hx.is_finite() { Ok(hx) } else { Err(Error::NonFinite { what: "predicted measurement h(x)" }) }
 }
