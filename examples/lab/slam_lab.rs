@@ -6,7 +6,7 @@ use crate::report::{Report, Table};
 use crate::svg::{BLACK, BLUE, GRAY, ORANGE, Plot, RED, save_panels};
 use estim::chi_square::average_band;
 use estim::robot::Pose;
-use estim::slam::{Association, SimConfig, SimRun, World, run_simulation, simulate};
+use estim::slam::{Association, SimConfig, SimFilter, SimRun, World, run_simulation, simulate};
 use std::error::Error;
 
 /// Runs the lab: `quick` does 10 Monte-Carlo runs of two laps, the full
@@ -36,7 +36,7 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
     for seed in 0..runs {
         let steps = simulate(&world, &cfg, 100 + seed)?;
         for (k, fej) in [false, true].into_iter().enumerate() {
-            let run = run_simulation(&steps, start, &cfg, fej, None)?;
+            let run = run_simulation(&steps, start, &cfg, &SimFilter { first_estimates: fej, ..SimFilter::default() })?;
             mean[k].resize(run.nees.len(), (0.0, 0.0));
             for (m, (t, n)) in mean[k].iter_mut().zip(&run.nees) {
                 *m = (*t, m.1 + n / runs as f64);
@@ -75,7 +75,7 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
         ("nearest neighbour", Some(Association::NearestNeighbour)),
         ("JCBB", Some(Association::Jcbb)),
     ] {
-        let r = run_simulation(&steps, start, &cfg, true, a)?;
+        let r = run_simulation(&steps, start, &cfg, &SimFilter { association: a, ..SimFilter::default() })?;
         assoc.row([name.to_string(), r.used.to_string(), r.wrong.to_string(), r.map.len().to_string()]);
     }
     report.line("association on one run (FEJ):");
@@ -118,7 +118,7 @@ fn pose_rmse(world: &World, cfg: &SimConfig, fej: bool) -> Result<f64, Box<dyn E
     let mut n = 0;
     for seed in 0..5 {
         let steps = simulate(world, cfg, 500 + seed)?;
-        let run = run_simulation(&steps, start, cfg, fej, None)?;
+        let run = run_simulation(&steps, start, cfg, &SimFilter { first_estimates: fej, ..SimFilter::default() })?;
         for (s, p) in steps.iter().zip(&run.poses) {
             sum += (s.truth.x - p.x).powi(2) + (s.truth.y - p.y).powi(2);
             n += 1;

@@ -4,10 +4,8 @@
 
 use super::GrowingEkf;
 use super::inverse::InverseMeasurement;
-use super::update::predicted;
 use crate::error::Error;
 use crate::innovation::Innovation;
-use crate::jacobian::measurement_jacobian;
 use crate::linalg::{Ldl, check_finite};
 use crate::model::{Measurement, Process};
 use crate::space::{Joint, Space, State, Tangent};
@@ -340,6 +338,23 @@ where
         }
     }
 
+    /// [`GrowingEkf::remove`], outside an area (leave it first).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] in an area, [`Error::NoSuchBlock`] past
+    /// the end; nothing changes on error.
+    pub fn remove(&mut self, index: usize) -> Result<B, Error> {
+        if self.area.is_some() {
+            return Err(Error::InvalidParameter {
+                what: "block removed in a local area",
+                value: index as f64,
+                expected: "a removal outside an area (leave it first)",
+            });
+        }
+        self.whole.remove(index)
+    }
+
     /// [`GrowingEkf::predict`] in the area.
     ///
     /// # Errors
@@ -394,9 +409,31 @@ where
         let Some(area) = &mut self.area else {
             return self.whole.update(index, sensor, z);
         };
-        let (x, r) = area.local.reading::<M, D, MD>(index, sensor, z)?;
-        let (hx, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MD>(sensor, &x);
-        let y = z.ominus(predicted(&hx)?);
+        let (y, h, r) = area.local.linearization::<M, D, MD>(index, sensor, z)?;
+        area.correct(index, y, &h, &r, sensor)
+    }
+
+    /// [`GrowingEkf::update_iterated`] of block `index` of
+    /// [`local`](Self::local).
+    ///
+    /// # Errors
+    ///
+    /// Those of [`GrowingEkf::update_iterated`]; nothing changes on error.
+    pub fn update_iterated<M, const D: usize, const MD: usize>(
+        &mut self,
+        index: usize,
+        sensor: &M,
+        z: &M::Output,
+        iterations: usize,
+    ) -> Result<Innovation<M::Output, Joint<F, B, D>>, Error>
+    where
+        M: Measurement<Joint<F, B, D>>,
+        M::Output: State<Dim = Const<MD>>,
+    {
+        let Some(area) = &mut self.area else {
+            return self.whole.update_iterated(index, sensor, z, iterations);
+        };
+        let (y, h, r) = area.local.iterated_linearization::<M, D, MD>(index, sensor, z, iterations)?;
         area.correct(index, y, &h, &r, sensor)
     }
 
@@ -420,13 +457,7 @@ where
         let Some(area) = &mut self.area else {
             return self.whole.update_linearized(index, sensor, z, at);
         };
-        if !at.is_finite() {
-            return Err(Error::NonFinite { what: "linearisation point" });
-        }
-        let (x, r) = area.local.reading::<M, D, MD>(index, sensor, z)?;
-        let hx = sensor.measure::<f64>(&x);
-        let (_, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MD>(sensor, at);
-        let y = z.ominus(predicted(&hx)?);
+        let (y, h, r) = area.local.linearization_at::<M, D, MD>(index, sensor, z, at)?;
         area.correct(index, y, &h, &r, sensor)
     }
 

@@ -82,6 +82,7 @@ impl Lower {
     /// Column `c` of the symmetric matrix, all `n` rows, into `out`: rows
     /// below `c` from row `c` of the earlier columns (one strided read
     /// each), the rest one slice copy.
+    #[inline]
     pub(crate) fn column_into(&self, c: usize, out: &mut [f64]) {
         for (i, o) in out[..c].iter_mut().enumerate() {
             *o = self.m[(c, i)];
@@ -92,7 +93,10 @@ impl Lower {
     /// `P -= K Uᵀ` on the lower triangle, for `n × m` column-major `k` and
     /// `u`: the rank-`m` part of an update. With `K = U S⁻¹` the product is
     /// symmetric, so the triangle is all of it; one pass over the stored
-    /// half, `m` multiply-adds per entry.
+    /// half, `m` multiply-adds per entry. Inline, so that it is compiled
+    /// with the optimisation of the crate that runs the filter (the
+    /// workspace's dev profile optimises the model crates, not the core).
+    #[inline]
     pub(crate) fn subtract_product(&mut self, k: &[f64], u: &[f64], m: usize) {
         let n = self.n();
         debug_assert!(k.len() == n * m && u.len() == n * m);

@@ -46,14 +46,30 @@ where
         M: Measurement<Joint<F, B, D>>,
         M::Output: State<Dim = Const<MD>>,
     {
+        let (y, h, r) = self.linearization::<M, D, MD>(index, sensor, z)?;
+        self.correct(index, y, &h, &r, &sensor.gate())
+    }
+
+    /// The innovation, `H` and `R` of [`update`](Self::update).
+    #[allow(clippy::type_complexity)]
+    pub(super) fn linearization<M, const D: usize, const MD: usize>(
+        &self,
+        index: usize,
+        sensor: &M,
+        z: &M::Output,
+    ) -> Result<(SVector<f64, MD>, SMatrix<f64, MD, D>, SMatrix<f64, MD, MD>), Error>
+    where
+        M: Measurement<Joint<F, B, D>>,
+        M::Output: State<Dim = Const<MD>>,
+    {
         let (x, r) = self.reading::<M, D, MD>(index, sensor, z)?;
         let (hx, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MD>(sensor, &x);
-        self.correct(index, z.ominus(predicted(&hx)?), &h, &r, &sensor.gate())
+        Ok((z.ominus(predicted(&hx)?), h, r))
     }
 
     /// The joint estimate a reading of block `index` sees and the
     /// sensor's `R` there, both checked.
-    pub(super) fn reading<M, const D: usize, const MD: usize>(
+    fn reading<M, const D: usize, const MD: usize>(
         &self,
         index: usize,
         sensor: &M,
@@ -89,13 +105,30 @@ where
         M: Measurement<Joint<F, B, D>>,
         M::Output: State<Dim = Const<MD>>,
     {
+        let (y, h, r) = self.linearization_at::<M, D, MD>(index, sensor, z, at)?;
+        self.correct(index, y, &h, &r, &sensor.gate())
+    }
+
+    /// The innovation, `H` and `R` of [`update_linearized`](Self::update_linearized).
+    #[allow(clippy::type_complexity)]
+    pub(super) fn linearization_at<M, const D: usize, const MD: usize>(
+        &self,
+        index: usize,
+        sensor: &M,
+        z: &M::Output,
+        at: &Joint<F, B, D>,
+    ) -> Result<(SVector<f64, MD>, SMatrix<f64, MD, D>, SMatrix<f64, MD, MD>), Error>
+    where
+        M: Measurement<Joint<F, B, D>>,
+        M::Output: State<Dim = Const<MD>>,
+    {
         if !at.is_finite() {
             return Err(Error::NonFinite { what: "linearisation point" });
         }
         let (x, r) = self.reading::<M, D, MD>(index, sensor, z)?;
         let hx = sensor.measure::<f64>(&x);
         let (_, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MD>(sensor, at);
-        self.correct(index, z.ominus(predicted(&hx)?), &h, &r, &sensor.gate())
+        Ok((z.ominus(predicted(&hx)?), h, r))
     }
 
     /// [`update`](Self::update) as an iterated EKF: the joint estimate is
@@ -131,6 +164,24 @@ where
         M: Measurement<Joint<F, B, D>>,
         M::Output: State<Dim = Const<MD>>,
     {
+        let (y, h, r) = self.iterated_linearization::<M, D, MD>(index, sensor, z, iterations)?;
+        self.correct(index, y, &h, &r, &sensor.gate())
+    }
+
+    /// The last linearisation of [`update_iterated`](Self::update_iterated):
+    /// its innovation, `H` and `R`.
+    #[allow(clippy::type_complexity)]
+    pub(super) fn iterated_linearization<M, const D: usize, const MD: usize>(
+        &self,
+        index: usize,
+        sensor: &M,
+        z: &M::Output,
+        iterations: usize,
+    ) -> Result<(SVector<f64, MD>, SMatrix<f64, MD, D>, SMatrix<f64, MD, MD>), Error>
+    where
+        M: Measurement<Joint<F, B, D>>,
+        M::Output: State<Dim = Const<MD>>,
+    {
         let (x0, r) = self.reading::<M, D, MD>(index, sensor, z)?;
         let p = self.joint_covariance::<D>(index)?;
         let mut x = x0.clone();
@@ -149,7 +200,7 @@ where
             x = next;
             iteration += 1;
         };
-        self.correct(index, y, &h, &r, &sensor.gate())
+        Ok((y, h, r))
     }
 
     /// The update with the innovation `y` and `H` given (the sensor
@@ -270,6 +321,6 @@ where
 }
 
 /// `h(x)`, if it is finite.
-pub(super) fn predicted<O: Space>(hx: &O) -> Result<&O, Error> {
+fn predicted<O: Space>(hx: &O) -> Result<&O, Error> {
     if hx.is_finite() { Ok(hx) } else { Err(Error::NonFinite { what: "predicted measurement h(x)" }) }
 }

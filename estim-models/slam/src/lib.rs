@@ -28,6 +28,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod area;
 pub mod association;
 pub mod dataset;
 pub mod map;
@@ -35,9 +36,10 @@ pub mod run;
 pub mod sensor;
 pub mod sim;
 
+pub use area::LocalAreas;
 pub use association::{Association, Gates};
 pub use dataset::{Dataset, DatasetError, Record, read_dataset};
 pub use map::{FirstEstimateMotion, Sighting, Slam};
 pub use run::{NoiseScale, Run, RunOptions, dead_reckoning, gtsam_sensor, reading, run_slam};
 pub use sensor::{Point, PoseAndPoint, RangeBearingSensor};
-pub use sim::{SimConfig, SimRun, SimStep, World, run_simulation, simulate};
+pub use sim::{SimConfig, SimFilter, SimRun, SimStep, World, run_simulation, simulate};

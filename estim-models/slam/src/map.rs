@@ -4,7 +4,7 @@
 
 use crate::association::{Association, Fit, Gates, jcbb, nearest_neighbour};
 use estim_core::chi_square::chi_square_quantile;
-use estim_core::growing::{GrowingEkf, InverseMeasurement};
+use estim_core::growing::{CompressedEkf, GrowingEkf, InverseMeasurement};
 use estim_core::jacobian::measurement_jacobian;
 use estim_core::space::Joint;
 use estim_core::{Error, Fused, Jacobian, Ldl, Measurement, Process, State};
@@ -44,25 +44,40 @@ pub enum Sighting {
 /// Readings come one at a time with a known id ([`observe`](Self::observe)),
 /// or as a scan to associate ([`scan`](Self::scan)). Ids of landmarks made
 /// by a scan count up from 0 (or from past the largest known id).
+///
+/// In a local area ([`enter_area`](Self::enter_area)) the filter is
+/// Guivant and Nebot's compressed one ([`CompressedEkf`]): readings are
+/// associated with and fused into the area's landmarks at the area's cost,
+/// and the rest of the map catches up when the area is left.
 #[derive(Clone, Debug)]
 pub struct Slam<F: State, B: State> {
-    ekf: GrowingEkf<F, B>,
-    ids: Vec<u64>,
+    ekf: CompressedEkf<F, B>,
+    /// Each landmark of the filter's blocks (the area's, in an area), by place.
+    marks: Vec<Mark<B>>,
+    /// Place by id, of the landmarks in `marks`.
     places: HashMap<u64, usize>,
-    sightings: Vec<u32>,
-    made: Vec<u64>,
+    /// In an area: the whole map's marks and places as on entering.
+    parked: Option<Parked<B>>,
     scans: u64,
     next_id: u64,
     iterations: usize,
-    /// With first-estimates Jacobians: each landmark's first estimate, and
-    /// the fixed part as the latest prediction left it.
-    first_estimates: Option<FirstEstimates<F, B>>,
+    /// With first-estimates Jacobians: the fixed part as the latest
+    /// prediction left it.
+    first_estimates: Option<F>,
 }
 
+/// The whole map's marks and places, set aside in an area.
+type Parked<B> = (Vec<Mark<B>>, HashMap<u64, usize>);
+
+/// What the map keeps of a landmark beside the filter.
 #[derive(Clone, Debug)]
-struct FirstEstimates<F, B> {
-    blocks: Vec<B>,
-    predicted: F,
+struct Mark<B> {
+    id: u64,
+    sightings: u32,
+    /// The scan count when it was made.
+    made: u64,
+    /// Its first estimate (where first-estimates Jacobians take `H`).
+    first: B,
 }
 
 /// A robot state whose motion's first-estimates Jacobian is known: `Φ`
@@ -105,11 +120,10 @@ where
             });
         }
         Ok(Self {
-            ekf,
-            ids: Vec::new(),
+            ekf: CompressedEkf::new(ekf),
+            marks: Vec::new(),
             places: HashMap::new(),
-            sightings: Vec::new(),
-            made: Vec::new(),
+            parked: None,
             scans: 0,
             next_id: 0,
             iterations: 1,
@@ -130,50 +144,130 @@ where
     /// estimate; predictions then go through
     /// [`predict_first_estimates`](Self::predict_first_estimates).
     pub fn with_first_estimates(mut self) -> Self {
-        let predicted = self.ekf.fixed().clone();
-        self.first_estimates = Some(FirstEstimates { blocks: self.ekf.blocks().to_vec(), predicted });
+        self.first_estimates = Some(self.robot().clone());
         self
     }
 
-    /// The filter.
+    /// The filter: in an area, the area's (the robot and the area's
+    /// landmarks, current); otherwise the whole map's.
     pub fn filter(&self) -> &GrowingEkf<F, B> {
-        &self.ekf
+        self.ekf.local()
     }
 
     /// The robot's estimate.
     pub fn robot(&self) -> &F {
-        self.ekf.fixed()
+        self.ekf.local().fixed()
     }
 
-    /// The number of landmarks.
+    /// The number of landmarks of the whole map (in an area too).
     pub fn len(&self) -> usize {
-        self.ids.len()
+        self.ekf.whole_len()
     }
 
     /// Whether the map is empty.
     pub fn is_empty(&self) -> bool {
-        self.ids.is_empty()
+        self.len() == 0
     }
 
-    /// Landmark `id`'s estimate and covariance, if the map has it.
+    /// Landmark `id`'s estimate and covariance, if the map has it (in an
+    /// area: if the area has it).
     pub fn landmark(&self, id: u64) -> Option<(&B, SMatrix<f64, DB, DB>)> {
         let &place = self.places.get(&id)?;
-        Some((self.ekf.block(place), self.ekf.block_covariance(place).ok()?))
+        let ekf = self.ekf.local();
+        Some((ekf.block(place), ekf.block_covariance(place).ok()?))
     }
 
-    /// Every landmark's id, estimate and covariance, in the filter's order.
+    /// Every landmark's id, estimate and covariance, in the filter's order
+    /// (in an area: the area's).
     pub fn landmarks(&self) -> impl Iterator<Item = (u64, &B, SMatrix<f64, DB, DB>)> + '_ {
-        // ids and the filter's blocks have one length: every place is a block
-        self.ids.iter().enumerate().map(|(place, &id)| {
-            let o = self.ekf.offset(place);
-            (id, self.ekf.block(place), self.ekf.covariance_block::<DB, DB>(o, o))
+        // marks and the filter's blocks have one length: every place is a block
+        let ekf = self.ekf.local();
+        self.marks.iter().enumerate().map(move |(place, m)| {
+            let o = ekf.offset(place);
+            (m.id, ekf.block(place), ekf.covariance_block::<DB, DB>(o, o))
         })
     }
 
     /// How many readings landmark `id` has taken (the one that made it
-    /// included).
+    /// included), if the map (the area, in one) has it.
     pub fn sightings(&self, id: u64) -> Option<u32> {
-        self.places.get(&id).map(|&p| self.sightings[p])
+        self.places.get(&id).map(|&p| self.marks[p].sightings)
+    }
+
+    /// Whether the SLAM is in a local area.
+    pub fn in_area(&self) -> bool {
+        self.parked.is_some()
+    }
+
+    /// Leaves the area (if in one), then enters the local area of the
+    /// landmarks `ids` ([`CompressedEkf::enter`]): until it is left, scans
+    /// are associated with these landmarks only, and readings fused and
+    /// landmarks made at the area's cost. A reading of a known id outside
+    /// the area ([`observe`](Self::observe)), [`remove`](Self::remove) and
+    /// pruning leave the area first.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for an id the map does not have or
+    /// given twice (nothing changes), and those of
+    /// [`leave_area`](Self::leave_area).
+    pub fn enter_area(&mut self, ids: &[u64]) -> Result<(), Error> {
+        self.leave_area()?;
+        let places = ids
+            .iter()
+            .map(|id| {
+                self.places.get(id).copied().ok_or(Error::InvalidParameter {
+                    what: "landmark id of the area",
+                    value: *id as f64,
+                    expected: "a landmark of the map",
+                })
+            })
+            .collect::<Result<Vec<usize>, Error>>()?;
+        self.ekf.enter(&places)?;
+        let marks: Vec<Mark<B>> = places.iter().map(|&p| self.marks[p].clone()).collect();
+        let local: HashMap<u64, usize> = marks.iter().enumerate().map(|(p, m)| (m.id, p)).collect();
+        let whole = (std::mem::replace(&mut self.marks, marks), std::mem::replace(&mut self.places, local));
+        self.parked = Some(whole);
+        Ok(())
+    }
+
+    /// Leaves the area ([`CompressedEkf::leave`]): the whole map takes the
+    /// area's readings, in one step of cost `O(n² n₀)`. Nothing to do
+    /// outside an area.
+    ///
+    /// # Errors
+    ///
+    /// Those of [`CompressedEkf::leave`]; nothing changes on error.
+    pub fn leave_area(&mut self) -> Result<(), Error> {
+        let Some((mut whole, mut places)) = self.parked.take() else {
+            return Ok(());
+        };
+        // where the area's landmarks go: back to their places, those it
+        // made after the whole map's
+        let to: Vec<usize> = (0..self.marks.len())
+            .map(|i| self.ekf.whole_place(i).expect("a block of the area has a place in the whole map"))
+            .collect();
+        if let Err(e) = self.ekf.leave() {
+            self.parked = Some((whole, places));
+            return Err(e);
+        }
+        for (m, place) in std::mem::take(&mut self.marks).into_iter().zip(to) {
+            if place < whole.len() {
+                whole[place] = m;
+            } else {
+                debug_assert_eq!(place, whole.len(), "made blocks join in order");
+                places.insert(m.id, whole.len());
+                whole.push(m);
+            }
+        }
+        self.marks = whole;
+        self.places = places;
+        Ok(())
+    }
+
+    /// Whether id `id` is taken by a landmark of the whole map.
+    fn taken(&self, id: u64) -> bool {
+        self.places.contains_key(&id) || self.parked.as_ref().is_some_and(|(_, p)| p.contains_key(&id))
     }
 
     /// Moves the robot ([`GrowingEkf::predict`]), `F` at the estimate.
@@ -188,7 +282,7 @@ where
     pub fn predict<P: Process<State = F>>(&mut self, model: &P, u: &P::Input, dt: f64) -> Result<(), Error> {
         self.ekf.predict(model, u, dt)?;
         if let Some(first) = &mut self.first_estimates {
-            first.predicted = self.ekf.fixed().clone();
+            *first = self.ekf.local().fixed().clone();
         }
         Ok(())
     }
@@ -213,12 +307,12 @@ where
         let Some(first) = &self.first_estimates else {
             return self.predict(model, u, dt);
         };
-        let mut after = model.predict::<f64>(self.ekf.fixed(), u, dt);
+        let mut after = model.predict::<f64>(self.robot(), u, dt);
         after.normalize();
-        let phi = F::first_estimate_transition(&first.predicted, &after);
+        let phi = F::first_estimate_transition(first, &after);
         self.ekf.predict_linearized(model, u, dt, &phi)?;
         if let Some(first) = &mut self.first_estimates {
-            first.predicted = self.ekf.fixed().clone();
+            *first = self.ekf.local().fixed().clone();
         }
         Ok(())
     }
@@ -235,6 +329,10 @@ where
         M: Measurement<Joint<F, B, D>, Output = Z> + InverseMeasurement<F, B, Reading = Z>,
         Z: State<Dim = Const<DB>>,
     {
+        if !self.places.contains_key(&id) && self.taken(id) {
+            // a landmark outside the area
+            self.leave_area()?;
+        }
         match self.places.get(&id) {
             Some(&place) => self.fuse(place, sensor, z),
             None => {
@@ -256,14 +354,14 @@ where
     {
         let report = match &self.first_estimates {
             Some(first) => {
-                let at = Joint::new(first.predicted.clone(), first.blocks[place].clone());
+                let at = Joint::new(first.clone(), self.marks[place].first.clone());
                 self.ekf.update_linearized(place, sensor, z, &at)?
             }
             None => self.ekf.update_iterated(place, sensor, z, self.iterations)?,
         };
-        let (id, fused) = (self.ids[place], report.fused());
+        let (id, fused) = (self.marks[place].id, report.fused());
         if report.accepted {
-            self.sightings[place] += 1;
+            self.marks[place].sightings += 1;
             Ok(Sighting::Fused { id, fused })
         } else {
             Ok(Sighting::Gated { id, fused })
@@ -276,20 +374,16 @@ where
         Z: State<Dim = Const<DB>>,
     {
         let place = self.ekf.augment(sensor, z)?;
-        if let Some(first) = &mut self.first_estimates {
-            first.blocks.push(self.ekf.block(place).clone());
-        }
+        let first = self.ekf.local().block(place).clone();
         self.places.insert(id, place);
-        self.ids.push(id);
-        self.sightings.push(1);
-        self.made.push(self.scans);
+        self.marks.push(Mark { id, sightings: 1, made: self.scans, first });
         self.next_id = self.next_id.max(id.saturating_add(1));
         Ok(())
     }
 
     /// An id for a landmark a scan makes: past every id given so far.
     fn fresh_id(&self) -> Result<u64, Error> {
-        if self.places.contains_key(&self.next_id) {
+        if self.taken(self.next_id) {
             return Err(Error::InvalidParameter {
                 what: "landmark id",
                 value: self.next_id as f64,
@@ -356,7 +450,7 @@ where
         let making: Vec<bool> =
             (0..readings.len()).map(|i| pairs[i].is_none() && least_nis[i] > gates.augment).collect();
         for (z, _) in readings.iter().zip(&making).filter(|(_, m)| **m) {
-            self.ekf.check_augment(sensor, z)?;
+            self.ekf.local().check_augment(sensor, z)?;
         }
         // ids count up from past every id given, so they are free unless the
         // count ran into u64::MAX
@@ -395,12 +489,18 @@ where
     /// `gates.min_sightings` readings once `gates.probation` scans have
     /// passed since they were made. Returns their ids.
     pub fn prune(&mut self, gates: &Gates) -> Vec<u64> {
+        let scans = self.scans;
+        let doomed = |m: &Mark<B>| scans.saturating_sub(m.made) > gates.probation && m.sightings < gates.min_sightings;
+        // removal is from the whole map: leave the area first, if anything
+        // is to go (a failed leaving keeps the area and prunes nothing)
+        if !self.marks.iter().any(doomed) || self.leave_area().is_err() {
+            return Vec::new();
+        }
         let mut pruned = Vec::new();
         let mut place = 0;
-        while place < self.ids.len() {
-            let old = self.scans.saturating_sub(self.made[place]) > gates.probation;
-            if old && self.sightings[place] < gates.min_sightings {
-                pruned.push(self.ids[place]);
+        while place < self.marks.len() {
+            if doomed(&self.marks[place]) {
+                pruned.push(self.marks[place].id);
                 self.remove_place(place);
             } else {
                 place += 1;
@@ -409,25 +509,26 @@ where
         pruned
     }
 
-    /// Removes landmark `id` from the map, returning its last estimate.
+    /// Removes landmark `id` from the map, returning its last estimate
+    /// (leaving the area first, in one; `None` if the map does not have it
+    /// or the area could not be left).
     pub fn remove(&mut self, id: u64) -> Option<B> {
+        if self.taken(id) {
+            self.leave_area().ok()?;
+        }
         let place = *self.places.get(&id)?;
         Some(self.remove_place(place))
     }
 
+    /// Removes the landmark at `place`, outside an area.
     fn remove_place(&mut self, place: usize) -> B {
-        // callers pass a place from `places` or below `ids.len()`, which
-        // are the filter's blocks: the removal cannot fail
+        // callers pass a place below `marks.len()` outside an area, a
+        // block of the whole filter: the removal cannot fail
         let b = self.ekf.remove(place).expect("a place of the map is a block of the filter");
-        if let Some(first) = &mut self.first_estimates {
-            first.blocks.swap_remove(place);
-        }
-        self.places.remove(&self.ids[place]);
-        self.ids.swap_remove(place);
-        self.sightings.swap_remove(place);
-        self.made.swap_remove(place);
-        if place < self.ids.len() {
-            self.places.insert(self.ids[place], place);
+        let gone = self.marks.swap_remove(place);
+        self.places.remove(&gone.id);
+        if let Some(m) = self.marks.get(place) {
+            self.places.insert(m.id, place);
         }
         b
     }
@@ -438,13 +539,14 @@ where
         M: Measurement<Joint<F, B, D>, Output = Z>,
         Z: State<Dim = Const<MZ>>,
     {
-        (0..self.ekf.len())
+        let ekf = self.ekf.local();
+        (0..ekf.len())
             .filter_map(|place| {
-                let x = self.ekf.joint::<D>(place).ok()?;
+                let x = ekf.joint::<D>(place).ok()?;
                 let (hx, h) = measurement_jacobian::<Joint<F, B, D>, M, D, MZ>(sensor, &x);
                 let r = sensor.noise(&x);
                 let y = z.ominus(&hx);
-                let p = self.ekf.joint_covariance::<D>(place).ok()?;
+                let p = ekf.joint_covariance::<D>(place).ok()?;
                 let s = h * p * h.transpose() + r;
                 let ldl = Ldl::new(&s)?;
                 let nis = ldl.quadratic(&y);
@@ -477,7 +579,8 @@ where
         for a in 0..k {
             y.rows_mut(a * MZ, MZ).copy_from(&chosen[a].y);
             for b in 0..=a {
-                let pab = self.ekf.joint_cross_covariance::<D>(chosen[a].fit.place, chosen[b].fit.place).ok()?;
+                let pab =
+                    self.ekf.local().joint_cross_covariance::<D>(chosen[a].fit.place, chosen[b].fit.place).ok()?;
                 let mut block = chosen[a].h * pab * chosen[b].h.transpose();
                 if a == b {
                     block += chosen[a].r;

@@ -2,6 +2,7 @@
 //! every pose id, the map at every landmark id, and the counts of what
 //! became of the sightings.
 
+use crate::area::LocalAreas;
 use crate::association::{Association, Gates};
 use crate::dataset::{Dataset, DatasetError, Record};
 use crate::map::{Sighting, Slam};
@@ -73,6 +74,10 @@ pub struct RunOptions {
     pub iterations: usize,
     /// The factor on the odometry covariances.
     pub odometry_scale: NoiseScale,
+    /// Guivant and Nebot's compressed filter ([`LocalAreas`], for a sensor
+    /// whose range is the file's farthest sighting): the same estimate as
+    /// the full filter, to rounding, at the local area's cost per reading.
+    pub compressed: bool,
 }
 
 impl Default for RunOptions {
@@ -88,6 +93,7 @@ impl Default for RunOptions {
             first_estimates: true,
             iterations: 1,
             odometry_scale: NoiseScale::MaxLikelihood,
+            compressed: false,
         }
     }
 }
@@ -97,6 +103,14 @@ impl Default for RunOptions {
 /// `examples/Data/victoria_park.txt` reader: 0.63 m and 0.2 rad there).
 pub fn gtsam_sensor(c: &Matrix2<f64>) -> Result<RangeBearingSensor, estim_core::Error> {
     RangeBearingSensor::new(c[(0, 0)].sqrt(), (c[(0, 0)] / 10.0).sqrt())
+}
+
+/// The range of the farthest sighting (1 m if there is none).
+fn farthest(data: &Dataset) -> f64 {
+    data.records
+        .iter()
+        .filter_map(|r| if let Record::Landmark { at, .. } = r { Some(at.norm()) } else { None })
+        .fold(1.0, f64::max)
 }
 
 /// A sighting's vehicle-frame point as range and bearing.
@@ -189,6 +203,8 @@ fn run_scaled(data: &Dataset, options: &RunOptions, odometry_scale: f64) -> Resu
     if options.first_estimates {
         slam = slam.with_first_estimates();
     }
+    let mut areas =
+        if options.compressed { Some(LocalAreas::new(farthest(data)).map_err(|e| line_error(0, e))?) } else { None };
     let mut at = first_pose(data);
     let mut run = Run { poses: vec![(at, *slam.robot())], odometry_scale, ..Run::default() };
     // the sightings of the pose the robot is at: (line, file id, reading, sensor)
@@ -197,6 +213,9 @@ fn run_scaled(data: &Dataset, options: &RunOptions, odometry_scale: f64) -> Resu
     let mut taken: HashMap<u64, Vec<u64>> = HashMap::new();
     for r in data.records.iter().map(Some).chain([None]) {
         if !matches!(r, Some(Record::Landmark { .. })) && !scan.is_empty() {
+            if let Some(areas) = &mut areas {
+                areas.follow(&mut slam).map_err(|e| line_error(scan[0].0, e))?;
+            }
             fuse_scan(&mut slam, &scan, association, gates, &mut run, &mut taken)?;
             scan.clear();
         }
@@ -223,6 +242,7 @@ fn run_scaled(data: &Dataset, options: &RunOptions, odometry_scale: f64) -> Resu
         }
     }
     // the poses as filtered, then the map as it ended
+    slam.leave_area().map_err(|e| line_error(0, e))?;
     run.robot_covariance = slam.filter().fixed_covariance();
     finish_map(&slam, association.is_some(), &taken, &mut run);
     Ok(run)

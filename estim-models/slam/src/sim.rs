@@ -4,6 +4,7 @@
 //! landmarks in front within 30 m every 8 control steps; and the filter
 //! run over it, with the pose's NEES after every scan.
 
+use crate::area::LocalAreas;
 use crate::association::{Association, Gates};
 use crate::map::{Sighting, Slam};
 use crate::sensor::{Point, RangeBearingSensor};
@@ -98,10 +99,28 @@ impl World {
     /// round a 120 × 80 m field, and `landmarks` points scattered within
     /// 25 m of it (seeded).
     pub fn course(landmarks: usize, seed: u64) -> World {
-        let waypoints = (0..12)
+        Self::ellipse(landmarks, 1.0, seed)
+    }
+
+    /// A long course for large maps: the same loop stretched to about
+    /// `landmarks · spacing` metres (at least [`course`](Self::course)'s
+    /// 317), a waypoint every 26 m, the landmarks within 25 m of it, one per
+    /// `spacing` metres of course on average (seeded). With `spacing` 2 m
+    /// and Bailey's sensor a scan sees about 15 landmarks.
+    pub fn long_course(landmarks: usize, spacing: f64, seed: u64) -> World {
+        // the perimeter of the 120 × 80 m ellipse (Ramanujan), 317.2 m
+        let (a, b) = (60.0_f64, 40.0_f64);
+        let h = ((a - b) / (a + b)).powi(2);
+        let perimeter = std::f64::consts::PI * (a + b) * (1.0 + 3.0 * h / (10.0 + (4.0 - 3.0 * h).sqrt()));
+        Self::ellipse(landmarks, (landmarks as f64 * spacing / perimeter).max(1.0), seed)
+    }
+
+    fn ellipse(landmarks: usize, scale: f64, seed: u64) -> World {
+        let count = (12.0 * scale).round() as usize;
+        let waypoints = (0..count)
             .map(|k| {
-                let a = k as f64 * std::f64::consts::TAU / 12.0;
-                Vector2::new(60.0 * a.cos(), 40.0 * a.sin())
+                let a = k as f64 * std::f64::consts::TAU / count as f64;
+                Vector2::new(60.0 * scale * a.cos(), 40.0 * scale * a.sin())
             })
             .collect();
         let mut rng = SplitMix64::new(seed);
@@ -109,7 +128,7 @@ impl World {
             .map(|_| {
                 let a = rng.uniform() * std::f64::consts::TAU;
                 let off = 25.0 * (2.0 * rng.uniform() - 1.0);
-                Vector2::new((60.0 + off) * a.cos(), (40.0 + off) * a.sin())
+                Vector2::new((60.0 * scale + off) * a.cos(), (40.0 * scale + off) * a.sin())
             })
             .collect();
         World { landmarks, waypoints }
@@ -254,9 +273,28 @@ pub struct SimRun {
     pub used: usize,
 }
 
+/// How [`run_simulation`] runs the filter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimFilter {
+    /// First-estimates Jacobians ([`Slam::with_first_estimates`]).
+    pub first_estimates: bool,
+    /// `None`: the true ids; otherwise how scans are associated (Bailey's
+    /// gates).
+    pub association: Option<Association>,
+    /// Guivant and Nebot's compressed filter, with [`LocalAreas`] for the
+    /// sensor's range.
+    pub compressed: bool,
+}
+
+impl Default for SimFilter {
+    /// First estimates, the true ids, the full filter.
+    fn default() -> Self {
+        Self { first_estimates: true, association: None, compressed: false }
+    }
+}
+
 /// Runs EKF-SLAM over `steps` from the true start (zero covariance), with
-/// the simulation's models, first-estimates Jacobians or the standard
-/// ones, and known association (`None`) or `association`.
+/// the simulation's models, as `filter` says.
 ///
 /// # Errors
 ///
@@ -265,20 +303,24 @@ pub fn run_simulation(
     steps: &[SimStep],
     start: Pose<f64>,
     config: &SimConfig,
-    first_estimates: bool,
-    association: Option<Association>,
+    filter: &SimFilter,
 ) -> Result<SimRun, Error> {
     let vehicle = config.vehicle()?;
     let sensor = config.sensor()?;
     let mut slam = Slam::new(GrowingEkf::<Pose<f64>, Point>::new(start, Matrix3::zeros())?)?;
-    if first_estimates {
+    if filter.first_estimates {
         slam = slam.with_first_estimates();
     }
+    let mut areas = if filter.compressed { Some(LocalAreas::new(config.max_range)?) } else { None };
+    let association = filter.association;
     let mut run = SimRun::default();
     let mut owner: std::collections::HashMap<u64, usize> = std::collections::HashMap::new();
     for (k, step) in steps.iter().enumerate() {
         slam.predict_first_estimates(&vehicle, &step.control, config.dt)?;
         if let Some(readings) = &step.readings {
+            if let Some(areas) = &mut areas {
+                areas.follow(&mut slam)?;
+            }
             let sightings: Vec<Sighting> = match association {
                 None => {
                     readings.iter().map(|(id, z)| slam.observe(*id as u64, &sensor, z)).collect::<Result<_, _>>()?
@@ -308,6 +350,7 @@ pub fn run_simulation(
         }
         run.poses.push(*slam.robot());
     }
+    slam.leave_area()?;
     run.map = slam.landmarks().map(|(id, b, p)| (id, *b, p)).collect();
     Ok(run)
 }

@@ -10,7 +10,7 @@
 //! Jacobians keep the NEES in the band.
 
 use estim_core::chi_square::average_band;
-use estim_slam::{Association, SimConfig, World, run_simulation, simulate};
+use estim_slam::{Association, SimConfig, SimFilter, World, run_simulation, simulate};
 
 const RUNS: u64 = 20;
 
@@ -19,7 +19,9 @@ fn mean_nees(world: &World, cfg: &SimConfig, first_estimates: bool) -> Vec<f64> 
     let mut mean: Vec<f64> = Vec::new();
     for seed in 0..RUNS {
         let steps = simulate(world, cfg, 100 + seed).unwrap();
-        let run = run_simulation(&steps, world.start().unwrap(), cfg, first_estimates, None).unwrap();
+        let run =
+            run_simulation(&steps, world.start().unwrap(), cfg, &SimFilter { first_estimates, ..SimFilter::default() })
+                .unwrap();
         mean.resize(run.nees.len(), 0.0);
         for (m, (_, n)) in mean.iter_mut().zip(&run.nees) {
             *m += n / RUNS as f64;
@@ -59,8 +61,14 @@ fn known_and_jcbb_association_agree_on_the_simulator() {
     let cfg = SimConfig::default();
     let world = World::course(35, 1);
     let steps = simulate(&world, &cfg, 7).unwrap();
-    let known = run_simulation(&steps, world.start().unwrap(), &cfg, true, None).unwrap();
-    let jcbb = run_simulation(&steps, world.start().unwrap(), &cfg, true, Some(Association::Jcbb)).unwrap();
+    let known = run_simulation(&steps, world.start().unwrap(), &cfg, &SimFilter::default()).unwrap();
+    let jcbb = run_simulation(
+        &steps,
+        world.start().unwrap(),
+        &cfg,
+        &SimFilter { association: Some(Association::Jcbb), ..SimFilter::default() },
+    )
+    .unwrap();
     assert_eq!(known.wrong, 0);
     assert!(jcbb.wrong as f64 <= 0.01 * jcbb.used as f64, "{} wrong of {}", jcbb.wrong, jcbb.used);
     assert!(jcbb.map.len() <= known.map.len() + 1, "{} landmarks for {}", jcbb.map.len(), known.map.len());
