@@ -2,8 +2,10 @@
 //! one landmark) and one prediction (a pose increment) against the number
 //! of landmarks, 100 to 2000; the floor under the update (one read and write
 //! pass over the stored covariance triangle, which the update cannot beat);
-//! adding and removing a landmark at 1000; and the whole Victoria Park file
-//! (one run, and the default's nine that choose the odometry noise).
+//! adding and removing a landmark at 1000; the compressed filter's reading
+//! in a local area and its leaving, against the full update, at 1000 and
+//! 5000; and the whole Victoria Park file (one run, compressed, and the
+//! default's nine that choose the odometry noise).
 //!
 //! `cargo bench --bench slam`. The update and prediction run on the same
 //! filter again and again (the readings are the predicted ones, so the
@@ -135,11 +137,51 @@ fn bench_victoria_park(c: &mut Criterion) {
     // one run, and the default: nine runs to choose the odometry noise factor
     let once = RunOptions { odometry_scale: NoiseScale::Given(1.0), ..RunOptions::default() };
     g.bench_function("whole-file/known-fej", |b| b.iter(|| black_box(run_slam(&data, &once).unwrap().fused)));
+    let compressed = RunOptions { compressed: true, ..once };
+    g.bench_function("whole-file/known-fej-compressed", |b| {
+        b.iter(|| black_box(run_slam(&data, &compressed).unwrap().fused))
+    });
     g.bench_function("whole-file/known-fej-tuned", |b| {
         b.iter(|| black_box(run_slam(&data, &RunOptions::default()).unwrap().fused))
     });
     g.finish();
 }
 
-criterion_group!(benches, bench_growing, bench_jcbb, bench_victoria_park);
+/// The compressed filter (Guivant and Nebot 2001) at 1000 and 5000
+/// landmarks, against the full filter's update on the same map: one
+/// reading in a local area of 40 landmarks (83 states), and the leaving
+/// that carries the area to the whole map (measured after one reading of
+/// each area landmark; the cost does not depend on how many were fused).
+fn bench_compressed(c: &mut Criterion) {
+    use criterion::BatchSize;
+    use estim::growing::CompressedEkf;
+    let sensor = RangeBearingSensor::new(0.1, 0.01).unwrap();
+    let mut g = c.benchmark_group("slam-compressed");
+    g.sample_size(10);
+    for n in [1000, 5000] {
+        let mut full = map(n);
+        let z = sensor.measure::<f64>(&full.joint::<5>(0).unwrap());
+        g.bench_with_input(BenchmarkId::new("full-update", n), &n, |b, _| {
+            b.iter(|| black_box(full.update(0, black_box(&sensor), black_box(&z)).unwrap().nis))
+        });
+        let area: Vec<usize> = (0..40).map(|k| k * n / 40).collect();
+        let mut compressed = CompressedEkf::new(full);
+        compressed.enter(&area).unwrap();
+        for k in 0..area.len() {
+            let z = sensor.measure::<f64>(&compressed.local().joint::<5>(k).unwrap());
+            compressed.update(k, &sensor, &z).unwrap();
+        }
+        let ready = compressed.clone();
+        let z = sensor.measure::<f64>(&compressed.local().joint::<5>(0).unwrap());
+        g.bench_with_input(BenchmarkId::new("update-in-area", n), &n, |b, _| {
+            b.iter(|| black_box(compressed.update(0, black_box(&sensor), black_box(&z)).unwrap().nis))
+        });
+        g.bench_with_input(BenchmarkId::new("leave", n), &n, |b, _| {
+            b.iter_batched(|| ready.clone(), |mut c| c.leave().unwrap(), BatchSize::LargeInput)
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_growing, bench_jcbb, bench_compressed, bench_victoria_park);
 criterion_main!(benches);

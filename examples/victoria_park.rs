@@ -2,7 +2,7 @@
 //! with its 151 trees in the state, against odometry alone.
 //!
 //! ```text
-//! cargo run --release --example victoria_park -- [FILE] [--association known|nn|jcbb] [--out DIR]
+//! cargo run --release --example victoria_park -- [FILE] [--association known|nn|jcbb] [--compressed] [--out DIR]
 //! ```
 //!
 //! reads a GTSAM planar SLAM file (`ODOMETRY` and `LANDMARK` lines; by
@@ -19,7 +19,9 @@
 //! uses the file's tree ids; `nn` and `jcbb` ignore them and associate by
 //! nearest neighbour or by joint compatibility, the ids then only scoring
 //! the result ("agreement": the share of sightings given to their own
-//! tree's landmark).
+//! tree's landmark). `--compressed` runs Guivant and Nebot's compressed
+//! filter (local areas of 2.5 times the farthest sighting): the same
+//! estimate, to rounding.
 //!
 //! Prints the time and counts of each run, writes `DIR/poses.csv`
 //! (`id,x,y,theta` at every pose id of the file), `DIR/landmarks.csv`
@@ -59,6 +61,10 @@ struct Args {
     /// only; the file's otherwise).
     #[arg(long, default_value = "ml")]
     odometry_noise: String,
+    /// Run Guivant and Nebot's compressed filter (local areas; the same
+    /// estimate as the full filter).
+    #[arg(long)]
+    compressed: bool,
     /// Where the CSVs go.
     #[arg(long, default_value = "target/victoria_park")]
     out: PathBuf,
@@ -85,6 +91,7 @@ fn main() -> ExitCode {
         association,
         first_estimates: args.linearization == "fej",
         odometry_scale,
+        compressed: args.compressed,
         ..RunOptions::default()
     };
     match victoria_park::run_on(&args.file, &[options], &args.out) {

@@ -32,7 +32,8 @@ pub fn name(options: &RunOptions) -> String {
         Some(Association::Jcbb) => "jcbb",
     };
     let linearization = if options.first_estimates { "FEJ" } else { "standard" };
-    format!("{association} association, {linearization} Jacobians")
+    let compressed = if options.compressed { ", compressed" } else { "" };
+    format!("{association} association, {linearization} Jacobians{compressed}")
 }
 
 /// Runs `file` under each association, writes the first one's

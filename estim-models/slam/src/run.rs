@@ -44,6 +44,8 @@ pub struct Run {
     pub odometry_scale: f64,
     /// `Σ ln N(y; 0, S)` over the fused sightings.
     pub log_likelihood: f64,
+    /// Local areas entered (with [`RunOptions::compressed`]).
+    pub areas: usize,
 }
 
 /// The factor on the file's odometry covariances.
@@ -214,7 +216,7 @@ fn run_scaled(data: &Dataset, options: &RunOptions, odometry_scale: f64) -> Resu
     for r in data.records.iter().map(Some).chain([None]) {
         if !matches!(r, Some(Record::Landmark { .. })) && !scan.is_empty() {
             if let Some(areas) = &mut areas {
-                areas.follow(&mut slam).map_err(|e| line_error(scan[0].0, e))?;
+                run.areas += usize::from(areas.follow(&mut slam).map_err(|e| line_error(scan[0].0, e))?);
             }
             fuse_scan(&mut slam, &scan, association, gates, &mut run, &mut taken)?;
             scan.clear();

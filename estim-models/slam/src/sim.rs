@@ -271,6 +271,8 @@ pub struct SimRun {
     pub wrong: usize,
     /// Readings fused or that made a landmark.
     pub used: usize,
+    /// Local areas entered (with [`SimFilter::compressed`]).
+    pub areas: usize,
 }
 
 /// How [`run_simulation`] runs the filter.
@@ -319,7 +321,7 @@ pub fn run_simulation(
         slam.predict_first_estimates(&vehicle, &step.control, config.dt)?;
         if let Some(readings) = &step.readings {
             if let Some(areas) = &mut areas {
-                areas.follow(&mut slam)?;
+                run.areas += usize::from(areas.follow(&mut slam)?);
             }
             let sightings: Vec<Sighting> = match association {
                 None => {
