@@ -163,7 +163,11 @@ pub fn average_band(probability: f64, dof: usize, runs: usize) -> Result<(f64, f
     if runs == 0 {
         return Err(Error::InvalidParameter { what: "runs", value: 0.0, expected: "at least 1" });
     }
-    let total = (dof * runs) as f64;
+    let total = dof.checked_mul(runs).ok_or(Error::InvalidParameter {
+        what: "degrees of freedom times runs",
+        value: dof as f64 * runs as f64,
+        expected: "at most usize::MAX",
+    })? as f64;
     let tail = (1.0 - probability) / 2.0;
     let lo = chi_square_quantile(tail, total)?;
     let hi = chi_square_quantile(1.0 - tail, total)?;

@@ -119,4 +119,14 @@ pub enum Error {
         /// How many blocks there are.
         len: usize,
     },
+    /// A finite input whose statistic overflows: an innovation so large
+    /// that its NIS is infinite, taken by a sensor without a gate (a gated
+    /// sensor rejects it as an outlier instead).
+    #[error(
+        "{what} overflowed: a finite but enormous innovation (an outlier; give the sensor a gate to reject such readings)"
+    )]
+    Overflow {
+        /// What overflowed.
+        what: &'static str,
+    },
 }

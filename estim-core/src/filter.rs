@@ -21,7 +21,7 @@ pub use ekf::Ekf;
 pub use eskf::Eskf;
 pub use kf::Kf;
 #[cfg(feature = "growing")]
-pub(crate) use linearized::{check_measurement, gain};
+pub(crate) use linearized::{check_measurement, check_nis, gain};
 pub use ukf::Ukf;
 
 use crate::error::Error;

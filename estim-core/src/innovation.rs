@@ -104,9 +104,24 @@ impl Gate {
                 if dof != M {
                     return Err(Error::GateDimension { gate: dof, measurement: M });
                 }
+                // the variants are public: a gate built by hand is checked here
+                if !(threshold > 0.0 && threshold.is_finite()) {
+                    return Err(Error::InvalidParameter {
+                        what: "chi-square gate threshold",
+                        value: threshold,
+                        expected: "positive and finite",
+                    });
+                }
                 Ok(nis / threshold)
             }
             Gate::Sigma { sigmas } => {
+                if !(sigmas > 0.0 && sigmas.is_finite()) {
+                    return Err(Error::InvalidParameter {
+                        what: "sigma gate size",
+                        value: sigmas,
+                        expected: "positive and finite",
+                    });
+                }
                 let g2 = sigmas * sigmas;
                 Ok((0..M).map(|i| y[i] * y[i] / (g2 * s[(i, i)])).fold(0.0, f64::max))
             }

@@ -444,6 +444,20 @@ fn eskf_frozen_indices_round_trip() {
     assert_eq!(snapshot(&restored), snapshot(&f));
 }
 
+/// `freeze(0..usize::MAX)` walked the whole range (a hang in a debug
+/// build): it is clamped to the state's dimension, freezing all of it, and
+/// `thaw` of the same range lets it all go.
+#[test]
+fn freezing_an_unbounded_range_freezes_the_state() {
+    let mut f = warmed::<Eskf<X>>(3);
+    f.freeze(0..usize::MAX);
+    assert_eq!(f.frozen(), [0, 1]);
+    f.freeze(5..usize::MAX);
+    assert_eq!(f.frozen(), [0, 1]);
+    f.thaw(0..usize::MAX);
+    assert!(f.frozen().is_empty());
+}
+
 /// `Bounded::new` takes an infinite ceiling ("a ceiling may be infinite"),
 /// so such a filter's snapshot must read back too (JSON has no infinity:
 /// it is written as `null`).

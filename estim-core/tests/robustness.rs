@@ -443,7 +443,7 @@ fn invalid_merwe_parameters() {
         assert!(matches!(e, Error::InvalidParameter { what: "alpha", .. }), "alpha {alpha}: {e:?}");
     }
     let e = Ukf::new(x0(), p0(), SigmaPoints::merwe(0.5, f64::NAN, 0.0)).unwrap_err();
-    assert!(matches!(e, Error::InvalidParameter { what: "beta or kappa", .. }));
+    assert!(matches!(e, Error::InvalidParameter { what: "beta", .. }));
     // λ = α²(n + κ) - n, so n + λ = α²(n + κ) = 0 at κ = -n = -2
     let e = Ukf::new(x0(), p0(), SigmaPoints::merwe(0.5, 2.0, -2.0)).unwrap_err();
     match e {
@@ -670,4 +670,81 @@ where
 fn outlier_behind_a_gate_on_the_pendulum() {
     check_gated_out_pendulum(warmed_pendulum(ekf()));
     check_gated_out_pendulum(warmed_pendulum(ukf()));
+}
+
+// ---------------------------------------------------------------------------
+// outliers and hand-built parameters (issue 13, section 5)
+
+/// A finite reading so far out that its NIS overflows (`z = 1e200` against
+/// `S = 0.25`: NIS 4e400): a gated sensor rejects it as the outlier it is
+/// (the report's NIS is infinite, nothing moves), an ungated one is an
+/// [`Error::Overflow`], not a "non-finite innovation" (the innovation is
+/// finite).
+#[test]
+fn a_finite_outlier_is_rejected_by_a_gate_and_an_overflow_without_one() {
+    let gated = position_sensor().with_gate(Gate::chi_square(0.99, 1).unwrap());
+    let z = Vector1::new(1e200);
+    fn check<F>(mut f: F, gated: &LinearSensor<2, 1>, z: &Vector1<f64>)
+    where
+        F: Update<LinearSensor<2, 1>> + Estimator<State = State> + Clone + PartialEq + Debug,
+    {
+        let before = f.clone();
+        let report = f.update(gated, z).expect("a gated outlier is a rejection, not an error");
+        assert!(!report.accepted && report.nis.is_infinite(), "{:?}", report.nis);
+        assert_eq!(f, before);
+        let e = rejected(&mut f, |f| f.update(&position_sensor(), z));
+        assert!(matches!(e, Error::Overflow { .. }), "{e}");
+    }
+    check(warmed(kf()), &gated, &z);
+    check(warmed(ekf()), &gated, &z);
+    check(warmed(ukf()), &gated, &z);
+}
+
+/// Gates built by hand from the public variants with a NaN or zero size
+/// are refused when used (before, `Sigma { sigmas: NaN }` passed every
+/// reading: `x.max(NaN)` is `x`).
+#[test]
+fn hand_built_gates_with_bad_sizes_are_refused() {
+    for gate in [
+        Gate::Sigma { sigmas: f64::NAN },
+        Gate::Sigma { sigmas: 0.0 },
+        Gate::Sigma { sigmas: -3.0 },
+        Gate::ChiSquare { probability: 0.99, dof: 1, threshold: f64::NAN },
+        Gate::ChiSquare { probability: 0.99, dof: 1, threshold: 0.0 },
+    ] {
+        let s = position_sensor().with_gate(gate);
+        let z = Vector1::new(0.45);
+        for e in [
+            rejected(&mut warmed(kf()), |f| f.update(&s, &z)),
+            rejected(&mut warmed(ekf()), |f| f.update(&s, &z)),
+            rejected(&mut warmed(ukf()), |f| f.update(&s, &z)),
+        ] {
+            assert!(matches!(e, Error::InvalidParameter { .. }), "{gate:?}: {e}");
+        }
+    }
+}
+
+/// A negative β (van der Merwe's sigma points want β ≥ 0: it adds the
+/// prior's kurtosis to the centre's covariance weight) is refused at
+/// construction; β = -1e300 used to make `P` zero.
+#[test]
+fn a_negative_beta_is_refused() {
+    for beta in [-1e300, -0.5, f64::NAN, f64::INFINITY] {
+        let e = Ukf::new(x0(), p0(), SigmaPoints::merwe(0.5, beta, 0.0)).expect_err("a bad beta");
+        assert!(matches!(e, Error::InvalidParameter { what: "beta", .. }), "{beta}: {e}");
+    }
+    assert!(Ukf::new(x0(), p0(), SigmaPoints::merwe(0.5, 0.0, 0.0)).is_ok());
+}
+
+/// `average_band(0.95, usize::MAX, 2)` multiplied `dof · runs` out of range
+/// (a panic in a debug build, a wrong band in release): a typed error now.
+#[test]
+fn the_average_band_refuses_an_overflowing_product() {
+    let e = estim_core::chi_square::average_band(0.95, usize::MAX, 2).expect_err("dof · runs overflows");
+    assert!(matches!(e, Error::InvalidParameter { .. }), "{e}");
+    // and still agrees with the table where it is defined: 3 dof, 1 run, 95 %
+    // two-sided is χ²₃(0.025) and χ²₃(0.975) (NIST table 1.3.6.7.4: 0.216, 9.348)
+    let (lo, hi) = estim_core::chi_square::average_band(0.95, 3, 1).unwrap();
+    assert_relative_eq!(lo, 0.216, max_relative = 2e-3);
+    assert_relative_eq!(hi, 9.348, max_relative = 1e-3);
 }

@@ -93,7 +93,8 @@ impl<S: State<Dim = Const<D>>, const D: usize> Eskf<S> {
     /// states that are not observable yet (PX4 inhibits magnetic and wind
     /// states on the ground, for example).
     pub fn freeze(&mut self, range: std::ops::Range<usize>) {
-        for i in range.filter(|i| *i < D) {
+        // clamped to the state: `0..usize::MAX` walks D indices, not 2⁶⁴
+        for i in range.start.min(D)..range.end.min(D) {
             if !self.frozen.contains(&i) {
                 self.frozen.push(i);
             }

@@ -58,9 +58,7 @@ pub(crate) fn gain<const D: usize, const M: usize>(
 ) -> Result<Gain<D, M>, Error> {
     let ldl = Ldl::new(&s).ok_or(Error::NotPositiveDefinite { what: "innovation covariance S" })?;
     let nis = ldl.quadratic(y);
-    if !nis.is_finite() {
-        return Err(Error::NonFinite { what: "innovation y" });
-    }
+    check_nis(nis, gate)?;
     // K = Pxz S⁻¹: row r of K solves S kᵣ = (row r of Pxz)ᵀ (S symmetric)
     let mut k = SMatrix::<f64, D, M>::zeros();
     for r in 0..D {
@@ -68,6 +66,20 @@ pub(crate) fn gain<const D: usize, const M: usize>(
     }
     let test_ratio = gate.test_ratio(y, &s, nis)?;
     Ok(Gain { k, s, nis, test_ratio })
+}
+
+/// Refuses a NIS that is not a number (a non-finite innovation), and an
+/// infinite one (a finite outlier whose NIS overflows) unless a gate will
+/// reject it: without a gate it would be fused with a meaningless gain.
+#[inline]
+pub(crate) fn check_nis(nis: f64, gate: &Gate) -> Result<(), Error> {
+    if nis.is_nan() {
+        Err(Error::NonFinite { what: "innovation y" })
+    } else if nis.is_infinite() && matches!(gate, Gate::Off) {
+        Err(Error::Overflow { what: "NIS of innovation y" })
+    } else {
+        Ok(())
+    }
 }
 
 /// The Joseph-form linearised update:

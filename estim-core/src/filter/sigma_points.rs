@@ -75,7 +75,7 @@ impl SigmaPoints {
     /// # Errors
     ///
     /// [`Error::InvalidParameter`] when a parameter is not finite, `alpha`
-    /// is not positive, or `n + λ <= 0`.
+    /// is not positive, `beta` is negative, or `n + λ <= 0`.
     pub fn weights(&self, n: usize) -> Result<Weights, Error> {
         match *self {
             SigmaPoints::Merwe { alpha, beta, kappa } => {
@@ -86,11 +86,18 @@ impl SigmaPoints {
                         expected: "positive and finite",
                     });
                 }
-                if !beta.is_finite() || !kappa.is_finite() {
+                if !kappa.is_finite() {
+                    return Err(Error::InvalidParameter { what: "kappa", value: kappa, expected: "finite" });
+                }
+                // β adds prior knowledge of the distribution's kurtosis to the
+                // centre's covariance weight: 0 and above (2 for a Gaussian,
+                // van der Merwe 2004); a negative β can make that weight, and
+                // with it the covariance, as negative as β is large
+                if !(beta >= 0.0 && beta.is_finite()) {
                     return Err(Error::InvalidParameter {
-                        what: "beta or kappa",
-                        value: if beta.is_finite() { kappa } else { beta },
-                        expected: "finite",
+                        what: "beta",
+                        value: beta,
+                        expected: "finite and not negative",
                     });
                 }
             }

@@ -4,7 +4,7 @@
 
 use super::GrowingEkf;
 use crate::error::Error;
-use crate::filter::{check_measurement, gain};
+use crate::filter::{check_measurement, check_nis, gain};
 use crate::innovation::{Gate, Innovation};
 use crate::jacobian::measurement_jacobian;
 use crate::linalg::{Ldl, all_finite, check_finite, congruence_plus};
@@ -245,9 +245,7 @@ where
         }
         let ldl = Ldl::new(&s).ok_or(Error::NotPositiveDefinite { what: "innovation covariance S" })?;
         let nis = ldl.quadratic(&y);
-        if !nis.is_finite() {
-            return Err(Error::NonFinite { what: "innovation y" });
-        }
+        check_nis(nis, gate)?;
         let test_ratio = gate.test_ratio(&y, &s, nis)?;
         for i in 0..n {
             let ki = ldl.solve(&SVector::<f64, MD>::from_fn(|m, _| u[m * n + i]));

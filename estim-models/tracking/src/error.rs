@@ -41,6 +41,10 @@ pub enum TrackingError {
         /// The value.
         value: f64,
     },
+    /// Ground truth with no objects: MOTA, IDF1 and HOTA divide by its
+    /// size and mean nothing.
+    #[error("the ground truth has no objects to score against")]
+    EmptyGroundTruth,
     /// The per-object Kalman filter refused a step.
     #[error("track filter: {0}")]
     Filter(#[from] estim_core::Error),

@@ -118,8 +118,13 @@ impl Sequence {
 /// [`TrackingError::InvalidBox`] for a box that is not finite and positive,
 /// [`TrackingError::InvalidParameter`] for a frame outside
 /// `1..=`[`MAX_FRAME`](crate::mot::MAX_FRAME),
-/// [`TrackingError::DuplicateId`] for an id repeated within a frame.
+/// [`TrackingError::DuplicateId`] for an id repeated within a frame,
+/// [`TrackingError::EmptyGroundTruth`] for ground truth without rows (the
+/// scores' denominators).
 pub fn evaluate(gt: &[MotRow], hyp: &[MotRow]) -> Result<Scores, TrackingError> {
+    if gt.is_empty() {
+        return Err(TrackingError::EmptyGroundTruth);
+    }
     let seq = Sequence::new(gt, hyp)?;
     Ok(Scores { clear: clear::clear(&seq, 0.5)?, identity: identity::identity(&seq, 0.5)?, hota: hota::hota(&seq)? })
 }

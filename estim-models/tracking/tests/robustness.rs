@@ -69,3 +69,12 @@ fn a_bad_detection_is_an_error_and_changes_nothing() {
         assert_eq!(t.frame(), 2);
     }
 }
+
+/// Ground truth without rows used to score MOTA = NaN (its size is every
+/// score's denominator): a typed error now.
+#[test]
+fn empty_ground_truth_is_an_error() {
+    let hyp = estim_tracking::mot::parse("1,1,0,0,10,10,1\n", estim_tracking::mot::FrameOrder::Any).unwrap();
+    let e = estim_tracking::metrics::evaluate(&[], &hyp).expect_err("nothing to score against");
+    assert!(matches!(e, estim_tracking::TrackingError::EmptyGroundTruth), "{e}");
+}
