@@ -19,9 +19,11 @@
 //!     --gt ../shared/data/mot15/TUD-Campus/gt.txt
 //! ```
 
+use estim::tracking::TrackingError;
 use estim::tracking::interpolation::interpolate;
 use estim::tracking::metrics::evaluate;
 use estim::tracking::mot::{detections_by_frame, read_detections, read_ground_truth, write_results};
+use estim::tracking::track::Detection;
 use estim::tracking::tracker::{ByteTrack, OcSort, Sort, Tracker, run};
 use std::error::Error;
 use std::time::Instant;
@@ -83,19 +85,40 @@ fn run_cli() -> Result<(), Box<dyn Error>> {
             std::process::exit(2);
         }
     };
-    let mut tracker: Box<dyn Tracker> = match args.tracker.as_str() {
-        "sort" => Box::new(Sort::original()),
-        "bytetrack" => Box::new(ByteTrack::original()),
-        "ocsort" => Box::new(OcSort::original()),
-        other => {
-            eprintln!("unknown tracker {other:?}: sort, bytetrack or ocsort\n{USAGE}");
-            std::process::exit(2);
+    let make = |name: &str| -> Option<Box<dyn Tracker>> {
+        match name {
+            "sort" => Some(Box::new(Sort::original())),
+            "bytetrack" => Some(Box::new(ByteTrack::original())),
+            "ocsort" => Some(Box::new(OcSort::original())),
+            _ => None,
         }
+    };
+    let Some(mut tracker) = make(&args.tracker) else {
+        eprintln!("unknown tracker {:?}: sort, bytetrack or ocsort\n{USAGE}", args.tracker);
+        std::process::exit(2);
     };
     let det = read_detections(&args.det)?;
     let frames = detections_by_frame(&det)?;
     let started = Instant::now();
-    let mut rows = run(tracker.as_mut(), &frames)?;
+    let mut rows = match run(tracker.as_mut(), &frames) {
+        Ok(rows) => rows,
+        Err(TrackingError::Frame { frame, source }) => {
+            // name the line: the detection of that frame a fresh tracker
+            // refuses on its own (rows are the file's non-blank lines, in order)
+            let text = std::fs::read_to_string(&args.det)?;
+            let lines: Vec<usize> =
+                text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()).map(|(k, _)| k + 1).collect();
+            let culprit = det.iter().zip(&lines).filter(|(r, _)| r.frame == frame).find(|(r, _)| {
+                make(&args.tracker).is_some_and(|mut t| t.update(&[Detection::new(r.bbox, r.conf)]).is_err())
+            });
+            return Err(match culprit {
+                Some((_, line)) => format!("{}: line {line} (frame {frame}): {source}", args.det),
+                None => format!("{}: frame {frame}: {source}", args.det),
+            }
+            .into());
+        }
+        Err(e) => return Err(e.into()),
+    };
     let seconds = started.elapsed().as_secs_f64();
     if let Some(gap) = args.interpolate {
         // offline: gaps of up to `gap` frames filled linearly (the OC-SORT and

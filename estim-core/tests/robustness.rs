@@ -748,3 +748,54 @@ fn the_average_band_refuses_an_overflowing_product() {
     assert_relative_eq!(lo, 0.216, max_relative = 2e-3);
     assert_relative_eq!(hi, 9.348, max_relative = 1e-3);
 }
+
+// ---------------------------------------------------------------------------
+// process noise that is not a covariance (issue 13, section 2)
+
+/// `Q = [[1, 5], [5, 1]]` has eigenvalues 6 and -4: it used to pass (only
+/// its diagonal was checked) and leave `P = [[3, 5.3], [5.3, 2]]`
+/// indefinite. A NaN in the lower triangle alone was not seen by the
+/// linear back-ends, an asymmetric `Q` was mirrored from its upper half.
+/// All are refused now, the filter unchanged.
+#[test]
+fn process_noise_that_is_indefinite_asymmetric_or_nan_below_the_diagonal() {
+    let f = Matrix2::new(1.0, 0.1, 0.0, 1.0);
+    let indefinite = RawProcess { f, q: Matrix2::new(1.0, 5.0, 5.0, 1.0) };
+    let expected = Error::NotPositiveDefinite { what: "process noise Q" };
+    check_predict_error(warmed(kf()), &indefinite, &(), expected.clone());
+    check_predict_error(warmed(ekf()), &indefinite, &(), expected.clone());
+    check_predict_error(warmed(ukf()), &indefinite, &(), expected);
+    let lower_nan = RawProcess { f, q: Matrix2::new(1e-3, 0.0, f64::NAN, 1e-3) };
+    let expected = Error::NonFinite { what: "process noise Q" };
+    check_predict_error(warmed(kf()), &lower_nan, &(), expected.clone());
+    check_predict_error(warmed(ekf()), &lower_nan, &(), expected.clone());
+    check_predict_error(warmed(ukf()), &lower_nan, &(), expected);
+    let asymmetric = RawProcess { f, q: Matrix2::new(1e-3, 1e-4, -1e-4, 1e-3) };
+    for e in [
+        rejected(&mut warmed(kf()), |k| k.predict(&asymmetric, &(), 1.0)),
+        rejected(&mut warmed(ekf()), |k| k.predict(&asymmetric, &(), 1.0)),
+        rejected(&mut warmed(ukf()), |k| k.predict(&asymmetric, &(), 1.0)),
+    ] {
+        assert!(matches!(e, Error::NotSymmetric { what: "process noise Q", .. }), "{e}");
+    }
+}
+
+/// Process noise with off-diagonal terms that is a covariance passes: the
+/// white-acceleration `Q` of a constant-velocity model,
+/// `q [[dt³/3, dt²/2], [dt²/2, dt]]` (positive definite, not diagonally
+/// dominant: Gershgorin's test fails and the factorisation decides), and a
+/// rank-one `Q = g gᵀ` (semi-definite: the discretised random-acceleration
+/// model, `g = [dt²/2, dt]`).
+#[test]
+fn process_noise_with_correlations_that_is_a_covariance_passes() {
+    let f = Matrix2::new(1.0, 1.0, 0.0, 1.0);
+    let (dt, q) = (1.0_f64, 0.3);
+    let white = RawProcess { f, q: Matrix2::new(dt.powi(3) / 3.0, dt * dt / 2.0, dt * dt / 2.0, dt) * q };
+    let g = Vector2::new(dt * dt / 2.0, dt);
+    let rank_one = RawProcess { f, q: g * g.transpose() * q };
+    for model in [white, rank_one] {
+        warmed(kf()).predict(&model, &(), dt).unwrap();
+        warmed(ekf()).predict(&model, &(), dt).unwrap();
+        warmed(ukf()).predict(&model, &(), dt).unwrap();
+    }
+}

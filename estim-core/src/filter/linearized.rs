@@ -10,8 +10,8 @@ use crate::filter::{Belief, Step};
 use crate::innovation::{Gate, Innovation};
 use crate::jacobian::{measurement_jacobian, process_jacobian_patterned};
 use crate::linalg::{
-    Ldl, Pattern, SPARSE_FROM, Structure, all_finite, check_diagonal, check_dt, check_finite, congruence_plus_into,
-    selection, upper_finite,
+    Ldl, Pattern, SPARSE_FROM, Structure, all_finite, check_diagonal, check_dt, check_finite, check_process_noise,
+    congruence_plus_into, selection, upper_finite,
 };
 use crate::model::{Measurement, Process};
 use crate::space::{Space, State};
@@ -134,6 +134,9 @@ pub(crate) fn joseph_update<const D: usize, const M: usize>(
     if !g.accepted() {
         return Ok(Linearized { gain: g, p: None });
     }
+    if r_lost(&g.s, r) {
+        return Ok(Linearized { p: Some(factored_joseph(p, h, r, &g.k)), gain: g });
+    }
     // The Joseph form expanded, with HP = Uᵀ and S = H P Hᵀ + R:
     // P - K Uᵀ - U Kᵀ + K S Kᵀ = P - K Uᵀ - W Kᵀ with W = U - K S. The same
     // polynomial in K, so it keeps the Joseph form's property (exact for
@@ -154,6 +157,51 @@ pub(crate) fn joseph_update<const D: usize, const M: usize>(
         }
     }
     Ok(Linearized { gain: g, p: Some(p_new) })
+}
+
+/// Whether `R` is lost in `S = H P Hᵀ + R`: some `R_mm` below `1e-6` of
+/// `S_mm`. The expanded update's error in the posterior along that
+/// measurement is about `ε S_mm`, against a true variance about `R_mm`: a
+/// relative error of `ε S_mm / R_mm`, 2e-10 at the threshold, all of it
+/// once `R_mm < ε S_mm` (a first GPS fix on a filter started with a huge
+/// prior: the variance collapses to 0 instead of about `R`).
+#[inline]
+fn r_lost<const M: usize>(s: &SMatrix<f64, M, M>, r: &SMatrix<f64, M, M>) -> bool {
+    (0..M).any(|m| r[(m, m)] < 1e-6 * s[(m, m)])
+}
+
+/// The Joseph form factored, `P⁺ = A P Aᵀ + K R Kᵀ` with `A = I - K H`
+/// formed explicitly: every product then carries `A` on both sides, so the
+/// rounding of `P`'s large entries reaches `P⁺` scaled by `A`, which is as
+/// small as `R / S` along the measurement (`ε²|P|` against `R`: exact to
+/// rounding while `|P| / R < 1/ε²`, about 1e31), and `R` enters through
+/// `K R Kᵀ`, not through `S`, where it rounded away. `O(D³)`: taken only
+/// when [`r_lost`], where the expanded form (`P - K Uᵀ - W Kᵀ`, `O(D² M)`)
+/// would subtract numbers of `P`'s size to leave one of `R`'s.
+///
+/// # References
+///
+/// Bucy and Joseph (1968); Bierman, *Factorization Methods for Discrete
+/// Sequential Estimation* (1977), ch. V (the Joseph form's numerics).
+fn factored_joseph<const D: usize, const M: usize>(
+    p: &SMatrix<f64, D, D>,
+    h: &SMatrix<f64, M, D>,
+    r: &SMatrix<f64, M, M>,
+    k: &SMatrix<f64, D, M>,
+) -> SMatrix<f64, D, D> {
+    let a = SMatrix::<f64, D, D>::identity() - k * h;
+    let t = a * p;
+    let kr = k * r;
+    let mut p_new = SMatrix::<f64, D, D>::zeros();
+    for j in 0..D {
+        for i in 0..=j {
+            let v = (0..D).map(|l| t[(i, l)] * a[(j, l)]).sum::<f64>()
+                + (0..M).map(|m| kr[(i, m)] * k[(j, m)]).sum::<f64>();
+            p_new[(i, j)] = v;
+            p_new[(j, i)] = v;
+        }
+    }
+    p_new
 }
 
 /// Names the bad input of an update that produced a non-finite or failed
@@ -207,10 +255,9 @@ impl<S: State<Dim = Const<D>>, const D: usize> Belief<S> {
         structure: Structure<'_, D>,
         q: &SMatrix<f64, D, D>,
     ) -> Result<(), Error> {
-        check_diagonal("process noise Q", q)?;
+        check_process_noise(q)?;
         fx.normalize();
-        // Q's upper triangle, mirrored: a model's Q is not checked for
-        // symmetry per step
+        // Q's upper triangle, mirrored (checked symmetric above)
         let mut p = SMatrix::<f64, D, D>::zeros();
         congruence_plus_into(f, self.covariance(), Some(q), structure, &mut p);
         if !(fx.is_finite() && upper_finite(&p)) {

@@ -92,8 +92,30 @@ pub(crate) fn check_diagonal<const N: usize>(what: &'static str, m: &SMatrix<f64
     Ok(())
 }
 
-/// Checks the process noise a model returned for a step.
+/// Checks the process noise a model returned for a step: finite,
+/// symmetric and positive semi-definite, as [`check_covariance`] with
+/// `semi` (an indefinite `Q` would make `P` indefinite).
+///
+/// Cheap for the common diagonal `Q`: one vectorisable sum of `|q_ij|`
+/// against the diagonal's (equal, for non-negative terms added in the same
+/// order, exactly when every off-diagonal entry is zero), then the
+/// variances' signs; a `Q` with off-diagonal terms passes Gershgorin's
+/// sufficient test (`q_ii ≥ Σ_j |q_ij|`, `O(D²)`) or a Cholesky
+/// factorisation (`O(D³)`).
+#[inline]
+#[allow(clippy::float_cmp)] // exact equalities are the test: see above
 pub(crate) fn check_process_noise<const D: usize>(q: &SMatrix<f64, D, D>) -> Result<(), Error> {
-    check_finite("process noise Q", q.as_slice())?;
-    check_diagonal("process noise Q", q)
+    const WHAT: &str = "process noise Q";
+    let total: f64 = q.as_slice().iter().map(|v| v.abs()).sum();
+    let diagonal: f64 = (0..D).map(|i| q[(i, i)].abs()).sum();
+    if total == diagonal && total.is_finite() {
+        return check_diagonal(WHAT, q);
+    }
+    check_finite(WHAT, q.as_slice())?;
+    check_diagonal(WHAT, q)?;
+    let gershgorin = (0..D).all(|i| {
+        let off: f64 = (0..D).filter(|&j| j != i).map(|j| q[(i, j)].abs()).sum();
+        q[(i, i)] >= off && (0..i).all(|j| q[(i, j)] == q[(j, i)])
+    });
+    if gershgorin { Ok(()) } else { check_covariance(WHAT, q, true) }
 }

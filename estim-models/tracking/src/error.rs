@@ -41,6 +41,15 @@ pub enum TrackingError {
         /// The value.
         value: f64,
     },
+    /// A frame a tracker refused in [`run`](crate::tracker::run): which
+    /// frame, and why (the tracker is as it was before that frame).
+    #[error("frame {frame}: {source}")]
+    Frame {
+        /// The frame, 1-based.
+        frame: u32,
+        /// What was wrong with it.
+        source: Box<TrackingError>,
+    },
     /// Ground truth with no objects: MOTA, IDF1 and HOTA divide by its
     /// size and mean nothing.
     #[error("the ground truth has no objects to score against")]

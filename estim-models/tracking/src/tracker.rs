@@ -93,13 +93,21 @@ pub(crate) fn view<M: BoxModel>(model: &M, t: &Track<M::Filter>) -> TrackView {
     }
 }
 
-/// Checks a frame of detections before anything changes.
-pub(crate) fn check_detections(dets: &[Detection]) -> Result<(), TrackingError> {
+/// Checks a frame of detections before anything changes: each box valid
+/// ([`BBox::validate`](crate::BBox::validate)), each score finite, and each
+/// box one the motion model can start a track from (its measurement
+/// finite: a box of `w = 50, h = 5e-324` is valid, but its aspect ratio
+/// overflows SORT's `[x, y, s, r]`). Starting a track is the only step of
+/// a frame that fails on a detection the model cannot take; checked here,
+/// the trackers' `update` is all-or-nothing (`Tracker::update`'s promise).
+/// Cost: one `initiate` per detection (a small filter).
+pub(crate) fn check_detections<M: BoxModel>(model: &M, dets: &[Detection]) -> Result<(), TrackingError> {
     for d in dets {
         d.bbox.validate()?;
         if !d.score.is_finite() {
             return Err(TrackingError::InvalidBox { reason: "detection score is not finite" });
         }
+        model.initiate(&d.bbox)?;
     }
     Ok(())
 }
@@ -109,11 +117,14 @@ pub(crate) fn check_detections(dets: &[Detection]) -> Result<(), TrackingError> 
 ///
 /// # Errors
 ///
-/// The first error of [`Tracker::update`].
+/// The first error of [`Tracker::update`], as [`TrackingError::Frame`] naming
+/// the frame (the tracker is left as it was before it).
 pub fn run<T: Tracker + ?Sized>(tracker: &mut T, frames: &[Vec<Detection>]) -> Result<Vec<MotRow>, TrackingError> {
     let mut rows = Vec::new();
     for dets in frames {
-        let out = tracker.update(dets)?;
+        let out = tracker
+            .update(dets)
+            .map_err(|e| TrackingError::Frame { frame: tracker.frame() + 1, source: Box::new(e) })?;
         let frame = tracker.frame();
         rows.extend(out.into_iter().map(|t| MotRow { frame, id: t.id as i64, bbox: t.bbox, conf: 1.0 }));
     }

@@ -70,6 +70,52 @@ fn a_bad_detection_is_an_error_and_changes_nothing() {
     }
 }
 
+/// Boxes that are valid boxes but not ones the motion models can take
+/// (issue 13: `w = 50, h = 5e-324` and `w = 1e300, h = 1e-300`, whose
+/// aspect ratio overflows SORT's `[x, y, s, r]`) used to fail after the
+/// frame counter moved and tracks were predicted and updated: now the
+/// frame is refused before anything moves.
+#[test]
+fn a_box_the_motion_model_cannot_take_is_refused_before_anything_moves() {
+    for mut t in all_trackers() {
+        let good = [Detection::new(BBox::new(10.0, 10.0, 20.0, 40.0).unwrap(), 0.9)];
+        for _ in 0..3 {
+            t.update(&good).unwrap();
+        }
+        let before = t.live();
+        for bad in [BBox { x: 0.0, y: 0.0, w: 50.0, h: 5e-324 }, BBox { x: 0.0, y: 0.0, w: 1e300, h: 1e-300 }] {
+            assert!(bad.validate().is_ok(), "a box by its own rules");
+            let e = t.update(&[good[0].clone(), Detection::new(bad, 0.9)]).unwrap_err();
+            assert_eq!((t.frame(), t.live()), (3, before.clone()), "{e}");
+        }
+    }
+}
+
+fn wild_detection() -> impl Strategy<Value = Detection> {
+    let size = prop_oneof![Just(5e-324), Just(1e-300), Just(1e300), 1e-3f64..1e4];
+    (-1e4f64..1e4, -1e4f64..1e4, size.clone(), size, 0.0f64..1.0)
+        .prop_map(|(x, y, w, h, s)| Detection::new(BBox { x, y, w, h }, s))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Random frames with extreme boxes among ordinary ones: every update
+    /// either succeeds or fails leaving the frame count and every track as
+    /// they were (`Tracker::update`'s promise).
+    #[test]
+    fn a_failed_update_changes_nothing(frames in proptest::collection::vec(proptest::collection::vec(wild_detection(), 0..8), 1..20)) {
+        for mut t in all_trackers() {
+            for dets in &frames {
+                let (frame, live) = (t.frame(), t.live());
+                if t.update(dets).is_err() {
+                    prop_assert_eq!((t.frame(), t.live()), (frame, live));
+                }
+            }
+        }
+    }
+}
+
 /// Ground truth without rows used to score MOTA = NaN (its size is every
 /// score's denominator): a typed error now.
 #[test]

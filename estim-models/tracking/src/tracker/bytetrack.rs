@@ -126,7 +126,7 @@ impl<M: BoxModel> ByteTrack<M> {
 
 impl<M: BoxModel> Tracker for ByteTrack<M> {
     fn update(&mut self, dets: &[Detection]) -> Result<Vec<TrackedBox>, TrackingError> {
-        check_detections(dets)?;
+        check_detections(&self.model, dets)?;
         self.frame += 1;
         let p = self.params;
         let high: Vec<&Detection> = dets.iter().filter(|d| d.score > p.track_thresh).collect();

@@ -150,7 +150,7 @@ impl<M: BoxModel> OcSort<M> {
 
 impl<M: BoxModel> Tracker for OcSort<M> {
     fn update(&mut self, all: &[Detection]) -> Result<Vec<TrackedBox>, TrackingError> {
-        check_detections(all)?;
+        check_detections(&self.model, all)?;
         self.frame += 1;
         let p = self.params;
         let dets: Vec<&Detection> = all.iter().filter(|d| d.score > p.det_thresh).collect();

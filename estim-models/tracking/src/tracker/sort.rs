@@ -94,7 +94,7 @@ impl<M: BoxModel, C: Cost<M>> Sort<M, C> {
 
 impl<M: BoxModel, C: Cost<M>> Tracker for Sort<M, C> {
     fn update(&mut self, dets: &[Detection]) -> Result<Vec<TrackedBox>, TrackingError> {
-        check_detections(dets)?;
+        check_detections(&self.model, dets)?;
         self.frame += 1;
         // predict; a track whose state is no longer a box is dropped
         // (sort.py's `to_del` for NaN predictions).
