@@ -96,19 +96,27 @@ pub(crate) fn check_diagonal<const N: usize>(what: &'static str, m: &SMatrix<f64
 /// symmetric and positive semi-definite, as [`check_covariance`] with
 /// `semi` (an indefinite `Q` would make `P` indefinite).
 ///
-/// Cheap for the common diagonal `Q`: one vectorisable sum of `|q_ij|`
-/// against the diagonal's (equal, for non-negative terms added in the same
-/// order, exactly when every off-diagonal entry is zero), then the
-/// variances' signs; a `Q` with off-diagonal terms passes Gershgorin's
-/// sufficient test (`q_ii ≥ Σ_j |q_ij|`, `O(D²)`) or a Cholesky
-/// factorisation (`O(D³)`).
+/// Cheap for the common diagonal `Q`: the bits of every off-diagonal entry
+/// but the sign OR-ed together (zero exactly when each is `±0`; a NaN or an
+/// infinity is not; integer ORs vectorise where a float sum, in its fixed
+/// order, would not), then the variances; a `Q` with off-diagonal terms
+/// passes Gershgorin's sufficient test (`q_ii ≥ Σ_j |q_ij|`, `O(D²)`) or a
+/// Cholesky factorisation (`O(D³)`).
 #[inline]
-#[allow(clippy::float_cmp)] // exact equalities are the test: see above
+#[allow(clippy::float_cmp)] // exact symmetry is Gershgorin's premise
 pub(crate) fn check_process_noise<const D: usize>(q: &SMatrix<f64, D, D>) -> Result<(), Error> {
     const WHAT: &str = "process noise Q";
-    let total: f64 = q.as_slice().iter().map(|v| v.abs()).sum();
-    let diagonal: f64 = (0..D).map(|i| q[(i, i)].abs()).sum();
-    if total == diagonal && total.is_finite() {
+    let entries = q.as_slice();
+    let mut off = 0u64;
+    for (j, column) in entries.chunks_exact(D).enumerate() {
+        for v in &column[..j] {
+            off |= v.to_bits() << 1;
+        }
+        for v in &column[j + 1..] {
+            off |= v.to_bits() << 1;
+        }
+    }
+    if off == 0 && (0..D).all(|i| q[(i, i)].is_finite()) {
         return check_diagonal(WHAT, q);
     }
     check_finite(WHAT, q.as_slice())?;
