@@ -167,13 +167,21 @@ struct Record<Z> {
 
 /// A filter with a window of its past, for delayed and out-of-order
 /// measurements. See the [module documentation](self).
+///
+/// A snapshot is checked when it is read back (the window finite and not
+/// negative, at least one epoch, epoch times finite and in order, steps
+/// finite and not negative, the measurements in the window and in order;
+/// the filter and every prior check their own): a bad one is refused.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 // serde infers bounds for type parameters, not for their associated types
-#[serde(bound(
-    serialize = "F: Serialize, P: Serialize, Z: Serialize, F::State: Serialize, P::Input: Serialize",
-    deserialize = "F: Deserialize<'de>, P: Deserialize<'de>, Z: Deserialize<'de>, F::State: Deserialize<'de>, \
-                   P::Input: Deserialize<'de>"
-))]
+#[serde(
+    bound(
+        serialize = "F: Serialize, P: Serialize, Z: Serialize, F::State: Serialize, P::Input: Serialize",
+        deserialize = "F: Deserialize<'de>, P: Deserialize<'de>, Z: Deserialize<'de>, F::State: Deserialize<'de>, \
+                       P::Input: Deserialize<'de>"
+    ),
+    try_from = "Snapshot<F, P, Z>"
+)]
 pub struct History<F: Estimator, P: Process, Z> {
     filter: F,
     process: P,
@@ -184,6 +192,66 @@ pub struct History<F: Estimator, P: Process, Z> {
     /// nothing.
     #[serde(skip)]
     scratch: Vec<Belief<F::State>>,
+}
+
+/// What a [`History`] snapshot holds, checked into one.
+#[derive(Deserialize)]
+#[serde(bound(deserialize = "F: Deserialize<'de>, P: Deserialize<'de>, Z: Deserialize<'de>, \
+                             F::State: Deserialize<'de>, P::Input: Deserialize<'de>"))]
+struct Snapshot<F: Estimator, P: Process, Z> {
+    filter: F,
+    process: P,
+    window: f64,
+    epochs: VecDeque<Epoch<F::State, P::Input>>,
+    records: VecDeque<Record<Z>>,
+}
+
+impl<F: Estimator, P: Process, Z> TryFrom<Snapshot<F, P, Z>> for History<F, P, Z> {
+    type Error = Error;
+    fn try_from(s: Snapshot<F, P, Z>) -> Result<Self, Error> {
+        let bad = |what, value| Err(Error::InvalidParameter { what, value, expected: "a history's own snapshot" });
+        let (Some(first), Some(last)) = (s.epochs.front(), s.epochs.back()) else {
+            return bad("epochs in the window", 0.0);
+        };
+        let (earliest, now) = (first.time, last.time);
+        check_start(now, "window", s.window)?;
+        let mut previous = f64::NEG_INFINITY;
+        for e in &s.epochs {
+            if !(e.time.is_finite() && e.time >= previous) {
+                return bad("epoch time", e.time);
+            }
+            if let Some((_, dt)) = &e.step
+                && !(dt.is_finite() && *dt >= 0.0)
+            {
+                return bad("epoch step dt", *dt);
+            }
+            previous = e.time;
+        }
+        // the measurements: in the window, at or after their epoch, sorted
+        // by epoch and then by time (as `update` keeps them)
+        let mut previous = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+        for r in &s.records {
+            let ordered = r.epoch > previous.0 || (r.epoch >= previous.0 && r.valid >= previous.1);
+            if !(r.epoch.is_finite()
+                && r.valid.is_finite()
+                && r.epoch >= earliest - SAME_TIME
+                && r.valid >= r.epoch - SAME_TIME
+                && r.valid <= now + SAME_TIME
+                && ordered)
+            {
+                return bad("measurement time", r.valid);
+            }
+            previous = (r.epoch, r.valid);
+        }
+        Ok(Self {
+            filter: s.filter,
+            process: s.process,
+            window: s.window,
+            epochs: s.epochs,
+            records: s.records,
+            scratch: Vec::new(),
+        })
+    }
 }
 
 impl<F, P, Z> History<F, P, Z>

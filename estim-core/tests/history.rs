@@ -169,6 +169,41 @@ fn a_snapshot_continues_bit_for_bit() {
     assert_eq!(h.filter(), restored.filter());
 }
 
+/// A history's snapshot that breaks its invariants is refused when read
+/// back (issue 13, section 3): no epochs, a negative or infinite window,
+/// epochs out of order, a step with a negative or NaN `dt`, a measurement
+/// out of order or outside the window. Each field's tamper alone.
+#[test]
+fn a_bad_history_snapshot_is_refused() {
+    type H = History<Kf<Vector2<f64>>, LinearModel<2, 0>, Reading>;
+    let h = live(&plan(), 150);
+    assert!(h.measurements() >= 2 && h.earliest() < h.now(), "the test needs a window with readings");
+    let good: serde_json::Value = serde_json::to_value(&h).unwrap();
+    assert!(serde_json::from_value::<H>(good.clone()).is_ok());
+    let tampered = |edit: &dyn Fn(&mut serde_json::Value)| {
+        let mut v = good.clone();
+        edit(&mut v);
+        serde_json::from_value::<H>(v).map(|_| ())
+    };
+    let now = h.now();
+    let refused: [(&str, &dyn Fn(&mut serde_json::Value)); 8] = [
+        ("no epochs", &|v| v["epochs"] = serde_json::json!([])),
+        ("negative window", &|v| v["window"] = (-1.0).into()),
+        ("infinite window (written as null)", &|v| v["window"] = serde_json::Value::Null),
+        ("epochs out of order", &|v| v["epochs"].as_array_mut().unwrap().swap(0, 1)),
+        ("a negative step", &|v| v["epochs"][1]["step"][1] = (-0.1).into()),
+        ("measurements out of order", &|v| v["records"].as_array_mut().unwrap().swap(0, 1)),
+        ("a measurement in the future", &|v| {
+            let n = v["records"].as_array().unwrap().len();
+            v["records"][n - 1]["valid"] = (now + 1.0).into();
+        }),
+        ("a measurement before the window", &|v| v["records"][0]["epoch"] = (h.earliest() - 1.0).into()),
+    ];
+    for (what, edit) in refused {
+        assert!(tampered(edit).is_err(), "{what} was read back");
+    }
+}
+
 /// A horizon's snapshot that breaks its invariants is refused when read
 /// back: a negative lag, a horizon after the present, readings out of
 /// time order.

@@ -120,6 +120,15 @@ impl<F: NavFilter, E: Fusion<F>> TryFrom<Snapshot<F, E>> for Lanes<F, E> {
         if s.scores.len() != n {
             return Err(Error::Dimension { what: "lane scores", expected: n, found: s.scores.len() });
         }
+        // a score is a running average of test ratios: finite, not negative
+        if let Some(&bad) = s.scores.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
+            return Err(Error::InvalidParameter { what: "lane score", value: bad, expected: "finite and not negative" });
+        }
+        if let Some((_, since)) = s.better
+            && !since.is_finite()
+        {
+            return Err(Error::NonFinite { what: "time a better lane was first seen" });
+        }
         for (what, lane) in [("primary lane", Some(s.primary)), ("better lane", s.better.map(|b| b.0))] {
             if let Some(lane) = lane
                 && lane >= n

@@ -237,6 +237,13 @@ fn lane_snapshots_are_checked() {
     let mut value: serde_json::Value = serde_json::from_str(&json).unwrap();
     value["scores"] = serde_json::json!([0.1]);
     assert!(serde_json::from_value::<Lanes<estim_core::Eskf<NavState<f64>>>>(value).is_err());
+    // scores are running averages of test ratios: a negative or a
+    // non-finite one (JSON writes NaN and infinities as null) is refused
+    for bad in [serde_json::json!([-0.5, 0.1]), serde_json::json!([null, 0.1])] {
+        let mut value: serde_json::Value = serde_json::from_str(&json).unwrap();
+        value["scores"] = bad.clone();
+        assert!(serde_json::from_value::<Lanes<estim_core::Eskf<NavState<f64>>>>(value).is_err(), "{bad}");
+    }
     let mut later = lanes.lanes()[1].clone();
     later.imu(&f.imu[0].imu, f.imu[0].dt).unwrap();
     let mut value: serde_json::Value = serde_json::from_str(&json).unwrap();
