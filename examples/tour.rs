@@ -106,15 +106,21 @@ fn main() -> Result<(), Box<dyn Error>> {
         examples.push(victoria_park::run);
     }
     let started = Instant::now();
-    let mut table = Table::new(&["example", "headline (quick run)", "plots"]);
+    // two columns wrapped to fit a 100-column terminal: the example, then
+    // its headline and its plots
+    let mut table = Table::new(&["example", "headline (quick run), plots"]);
     let mut dir = None;
     for run in examples {
         let report = run(true)?;
-        let mut names = report.plots.iter().filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()));
+        let names: Vec<String> =
+            report.plots.iter().filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned())).collect();
         dir = dir.or_else(|| report.plots.first().and_then(|p| p.parent().map(|d| d.to_path_buf())));
-        table.row([report.name.to_string(), report.headline, names.next().unwrap_or_default()]);
-        for more in names {
-            table.row([String::new(), String::new(), more]);
+        let mut lines = wrap(&report.headline, HEADLINE_WIDTH);
+        if !names.is_empty() {
+            lines.extend(wrap(&format!("plots: {}", names.join(", ")), HEADLINE_WIDTH));
+        }
+        for (k, line) in lines.into_iter().enumerate() {
+            table.row([if k == 0 { report.name.to_string() } else { String::new() }, line]);
         }
     }
     println!("estim tour: every example in its quick form (seeded; the same numbers on every run)");
@@ -147,4 +153,26 @@ fn main() -> Result<(), Box<dyn Error>> {
         started.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// The headline column's width: 100 columns less the example names (22)
+/// and the table's two gutters of 2.
+const HEADLINE_WIDTH: usize = 74;
+
+/// `text` in lines of at most `width` characters, broken at spaces (a
+/// word longer than the width gets a line of its own).
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines = vec![String::new()];
+    for word in text.split_whitespace() {
+        let last = lines.last_mut().expect("lines start with one");
+        if !last.is_empty() && last.chars().count() + 1 + word.chars().count() > width {
+            lines.push(word.to_string());
+        } else {
+            if !last.is_empty() {
+                last.push(' ');
+            }
+            last.push_str(word);
+        }
+    }
+    lines
 }

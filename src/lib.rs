@@ -30,14 +30,17 @@ pub use estim_slam as slam;
 
 /// Everything a model or a filter loop needs: `use estim::prelude::*;`.
 pub mod prelude {
+    pub use estim_core::evaluate::Scorecard;
+    pub use estim_core::jacobian::{check_measurement_jacobian, check_process_jacobian};
     pub use estim_core::sigma_points::SigmaPoints;
+    pub use estim_core::space::exp_rotation;
     pub use estim_core::{
         Angle, Belief, Cov, Ekf, Error, Eskf, Estimator, Gate, Innovation, Jacobian, Kf, LinearModel, LinearSensor,
         Measurement, NO_INPUT, Named, Predict, PredictStep, Process, Real, Rts, Space, State, Tangent, Ukf, Update,
         With, cov_from_std, cov_from_variance, wrap_angle,
     };
     pub use nalgebra::{
-        Const, Matrix1, Matrix2, Matrix3, Matrix4, Matrix6, SMatrix, SVector, UnitQuaternion, Vector1, Vector2,
-        Vector3, Vector4, Vector6,
+        Const, Matrix1, Matrix2, Matrix3, Matrix4, Matrix5, Matrix6, SMatrix, SVector, UnitQuaternion, Vector1,
+        Vector2, Vector3, Vector4, Vector5, Vector6,
     };
 }
