@@ -13,7 +13,7 @@ mod ldl;
 
 pub use checks::check_covariance;
 pub(crate) use checks::{
-    all_finite, check_diagonal, check_dt, check_finite, check_process_noise, check_result, upper_finite,
+    all_finite, check_diagonal, check_dt, check_finite, check_noise, check_process_noise, check_result, upper_finite,
 };
 #[cfg(feature = "growing")]
 pub(crate) use congruence::congruence_plus;

@@ -186,7 +186,8 @@ fn a_bad_history_snapshot_is_refused() {
         serde_json::from_value::<H>(v).map(|_| ())
     };
     let now = h.now();
-    let refused: [(&str, &dyn Fn(&mut serde_json::Value)); 8] = [
+    type Tamper<'a> = (&'a str, &'a dyn Fn(&mut serde_json::Value));
+    let refused: [Tamper; 8] = [
         ("no epochs", &|v| v["epochs"] = serde_json::json!([])),
         ("negative window", &|v| v["window"] = (-1.0).into()),
         ("infinite window (written as null)", &|v| v["window"] = serde_json::Value::Null),

@@ -10,7 +10,7 @@ use crate::filter::{Belief, Step};
 use crate::innovation::{Gate, Innovation};
 use crate::jacobian::{measurement_jacobian, process_jacobian_patterned};
 use crate::linalg::{
-    Ldl, Pattern, SPARSE_FROM, Structure, all_finite, check_diagonal, check_dt, check_finite, check_process_noise,
+    Ldl, Pattern, SPARSE_FROM, Structure, all_finite, check_diagonal, check_dt, check_noise, check_process_noise,
     congruence_plus_into, selection, upper_finite,
 };
 use crate::model::{Measurement, Process};
@@ -159,25 +159,33 @@ pub(crate) fn joseph_update<const D: usize, const M: usize>(
     Ok(Linearized { gain: g, p: Some(p_new) })
 }
 
-/// Whether `R` is lost in `S = H P Hᵀ + R`: some `R_mm` below `1e-6` of
-/// `S_mm`. The expanded update's error in the posterior along that
-/// measurement is about `ε S_mm`, against a true variance about `R_mm`: a
-/// relative error of `ε S_mm / R_mm`, 2e-10 at the threshold, all of it
-/// once `R_mm < ε S_mm` (a first GPS fix on a filter started with a huge
-/// prior: the variance collapses to 0 instead of about `R`).
+/// Whether `R` is (being) lost in `S = H P Hᵀ + R`: some `R_mm` below
+/// `1e-3` of `S_mm`. The expanded update's error in the posterior along
+/// that measurement is about `ε S_mm`, against a true variance about
+/// `R_mm`: a relative error of `ε S_mm / R_mm`, all of it once
+/// `R_mm < ε S_mm` (a first GPS fix on a filter started with a huge prior:
+/// the variance collapses to 0 instead of about `R`). At the threshold it
+/// is 2e-13, inside the `1e-12` a covariance may miss semi-definiteness by
+/// ([`check_covariance`](crate::check_covariance)); at `1e-6` the fuzzing
+/// harness (`tests/fuzz.rs`) found posteriors indefinite by 2e-11.
 #[inline]
 fn r_lost<const M: usize>(s: &SMatrix<f64, M, M>, r: &SMatrix<f64, M, M>) -> bool {
-    (0..M).any(|m| r[(m, m)] < 1e-6 * s[(m, m)])
+    (0..M).any(|m| r[(m, m)] < 1e-3 * s[(m, m)])
 }
 
 /// The Joseph form factored, `P⁺ = A P Aᵀ + K R Kᵀ` with `A = I - K H`
-/// formed explicitly: every product then carries `A` on both sides, so the
-/// rounding of `P`'s large entries reaches `P⁺` scaled by `A`, which is as
-/// small as `R / S` along the measurement (`ε²|P|` against `R`: exact to
-/// rounding while `|P| / R < 1/ε²`, about 1e31), and `R` enters through
-/// `K R Kᵀ`, not through `S`, where it rounded away. `O(D³)`: taken only
-/// when [`r_lost`], where the expanded form (`P - K Uᵀ - W Kᵀ`, `O(D² M)`)
-/// would subtract numbers of `P`'s size to leave one of `R`'s.
+/// formed explicitly, and each term as a Gram matrix of Cholesky factors,
+/// `(A L)(A L)ᵀ + (K L_R)(K L_R)ᵀ` with `P = L Lᵀ`, `R = L_R L_Rᵀ`:
+/// positive semi-definite by construction, and every product carries `A`,
+/// so the rounding of `P`'s large entries reaches `P⁺` scaled by `A`, which
+/// is as small as `R / S` along the measurement (`ε²|P|` against `R`:
+/// exact to rounding while `|P| / R < 1/ε²`, about 1e31), and `R` enters
+/// through `K R Kᵀ`, not through `S`, where it rounded away. A
+/// semi-definite `P` or `R` is factored with the jitter
+/// [`check_covariance`](crate::check_covariance) allows (`1e-12` of its
+/// largest entry). `O(D³)`: taken only when [`r_lost`], where the expanded
+/// form (`P - K Uᵀ - W Kᵀ`, `O(D² M)`) would subtract numbers of `P`'s size
+/// to leave one of `R`'s.
 ///
 /// # References
 ///
@@ -190,18 +198,43 @@ fn factored_joseph<const D: usize, const M: usize>(
     k: &SMatrix<f64, D, M>,
 ) -> SMatrix<f64, D, D> {
     let a = SMatrix::<f64, D, D>::identity() - k * h;
-    let t = a * p;
-    let kr = k * r;
-    let mut p_new = SMatrix::<f64, D, D>::zeros();
-    for j in 0..D {
-        for i in 0..=j {
-            let v = (0..D).map(|l| t[(i, l)] * a[(j, l)]).sum::<f64>()
-                + (0..M).map(|m| kr[(i, m)] * k[(j, m)]).sum::<f64>();
-            p_new[(i, j)] = v;
-            p_new[(j, i)] = v;
+    let gram = |m: &SMatrix<f64, D, D>, n: &SMatrix<f64, D, M>| {
+        let mut out = SMatrix::<f64, D, D>::zeros();
+        for j in 0..D {
+            for i in 0..=j {
+                let v = (0..D).map(|l| m[(i, l)] * m[(j, l)]).sum::<f64>()
+                    + (0..M).map(|l| n[(i, l)] * n[(j, l)]).sum::<f64>();
+                out[(i, j)] = v;
+                out[(j, i)] = v;
+            }
+        }
+        out
+    };
+    match (cholesky_semi(p), cholesky_semi(r)) {
+        (Some(lp), Some(lr)) => gram(&(a * lp), &(k * lr)),
+        // not factorable (a covariance only within the checks' tolerance):
+        // the same product without the factors
+        _ => {
+            let t = a * p;
+            let kr = k * r;
+            let mut out = SMatrix::<f64, D, D>::zeros();
+            for j in 0..D {
+                for i in 0..=j {
+                    let v = (0..D).map(|l| t[(i, l)] * a[(j, l)]).sum::<f64>()
+                        + (0..M).map(|m| kr[(i, m)] * k[(j, m)]).sum::<f64>();
+                    out[(i, j)] = v;
+                    out[(j, i)] = v;
+                }
+            }
+            out
         }
     }
-    p_new
+}
+
+/// The lower Cholesky factor of `m`, or of `m` plus `1e-12` of its largest
+/// entry on the diagonal when it is only semi-definite.
+fn cholesky_semi<const N: usize>(m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+    m.cholesky().or_else(|| (m + SMatrix::<f64, N, N>::identity() * (1e-12 * m.amax())).cholesky()).map(|c| c.l())
 }
 
 /// Names the bad input of an update that produced a non-finite or failed
@@ -232,8 +265,7 @@ pub(crate) fn check_measurement<O: Space, const M: usize>(z: &O, r: &SMatrix<f64
     if !z.is_finite() {
         return Err(Error::NonFinite { what: "measurement z" });
     }
-    check_finite("measurement noise R", r.as_slice())?;
-    check_diagonal("measurement noise R", r)
+    check_noise("measurement noise R", r)
 }
 
 impl<S: State<Dim = Const<D>>, const D: usize> Belief<S> {
@@ -304,7 +336,7 @@ impl<S: State<Dim = Const<D>>, const D: usize> Belief<S> {
         gate: &Gate,
         frozen: &[usize],
     ) -> Result<Innovation<O, S>, Error> {
-        check_diagonal("measurement noise R", r)?;
+        check_noise("measurement noise R", r)?;
         let y = z.ominus(hx);
         let lin =
             joseph_update(self.covariance(), h, r, &y, gate, frozen).map_err(|e| diagnose_update(z, hx, h, r, e))?;

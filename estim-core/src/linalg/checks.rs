@@ -103,9 +103,14 @@ pub(crate) fn check_diagonal<const N: usize>(what: &'static str, m: &SMatrix<f64
 /// passes Gershgorin's sufficient test (`q_ii ≥ Σ_j |q_ij|`, `O(D²)`) or a
 /// Cholesky factorisation (`O(D³)`).
 #[inline]
-#[allow(clippy::float_cmp)] // exact symmetry is Gershgorin's premise
 pub(crate) fn check_process_noise<const D: usize>(q: &SMatrix<f64, D, D>) -> Result<(), Error> {
-    const WHAT: &str = "process noise Q";
+    check_noise("process noise Q", q)
+}
+
+/// [`check_process_noise`] for any noise covariance (`R` too), named `what`.
+#[inline]
+#[allow(clippy::float_cmp)] // exact symmetry is Gershgorin's premise
+pub(crate) fn check_noise<const D: usize>(what: &'static str, q: &SMatrix<f64, D, D>) -> Result<(), Error> {
     let entries = q.as_slice();
     let mut off = 0u64;
     for (j, column) in entries.chunks_exact(D).enumerate() {
@@ -117,13 +122,13 @@ pub(crate) fn check_process_noise<const D: usize>(q: &SMatrix<f64, D, D>) -> Res
         }
     }
     if off == 0 && (0..D).all(|i| q[(i, i)].is_finite()) {
-        return check_diagonal(WHAT, q);
+        return check_diagonal(what, q);
     }
-    check_finite(WHAT, q.as_slice())?;
-    check_diagonal(WHAT, q)?;
+    check_finite(what, q.as_slice())?;
+    check_diagonal(what, q)?;
     let gershgorin = (0..D).all(|i| {
         let off: f64 = (0..D).filter(|&j| j != i).map(|j| q[(i, j)].abs()).sum();
         q[(i, i)] >= off && (0..i).all(|j| q[(i, j)] == q[(j, i)])
     });
-    if gershgorin { Ok(()) } else { check_covariance(WHAT, q, true) }
+    if gershgorin { Ok(()) } else { check_covariance(what, q, true) }
 }
