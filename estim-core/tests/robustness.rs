@@ -272,13 +272,21 @@ fn negative_variance_in_measurement_noise() {
 /// tell: the error names the innovation covariance.
 #[test]
 fn innovation_covariance_not_positive_definite() {
+    // an indefinite R (eigenvalues 3 and -1) is refused as R itself (issue
+    // 13: it used to pass its diagonal check and make S indefinite)
     let s = RawSensor { h: Matrix2::identity(), r: Matrix2::new(1.0, 2.0, 2.0, 1.0) };
     let z = Vector2::new(0.4, -0.2);
     let tiny = Matrix2::identity() * 1e-6;
-    let expected = Error::NotPositiveDefinite { what: "innovation covariance S" };
+    let expected = Error::NotPositiveDefinite { what: "measurement noise R" };
     check_update_error(Kf::new(x0(), tiny).unwrap(), &s, &z, expected.clone());
     check_update_error(Ekf::new(x0(), tiny).unwrap(), &s, &z, expected.clone());
     check_update_error(Ukf::new(x0(), tiny, merwe()).unwrap(), &s, &z, expected);
+    // a reading that sees nothing, without noise: S = 0
+    let blind = RawSensor { h: Matrix2::zeros(), r: Matrix2::zeros() };
+    let expected = Error::NotPositiveDefinite { what: "innovation covariance S" };
+    check_update_error(Kf::new(x0(), tiny).unwrap(), &blind, &z, expected.clone());
+    check_update_error(Ekf::new(x0(), tiny).unwrap(), &blind, &z, expected.clone());
+    check_update_error(Ukf::new(x0(), tiny, merwe()).unwrap(), &blind, &z, expected);
 }
 
 /// A chi-square gate built for 3 degrees of freedom on a 1-D measurement.

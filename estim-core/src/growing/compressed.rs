@@ -238,12 +238,13 @@ where
         // the area's new cross terms with B: Φ Cᵀ, local rows × whole columns
         let mut cross = Mat::<f64>::zeros(area.local.dim(), n);
         matmul(cross.as_mut(), Accum::Replace, area.phi.as_ref(), c.transpose(), 1.0, Par::Seq);
-        check_finite(
-            "updated cross covariance",
-            cross.as_ref().col_iter().flat_map(|c| c.iter().copied()).collect::<Vec<_>>().as_slice(),
-        )?;
+        for j in 0..n {
+            check_finite("updated cross covariance", cross.col_as_slice(j))?;
+        }
         // nothing fails past here
-        let Some(area) = self.area.take() else { unreachable!("checked above") };
+        let Some(area) = self.area.take() else {
+            return Ok(()); // the area was there at the top
+        };
         let whole = &mut self.whole;
         triangular_matmul(
             whole.p.matrix_mut(),
@@ -534,8 +535,7 @@ where
         let k = MatRef::from_column_major_slice(self.local.last_gain::<D, MD>(), n, MD);
         matmul(self.phi.as_mut(), Accum::Add, k, hphi.as_ref(), -1.0, Par::Seq);
         // S⁻¹ H Φ, column by column, and S⁻¹ y
-        let solved = Mat::from_fn(MD, n0, |_, _| 0.0);
-        let mut solved = solved;
+        let mut solved = Mat::<f64>::zeros(MD, n0);
         for c in 0..n0 {
             let v = ldl.solve(&SVector::<f64, MD>::from_fn(|m, _| hphi[(m, c)]));
             for m in 0..MD {

@@ -122,7 +122,11 @@ impl<F: NavFilter, E: Fusion<F>> TryFrom<Snapshot<F, E>> for Lanes<F, E> {
         }
         // a score is a running average of test ratios: finite, not negative
         if let Some(&bad) = s.scores.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
-            return Err(Error::InvalidParameter { what: "lane score", value: bad, expected: "finite and not negative" });
+            return Err(Error::InvalidParameter {
+                what: "lane score",
+                value: bad,
+                expected: "finite and not negative",
+            });
         }
         if let Some((_, since)) = s.better
             && !since.is_finite()
