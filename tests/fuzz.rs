@@ -374,3 +374,80 @@ fn trackers_and_the_mot_reader_hold_their_promises_under_random_input() {
     println!("trackers: {calls} frames, {ok} taken");
     assert!(ok * 2 > calls, "only {ok} of {calls} frames taken");
 }
+
+/// The drone INS and its redundant lanes: IMU samples and fixes from
+/// ordinary, edge and garbage values, at times around the present.
+#[test]
+fn the_drone_ins_and_lanes_hold_their_promises_under_random_input() {
+    use estim::drone::{
+        Baro, Fix, GpsPosition, GpsVelocity, Imu, Ins, LaneConfig, Lanes, Magnetometer, NavState, Strapdown,
+    };
+    use nalgebra::{SMatrix, UnitQuaternion, Vector3};
+    type Nav = Ins<Eskf<NavState<f64>>>;
+    let mut g = Gen(SplitMix64::new(5));
+    let start = NavState::at_rest(UnitQuaternion::identity(), Vector3::new(0.2, 0.0, 0.4));
+    let ins = || -> Nav {
+        Ins::new(
+            Eskf::new(start.clone(), SMatrix::<f64, 23, 23>::identity() * 0.01).unwrap(),
+            Strapdown::px4(),
+            0.0,
+            0.3,
+        )
+        .unwrap()
+    };
+    let mut one = ins();
+    let mut lanes = Lanes::new(vec![ins(), ins()], LaneConfig::default()).unwrap();
+    let vector = |g: &mut Gen, garbage: bool, scale: f64| {
+        if garbage {
+            Vector3::new(g.f(), g.f(), g.f())
+        } else {
+            Vector3::new(g.0.uniform(), g.0.uniform(), g.0.uniform()) * scale
+        }
+    };
+    let nav_p = |f: &Nav| -> bool { check_covariance("P", f.filter().covariance(), true).is_ok() };
+    let (mut calls, mut ok) = (0, 0);
+    // a 23-state step is dearer: a tenth of the budget
+    for k in 0..cases().div_ceil(10) {
+        let garbage = g.pick(6) == 0;
+        let imu = Imu {
+            delta_angle: vector(&mut g, garbage, 1e-3),
+            delta_velocity: vector(&mut g, garbage, 1e-2) - Vector3::new(0.0, 0.0, 0.098),
+        };
+        let dt = if garbage { g.f() } else { 0.01 };
+        let t = k as f64 * 0.01 - 0.2 * g.0.uniform() + if garbage { g.f() } else { 0.0 };
+        let fix = match g.pick(4) {
+            0 => Fix::GpsPosition(GpsPosition::px4(), vector(&mut g, garbage, 1.0)),
+            1 => Fix::GpsVelocity(GpsVelocity::px4(), vector(&mut g, garbage, 0.5)),
+            2 => Fix::Baro(Baro::px4(), if garbage { g.f() } else { g.0.uniform() }),
+            _ => Fix::Mag(Magnetometer::px4(), vector(&mut g, garbage, 0.4)),
+        };
+        for step in 0..2 {
+            calls += 2;
+            let before = (json(&one), json(&lanes));
+            let (a, b) = match catch_unwind(AssertUnwindSafe(|| {
+                if step == 0 {
+                    (one.imu(&imu, dt).is_ok(), lanes.imu(&[imu.clone(), imu.clone()], dt).is_ok())
+                } else {
+                    (one.fuse(t, fix.clone()).is_ok(), lanes.fuse(t, fix.clone()).is_ok())
+                }
+            })) {
+                Ok(r) => r,
+                Err(_) => panic!("the INS panicked from {}", before.0),
+            };
+            if a {
+                assert!(nav_p(&one), "an INS step left an indefinite P");
+                ok += 1
+            } else {
+                assert_eq!(json(&one), before.0, "a failed INS step changed it")
+            }
+            if b { ok += 1 } else { assert_eq!(json(&lanes), before.1, "a failed lanes step changed them") }
+        }
+        if one.filter().covariance().amax() > 1e100 {
+            one = ins();
+            lanes = Lanes::new(vec![ins(), ins()], LaneConfig::default()).unwrap();
+        }
+    }
+    println!("drone INS and lanes: {calls} calls, {ok} succeeded");
+    // fixes out of the window and refused samples are most of the rest
+    assert!(ok * 10 > calls, "only {ok} of {calls} calls succeeded");
+}
