@@ -388,7 +388,7 @@ fn the_drone_ins_and_lanes_hold_their_promises_under_random_input() {
     let start = NavState::at_rest(UnitQuaternion::identity(), Vector3::new(0.2, 0.0, 0.4));
     let ins = || -> Nav {
         Ins::new(
-            Eskf::new(start.clone(), SMatrix::<f64, 23, 23>::identity() * 0.01).unwrap(),
+            Eskf::new(start, SMatrix::<f64, 23, 23>::identity() * 0.01).unwrap(),
             Strapdown::px4(),
             0.0,
             0.3,
@@ -426,9 +426,9 @@ fn the_drone_ins_and_lanes_hold_their_promises_under_random_input() {
             let before = (json(&one), json(&lanes));
             let (a, b) = match catch_unwind(AssertUnwindSafe(|| {
                 if step == 0 {
-                    (one.imu(&imu, dt).is_ok(), lanes.imu(&[imu.clone(), imu.clone()], dt).is_ok())
+                    (one.imu(&imu, dt).is_ok(), lanes.imu(&[imu, imu], dt).is_ok())
                 } else {
-                    (one.fuse(t, fix.clone()).is_ok(), lanes.fuse(t, fix.clone()).is_ok())
+                    (one.fuse(t, fix).is_ok(), lanes.fuse(t, fix).is_ok())
                 }
             })) {
                 Ok(r) => r,
