@@ -16,6 +16,11 @@
 //! | [`update`](GrowingEkf::update) | `O(n²)`: one pass over the stored triangle, `m` multiply-adds per entry |
 //! | [`augment`](GrowingEkf::augment), [`push`](GrowingEkf::push), [`remove`](GrowingEkf::remove) | `O(n)` (amortised) |
 //!
+//! [`CompressedEkf`] runs the same filter in local areas (Guivant and Nebot's
+//! compressed filter): a reading costs the area's size, and the whole map
+//! catches up in one `O(n² n₀)` step when the area is left, ending where the
+//! full filter would.
+//!
 //! The covariance is one dense symmetric matrix on faer, of which the lower
 //! triangle is stored column by column (so the update streams through it
 //! once); the small innovation covariance is factorised by [`Ldl`](crate::Ldl). This

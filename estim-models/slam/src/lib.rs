@@ -1,8 +1,9 @@
 //! EKF-SLAM for estim: a robot and a map of landmarks in one growing
 //! state ([`GrowingEkf`](estim_core::growing::GrowingEkf), its covariance on
 //! faer), range-bearing sensing of point landmarks, association by nearest
-//! neighbour or JCBB, and the reader of GTSAM's planar SLAM datasets
-//! (Victoria Park).
+//! neighbour or JCBB, Guivant and Nebot's compressed filter in local areas
+//! ([`Slam::enter_area`], [`LocalAreas`]), and the reader of GTSAM's planar
+//! SLAM datasets (Victoria Park).
 //!
 //! The models are estim's as everywhere: the robot moves by any `Process`
 //! on its pose (estim-robot's unicycle, odometry or pose increments), a
