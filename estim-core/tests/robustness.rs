@@ -807,3 +807,42 @@ fn process_noise_with_correlations_that_is_a_covariance_passes() {
         warmed(ukf()).predict(&model, &(), dt).unwrap();
     }
 }
+
+/// Julier's sigma points with κ = -1.999 (for 2 states, a centre weight of
+/// -1999): a nonlinear step used to leave `P` indefinite and the next call
+/// failed. The result is now factorised: a step whose covariance is not
+/// one is refused, naming the negative centre weight, and leaves the
+/// filter as it was; every step taken leaves a covariance.
+#[test]
+fn a_negative_centre_weight_cannot_leave_an_indefinite_covariance() {
+    let mut f =
+        Ukf::new(Vector2::new(1.2, 0.4), Matrix2::new(0.5, 0.1, 0.1, 0.3), SigmaPoints::julier(-1.999)).unwrap();
+    let (mut refused, mut taken, mut named) = (0, 0, 0);
+    for k in 0..40 {
+        let before = f.clone();
+        let r = if k % 2 == 0 {
+            f.predict(&Pendulum::new(), &0.0, 0.3).map(|_| ())
+        } else {
+            f.update(&BobSensor::new(), &Vector2::new(0.8, -0.5)).map(|_| ())
+        };
+        match r {
+            Ok(()) => {
+                taken += 1;
+                check_covariance("P", f.covariance(), true).unwrap();
+            }
+            Err(e) => {
+                refused += 1;
+                assert_eq!(f, before, "{e}");
+                // the result refused, or already the innovation covariance
+                // (the same weighted spread, plus R) for an update
+                assert!(
+                    matches!(e, Error::NotPositiveDefinite { what }
+                        if what.contains("negative centre weight") || what == "innovation covariance S"),
+                    "{e}"
+                );
+                named += usize::from(e.to_string().contains("negative centre weight"));
+            }
+        }
+    }
+    assert!(refused > 0 && named > 0, "the scene must bring an indefinite result ({taken} steps taken)");
+}

@@ -5,7 +5,7 @@ use crate::filter::linearized::{check_measurement, gain};
 use crate::filter::sigma_points::{SigmaPoints, SigmaSet, Weights};
 use crate::filter::{Belief, Estimator, Predict, PredictStep, Step, Update};
 use crate::innovation::Innovation;
-use crate::linalg::{check_dt, check_process_noise, check_result, symmetrize};
+use crate::linalg::{check_covariance, check_dt, check_process_noise, symmetrize};
 use crate::model::{Measurement, Process};
 use crate::space::{Dimension, Space, State};
 use nalgebra::{Const, SMatrix};
@@ -136,7 +136,10 @@ impl<S: State<Dim = Const<D>>, const D: usize> Ukf<S> {
         let spread = moved.deviations::<D>(&mean);
         let c = if cross { points.deviations::<D>(x).covariance(&spread, &w) } else { SMatrix::zeros() };
         let p = symmetrize(&(spread.covariance(&spread, &w) + q));
-        check_result("predicted covariance P", &p)?;
+        // a weighted sum of outer products with a negative centre weight
+        // (Julier's κ < 0, Merwe's small α) need not be semi-definite:
+        // factorised, not only its diagonal looked at (O(D³), as the draw)
+        checked(&w, "predicted covariance P", &p)?;
         self.belief.set_unchecked(mean, p);
         Ok(c)
     }
@@ -172,9 +175,24 @@ where
             if !x_new.is_finite() {
                 return Err(Error::NonFinite { what: "updated state" });
             }
-            check_result("updated covariance P", &p_new)?;
+            checked(&w, "updated covariance P", &p_new)?;
             self.belief.set_unchecked(x_new, p_new);
         }
         Ok(report)
     }
+}
+
+/// Checks a result as [`check_covariance`] (semi-definite allowed),
+/// saying why in the error when the sigma points' centre covariance weight
+/// is negative and the result is not a covariance.
+fn checked<const D: usize>(w: &Weights, what: &'static str, p: &SMatrix<f64, D, D>) -> Result<(), Error> {
+    check_covariance(what, p, true).map_err(|e| match e {
+        Error::NotPositiveDefinite { what: "predicted covariance P" } if w.cov0 < 0.0 => {
+            Error::NotPositiveDefinite { what: "predicted covariance P (sigma points with a negative centre weight)" }
+        }
+        Error::NotPositiveDefinite { what: "updated covariance P" } if w.cov0 < 0.0 => {
+            Error::NotPositiveDefinite { what: "updated covariance P (sigma points with a negative centre weight)" }
+        }
+        e => e,
+    })
 }
