@@ -60,6 +60,7 @@ pub(crate) fn upper_finite<const N: usize>(p: &SMatrix<f64, N, N>) -> bool {
 
 /// A covariance a step produced: finite with a non-negative diagonal.
 #[inline]
+#[cfg_attr(not(feature = "growing"), allow(dead_code))] // the growing state's small blocks
 pub(crate) fn check_result<const N: usize>(what: &'static str, p: &SMatrix<f64, N, N>) -> Result<(), Error> {
     check_finite(what, p.as_slice())?;
     check_diagonal(what, p)
