@@ -387,13 +387,8 @@ fn the_drone_ins_and_lanes_hold_their_promises_under_random_input() {
     let mut g = Gen(SplitMix64::new(5));
     let start = NavState::at_rest(UnitQuaternion::identity(), Vector3::new(0.2, 0.0, 0.4));
     let ins = || -> Nav {
-        Ins::new(
-            Eskf::new(start, SMatrix::<f64, 23, 23>::identity() * 0.01).unwrap(),
-            Strapdown::px4(),
-            0.0,
-            0.3,
-        )
-        .unwrap()
+        Ins::new(Eskf::new(start, SMatrix::<f64, 23, 23>::identity() * 0.01).unwrap(), Strapdown::px4(), 0.0, 0.3)
+            .unwrap()
     };
     let mut one = ins();
     let mut lanes = Lanes::new(vec![ins(), ins()], LaneConfig::default()).unwrap();
