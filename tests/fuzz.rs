@@ -138,18 +138,7 @@ fn call<F, T>(f: &mut F, what: &str, op: impl FnOnce(&mut F) -> Result<T, Error>
 where
     F: Estimator<State = Vector2<f64>> + Serialize,
 {
-    let before = json(f);
-    match catch_unwind(AssertUnwindSafe(|| op(f))) {
-        Err(_) => panic!("{what} panicked from {before}"),
-        Ok(Err(_)) => {
-            assert_eq!(json(f), before, "{what} failed and changed the filter");
-            false
-        }
-        Ok(Ok(_)) => {
-            check_result(f, &format!("{what} from {before}"));
-            true
-        }
-    }
+    call_on(f, what, |f| *f.covariance(), op)
 }
 
 /// A snapshot of `f` with one number replaced by an edge value: reading it
@@ -246,8 +235,8 @@ fn reading(g: &mut Gen, garbage: bool) -> Reading {
     (sensor, Vector2::new(g.f(), g.f()))
 }
 
-/// One call on a history-like `h`: no panic, unchanged on error, the
-/// filter's covariance a covariance on success.
+/// One call on `h` (a filter, or a history of one): no panic, unchanged on
+/// error (its serialised state), `filter(h)` a covariance on success.
 fn call_on<H: Serialize, T>(
     h: &mut H,
     what: &str,
@@ -258,12 +247,12 @@ fn call_on<H: Serialize, T>(
     match catch_unwind(AssertUnwindSafe(|| op(h))) {
         Err(_) => panic!("{what} panicked from {before}"),
         Ok(Err(_)) => {
-            assert_eq!(json(h), before, "{what} failed and changed the history");
+            assert_eq!(json(h), before, "{what} failed and changed it");
             false
         }
         Ok(Ok(_)) => {
             if let Err(e) = check_covariance("P", &filter(h), true) {
-                panic!("{what}: succeeded and left {}: {e}", filter(h));
+                panic!("{what}: succeeded from {before} and left {}: {e}", filter(h));
             }
             true
         }

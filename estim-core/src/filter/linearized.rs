@@ -198,37 +198,35 @@ fn factored_joseph<const D: usize, const M: usize>(
     k: &SMatrix<f64, D, M>,
 ) -> SMatrix<f64, D, D> {
     let a = SMatrix::<f64, D, D>::identity() - k * h;
-    let gram = |m: &SMatrix<f64, D, D>, n: &SMatrix<f64, D, M>| {
-        let mut out = SMatrix::<f64, D, D>::zeros();
-        for j in 0..D {
-            for i in 0..=j {
-                let v = (0..D).map(|l| m[(i, l)] * m[(j, l)]).sum::<f64>()
-                    + (0..M).map(|l| n[(i, l)] * n[(j, l)]).sum::<f64>();
-                out[(i, j)] = v;
-                out[(j, i)] = v;
-            }
-        }
-        out
-    };
     match (cholesky_semi(p), cholesky_semi(r)) {
-        (Some(lp), Some(lr)) => gram(&(a * lp), &(k * lr)),
+        // (A L)(A L)ᵀ + (K L_R)(K L_R)ᵀ
+        (Some(lp), Some(lr)) => {
+            let (m, n) = (a * lp, k * lr);
+            sum_of_products(&m, &m, &n, &n)
+        }
         // not factorable (a covariance only within the checks' tolerance):
-        // the same product without the factors
-        _ => {
-            let t = a * p;
-            let kr = k * r;
-            let mut out = SMatrix::<f64, D, D>::zeros();
-            for j in 0..D {
-                for i in 0..=j {
-                    let v = (0..D).map(|l| t[(i, l)] * a[(j, l)]).sum::<f64>()
-                        + (0..M).map(|m| kr[(i, m)] * k[(j, m)]).sum::<f64>();
-                    out[(i, j)] = v;
-                    out[(j, i)] = v;
-                }
-            }
-            out
+        // the same product without the factors, (A P) Aᵀ + (K R) Kᵀ
+        _ => sum_of_products(&(a * p), &a, &(k * r), k),
+    }
+}
+
+/// `A Bᵀ + C Dᵀ`, known to be symmetric: the upper triangle, mirrored.
+fn sum_of_products<const D: usize, const M: usize>(
+    a: &SMatrix<f64, D, D>,
+    b: &SMatrix<f64, D, D>,
+    c: &SMatrix<f64, D, M>,
+    d: &SMatrix<f64, D, M>,
+) -> SMatrix<f64, D, D> {
+    let mut out = SMatrix::<f64, D, D>::zeros();
+    for j in 0..D {
+        for i in 0..=j {
+            let v =
+                (0..D).map(|l| a[(i, l)] * b[(j, l)]).sum::<f64>() + (0..M).map(|l| c[(i, l)] * d[(j, l)]).sum::<f64>();
+            out[(i, j)] = v;
+            out[(j, i)] = v;
         }
     }
+    out
 }
 
 /// The lower Cholesky factor of `m`, or of `m` plus `1e-12` of its largest
