@@ -182,8 +182,7 @@ fn r_lost<const M: usize>(s: &SMatrix<f64, M, M>, r: &SMatrix<f64, M, M>) -> boo
 /// exact to rounding while `|P| / R < 1/ε²`, about 1e31), and `R` enters
 /// through `K R Kᵀ`, not through `S`, where it rounded away. A
 /// semi-definite `P` or `R` is factored with the jitter
-/// [`check_covariance`](crate::check_covariance) allows (`1e-12` of its
-/// largest entry). `O(D³)`: taken only when [`r_lost`], where the expanded
+/// [`check_covariance`](crate::check_covariance) allows ([`factor`]). `O(D³)`: taken only when [`r_lost`], where the expanded
 /// form (`P - K Uᵀ - W Kᵀ`, `O(D² M)`) would subtract numbers of `P`'s size
 /// to leave one of `R`'s.
 ///
@@ -198,7 +197,7 @@ fn factored_joseph<const D: usize, const M: usize>(
     k: &SMatrix<f64, D, M>,
 ) -> SMatrix<f64, D, D> {
     let a = SMatrix::<f64, D, D>::identity() - k * h;
-    match (cholesky_semi(p), cholesky_semi(r)) {
+    match (factor(p), factor(r)) {
         // (A L)(A L)ᵀ + (K L_R)(K L_R)ᵀ
         (Some(lp), Some(lr)) => {
             let (m, n) = (a * lp, k * lr);
@@ -208,6 +207,15 @@ fn factored_joseph<const D: usize, const M: usize>(
         // the same product without the factors, (A P) Aᵀ + (K R) Kᵀ
         _ => sum_of_products(&(a * p), &a, &(k * r), k),
     }
+}
+
+/// The lower Cholesky factor of `m`, or of `m` plus `1e-12` of its largest
+/// entry on the diagonal when it is only semi-definite: the jitter of
+/// [`check_covariance`](crate::check_covariance), except that a zero
+/// matrix is not lifted (its factor does not exist and the product form
+/// is taken), so that `R = 0` adds exactly nothing.
+fn factor<const N: usize>(m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+    m.cholesky().or_else(|| (m + SMatrix::<f64, N, N>::identity() * (1e-12 * m.amax())).cholesky()).map(|c| c.l())
 }
 
 /// `A Bᵀ + C Dᵀ`, known to be symmetric: the upper triangle, mirrored.
@@ -227,12 +235,6 @@ fn sum_of_products<const D: usize, const M: usize>(
         }
     }
     out
-}
-
-/// The lower Cholesky factor of `m`, or of `m` plus `1e-12` of its largest
-/// entry on the diagonal when it is only semi-definite.
-fn cholesky_semi<const N: usize>(m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
-    m.cholesky().or_else(|| (m + SMatrix::<f64, N, N>::identity() * (1e-12 * m.amax())).cholesky()).map(|c| c.l())
 }
 
 /// Names the bad input of an update that produced a non-finite or failed

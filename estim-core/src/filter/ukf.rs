@@ -139,7 +139,11 @@ impl<S: State<Dim = Const<D>>, const D: usize> Ukf<S> {
         // a weighted sum of outer products with a negative centre weight
         // (Julier's κ < 0, Merwe's small α) need not be semi-definite:
         // factorised, not only its diagonal looked at (O(D³), as the draw)
-        checked(&w, "predicted covariance P", &p)?;
+        checked(
+            &w,
+            ("predicted covariance P", "predicted covariance P (sigma points with a negative centre weight)"),
+            &p,
+        )?;
         self.belief.set_unchecked(mean, p);
         Ok(c)
     }
@@ -175,24 +179,27 @@ where
             if !x_new.is_finite() {
                 return Err(Error::NonFinite { what: "updated state" });
             }
-            checked(&w, "updated covariance P", &p_new)?;
+            checked(
+                &w,
+                ("updated covariance P", "updated covariance P (sigma points with a negative centre weight)"),
+                &p_new,
+            )?;
             self.belief.set_unchecked(x_new, p_new);
         }
         Ok(report)
     }
 }
 
-/// Checks a result as [`check_covariance`] (semi-definite allowed),
-/// saying why in the error when the sigma points' centre covariance weight
-/// is negative and the result is not a covariance.
-fn checked<const D: usize>(w: &Weights, what: &'static str, p: &SMatrix<f64, D, D>) -> Result<(), Error> {
+/// Checks a result as [`check_covariance`] (semi-definite allowed), named
+/// `what`, or `because` when it is not a covariance and the sigma points'
+/// centre covariance weight is negative (what made it so).
+fn checked<const D: usize>(
+    w: &Weights,
+    (what, because): (&'static str, &'static str),
+    p: &SMatrix<f64, D, D>,
+) -> Result<(), Error> {
     check_covariance(what, p, true).map_err(|e| match e {
-        Error::NotPositiveDefinite { what: "predicted covariance P" } if w.cov0 < 0.0 => {
-            Error::NotPositiveDefinite { what: "predicted covariance P (sigma points with a negative centre weight)" }
-        }
-        Error::NotPositiveDefinite { what: "updated covariance P" } if w.cov0 < 0.0 => {
-            Error::NotPositiveDefinite { what: "updated covariance P (sigma points with a negative centre weight)" }
-        }
+        Error::NotPositiveDefinite { .. } if w.cov0 < 0.0 => Error::NotPositiveDefinite { what: because },
         e => e,
     })
 }

@@ -260,17 +260,10 @@ where
         whole.blocks = moved;
         let made = area.local.len() - area.places.len();
         whole.p.grow(made * DB);
-        let to_whole = |r: usize| -> usize {
-            if r < DF {
-                r
-            } else {
-                let (b, a) = ((r - DF) / DB, (r - DF) % DB);
-                match area.places.get(b) {
-                    Some(&place) => DF + place * DB + a,
-                    None => n + (b - area.places.len()) * DB + a,
-                }
-            }
-        };
+        // a local direction's place in the whole state: the area's as
+        // entered, then those of the blocks made in it, appended
+        let n0 = area.entered.len();
+        let to_whole = |r: usize| area.entered.get(r).copied().unwrap_or(n + r - n0);
         let na = area.local.dim();
         for r in 0..na {
             let wr = to_whole(r);

@@ -28,18 +28,18 @@ pub fn check_covariance<const N: usize>(what: &'static str, m: &SMatrix<f64, N, 
             }
         }
     }
-    if m.cholesky().is_some() {
-        return Ok(());
-    }
-    if semi {
-        // semi-definite: zero eigenvalues pass once a jitter far below the
-        // matrix's scale lifts them; negative ones do not
-        let jitter = SMatrix::<f64, N, N>::identity() * (1e-12 * scale);
-        if (m + jitter).cholesky().is_some() {
-            return Ok(());
-        }
-    }
-    Err(Error::NotPositiveDefinite { what })
+    let factored = if semi { cholesky_semi(m).is_some() } else { m.cholesky().is_some() };
+    if factored { Ok(()) } else { Err(Error::NotPositiveDefinite { what }) }
+}
+
+/// The lower Cholesky factor of `m`, or, when `m` is only semi-definite,
+/// of `m` plus `1e-12` of its largest entry on the diagonal: zero
+/// eigenvalues pass once a jitter far below the matrix's scale lifts them,
+/// negative ones do not. The tolerance [`check_covariance`] gives a
+/// semi-definite matrix.
+fn cholesky_semi<const N: usize>(m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+    let jitter = 1e-12 * m.amax().max(f64::MIN_POSITIVE);
+    m.cholesky().or_else(|| (m + SMatrix::<f64, N, N>::identity() * jitter).cholesky()).map(|c| c.l())
 }
 
 pub(crate) fn check_dt(dt: f64) -> Result<(), Error> {
@@ -125,11 +125,12 @@ pub(crate) fn check_noise<const D: usize>(what: &'static str, q: &SMatrix<f64, D
     if off == 0 && (0..D).all(|i| q[(i, i)].is_finite()) {
         return check_diagonal(what, q);
     }
-    check_finite(what, q.as_slice())?;
-    check_diagonal(what, q)?;
-    let gershgorin = (0..D).all(|i| {
-        let off: f64 = (0..D).filter(|&j| j != i).map(|j| q[(i, j)].abs()).sum();
-        q[(i, i)] >= off && (0..i).all(|j| q[(i, j)] == q[(j, i)])
-    });
+    // Gershgorin's test passes no NaN, no negative variance and nothing
+    // asymmetric; all else, and the errors' names, from check_covariance
+    let gershgorin = all_finite(entries)
+        && (0..D).all(|i| {
+            let off: f64 = (0..D).filter(|&j| j != i).map(|j| q[(i, j)].abs()).sum();
+            q[(i, i)] >= off && (0..i).all(|j| q[(i, j)] == q[(j, i)])
+        });
     if gershgorin { Ok(()) } else { check_covariance(what, q, true) }
 }

@@ -212,6 +212,15 @@ where
     /// given twice (nothing changes), and those of
     /// [`leave_area`](Self::leave_area).
     pub fn enter_area(&mut self, ids: &[u64]) -> Result<(), Error> {
+        // the ids are checked before the area in force is left
+        let mut seen = std::collections::HashSet::new();
+        if let Some(&bad) = ids.iter().find(|id| !self.taken(**id) || !seen.insert(**id)) {
+            return Err(Error::InvalidParameter {
+                what: "landmark id of the area",
+                value: bad as f64,
+                expected: "a landmark of the map, given once",
+            });
+        }
         self.leave_area()?;
         let places = ids
             .iter()
@@ -244,6 +253,8 @@ where
         };
         // where the area's landmarks go: back to their places, those it
         // made after the whole map's
+        // (`marks` has one entry per block of the area's filter, so every
+        // index below its length is a block with a place)
         let to: Vec<usize> = (0..self.marks.len())
             .map(|i| self.ekf.whole_place(i).expect("a block of the area has a place in the whole map"))
             .collect();
@@ -522,8 +533,9 @@ where
 
     /// Removes the landmark at `place`, outside an area.
     fn remove_place(&mut self, place: usize) -> B {
-        // callers pass a place below `marks.len()` outside an area, a
-        // block of the whole filter: the removal cannot fail
+        // callers (`prune`, `remove`) leave the area first and pass a place
+        // below `marks.len()`, a block of the whole filter: the removal,
+        // refused only in an area or past the end, cannot fail
         let b = self.ekf.remove(place).expect("a place of the map is a block of the filter");
         let gone = self.marks.swap_remove(place);
         self.places.remove(&gone.id);
