@@ -12,6 +12,7 @@
 pub mod beacon;
 pub mod bicycle;
 pub mod compounding;
+pub mod fusion;
 pub mod odometry;
 pub mod ranging;
 pub mod unicycle;

@@ -1,0 +1,277 @@
+//! A sensor message reduced to the state variables it measures, and its
+//! fusion: robot_localization's update-vector measurement, with the
+//! variable count known only at run time.
+
+use super::motion::Matrix15;
+use super::state::{Body, Var};
+use estim_core::chi_square::chi_square_cdf;
+use estim_core::history::{Fuse, Fused};
+use estim_core::{Cov, Error, Estimator, Gate, Measurement, Real, Update, wrap_angle};
+use nalgebra::{SMatrix, SVector, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// A variance at or above this (or not a number) says "not measured": the
+/// ROS convention of drivers that fill unused covariance entries with a
+/// huge number (1e6 … 1.8e308) or NaN. The variable is left out of the
+/// update instead of being fused with a gain that rounds to zero (or, at
+/// 1.8e308, with an `S` that overflows to infinity).
+pub const IGNORED_VARIANCE: f64 = 1e100;
+
+/// The smallest variance a measured variable is fused with, as in
+/// robot_localization (`1e-9` on the diagonal): a driver's zero covariance
+/// would otherwise claim a perfect measurement and collapse the posterior.
+pub const MIN_VARIANCE: f64 = 1e-9;
+
+/// One measurement of some of [`Body`]'s 15 variables: their values, their
+/// covariance, and how it is fused. Built by the sensor handlers of a
+/// [`Localizer`](super::Localizer) from a message and the sensor's
+/// configuration vector; fused by any back-end that is a [`Backend`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Reading {
+    measured: [bool; 15],
+    values: [f64; 15],
+    covariance: Matrix15,
+    gate: f64,
+    gravity: Option<f64>,
+}
+
+impl Reading {
+    /// A reading of the variables `measured` (robot_localization's update
+    /// vector), with `values` and `covariance` over all 15 in its order
+    /// (entries of unmeasured variables are ignored), rejected when its
+    /// Mahalanobis distance `√(νᵀ S⁻¹ ν)` exceeds `threshold` (infinite:
+    /// never).
+    ///
+    /// A measured variable whose variance is NaN, infinite or at least
+    /// [`IGNORED_VARIANCE`] is dropped (the "ignore me" convention); one
+    /// below [`MIN_VARIANCE`] is raised to it.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a measured value that is not finite (after
+    /// the dropping above); [`Error::InvalidParameter`] for a threshold that
+    /// is not positive.
+    pub fn new(measured: [bool; 15], values: [f64; 15], covariance: Matrix15, threshold: f64) -> Result<Self, Error> {
+        if threshold.is_nan() || threshold <= 0.0 {
+            return Err(Error::InvalidParameter {
+                what: "rejection threshold",
+                value: threshold,
+                expected: "positive (sigmas), or infinite for none",
+            });
+        }
+        let mut measured = measured;
+        let mut covariance = covariance;
+        for i in 0..15 {
+            if !measured[i] {
+                continue;
+            }
+            let v = covariance[(i, i)];
+            if v.is_nan() || v >= IGNORED_VARIANCE {
+                measured[i] = false;
+            } else if !values[i].is_finite() {
+                return Err(Error::NonFinite { what: "a measured value of a reading" });
+            } else if v < MIN_VARIANCE {
+                covariance[(i, i)] = MIN_VARIANCE;
+            }
+        }
+        Ok(Self { measured, values, covariance, gate: threshold, gravity: None })
+    }
+
+    /// The same reading with its accelerations taken as specific force (an
+    /// accelerometer that feels gravity, magnitude `g` along the world's
+    /// -z): `h = a + R(q)ᵀ (0, 0, g)`. robot_localization subtracts gravity
+    /// from the reading using the IMU's own orientation
+    /// (`remove_gravitational_acceleration`); this puts it in the model, so
+    /// the orientation's uncertainty enters the update.
+    pub fn with_gravity(mut self, g: f64) -> Self {
+        self.gravity = Some(g);
+        self
+    }
+
+    /// Which variables it measures.
+    pub fn measured(&self) -> &[bool; 15] {
+        &self.measured
+    }
+
+    /// How many variables it measures.
+    pub fn len(&self) -> usize {
+        self.measured.iter().filter(|&&m| m).count()
+    }
+
+    /// Whether it measures nothing (every variable dropped or unselected).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The values, in robot_localization's order.
+    pub fn values(&self) -> &[f64; 15] {
+        &self.values
+    }
+
+    /// The covariance, in robot_localization's order.
+    pub fn covariance(&self) -> &Matrix15 {
+        &self.covariance
+    }
+
+    /// The rejection threshold, sigmas (infinite: none).
+    pub fn threshold(&self) -> f64 {
+        self.gate
+    }
+
+    /// Gravity's magnitude when the accelerations are specific force.
+    pub fn gravity(&self) -> Option<f64> {
+        self.gravity
+    }
+}
+
+/// The measurement model of `K` of [`Body`]'s variables: `h(x)` is their
+/// values (roll, pitch and yaw from the quaternion, accelerations plus
+/// gravity for specific force). Its `H` is derived by the core's autodiff.
+#[derive(Clone, Debug)]
+pub struct Selected<const K: usize> {
+    vars: [Var; K],
+    r: SMatrix<f64, K, K>,
+    gate: Gate,
+    gravity: Option<f64>,
+}
+
+impl<const K: usize> Measurement<Body<f64>> for Selected<K> {
+    type Output = SVector<f64, K>;
+
+    fn measure<T: Real>(&self, x: &Body<T>) -> SVector<T, K> {
+        let up = self.gravity.map(|g| x.orientation.inverse() * Vector3::new(T::zero(), T::zero(), T::from(g)));
+        SVector::from_fn(|j, _| {
+            let v = self.vars[j];
+            match (v, &up) {
+                (Var::Ax | Var::Ay | Var::Az, Some(up)) => v.of(x) + up[v.index() - Var::Ax.index()],
+                _ => v.of(x),
+            }
+        })
+    }
+
+    fn noise(&self, _x: &Body<f64>) -> Cov<SVector<f64, K>> {
+        self.r
+    }
+
+    fn gate(&self) -> Gate {
+        self.gate
+    }
+}
+
+/// A back-end that can fuse a [`Reading`] of any size: an [`Ekf`](estim_core::Ekf),
+/// [`Ukf`](estim_core::Ukf) or [`Eskf`](estim_core::Eskf) of [`Body`] is
+/// one. (The bound lists the fifteen update sizes; it is implemented for
+/// every filter that has them.)
+pub trait Backend:
+    Estimator<State = Body<f64>>
+    + Update<super::RangeTo>
+    + Update<Selected<1>>
+    + Update<Selected<2>>
+    + Update<Selected<3>>
+    + Update<Selected<4>>
+    + Update<Selected<5>>
+    + Update<Selected<6>>
+    + Update<Selected<7>>
+    + Update<Selected<8>>
+    + Update<Selected<9>>
+    + Update<Selected<10>>
+    + Update<Selected<11>>
+    + Update<Selected<12>>
+    + Update<Selected<13>>
+    + Update<Selected<14>>
+    + Update<Selected<15>>
+{
+}
+
+impl<F> Backend for F where
+    F: Estimator<State = Body<f64>>
+        + Update<super::RangeTo>
+        + Update<Selected<1>>
+        + Update<Selected<2>>
+        + Update<Selected<3>>
+        + Update<Selected<4>>
+        + Update<Selected<5>>
+        + Update<Selected<6>>
+        + Update<Selected<7>>
+        + Update<Selected<8>>
+        + Update<Selected<9>>
+        + Update<Selected<10>>
+        + Update<Selected<11>>
+        + Update<Selected<12>>
+        + Update<Selected<13>>
+        + Update<Selected<14>>
+        + Update<Selected<15>>
+{
+}
+
+/// The gate of a Mahalanobis threshold in sigmas: reject when
+/// `νᵀ S⁻¹ ν > d²` (robot_localization rejects at `≥`; the two differ only
+/// on the boundary).
+pub(crate) fn mahalanobis_gate(distance: f64, dof: usize) -> Gate {
+    if distance.is_finite() {
+        let threshold = distance * distance;
+        Gate::ChiSquare { probability: chi_square_cdf(threshold, dof as f64), dof, threshold }
+    } else {
+        Gate::Off
+    }
+}
+
+fn fuse_sized<const K: usize, F>(filter: &mut F, reading: &Reading, vars: &[Var]) -> Result<Fused, Error>
+where
+    F: Estimator<State = Body<f64>> + Update<Selected<K>>,
+{
+    let vars: [Var; K] = std::array::from_fn(|j| vars[j]);
+    let x = filter.state();
+    let mut z = SVector::<f64, K>::from_fn(|j, _| reading.values[vars[j].index()]);
+    // an angle's residual wraps: the reading is moved by whole turns to
+    // within half a turn of the prediction
+    for (j, v) in vars.iter().enumerate() {
+        if v.is_angle() {
+            let h = v.of(x);
+            z[j] = h + wrap_angle(z[j] - h);
+        }
+    }
+    let r = SMatrix::<f64, K, K>::from_fn(|a, b| reading.covariance[(vars[a].index(), vars[b].index())]);
+    let model = Selected { vars, r, gate: mahalanobis_gate(reading.gate, K), gravity: reading.gravity };
+    Ok(filter.update(&model, &z)?.fused())
+}
+
+impl<F: Backend> Fuse<F> for Reading {
+    /// Fuses the measured variables as one update of their size.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] when the reading measures nothing;
+    /// otherwise the filter's update errors (the filter is unchanged).
+    fn fuse(&self, filter: &mut F) -> Result<Fused, Error> {
+        let mut vars = [Var::X; 15];
+        let mut k = 0;
+        for (i, _) in self.measured.iter().enumerate().filter(|(_, m)| **m) {
+            vars[k] = Var::ALL[i];
+            k += 1;
+        }
+        let vars = &vars[..k];
+        match k {
+            1 => fuse_sized::<1, F>(filter, self, vars),
+            2 => fuse_sized::<2, F>(filter, self, vars),
+            3 => fuse_sized::<3, F>(filter, self, vars),
+            4 => fuse_sized::<4, F>(filter, self, vars),
+            5 => fuse_sized::<5, F>(filter, self, vars),
+            6 => fuse_sized::<6, F>(filter, self, vars),
+            7 => fuse_sized::<7, F>(filter, self, vars),
+            8 => fuse_sized::<8, F>(filter, self, vars),
+            9 => fuse_sized::<9, F>(filter, self, vars),
+            10 => fuse_sized::<10, F>(filter, self, vars),
+            11 => fuse_sized::<11, F>(filter, self, vars),
+            12 => fuse_sized::<12, F>(filter, self, vars),
+            13 => fuse_sized::<13, F>(filter, self, vars),
+            14 => fuse_sized::<14, F>(filter, self, vars),
+            15 => fuse_sized::<15, F>(filter, self, vars),
+            _ => Err(Error::InvalidParameter {
+                what: "reading's measured variables",
+                value: 0.0,
+                expected: "at least one",
+            }),
+        }
+    }
+}
