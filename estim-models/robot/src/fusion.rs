@@ -26,6 +26,7 @@ mod motion;
 pub mod navsat;
 mod reading;
 mod state;
+mod system;
 
 use estim_core::history::{Fuse, Fused};
 use estim_core::{Cov, Error, Gate, Measurement, Real};
@@ -39,15 +40,19 @@ pub use motion::{DEFAULT_INITIAL_COVARIANCE, DEFAULT_PROCESS_NOISE, Matrix15, Om
 pub use navsat::{NavsatConfig, NavsatTransform};
 pub use reading::{Backend, IGNORED_VARIANCE, MIN_VARIANCE, Reading, Selected};
 pub use state::{Body, Var, euler, from_euler};
+pub use system::System;
 
 /// A range from the body's origin to a beacon at a known position:
-/// `h(x) = |p - b|`. Its `H` is derived.
+/// `h(x) = scale · |p - b| + offset`, the sensor's calibration known
+/// (`1, 0` unless [`calibrated`](RangeTo::calibrated)). Its `H` is derived.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RangeTo {
     beacon: Vector3<f64>,
     range: f64,
     variance: f64,
     threshold: f64,
+    scale: f64,
+    offset: f64,
 }
 
 impl RangeTo {
@@ -77,7 +82,22 @@ impl RangeTo {
                 expected: "positive",
             });
         }
-        Ok(Self { beacon, range, variance, threshold })
+        Ok(Self { beacon, range, variance, threshold, scale: 1.0, offset: 0.0 })
+    }
+
+    /// The same range read by a sensor with calibration `scale · d + offset`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for a scale that is not positive and
+    /// finite or an offset that is not finite.
+    pub fn calibrated(mut self, scale: f64, offset: f64) -> Result<Self, Error> {
+        if !(scale > 0.0 && scale.is_finite() && offset.is_finite()) {
+            return Err(Error::InvalidParameter { what: "range calibration", value: scale, expected: "a positive scale, a finite offset" });
+        }
+        self.scale = scale;
+        self.offset = offset;
+        Ok(self)
     }
 }
 
@@ -86,7 +106,7 @@ impl Measurement<Body<f64>> for RangeTo {
 
     fn measure<T: Real>(&self, x: &Body<T>) -> T {
         let d = x.position - self.beacon.map(T::from);
-        d.norm()
+        d.norm() * self.scale + self.offset
     }
 
     fn noise(&self, _x: &Body<f64>) -> Cov<f64> {

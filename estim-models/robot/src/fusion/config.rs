@@ -7,7 +7,7 @@
 //! `process_noise_covariance = [15 diagonal or 225 full]`, … A table is a
 //! filter unless its `type` says `"navsat_transform"` or its name starts
 //! with `navsat` (`type = "ekf"` or `"ukf"` chooses the back-end, `"ekf"` by
-//! default).
+//! default; `"eskf"`, estim's, for consider states).
 //!
 //! Every key is checked: an unknown key (a typo), a value of the wrong type
 //! or size, or a sensor whose numbers skip one (robot_localization reads
@@ -20,7 +20,8 @@
 //!
 //! What estim adds, for data without ROS's tf tree and message covariances:
 //! `<sensor>_mount_rpy` (the sensor frame's roll, pitch, yaw in
-//! `base_link`), `<sensor>_beacons = [[id, x, y, z], …]` for a range sensor,
+//! `base_link`), `<sensor>_beacons = [[id, x, y, z], …]`, `_range_scale` and
+//! `_range_offset` (its calibration) for a range sensor,
 //! `<sensor>_covariance` (the diagonal a data reader gives messages that
 //! carry none), and for the navsat transform the topics it reads (`gps`,
 //! `imu`, `odometry`: the filter whose output it uses) and writes
@@ -47,6 +48,9 @@ pub enum FilterType {
     Ekf,
     /// robot_localization's `ukf_localization_node`.
     Ukf,
+    /// The error-state filter (estim's): the EKF with the reset after each
+    /// update, and consider states (`consider_config`).
+    Eskf,
 }
 
 /// A filter table: its parameters and back-end.
@@ -56,6 +60,10 @@ pub struct FilterSection {
     pub config: LocalizerConfig,
     /// The back-end.
     pub filter_type: FilterType,
+    /// The UKF's sigma points, `(alpha, beta, kappa)` of Van der Merwe's
+    /// scaled set (robot_localization's `alpha`, `beta`, `kappa`; defaults
+    /// 0.001, 2, 0).
+    pub sigma_points: (f64, f64, f64),
 }
 
 /// A configuration file, read.
@@ -268,9 +276,23 @@ impl FusionConfig {
             let kind = t.string("type")?;
             let kind = kind.as_deref().unwrap_or(if name.starts_with("navsat") { "navsat_transform" } else { "ekf" });
             match kind {
-                "ekf" | "ukf" => {
-                    let filter_type = if kind == "ekf" { FilterType::Ekf } else { FilterType::Ukf };
-                    filters.push(FilterSection { config: filter(&mut t)?, filter_type });
+                "ekf" | "ukf" | "eskf" => {
+                    let filter_type = match kind {
+                        "ekf" => FilterType::Ekf,
+                        "ukf" => FilterType::Ukf,
+                        _ => FilterType::Eskf,
+                    };
+                    let mut sigma_points = (0.001, 2.0, 0.0);
+                    if filter_type == FilterType::Ukf {
+                        sigma_points.0 = t.number("alpha")?.unwrap_or(sigma_points.0);
+                        sigma_points.1 = t.number("beta")?.unwrap_or(sigma_points.1);
+                        sigma_points.2 = t.number("kappa")?.unwrap_or(sigma_points.2);
+                    }
+                    let config = filter(&mut t)?;
+                    if config.consider.iter().any(|&c| c) && filter_type != FilterType::Eskf {
+                        return Err(t.error("consider_config", "consider states need `type = \"eskf\"`"));
+                    }
+                    filters.push(FilterSection { config, filter_type, sigma_points });
                 }
                 "navsat_transform" => {
                     if navsat.is_some() {
@@ -282,7 +304,7 @@ impl FusionConfig {
                     }
                     navsat = Some(navsat_section(&mut t)?);
                 }
-                other => return Err(t.error("type", format!("`{other}` is not ekf, ukf or navsat_transform"))),
+                other => return Err(t.error("type", format!("`{other}` is not ekf, ukf, eskf or navsat_transform"))),
             }
             t.finish()?;
         }
@@ -330,6 +352,9 @@ fn filter(t: &mut Table) -> Result<LocalizerConfig, FusionError> {
     }
     if let Some(g) = t.number("gravitational_acceleration")? {
         c.gravitational_acceleration = positive(t, "gravitational_acceleration", g)?;
+    }
+    if let Some(consider) = t.booleans15("consider_config")? {
+        c.consider = consider;
     }
     if t.boolean("use_control")? == Some(true) {
         return Err(t.error("use_control", "control input (cmd_vel) is not implemented: set it false"));
@@ -420,6 +445,18 @@ fn sensors(t: &mut Table, kind: SensorKind, out: &mut Vec<SensorConfig>) -> Resu
                 return Err(t.error(&key("covariance"), "variances must be finite and not negative"));
             }
             s.covariance = c;
+        }
+        for (k, slot) in [("range_scale", 0), ("range_offset", 1)] {
+            if let Some(v) = t.number(&key(k))? {
+                if kind != SensorKind::Range || !v.is_finite() || (slot == 0 && v <= 0.0) {
+                    return Err(t.error(&key(k), "a range sensor's calibration: a positive scale and a finite offset"));
+                }
+                if slot == 0 {
+                    s.range_calibration.0 = v;
+                } else {
+                    s.range_calibration.1 = v;
+                }
+            }
         }
         if let Some(v) = t.get(&key("beacons")) {
             if kind != SensorKind::Range {

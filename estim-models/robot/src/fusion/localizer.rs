@@ -87,6 +87,10 @@ pub struct SensorConfig {
     pub mount: UnitQuaternion<f64>,
     /// Beacon positions by id, for a range sensor (estim: `_beacons`).
     pub beacons: Vec<(i64, Vector3<f64>)>,
+    /// A range sensor's calibration `(scale, offset)`: it reads
+    /// `scale · distance + offset` (estim: `_range_scale`, `_range_offset`;
+    /// default `(1, 0)`).
+    pub range_calibration: (f64, f64),
     /// The covariance (a diagonal, or full) a data reader gives messages
     /// that carry none (estim: `_covariance`); empty when they carry one.
     pub covariance: Vec<f64>,
@@ -110,6 +114,7 @@ impl SensorConfig {
             remove_gravitational_acceleration: false,
             mount: UnitQuaternion::identity(),
             beacons: Vec::new(),
+            range_calibration: (1.0, 0.0),
             covariance: Vec::new(),
         }
     }
@@ -151,6 +156,14 @@ pub struct LocalizerConfig {
     pub history_length: f64,
     /// Gravity's magnitude, m/s².
     pub gravitational_acceleration: f64,
+    /// Consider states (estim: `consider_config`, 15 booleans): predicted,
+    /// their uncertainty and correlations kept exact, never corrected by an
+    /// update (the Schmidt-Kalman filter). An odom instance that has no
+    /// position sensor makes its position one, so that it can only move as
+    /// its velocity integrates: continuous by construction, where a plain
+    /// filter lets every velocity update shift the position through their
+    /// correlation. Needs the ESKF back-end (`type = "eskf"`).
+    pub consider: [bool; 15],
     /// The sensors.
     pub sensors: Vec<SensorConfig>,
 }
@@ -171,6 +184,7 @@ impl LocalizerConfig {
             smooth_lagged_data: false,
             history_length: 0.0,
             gravitational_acceleration: 9.80665,
+            consider: [false; 15],
             sensors: Vec::new(),
         }
     }
@@ -392,25 +406,36 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
     /// [`FusionError::Message`] for a non-finite time or value (a NaN or
     /// huge covariance only drops its variable); nothing changes then.
     pub fn push(&mut self, topic: &str, t: f64, m: Message) -> Result<(), FusionError> {
-        let sensor = self
-            .sensors
-            .iter_mut()
-            .find(|s| s.config.topic == topic)
-            .ok_or_else(|| FusionError::UnknownTopic(topic.to_string()))?;
-        if !sensor.config.kind.accepts(&m) {
-            return Err(FusionError::WrongMessage {
-                topic: topic.to_string(),
-                expected: sensor.config.kind.prefix(),
-                got: m.kind(),
-            });
-        }
-        check_message(t, &m).map_err(|source| FusionError::Message { topic: topic.to_string(), source })?;
+        self.check(topic, t, &m)?;
+        let sensor = self.sensors.iter_mut().find(|s| s.config.topic == topic).expect("checked");
         if sensor.queue.len() == sensor.config.queue_size {
             sensor.queue.pop_front();
             sensor.stats.dropped_queue += 1;
         }
         sensor.queue.push_back((t, m));
         Ok(())
+    }
+
+    /// What [`push`](Localizer::push) would say of message `m`, without
+    /// queueing it.
+    ///
+    /// # Errors
+    ///
+    /// As [`push`](Localizer::push).
+    pub fn check(&self, topic: &str, t: f64, m: &Message) -> Result<(), FusionError> {
+        let sensor = self
+            .sensors
+            .iter()
+            .find(|s| s.config.topic == topic)
+            .ok_or_else(|| FusionError::UnknownTopic(topic.to_string()))?;
+        if !sensor.config.kind.accepts(m) {
+            return Err(FusionError::WrongMessage {
+                topic: topic.to_string(),
+                expected: sensor.config.kind.prefix(),
+                got: m.kind(),
+            });
+        }
+        check_message(t, m).map_err(|source| FusionError::Message { topic: topic.to_string(), source })
     }
 
     /// Fuses every queued message of time at most `t`, in time order, then
@@ -537,6 +562,7 @@ fn check_message(t: f64, m: &Message) -> Result<(), Error> {
                 && (is_absent(&i.linear_acceleration_covariance) || finite(i.linear_acceleration.as_slice()))
         }
         Message::Range(r) => r.range.is_finite(),
+        Message::Fix(f) => [f.latitude, f.longitude, f.altitude].iter().all(|v| v.is_finite()),
     };
     if ok { Ok(()) } else { Err(Error::NonFinite { what: "a value of the message" }) }
 }
@@ -618,9 +644,13 @@ fn readings(config: &LocalizerConfig, sensor: &mut Sensor, t: f64, m: &Message) 
                 value: r.beacon as f64,
                 expected: "a configured beacon",
             })?;
-            out.push(Fusion::Range(RangeTo::new(beacon.1, r.range, r.variance, c.pose_rejection_threshold)?));
+            let (scale, offset) = c.range_calibration;
+            let z = RangeTo::new(beacon.1, r.range, r.variance, c.pose_rejection_threshold)?.calibrated(scale, offset)?;
+            out.push(Fusion::Range(z));
             return Ok(out);
         }
+        // no sensor kind accepts a fix (`check` refused it)
+        Message::Fix(_) => return Ok(out),
     }
     let mut fused = Vec::with_capacity(out.len());
     for z in out {

@@ -136,6 +136,8 @@ pub enum Message {
     Imu(ImuMsg),
     /// A range to a beacon.
     Range(RangeMsg),
+    /// A GPS fix, for a navsat transform (no localizer reads one).
+    Fix(FixMsg),
 }
 
 impl Message {
@@ -147,6 +149,7 @@ impl Message {
             Message::Twist(_) => "twist",
             Message::Imu(_) => "imu",
             Message::Range(_) => "range",
+            Message::Fix(_) => "fix",
         }
     }
 }

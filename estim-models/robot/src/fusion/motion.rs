@@ -22,13 +22,19 @@ pub const DEFAULT_INITIAL_COVARIANCE: [f64; 15] = [1e-9; 15];
 /// body-frame acceleration and angular velocity over a step,
 ///
 /// ```text
-/// p' = p + R(q) (v dt + a dt²/2)      q' = q ⊗ Exp(ω dt)
-/// v' = v + a dt                       ω' = ω        a' = a
+/// p' = p + R(q) (v dt + v̇ dt²/2)      q' = q ⊗ Exp(ω dt)
+/// v' = v + v̇ dt,  v̇ = a - ω × v       ω' = ω        a' = a
 /// ```
 ///
-/// where robot_localization integrates three Euler angles through the
-/// body-rate-to-Euler-rate matrix (singular at ±90° pitch), this composes
-/// the rotation exactly. Process noise is `Q dt` (robot_localization's
+/// Two things differ from robot_localization, both where its model is
+/// wrong for a turning vehicle. It integrates three Euler angles through
+/// the body-rate-to-Euler-rate matrix (singular at ±90° pitch); this
+/// composes the rotation exactly. And it integrates the body velocity as
+/// `v' = v + a dt`, so that the acceleration an IMU reads in a turn (the
+/// centripetal `ω × v`, 2 m/s² sideways at 5 m/s and 25°/s) becomes
+/// sideways velocity; here `a` is the body-frame inertial acceleration, what
+/// an accelerometer measures besides gravity, and the body velocity turns
+/// with the body (`- ω × v`, the transport term of a rotating frame). Process noise is `Q dt` (robot_localization's
 /// `process_noise_covariance`, a rate); with `dynamic` noise its pose block
 /// (the first 6 rows and columns) is scaled by `|(v, ω)|²`, the squared
 /// norm of the body twist, as robot_localization's
@@ -89,11 +95,12 @@ impl Process for Omnidirectional {
     type Input = ();
 
     fn predict<T: Real>(&self, x: &Body<T>, _u: &(), dt: f64) -> Body<T> {
-        let d = x.velocity * T::from(dt) + x.accel * T::from(0.5 * dt * dt);
+        let vdot = x.accel - x.rate.cross(&x.velocity);
+        let d = x.velocity * T::from(dt) + vdot * T::from(0.5 * dt * dt);
         Body {
             position: x.position + x.orientation * d,
             orientation: x.orientation.oplus(&(x.rate * T::from(dt))),
-            velocity: x.velocity + x.accel * T::from(dt),
+            velocity: x.velocity + vdot * T::from(dt),
             rate: x.rate,
             accel: x.accel,
         }
@@ -110,17 +117,23 @@ impl Process for Omnidirectional {
 
     fn jacobian(&self, x: &Body<f64>, _u: &(), dt: f64) -> Option<Jacobian<Body<f64>, Body<f64>>> {
         let r = x.orientation.to_rotation_matrix().into_inner();
-        let d = x.velocity * dt + x.accel * (0.5 * dt * dt);
+        let (w, v) = (x.rate.cross_matrix(), x.velocity.cross_matrix());
+        let vdot = x.accel - x.rate.cross(&x.velocity);
+        let d = x.velocity * dt + vdot * (0.5 * dt * dt);
         let phi = x.rate * dt;
+        let h = 0.5 * dt * dt;
         let mut f = Matrix15::identity();
-        // p' = p + R Exp(δθ) d: ∂/∂δθ = -R [d]×
+        // p' = p + R Exp(δθ) d: ∂/∂δθ = -R [d]×; v̇ = a - [ω]× v = a + [v]× ω
         f.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-r * d.cross_matrix()));
-        f.fixed_view_mut::<3, 3>(0, 6).copy_from(&(r * dt));
-        f.fixed_view_mut::<3, 3>(0, 12).copy_from(&(r * (0.5 * dt * dt)));
+        f.fixed_view_mut::<3, 3>(0, 6).copy_from(&(r * (Matrix3::identity() * dt - w * h)));
+        f.fixed_view_mut::<3, 3>(0, 9).copy_from(&(r * v * h));
+        f.fixed_view_mut::<3, 3>(0, 12).copy_from(&(r * h));
         // q' = q Exp(δθ) Exp(φ + δω dt): δθ' = Exp(-φ) δθ + J_r(φ) dt δω
         let back: Matrix3<f64> = estim_core::space::exp_rotation(&phi).to_rotation_matrix().into_inner().transpose();
         f.fixed_view_mut::<3, 3>(3, 3).copy_from(&back);
         f.fixed_view_mut::<3, 3>(3, 9).copy_from(&(right_jacobian(&phi) * dt));
+        f.fixed_view_mut::<3, 3>(6, 6).copy_from(&(Matrix3::identity() - w * dt));
+        f.fixed_view_mut::<3, 3>(6, 9).copy_from(&(v * dt));
         f.fixed_view_mut::<3, 3>(6, 12).copy_from(&(Matrix3::identity() * dt));
         Some(f)
     }
