@@ -135,6 +135,16 @@ pub struct Selected<const K: usize> {
     gravity: Option<f64>,
 }
 
+impl<const K: usize> Selected<K> {
+    /// The model of variables `vars` with noise `r` (no gate), their
+    /// accelerations specific force when `gravity` is given (its
+    /// magnitude): what [`Reading`]'s fusion builds, for tests and for
+    /// users' own fixed-size sensors.
+    pub fn new(vars: [Var; K], r: SMatrix<f64, K, K>, gravity: Option<f64>) -> Self {
+        Self { vars, r, gate: Gate::Off, gravity }
+    }
+}
+
 impl<const K: usize> Measurement<Body<f64>> for Selected<K> {
     type Output = SVector<f64, K>;
 
