@@ -145,18 +145,32 @@ pub(crate) fn joseph_update<const D: usize, const M: usize>(
     // triangle is computed, then mirrored: 2M products per entry, no D×D
     // temporaries (23 states, a 3-D fix: a third of the earlier expansion).
     let w = u - g.k * g.s;
-    let mut p_new = SMatrix::<f64, D, D>::zeros();
+    let mut p_new = *p;
     for j in 0..D {
-        for i in 0..=j {
-            let mut v = p[(i, j)];
-            for m in 0..M {
-                v -= g.k[(i, m)] * u[(j, m)] + w[(i, m)] * g.k[(j, m)];
+        // column j's upper part as axpys down contiguous columns of K and
+        // W (vectorised), the terms of each entry in the order of m as
+        // before: the same numbers, bit for bit
+        let (column, _) = p_new.as_mut_slice()[j * D..].split_at_mut(j + 1);
+        for m in 0..M {
+            let (a, b) = (u[(j, m)], g.k[(j, m)]);
+            let (k, w) = (&g.k.as_slice()[m * D..m * D + j + 1], &w.as_slice()[m * D..m * D + j + 1]);
+            for ((v, &k), &w) in column.iter_mut().zip(k).zip(w) {
+                *v -= k * a + w * b;
             }
-            p_new[(i, j)] = v;
-            p_new[(j, i)] = v;
         }
     }
+    mirror_upper(&mut p_new);
     Ok(Linearized { gain: g, p: Some(p_new) })
+}
+
+/// Copies the upper triangle of `m` onto the lower.
+#[inline]
+fn mirror_upper<const D: usize>(m: &mut SMatrix<f64, D, D>) {
+    for j in 0..D {
+        for i in 0..j {
+            m[(j, i)] = m[(i, j)];
+        }
+    }
 }
 
 /// Whether `R` is (being) lost in `S = H P Hᵀ + R`: some `R_mm` below

@@ -20,6 +20,7 @@
 //! files (`params/ekf.yaml`, `params/dual_ekf_navsat_example.yaml`).
 
 mod config;
+mod drive;
 mod localizer;
 mod messages;
 mod motion;
@@ -33,6 +34,7 @@ use estim_core::{Cov, Error, Gate, Measurement, Real};
 use nalgebra::{Matrix1, Vector3};
 use serde::{Deserialize, Serialize};
 
+pub use drive::Drive;
 pub use config::{FilterSection, FilterType, FusionConfig};
 pub use localizer::{Estimate, Localizer, LocalizerConfig, SensorConfig, SensorKind, SensorStats, map_to_odom};
 pub use messages::{FixMsg, ImuMsg, Message, OdometryMsg, PoseMsg, RangeMsg, TwistMsg};

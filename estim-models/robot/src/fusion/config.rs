@@ -379,10 +379,16 @@ fn sensors(t: &mut Table, kind: SensorKind, out: &mut Vec<SensorConfig>) -> Resu
     for n in 0..count {
         let name = format!("{prefix}{n}");
         let Some(topic) = t.string(&name)? else {
-            let key = t.entries.keys().find(|k| k.starts_with(&format!("{name}_"))).cloned().unwrap_or(name.clone());
-            return Err(
-                t.error(&key, format!("`{name}` (its topic) is missing: sensors are numbered from 0 without gaps"))
-            );
+            // the error goes on the first key of this sensor or a later one
+            let number = |k: &str| k.strip_prefix(prefix).and_then(|r| r.split('_').next()).and_then(|n| n.parse::<usize>().ok());
+            let key = t
+                .entries
+                .iter()
+                .filter(|(k, _)| number(k).is_some_and(|m| m >= n))
+                .min_by_key(|(_, v)| v.span().start)
+                .map(|(k, _)| k.clone())
+                .unwrap_or(name.clone());
+            return Err(t.error(&key, format!("`{name}` (its topic) is missing: sensors are numbered from 0 without gaps")));
         };
         let mut s = SensorConfig::new(&name, kind, &topic);
         let key = |k: &str| format!("{name}_{k}");

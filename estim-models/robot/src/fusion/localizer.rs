@@ -325,9 +325,11 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
             if s.queue_size == 0 {
                 return Err(bad(format!("{}_queue_size", s.name), "must be at least 1".into()));
             }
+            // pose, twist and range topics name theirs `<sensor>_rejection_threshold`
+            let one = matches!(s.kind, SensorKind::Pose | SensorKind::Twist | SensorKind::Range);
             for (what, t) in [
-                ("pose_rejection_threshold", s.pose_rejection_threshold),
-                ("twist_rejection_threshold", s.twist_rejection_threshold),
+                (if one { "rejection_threshold" } else { "pose_rejection_threshold" }, s.pose_rejection_threshold),
+                (if one { "rejection_threshold" } else { "twist_rejection_threshold" }, s.twist_rejection_threshold),
                 ("linear_acceleration_rejection_threshold", s.linear_acceleration_rejection_threshold),
             ] {
                 if t.is_nan() || t <= 0.0 {
@@ -672,7 +674,12 @@ fn flatten(r: Reading) -> Result<Reading, Error> {
     for v in Var::OUT_OF_PLANE {
         let i = v.index();
         measured[i] = true;
-        values[i] = 0.0;
+        // az = 0 is the plane's; a specific-force reading's h adds gravity,
+        // g cos(roll) cos(pitch), which is g in the plane
+        values[i] = match (v, r.gravity()) {
+            (Var::Az, Some(g)) => g,
+            _ => 0.0,
+        };
         for j in 0..15 {
             cov[(i, j)] = 0.0;
             cov[(j, i)] = 0.0;

@@ -163,6 +163,21 @@ impl<const K: usize> Measurement<Body<f64>> for Selected<K> {
         self.r
     }
 
+    /// Analytic where `h` selects variables (positions, velocities, rates,
+    /// accelerations without gravity): `H` is rows of the identity, found
+    /// without autodiff. Angles and specific force are derived.
+    fn jacobian(&self, _x: &Body<f64>) -> Option<SMatrix<f64, K, 15>> {
+        let curved = self.vars.iter().any(|v| v.is_angle() || (self.gravity.is_some() && v.index() >= Var::Ax.index()));
+        if curved {
+            return None;
+        }
+        let mut h = SMatrix::<f64, K, 15>::zeros();
+        for (j, v) in self.vars.iter().enumerate() {
+            h[(j, v.index())] = 1.0;
+        }
+        Some(h)
+    }
+
     fn gate(&self) -> Gate {
         self.gate
     }
