@@ -410,9 +410,11 @@ fn imu_mounted_rotated() {
         assert!(max_diff(&ea, &eb) < 1e-9, "step {k}: {}", max_diff(&ea, &eb));
     }
     assert!(max_diff(&estimate(&a), &estimate(&wrong)) > 0.1);
+    // 50 samples, each one update: its three parts are ungated, so they
+    // are fused together (`Reading::merged`)
     for l in [&a, &b] {
         let s = stats(l, "imu0");
-        assert_eq!((s.fused, s.failed, s.rejected), (150, 0, 0));
+        assert_eq!((s.fused, s.failed, s.rejected), (50, 0, 0));
     }
 }
 
@@ -661,15 +663,17 @@ fn two_d_run(gravity: bool) {
             // leak of the sample's out-of-plane parts (0.1 to 1.2, or -g).
             assert!(x[v.index()].abs() < 1e-3, "t {t}: {} = {}", v.name(), x[v.index()]);
             // a direct measurement of variance 1e-6 among others leaves a
-            // posterior variance 1/(1/P + 1/1e-6) < 1e-6 at the most
+            // posterior variance 1/(1/P + 1/1e-6) < 1e-6, or exactly 1e-6
+            // when it is the first reading (r_l initialises P's block to R)
             let p = e.covariance[(v.index(), v.index())];
-            assert!(p < 1e-6, "t {t}: variance of {} = {p}", v.name());
+            assert!(p <= 1e-6, "t {t}: variance of {} = {p}", v.name());
         }
         // the in-plane part of the sample is fused: yaw
         assert!((x[Var::Yaw.index()] - (0.5 + 0.4 * t)).abs() < 0.05);
     }
+    // one update per sample: its three parts are ungated and fused together
     let s = stats(&l, "imu0");
-    assert_eq!((s.fused, s.failed), (60, 0));
+    assert_eq!((s.fused, s.failed), (20, 0));
 }
 
 #[test]

@@ -7,7 +7,7 @@ use super::motion::{Matrix15, Omnidirectional};
 use super::reading::{Backend, Reading};
 use super::state::{Body, Var, euler, from_euler};
 use super::{Fusion, FusionError, RangeTo};
-use estim_core::history::{Fused, History};
+use estim_core::history::{Fuse, Fused, History};
 use estim_core::space::log_rotation;
 use estim_core::{Error, Predict};
 use nalgebra::{Isometry3, Matrix3, Matrix6, Translation3, UnitQuaternion, Vector3};
@@ -301,7 +301,53 @@ pub struct Localizer<F: Backend + Predict<Omnidirectional> + Clone> {
     motion: Omnidirectional,
     sensors: Vec<Sensor>,
     start: Option<F>,
-    history: Option<History<F, Omnidirectional, Fusion>>,
+    running: Option<Running<F>>,
+    /// The readings of the message being fused (kept for its capacity).
+    scratch: Vec<Fusion>,
+}
+
+/// A started filter: with its history when lagged data is smoothed, alone
+/// (and its time) when not, which spares every step the history's records
+/// (a belief and a reading copied per step, for a window of zero).
+enum Running<F: Backend + Predict<Omnidirectional> + Clone> {
+    Alone { filter: F, now: f64, process: Omnidirectional },
+    Replayed(History<F, Omnidirectional, Fusion>),
+}
+
+impl<F: Backend + Predict<Omnidirectional> + Clone> Running<F> {
+    fn now(&self) -> f64 {
+        match self {
+            Running::Alone { now, .. } => *now,
+            Running::Replayed(h) => h.now(),
+        }
+    }
+
+    fn filter(&self) -> &F {
+        match self {
+            Running::Alone { filter, .. } => filter,
+            Running::Replayed(h) => h.filter(),
+        }
+    }
+
+    fn predict(&mut self, dt: f64) -> Result<(), Error> {
+        match self {
+            Running::Alone { filter, now, process } => {
+                filter.predict(process, &(), dt)?;
+                *now += dt;
+                Ok(())
+            }
+            Running::Replayed(h) => h.predict(&(), dt),
+        }
+    }
+
+    /// Fuses `z` at `t`: the present for a filter alone.
+    fn update(&mut self, t: f64, z: &Fusion) -> Result<Fused, Error> {
+        match self {
+            Running::Alone { filter, .. } => z.fuse(filter),
+            // a history keeps what it fused, for replays
+            Running::Replayed(h) => h.update(t, z.clone()),
+        }
+    }
 }
 
 impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
@@ -352,7 +398,7 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
                 stats: SensorStats::default(),
             })
             .collect();
-        Ok(Self { config, motion, sensors, start: Some(filter), history: None })
+        Ok(Self { config, motion, sensors, start: Some(filter), running: None, scratch: Vec::with_capacity(3) })
     }
 
     /// The parameters.
@@ -362,12 +408,12 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
 
     /// Whether a first reading has started the filter.
     pub fn started(&self) -> bool {
-        self.history.is_some()
+        self.running.is_some()
     }
 
     /// The estimate at the present (`None` before the first reading).
     pub fn estimate(&self) -> Option<Estimate> {
-        self.history.as_ref().map(|h| Estimate {
+        self.running.as_ref().map(|h| Estimate {
             time: h.now(),
             state: *h.filter().state(),
             covariance: *h.filter().covariance(),
@@ -376,7 +422,7 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
 
     /// The filter (`None` before the first reading).
     pub fn filter(&self) -> Option<&F> {
-        self.history.as_ref().map(|h| h.filter())
+        self.running.as_ref().map(|h| h.filter())
     }
 
     /// Each sensor's name and counts.
@@ -461,10 +507,10 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
         for (tm, i, m) in due {
             self.take(tm, i, m);
         }
-        if let Some(h) = self.history.as_mut() {
+        if let Some(h) = self.running.as_mut() {
             let dt = t - h.now();
             if dt > 0.0 {
-                h.predict(&(), dt).map_err(|source| FusionError::Filter { what: "prediction".into(), source })?;
+                h.predict(dt).map_err(|source| FusionError::Filter { what: "prediction".into(), source })?;
             } else if dt < 0.0 {
                 return Err(FusionError::Filter { what: "prediction".into(), source: Error::InvalidTimeStep { dt } });
             }
@@ -480,15 +526,14 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
             return;
         }
         sensor.stats.last_time = Some(t);
-        let readings = match readings(&self.config, sensor, t, &m) {
-            Ok(r) => r,
-            Err(e) => {
-                sensor.stats.failed += 1;
-                sensor.stats.last_error = Some(e.to_string());
-                return;
-            }
-        };
-        for z in readings {
+        let mut scratch = std::mem::take(&mut self.scratch);
+        if let Err(e) = readings(&self.config, sensor, t, &m, &mut scratch) {
+            sensor.stats.failed += 1;
+            sensor.stats.last_error = Some(e.to_string());
+            self.scratch = scratch;
+            return;
+        }
+        for z in &scratch {
             let outcome = self.fuse(t, z);
             let stats = &mut self.sensors[i].stats;
             match outcome {
@@ -505,41 +550,40 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
                 }
             }
         }
+        self.scratch = scratch;
     }
 
     /// Fuses `z` at `t`: starts the filter with it, predicts to it, or
     /// rewinds to it. `None` when it started the filter.
-    fn fuse(&mut self, t: f64, z: Fusion) -> Result<Option<Fused>, Error> {
-        let Some(h) = self.history.as_mut() else {
+    fn fuse(&mut self, t: f64, z: &Fusion) -> Result<Option<Fused>, Error> {
+        let Some(h) = self.running.as_mut() else {
             let mut filter = self.start.take().expect("a localizer holds its filter until it starts");
-            if let Fusion::Variables(r) = &z {
+            if let Fusion::Variables(r) = z {
                 let (x, p) = initialise(filter.state(), filter.covariance(), r);
                 if let Err(e) = filter.reset(x, p) {
                     self.start = Some(filter);
                     return Err(e);
                 }
             }
-            let window = if self.config.smooth_lagged_data { self.config.history_length } else { 0.0 };
-            let mut h = History::new(filter, self.motion.clone(), t, window)?;
-            let started = match &z {
+            let mut h = if self.config.smooth_lagged_data {
+                Running::Replayed(History::new(filter, self.motion.clone(), t, self.config.history_length)?)
+            } else {
+                Running::Alone { filter, now: t, process: self.motion.clone() }
+            };
+            let started = match z {
                 Fusion::Variables(_) => None,
                 Fusion::Range(_) => Some(h.update(t, z)?),
             };
-            self.history = Some(h);
+            self.running = Some(h);
             return Ok(started);
         };
         let dt = t - h.now();
         if dt > 0.0 {
-            h.predict(&(), dt)?;
-            return h.update(t, z).map(Some);
+            h.predict(dt)?;
         }
-        if self.config.smooth_lagged_data || dt == 0.0 {
-            h.update(t, z).map(Some)
-        } else {
-            // robot_localization without smoothing: a late reading corrects
-            // the present
-            h.update(h.now(), z).map(Some)
-        }
+        // a late reading: rewound to when smoothing lagged data; against the
+        // present otherwise (robot_localization's behaviour)
+        h.update(t, z).map(Some)
     }
 }
 
@@ -587,13 +631,24 @@ fn initialise(x: &Body<f64>, p: &Matrix15, r: &Reading) -> (Body<f64>, Matrix15)
         }
     }
     let v = values;
-    let x = Body {
+    let mut x = Body {
         position: Vector3::new(v[0], v[1], v[2]),
         orientation: from_euler(v[3], v[4], v[5]),
         velocity: Vector3::new(v[6], v[7], v[8]),
         rate: Vector3::new(v[9], v[10], v[11]),
         accel: Vector3::new(v[12], v[13], v[14]),
     };
+    // a specific-force reading holds gravity: the acceleration it sets is
+    // what is left of it, at the orientation just set (r_l removes gravity
+    // before it initialises)
+    if let Some(g) = r.gravity() {
+        let up = x.orientation.inverse() * Vector3::new(0.0, 0.0, g);
+        for i in 0..3 {
+            if r.measured()[Var::Ax.index() + i] {
+                x.accel[i] -= up[i];
+            }
+        }
+    }
     (x, p)
 }
 
@@ -622,9 +677,9 @@ fn mask(config: &[bool; 15], range: std::ops::Range<usize>) -> [bool; 15] {
 }
 
 /// The readings of one message (none while a differential sensor primes).
-fn readings(config: &LocalizerConfig, sensor: &mut Sensor, t: f64, m: &Message) -> Result<Vec<Fusion>, Error> {
+fn readings(config: &LocalizerConfig, sensor: &mut Sensor, t: f64, m: &Message, out: &mut Vec<Fusion>) -> Result<(), Error> {
+    out.clear();
     let c = &sensor.config;
-    let mut out = Vec::with_capacity(3);
     match m {
         Message::Odometry(o) => {
             if let Some(r) = pose_reading(sensor, t, &o.pose)? {
@@ -639,7 +694,7 @@ fn readings(config: &LocalizerConfig, sensor: &mut Sensor, t: f64, m: &Message) 
             }
         }
         Message::Twist(w) => out.push(twist_reading(&mask(&c.config, 6..12), w, c.twist_rejection_threshold)?),
-        Message::Imu(imu) => imu_readings(config, sensor, t, imu, &mut out)?,
+        Message::Imu(imu) => imu_readings(config, sensor, t, imu, out)?,
         Message::Range(r) => {
             let beacon = c.beacons.iter().find(|(id, _)| *id == r.beacon).ok_or(Error::InvalidParameter {
                 what: "range beacon id (not in the sensor's beacons)",
@@ -649,48 +704,50 @@ fn readings(config: &LocalizerConfig, sensor: &mut Sensor, t: f64, m: &Message) 
             let (scale, offset) = c.range_calibration;
             let z = RangeTo::new(beacon.1, r.range, r.variance, c.pose_rejection_threshold)?.calibrated(scale, offset)?;
             out.push(Fusion::Range(z));
-            return Ok(out);
+            return Ok(());
         }
         // no sensor kind accepts a fix (`check` refused it)
-        Message::Fix(_) => return Ok(out),
+        Message::Fix(_) => return Ok(()),
     }
-    let mut fused = Vec::with_capacity(out.len());
-    for z in out {
-        match z {
-            Fusion::Variables(r) if r.is_empty() => {}
-            Fusion::Variables(r) if config.two_d_mode => fused.push(Fusion::Variables(flatten(r)?)),
-            z => fused.push(z),
+    // the parts of one message as one update where that is the same as
+    // one update each (ungated: `Reading::merge`), an IMU's three parts in
+    // one instead of three; then the plane's constraints, once each
+    let mut kept = 0;
+    for i in 0..out.len() {
+        let Fusion::Variables(r) = &out[i] else { unreachable!("only ranges are not variables, and they returned") };
+        if r.is_empty() {
+            continue;
+        }
+        if kept > 0 {
+            let (head, tail) = out.split_at_mut(i);
+            if let (Fusion::Variables(last), Fusion::Variables(r)) = (&mut head[kept - 1], &tail[0])
+                && last.merge(r)
+            {
+                continue;
+            }
+        }
+        out.swap(kept, i);
+        kept += 1;
+    }
+    out.truncate(kept);
+    if config.two_d_mode {
+        for z in out.iter_mut() {
+            if let Fusion::Variables(r) = z {
+                flatten(r);
+            }
         }
     }
-    Ok(fused)
+    Ok(())
 }
 
 /// robot_localization's `two_d_mode`: the out-of-plane variables fused as 0
 /// with variance 1e-6 in every reading.
-fn flatten(r: Reading) -> Result<Reading, Error> {
-    let mut measured = *r.measured();
-    let mut values = *r.values();
-    let mut cov = *r.covariance();
-    for v in Var::OUT_OF_PLANE {
-        let i = v.index();
-        measured[i] = true;
-        // az = 0 is the plane's; a specific-force reading's h adds gravity,
-        // g cos(roll) cos(pitch), which is g in the plane
-        values[i] = match (v, r.gravity()) {
-            (Var::Az, Some(g)) => g,
-            _ => 0.0,
-        };
-        for j in 0..15 {
-            cov[(i, j)] = 0.0;
-            cov[(j, i)] = 0.0;
-        }
-        cov[(i, i)] = 1e-6;
-    }
-    let mut out = Reading::new(measured, values, cov, r.threshold())?;
-    if let Some(g) = r.gravity() {
-        out = out.with_gravity(g);
-    }
-    Ok(out)
+fn flatten(r: &mut Reading) {
+    // az = 0 is the plane's; a specific-force reading's h adds gravity,
+    // g cos(roll) cos(pitch), which is g in the plane
+    let az = r.gravity().unwrap_or(0.0);
+    let forced = Var::OUT_OF_PLANE.map(|v| (v, if v == Var::Az { az } else { 0.0 }));
+    r.force(&forced, 1e-6);
 }
 
 /// The pose part of a pose or odometry message, after the relative and

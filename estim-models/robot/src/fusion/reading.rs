@@ -88,6 +88,54 @@ impl Reading {
         self
     }
 
+    /// Takes `other` into this reading, when fusing them together is the
+    /// same as fusing them in turn: neither gated (a gate tests its own
+    /// reading's Mahalanobis distance, which a joint one would change),
+    /// disjoint variables, and gravity the same or only one of them
+    /// measuring accelerations. Their errors are taken as independent (no
+    /// cross-covariance), as separate updates take them. For the linear
+    /// readings (all but angles and specific force) the joint update is the
+    /// sequential one exactly; for the others it linearises both at the
+    /// prior instead of the second at the first's posterior. Returns
+    /// whether it did (unchanged when not).
+    pub fn merge(&mut self, other: &Reading) -> bool {
+        let accel = |r: &Reading| r.measured[Var::Ax.index()..].iter().any(|&m| m);
+        let gravity = match (self.gravity, other.gravity) {
+            (a, b) if a == b => a,
+            (Some(g), None) if !accel(other) => Some(g),
+            (None, Some(g)) if !accel(self) => Some(g),
+            _ => return false,
+        };
+        if self.gate.is_finite() || other.gate.is_finite() || (0..15).any(|i| self.measured[i] && other.measured[i]) {
+            return false;
+        }
+        for i in (0..15).filter(|&i| other.measured[i]) {
+            self.measured[i] = true;
+            self.values[i] = other.values[i];
+            for j in (0..15).filter(|&j| other.measured[j]) {
+                self.covariance[(i, j)] = other.covariance[(i, j)];
+            }
+        }
+        self.gravity = gravity;
+        true
+    }
+
+    /// robot_localization's `two_d_mode` on this reading: `vars` fused as
+    /// `values` with variance `variance` and no correlation, whether it
+    /// measured them or not.
+    pub(crate) fn force(&mut self, vars: &[(Var, f64)], variance: f64) {
+        for &(v, value) in vars {
+            let i = v.index();
+            self.measured[i] = true;
+            self.values[i] = value;
+            for j in 0..15 {
+                self.covariance[(i, j)] = 0.0;
+                self.covariance[(j, i)] = 0.0;
+            }
+            self.covariance[(i, i)] = variance;
+        }
+    }
+
     /// Which variables it measures.
     pub fn measured(&self) -> &[bool; 15] {
         &self.measured
@@ -163,19 +211,41 @@ impl<const K: usize> Measurement<Body<f64>> for Selected<K> {
         self.r
     }
 
-    /// Analytic where `h` selects variables (positions, velocities, rates,
-    /// accelerations without gravity): `H` is rows of the identity, found
-    /// without autodiff. Angles and specific force are derived.
-    fn jacobian(&self, _x: &Body<f64>) -> Option<SMatrix<f64, K, 15>> {
-        let curved = self.vars.iter().any(|v| v.is_angle() || (self.gravity.is_some() && v.index() >= Var::Ax.index()));
-        if curved {
-            return None;
-        }
+    /// Analytic: rows of the identity for the variables it selects; for an
+    /// Euler angle, the row of `W(roll, pitch)`, the map from body rates to
+    /// Euler rates (`e(q ⊗ Exp(δ)) ≈ e(q) + W δ` for the body-frame
+    /// perturbation); for specific force, `+[Rᵀ g]×` on the orientation
+    /// (`Exp(-δ) Rᵀ g ≈ Rᵀ g + [Rᵀ g]× δ`). The model's tests hold it
+    /// against the derived `H` and central differences.
+    fn jacobian(&self, x: &Body<f64>) -> Option<SMatrix<f64, K, 15>> {
+        let [roll, pitch, _] = super::state::euler(&x.orientation);
+        let (sr, cr) = roll.sin_cos();
+        let (sp, cp) = pitch.sin_cos();
+        let w = nalgebra::Matrix3::new(1.0, sr * sp / cp, cr * sp / cp, 0.0, cr, -sr, 0.0, sr / cp, cr / cp);
+        let up = self.gravity.map(|g| (x.orientation.inverse() * Vector3::new(0.0, 0.0, g)).cross_matrix());
         let mut h = SMatrix::<f64, K, 15>::zeros();
         for (j, v) in self.vars.iter().enumerate() {
-            h[(j, v.index())] = 1.0;
+            let i = v.index();
+            match i {
+                3..6 => {
+                    for c in 0..3 {
+                        h[(j, 3 + c)] = w[(i - 3, c)];
+                    }
+                }
+                12..15 => {
+                    h[(j, i)] = 1.0;
+                    if let Some(up) = &up {
+                        for c in 0..3 {
+                            h[(j, 3 + c)] = up[(i - 12, c)];
+                        }
+                    }
+                }
+                _ => h[(j, i)] = 1.0,
+            }
         }
-        Some(h)
+        // at gimbal lock (cos pitch = 0) W is not finite: the derived H
+        // says so with the same numbers the model's h has there
+        if h.iter().all(|v| v.is_finite()) { Some(h) } else { None }
     }
 
     fn gate(&self) -> Gate {
