@@ -86,8 +86,6 @@ const ROS_ONLY: &[&str] = &[
     "permit_corrected_publication",
     "publish_acceleration",
     "publish_tf",
-    "map_frame",
-    "odom_frame",
     "base_link_frame",
     "base_link_frame_output",
     "tf_prefix",
@@ -138,9 +136,26 @@ impl<'a> Table<'a> {
     fn number(&mut self, key: &str) -> Result<Option<f64>, FusionError> {
         match self.get(key) {
             None => Ok(None),
+            Some(Value::Float(f)) if f.is_nan() => Err(self.error(key, "expected a number, found nan")),
             Some(Value::Float(f)) => Ok(Some(f)),
             Some(Value::Integer(i)) => Ok(Some(i as f64)),
             Some(v) => Err(self.error(key, format!("expected a number, found {}", v.type_str()))),
+        }
+    }
+
+    /// A number that must be finite.
+    fn finite(&mut self, key: &str) -> Result<Option<f64>, FusionError> {
+        match self.number(key)? {
+            Some(v) if !v.is_finite() => Err(self.error(key, format!("{v} is not finite"))),
+            v => Ok(v),
+        }
+    }
+
+    /// Numbers that must be finite, `N` of them.
+    fn finite_fixed<const N: usize>(&mut self, key: &str) -> Result<Option<[f64; N]>, FusionError> {
+        match self.fixed::<N>(key)? {
+            Some(v) if v.iter().any(|x| !x.is_finite()) => Err(self.error(key, "every entry must be finite")),
+            v => Ok(v),
         }
     }
 
@@ -228,7 +243,11 @@ impl<'a> Table<'a> {
 
     /// Every key not read is an error (a typo would otherwise be silently
     /// ignored).
-    fn finish(&self) -> Result<(), FusionError> {
+    fn finish(&mut self) -> Result<(), FusionError> {
+        let nodelay: Vec<String> = self.entries.keys().filter(|k| k.ends_with("_nodelay")).cloned().collect();
+        for key in nodelay {
+            self.boolean(&key)?;
+        }
         for key in self.entries.keys() {
             if !self.used.iter().any(|u| u == key) && !ROS_ONLY.contains(&key.as_str()) && !key.ends_with("_nodelay") {
                 return Err(self.error(key, "unknown parameter"));
@@ -284,9 +303,16 @@ impl FusionConfig {
                     };
                     let mut sigma_points = (0.001, 2.0, 0.0);
                     if filter_type == FilterType::Ukf {
-                        sigma_points.0 = t.number("alpha")?.unwrap_or(sigma_points.0);
-                        sigma_points.1 = t.number("beta")?.unwrap_or(sigma_points.1);
-                        sigma_points.2 = t.number("kappa")?.unwrap_or(sigma_points.2);
+                        sigma_points.0 = t.finite("alpha")?.unwrap_or(sigma_points.0);
+                        sigma_points.1 = t.finite("beta")?.unwrap_or(sigma_points.1);
+                        sigma_points.2 = t.finite("kappa")?.unwrap_or(sigma_points.2);
+                        if sigma_points.0 <= 0.0 {
+                            return Err(t.error("alpha", "the sigma points' spread must be positive"));
+                        }
+                        // λ + n = α² (n + κ) must be positive for 15 states
+                        if sigma_points.2 <= -15.0 {
+                            return Err(t.error("kappa", "n + kappa must be positive (n = 15)"));
+                        }
                     }
                     let config = filter(&mut t)?;
                     if config.consider.iter().any(|&c| c) && filter_type != FilterType::Eskf {
@@ -328,8 +354,18 @@ fn filter(t: &mut Table) -> Result<LocalizerConfig, FusionError> {
     if let Some(b) = t.boolean("two_d_mode")? {
         c.two_d_mode = b;
     }
+    // world_frame names one of the other two (ROS's defaults map and odom);
+    // kept as "map" or "odom"
+    let map_frame = t.string("map_frame")?.unwrap_or_else(|| "map".into());
+    let odom_frame = t.string("odom_frame")?.unwrap_or_else(|| "odom".into());
     if let Some(w) = t.string("world_frame")? {
-        c.world_frame = w;
+        c.world_frame = if w == map_frame {
+            "map".into()
+        } else if w == odom_frame {
+            "odom".into()
+        } else {
+            return Err(t.error("world_frame", format!("`{w}` is neither map_frame (`{map_frame}`) nor odom_frame (`{odom_frame}`)")));
+        };
     }
     if let Some(q) = t.matrix15("process_noise_covariance")? {
         c.process_noise_covariance = q;
@@ -340,13 +376,13 @@ fn filter(t: &mut Table) -> Result<LocalizerConfig, FusionError> {
     if let Some(p) = t.matrix15("initial_estimate_covariance")? {
         c.initial_estimate_covariance = p;
     }
-    if let Some(s) = t.fixed::<15>("initial_state")? {
+    if let Some(s) = t.finite_fixed::<15>("initial_state")? {
         c.initial_state = s;
     }
     if let Some(b) = t.boolean("smooth_lagged_data")? {
         c.smooth_lagged_data = b;
     }
-    if let Some(h) = t.number("history_length")? {
+    if let Some(h) = t.finite("history_length")? {
         // robot_localization takes the absolute value of a negative one
         c.history_length = h.abs();
     }
@@ -373,7 +409,8 @@ fn sensors(t: &mut Table, kind: SensorKind, out: &mut Vec<SensorConfig>) -> Resu
         .entries
         .keys()
         .filter_map(|k| k.strip_prefix(prefix))
-        .filter_map(|rest| rest.split('_').next().and_then(|n| n.parse().ok()))
+        .filter_map(|rest| rest.split('_').next().and_then(|n| n.parse::<u64>().ok()))
+        .map(|n| n.min(u64::from(u16::MAX)) as usize)
         .collect();
     let count = numbered.iter().max().map_or(0, |m| m + 1);
     for n in 0..count {
@@ -443,7 +480,7 @@ fn sensors(t: &mut Table, kind: SensorKind, out: &mut Vec<SensorConfig>) -> Resu
         if t.boolean(&key("pose_use_child_frame"))? == Some(true) {
             return Err(t.error(&key("pose_use_child_frame"), "not implemented: set it false"));
         }
-        if let Some([r, p, y]) = t.fixed::<3>(&key("mount_rpy"))? {
+        if let Some([r, p, y]) = t.finite_fixed::<3>(&key("mount_rpy"))? {
             s.mount = UnitQuaternion::from_euler_angles(r, p, y);
         }
         if let Some(c) = t.numbers(&key("covariance"))? {
@@ -489,7 +526,7 @@ fn beacons(t: &Table, key: &str, v: &Value) -> Result<Vec<(i64, Vector3<f64>)>, 
             .collect::<Option<_>>()
             .ok_or_else(bad)?;
         let [id, x, y, z] = nums[..] else { return Err(bad()) };
-        if id.fract() != 0.0 || ![x, y, z].iter().all(|c| c.is_finite()) {
+        if id.fract() != 0.0 || id.abs() > 2f64.powi(53) || ![x, y, z].iter().all(|c| c.is_finite()) {
             return Err(bad());
         }
         if out.iter().any(|(i, _)| *i == id as i64) {
@@ -505,13 +542,13 @@ fn navsat_section(t: &mut Table) -> Result<NavsatConfig, FusionError> {
     if let Some(f) = t.number("frequency")? {
         c.frequency = positive(t, "frequency", f)?;
     }
-    if let Some(d) = t.number("delay")? {
+    if let Some(d) = t.finite("delay")? {
         c.delay = d.max(0.0);
     }
-    if let Some(d) = t.number("magnetic_declination_radians")? {
+    if let Some(d) = t.finite("magnetic_declination_radians")? {
         c.magnetic_declination_radians = d;
     }
-    if let Some(y) = t.number("yaw_offset")? {
+    if let Some(y) = t.finite("yaw_offset")? {
         c.yaw_offset = y;
     }
     if let Some(b) = t.boolean("zero_altitude")? {
@@ -524,7 +561,12 @@ fn navsat_section(t: &mut Table) -> Result<NavsatConfig, FusionError> {
         c.use_local_cartesian = b;
     }
     let wait = t.boolean("wait_for_datum")?.unwrap_or(false);
-    let datum = t.fixed::<3>("datum")?;
+    let datum = t.finite_fixed::<3>("datum")?;
+    if let Some([lat, _, _]) = datum
+        && lat.abs() > 90.0
+    {
+        return Err(t.error("datum", format!("latitude {lat} is not within ±90°")));
+    }
     if wait {
         let Some([lat, lon, yaw]) = datum else {
             return Err(t.error("wait_for_datum", "wait_for_datum needs `datum = [latitude, longitude, yaw]`"));
@@ -552,7 +594,7 @@ fn navsat_section(t: &mut Table) -> Result<NavsatConfig, FusionError> {
     if let Some(s) = t.string("output")? {
         c.output_topic = s;
     }
-    if let Some([x, y, z]) = t.fixed::<3>("antenna_offset")? {
+    if let Some([x, y, z]) = t.finite_fixed::<3>("antenna_offset")? {
         c.antenna_offset = Vector3::new(x, y, z);
     }
     Ok(c)

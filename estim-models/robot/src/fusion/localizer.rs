@@ -460,7 +460,9 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
             sensor.queue.pop_front();
             sensor.stats.dropped_queue += 1;
         }
-        sensor.queue.push_back((t, m));
+        // in time order: a message older than one queued goes before it
+        let at = sensor.queue.partition_point(|(tq, _)| *tq <= t);
+        sensor.queue.insert(at, (t, m));
         Ok(())
     }
 
@@ -483,7 +485,7 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
                 got: m.kind(),
             });
         }
-        check_message(t, m).map_err(|source| FusionError::Message { topic: topic.to_string(), source })
+        check_message(t, m, &sensor.config.config).map_err(|source| FusionError::Message { topic: topic.to_string(), source })
     }
 
     /// Fuses every queued message of time at most `t`, in time order, then
@@ -491,10 +493,18 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
     ///
     /// # Errors
     ///
-    /// [`FusionError::Filter`] if the prediction to `t` fails (a time before
-    /// the present, or a numerical failure); the localizer then stays at
-    /// the last fused message.
+    /// [`FusionError::Filter`] for a time before the present or not finite
+    /// (nothing changes), or when the prediction to `t` fails numerically
+    /// (the localizer then stays at the last fused message).
     pub fn advance(&mut self, t: f64) -> Result<(), FusionError> {
+        let now = self.running.as_ref().map_or(f64::NEG_INFINITY, |h| h.now());
+        if !(t >= now && t.is_finite()) {
+            // refused before anything is fused: a failed call changes nothing
+            return Err(FusionError::Filter {
+                what: "advance".into(),
+                source: Error::InvalidTimeStep { dt: t - now },
+            });
+        }
         let mut due: Vec<(f64, usize, Message)> = Vec::new();
         for (i, s) in self.sensors.iter_mut().enumerate() {
             while s.queue.front().is_some_and(|(tm, _)| *tm <= t) {
@@ -511,8 +521,6 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
             let dt = t - h.now();
             if dt > 0.0 {
                 h.predict(dt).map_err(|source| FusionError::Filter { what: "prediction".into(), source })?;
-            } else if dt < 0.0 {
-                return Err(FusionError::Filter { what: "prediction".into(), source: Error::InvalidTimeStep { dt } });
             }
         }
         Ok(())
@@ -572,7 +580,17 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
             };
             let started = match z {
                 Fusion::Variables(_) => None,
-                Fusion::Range(_) => Some(h.update(t, z)?),
+                Fusion::Range(_) => match h.update(t, z) {
+                    Ok(f) => Some(f),
+                    Err(e) => {
+                        // not started: the filter goes back, as it was
+                        self.start = Some(match h {
+                            Running::Alone { filter, .. } => filter,
+                            Running::Replayed(h) => h.into_filter(),
+                        });
+                        return Err(e);
+                    }
+                },
             };
             self.running = Some(h);
             return Ok(started);
@@ -587,30 +605,40 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
     }
 }
 
-/// Refuses a message with a non-finite time or value.
-fn check_message(t: f64, m: &Message) -> Result<(), Error> {
+/// Refuses a message with a non-finite time, a non-finite value in a part
+/// the sensor fuses (what it does not fuse may be NaN, as robot_localization
+/// skips it), or a quaternion that is not one (zero or not finite; one
+/// whose norm is off is normalised, as robot_localization does).
+fn check_message(t: f64, m: &Message, config: &[bool; 15]) -> Result<(), Error> {
     if !t.is_finite() {
         return Err(Error::NonFinite { what: "message time" });
     }
+    let uses = |r: std::ops::Range<usize>| config[r].iter().any(|&b| b);
     let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    let rotation = |q: &UnitQuaternion<f64>| finite(q.coords.as_slice()) && q.coords.norm() > 1e-6;
+    let pose = |p: &PoseMsg| (!uses(0..3) || finite(p.position.as_slice())) && (!uses(3..6) || rotation(&p.orientation));
+    let twist = |w: &TwistMsg| (!uses(6..9) || finite(w.linear.as_slice())) && (!uses(9..12) || finite(w.angular.as_slice()));
     let ok = match m {
-        Message::Odometry(o) => {
-            finite(o.pose.position.as_slice())
-                && finite(o.pose.orientation.coords.as_slice())
-                && finite(o.twist.linear.as_slice())
-                && finite(o.twist.angular.as_slice())
-        }
-        Message::Pose(p) => finite(p.position.as_slice()) && finite(p.orientation.coords.as_slice()),
-        Message::Twist(w) => finite(w.linear.as_slice()) && finite(w.angular.as_slice()),
+        Message::Odometry(o) => pose(&o.pose) && twist(&o.twist),
+        Message::Pose(p) => pose(p),
+        Message::Twist(w) => twist(w),
         Message::Imu(i) => {
-            (is_absent(&i.orientation_covariance) || finite(i.orientation.coords.as_slice()))
-                && (is_absent(&i.angular_velocity_covariance) || finite(i.angular_velocity.as_slice()))
-                && (is_absent(&i.linear_acceleration_covariance) || finite(i.linear_acceleration.as_slice()))
+            (is_absent(&i.orientation_covariance) || !uses(3..6) || rotation(&i.orientation))
+                && (is_absent(&i.angular_velocity_covariance) || !uses(9..12) || finite(i.angular_velocity.as_slice()))
+                && (is_absent(&i.linear_acceleration_covariance)
+                    || !uses(12..15)
+                    || finite(i.linear_acceleration.as_slice()))
         }
         Message::Range(r) => r.range.is_finite(),
         Message::Fix(f) => [f.latitude, f.longitude, f.altitude].iter().all(|v| v.is_finite()),
     };
-    if ok { Ok(()) } else { Err(Error::NonFinite { what: "a value of the message" }) }
+    if ok { Ok(()) } else { Err(Error::NonFinite { what: "a value the sensor fuses (or a quaternion of norm 0)" }) }
+}
+
+/// `q` normalised (a message's quaternion may be off unit by rounding or a
+/// driver's float32).
+fn normalised(q: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::new_normalize(q.into_inner())
 }
 
 /// The state and covariance after a first reading sets the variables it
@@ -779,7 +807,7 @@ fn pose_reading(sensor: &mut Sensor, t: f64, pose: &PoseMsg) -> Result<Option<Fu
     } else {
         pose.clone()
     };
-    let rpy = euler(&pose.orientation);
+    let rpy = euler(&normalised(&pose.orientation));
     let mut values = [0.0; 15];
     values[..3].copy_from_slice(pose.position.as_slice());
     values[3..6].copy_from_slice(&rpy);
@@ -857,13 +885,24 @@ fn imu_readings(
         }
     }
     if !is_absent(&imu.linear_acceleration_covariance) {
+        let g = config.gravitational_acceleration;
+        let mut accel = imu.linear_acceleration;
+        // a relative IMU's orientation readings are relative to its first,
+        // but gravity is where the IMU's own absolute orientation says:
+        // removed with it, in the IMU frame (as robot_localization does
+        // then), when there is one
+        let absolute = c.relative && !is_absent(&imu.orientation_covariance);
+        if c.remove_gravitational_acceleration && absolute {
+            accel -= normalised(&imu.orientation).inverse() * Vector3::new(0.0, 0.0, g);
+        }
         let mut values = [0.0; 15];
-        values[12..15].copy_from_slice((mount * imu.linear_acceleration).as_slice());
+        values[12..15].copy_from_slice((mount * accel).as_slice());
         let mut cov = Matrix15::zeros();
         cov.fixed_view_mut::<3, 3>(12, 12).copy_from(&rotate3(&imu.linear_acceleration_covariance, &mount));
         let mut r = Reading::new(mask(&c.config, 12..15), values, cov, c.linear_acceleration_rejection_threshold)?;
-        if c.remove_gravitational_acceleration {
-            r = r.with_gravity(config.gravitational_acceleration);
+        // otherwise gravity is in the model, at the filter's orientation
+        if c.remove_gravitational_acceleration && !absolute {
+            r = r.with_gravity(g);
         }
         if !r.is_empty() {
             out.push(Fusion::Variables(r));

@@ -116,7 +116,7 @@ pub struct RangeMsg {
     pub beacon: i64,
     /// The range, metres.
     pub range: f64,
-    /// Its variance, m² (NaN: the sensor's configured covariance).
+    /// Its variance, m² (positive and finite).
     pub variance: f64,
 }
 

@@ -217,7 +217,9 @@ impl Cartesian {
 #[derive(Clone, Debug)]
 pub struct NavsatTransform {
     config: NavsatConfig,
-    imu_orientation: Option<UnitQuaternion<f64>>,
+    /// IMU orientations `(t, q)` in time order, until the transform is
+    /// computed (then cleared).
+    imu_orientations: std::collections::VecDeque<(f64, UnitQuaternion<f64>)>,
     first_time: Option<f64>,
     cartesian: Option<Cartesian>,
     world_from_cartesian: Option<Isometry3<f64>>,
@@ -226,7 +228,13 @@ pub struct NavsatTransform {
 impl NavsatTransform {
     /// A transform with parameters `config`, not yet computed.
     pub fn new(config: NavsatConfig) -> Self {
-        Self { config, imu_orientation: None, first_time: None, cartesian: None, world_from_cartesian: None }
+        Self {
+            config,
+            imu_orientations: std::collections::VecDeque::new(),
+            first_time: None,
+            cartesian: None,
+            world_from_cartesian: None,
+        }
     }
 
     /// The parameters.
@@ -240,25 +248,41 @@ impl NavsatTransform {
         self.world_from_cartesian.as_ref()
     }
 
-    /// Takes the IMU's orientation in the world (ENU, the mount removed).
-    /// Used until the transform is computed.
+    /// Takes the IMU's orientation in the world (ENU, the mount removed) at
+    /// time `t`. The transform uses the latest taken at or before its fix's
+    /// time; they are kept until it is computed.
     ///
     /// # Errors
     ///
-    /// [`Error::NonFinite`] for an orientation that is not finite (a bad
-    /// sample is refused, not taken as the heading).
-    pub fn imu(&mut self, orientation: UnitQuaternion<f64>) -> Result<(), Error> {
-        if !orientation.coords.iter().all(|v| v.is_finite()) {
-            return Err(Error::NonFinite { what: "IMU orientation" });
+    /// [`Error::NonFinite`] for a time or an orientation that is not finite
+    /// (a bad sample is refused, not taken as the heading).
+    pub fn imu(&mut self, t: f64, orientation: UnitQuaternion<f64>) -> Result<(), Error> {
+        if !(t.is_finite() && orientation.coords.iter().all(|v| v.is_finite())) {
+            return Err(Error::NonFinite { what: "IMU orientation or time" });
         }
-        self.imu_orientation = Some(orientation);
+        if self.world_from_cartesian.is_some() {
+            return Ok(());
+        }
+        let at = self.imu_orientations.partition_point(|(tq, _)| *tq <= t);
+        self.imu_orientations.insert(at, (t, orientation));
+        // until the transform is computed: a replay may push minutes of
+        // samples before its first fix is converted (at most 2¹⁶ kept, the
+        // oldest dropped: 22 minutes at 50 Hz)
+        if self.imu_orientations.len() > 1 << 16 {
+            self.imu_orientations.pop_front();
+        }
         Ok(())
     }
 
-    /// The heading in the cartesian frame: yaw (ENU, 0 east) + declination
-    /// + offset + convergence, and the orientation's roll and pitch.
-    fn heading(&self, robot: &Estimate, convergence: f64) -> Option<UnitQuaternion<f64>> {
-        let q = if self.config.use_odometry_yaw { Some(robot.state.orientation) } else { self.imu_orientation }?;
+    /// The heading in the cartesian frame at time `t`: yaw (ENU, 0 east) +
+    /// declination + offset + convergence, and the orientation's roll and
+    /// pitch.
+    fn heading(&self, t: f64, robot: &Estimate, convergence: f64) -> Option<UnitQuaternion<f64>> {
+        let q = if self.config.use_odometry_yaw {
+            robot.state.orientation
+        } else {
+            self.imu_orientations.iter().rev().find(|(tq, _)| *tq <= t)?.1
+        };
         let [roll, pitch, yaw] = euler(&q);
         let yaw = yaw + self.config.magnetic_declination_radians + self.config.yaw_offset + convergence;
         Some(UnitQuaternion::from_euler_angles(roll, pitch, yaw))
@@ -279,6 +303,8 @@ impl NavsatTransform {
             return Err(bad(Error::NonFinite { what: "fix covariance" }));
         }
         if self.world_from_cartesian.is_none() {
+            // the delay runs from the first fix that is a position
+            Cartesian::at(&self.config, fix.latitude, fix.longitude).map_err(bad)?;
             let first = *self.first_time.get_or_insert(t);
             if t - first < self.config.delay {
                 return Ok(None);
@@ -298,7 +324,7 @@ impl NavsatTransform {
                     (Isometry3::from_parts(Translation3::from(p), q), Isometry3::identity())
                 }
                 None => {
-                    let Some(heading) = self.heading(robot, convergence) else { return Ok(None) };
+                    let Some(heading) = self.heading(t, robot, convergence) else { return Ok(None) };
                     // the robot's origin, the antenna's offset taken off
                     // with the full orientation; then the heading alone
                     let origin = p - heading * self.config.antenna_offset;
@@ -311,6 +337,7 @@ impl NavsatTransform {
                 }
             };
             self.world_from_cartesian = Some(world_pose * robot_in_cartesian.inverse());
+            self.imu_orientations.clear();
             self.cartesian = Some(cartesian);
         }
         let (Some(cartesian), Some(transform)) = (&self.cartesian, &self.world_from_cartesian) else { return Ok(None) };

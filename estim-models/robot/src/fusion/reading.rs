@@ -43,8 +43,10 @@ impl Reading {
     /// never).
     ///
     /// A measured variable whose variance is NaN, infinite or at least
-    /// [`IGNORED_VARIANCE`] is dropped (the "ignore me" convention); one
-    /// below [`MIN_VARIANCE`] is raised to it.
+    /// [`IGNORED_VARIANCE`] is dropped (the "ignore me" convention); a
+    /// negative one is taken by its size and one below [`MIN_VARIANCE`]
+    /// raised to it (robot_localization's rules); a non-finite correlation
+    /// between measured variables is taken as zero.
     ///
     /// # Errors
     ///
@@ -65,13 +67,23 @@ impl Reading {
             if !measured[i] {
                 continue;
             }
-            let v = covariance[(i, i)];
+            // a negative variance is taken by its size, as robot_localization
+            // does (a driver's sign error, not a claim of certainty)
+            let v = covariance[(i, i)].abs();
             if v.is_nan() || v >= IGNORED_VARIANCE {
                 measured[i] = false;
             } else if !values[i].is_finite() {
                 return Err(Error::NonFinite { what: "a measured value of a reading" });
-            } else if v < MIN_VARIANCE {
-                covariance[(i, i)] = MIN_VARIANCE;
+            } else {
+                covariance[(i, i)] = v.max(MIN_VARIANCE);
+            }
+        }
+        // a correlation that is not a number is unknown: taken as none
+        for i in (0..15).filter(|&i| measured[i]) {
+            for j in (0..15).filter(|&j| measured[j] && j != i) {
+                if !covariance[(i, j)].is_finite() {
+                    covariance[(i, j)] = 0.0;
+                }
             }
         }
         Ok(Self { measured, values, covariance, gate: threshold, gravity: None })
@@ -110,11 +122,16 @@ impl Reading {
             return false;
         }
         for i in (0..15).filter(|&i| other.measured[i]) {
-            self.measured[i] = true;
             self.values[i] = other.values[i];
-            for j in (0..15).filter(|&j| other.measured[j]) {
-                self.covariance[(i, j)] = other.covariance[(i, j)];
+            for j in 0..15 {
+                // other's block; no correlation with this reading's own
+                let c = if other.measured[j] { other.covariance[(i, j)] } else { 0.0 };
+                self.covariance[(i, j)] = c;
+                self.covariance[(j, i)] = c;
             }
+        }
+        for i in (0..15).filter(|&i| other.measured[i]) {
+            self.measured[i] = true;
         }
         self.gravity = gravity;
         true
@@ -243,9 +260,9 @@ impl<const K: usize> Measurement<Body<f64>> for Selected<K> {
                 _ => h[(j, i)] = 1.0,
             }
         }
-        // at gimbal lock (cos pitch = 0) W is not finite: the derived H
-        // says so with the same numbers the model's h has there
-        if h.iter().all(|v| v.is_finite()) { Some(h) } else { None }
+        // near gimbal lock (|cos pitch| below 1e-9) W is not defined: the
+        // derived H, which differentiates the model's own h, is used there
+        if cp.abs() > 1e-9 { Some(h) } else { None }
     }
 
     fn gate(&self) -> Gate {

@@ -213,7 +213,7 @@ impl System {
                         .iter()
                         .find_map(|node| on_node!(node, l => l.config().sensor(topic).map(|s| s.mount)))
                         .unwrap_or_default();
-                    n.imu(q * mount.inverse())
+                    n.imu(t, q * mount.inverse())
                         .map_err(|source| FusionError::Message { topic: topic.into(), source })?;
                 }
                 for &i in &readers {
@@ -230,15 +230,29 @@ impl System {
     ///
     /// # Errors
     ///
-    /// A localizer's [`Localizer::advance`] error.
+    /// [`FusionError::Filter`] for a time before a localizer's present or
+    /// not finite (nothing changes); otherwise a localizer's
+    /// [`Localizer::advance`] error or a converted fix it refuses.
     pub fn advance(&mut self, t: f64) -> Result<(), FusionError> {
+        // refused before anything moves: every localizer must be able to go to t
+        for node in &self.nodes {
+            let now = on_node!(node, l => l.estimate().map_or(f64::NEG_INFINITY, |e| e.time));
+            if !(t >= now && t.is_finite()) {
+                return Err(FusionError::Filter {
+                    what: "advance".into(),
+                    source: estim_core::Error::InvalidTimeStep { dt: t - now },
+                });
+            }
+        }
         self.fixes.sort_by(|a, b| a.0.total_cmp(&b.0));
         let due = self.fixes.iter().take_while(|(tf, _)| *tf <= t).count();
         let fixes: Vec<(f64, FixMsg)> = self.fixes.drain(..due).collect();
         for (tf, fix) in fixes {
             let Some((_, source)) = self.navsat.as_ref().map(|(n, i)| (n, *i)) else { break };
+            // the source brought to the fix's time, started or not (what
+            // it has queued up to then may start it)
             let now = on_node!(&self.nodes[source], l => l.estimate().map(|e| e.time));
-            if now.is_some_and(|now| now <= tf) {
+            if now.is_none_or(|now| now <= tf) {
                 on_node!(&mut self.nodes[source], l => l.advance(tf))?;
             }
             let Some(robot) = on_node!(&self.nodes[source], l => l.estimate()) else {
