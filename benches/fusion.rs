@@ -68,7 +68,8 @@ fn bench_step(c: &mut Criterion) {
 }
 
 fn bench_hour(c: &mut Criterion) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("estim-models/robot/configs/robot_localization_dual_ekf_navsat.toml");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("estim-models/robot/configs/robot_localization_dual_ekf_navsat.toml");
     let config = FusionConfig::read(&path).unwrap();
     let n = config.navsat.clone().unwrap();
     let drive = Drive {

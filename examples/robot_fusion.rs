@@ -85,7 +85,14 @@ fn main() -> ExitCode {
     };
     println!("{} on {} ({}): {} messages", config_path.display(), dir.display(), data.layout, data.messages.len());
     let what = if data.layout == "KITTI" { "held-out fixes" } else { "ground truth" };
-    let mut table = Table::new(&["instance", "outputs", "largest step m", "largest jump m", &format!("RMS at {what} m"), "median m"]);
+    let mut table = Table::new(&[
+        "instance",
+        "outputs",
+        "largest step m",
+        "largest jump m",
+        &format!("RMS at {what} m"),
+        "median m",
+    ]);
     for name in &run.names {
         let t = &run.tracks[name];
         let e = errors(&t.at_reference, &data.reference);
@@ -100,7 +107,14 @@ fn main() -> ExitCode {
     }
     if let Some(b) = &data.baseline {
         let e = errors(b, &data.reference);
-        table.row(["linear interpolation".into(), "-".into(), "-".into(), "-".into(), format!("{:.3}", rms(e.iter().copied())), format!("{:.3}", median(e))]);
+        table.row([
+            "linear interpolation".into(),
+            "-".into(),
+            "-".into(),
+            "-".into(),
+            format!("{:.3}", rms(e.iter().copied())),
+            format!("{:.3}", median(e)),
+        ]);
     }
     print!("{table}");
     let mut counts = Table::new(&["instance", "sensor", "fused", "rejected", "dropped", "failed"]);
@@ -109,18 +123,26 @@ fn main() -> ExitCode {
     }
     print!("{counts}");
     if let Some((t, m)) = run.map_to_odom.last() {
-        println!("map -> odom at {t:.1} s: ({:.2}, {:.2}) m, yaw {:.2} deg", m.translation.x, m.translation.y, yaw(m).to_degrees());
+        println!(
+            "map -> odom at {t:.1} s: ({:.2}, {:.2}) m, yaw {:.2} deg",
+            m.translation.x,
+            m.translation.y,
+            yaw(m).to_degrees()
+        );
     }
 
     let colors = [BLUE, ORANGE, GREEN, RED];
     let mut tracks = Plot::new(&format!("{}: tracks", data.layout)).x_label("x (m)").y_label("y (m)").equal_axes();
     tracks = tracks.points(what, GRAY, data.reference.iter().map(|(_, p)| (p.x, p.y)));
     for (i, name) in run.names.iter().enumerate() {
-        let xy: Vec<(f64, f64)> = run.tracks[name].outputs.iter().map(|e| (e.state.position.x, e.state.position.y)).collect();
+        let xy: Vec<(f64, f64)> =
+            run.tracks[name].outputs.iter().map(|e| (e.state.position.x, e.state.position.y)).collect();
         tracks = tracks.line(name, colors[i % colors.len()], xy);
     }
     let t0 = data.messages.first().map_or(0.0, |m| m.0);
-    let transform = Plot::new("map -> odom").x_label("time (s)").y_label("m, deg")
+    let transform = Plot::new("map -> odom")
+        .x_label("time (s)")
+        .y_label("m, deg")
         .line("x (m)", BLUE, run.map_to_odom.iter().map(|(t, m)| (t - t0, m.translation.x)))
         .line("y (m)", ORANGE, run.map_to_odom.iter().map(|(t, m)| (t - t0, m.translation.y)))
         .line("yaw (deg)", BLACK, run.map_to_odom.iter().map(|(t, m)| (t - t0, yaw(m).to_degrees())));

@@ -53,16 +53,25 @@ impl From<FusionError> for RunError {
 
 /// Reads every row of a delimited file with a header into `R`, checking
 /// each with `check`; errors name the file and line.
-fn rows<R: for<'de> Deserialize<'de>>(path: &Path, delimiter: u8, check: impl Fn(&R) -> bool) -> Result<Vec<R>, RunError> {
+fn rows<R: for<'de> Deserialize<'de>>(
+    path: &Path,
+    delimiter: u8,
+    check: impl Fn(&R) -> bool,
+) -> Result<Vec<R>, RunError> {
     let file = std::fs::File::open(path).map_err(|e| RunError::Io(path.to_path_buf(), e))?;
     let mut reader = csv::ReaderBuilder::new().delimiter(delimiter).trim(csv::Trim::All).from_reader(file);
     let mut out = Vec::new();
     for row in reader.deserialize::<R>() {
         let line_of = |e: &csv::Error| e.position().map_or(0, |p| p.line());
-        let r = row.map_err(|e| RunError::Row { path: path.to_path_buf(), line: line_of(&e), message: e.to_string() })?;
+        let r =
+            row.map_err(|e| RunError::Row { path: path.to_path_buf(), line: line_of(&e), message: e.to_string() })?;
         if !check(&r) {
             let line = reader.position().line();
-            return Err(RunError::Row { path: path.to_path_buf(), line, message: "a value is not finite, or time goes back".into() });
+            return Err(RunError::Row {
+                path: path.to_path_buf(),
+                line,
+                message: "a value is not finite, or time goes back".into(),
+            });
         }
         out.push(r);
     }
@@ -168,12 +177,6 @@ pub struct Start {
     pub speed: Option<(f64, f64)>,
 }
 
-/// The KITTI topics: the IMU, its non-holonomic velocity prior, and GPS
-/// positions (every other fix; the others are held out to score).
-pub const KITTI_TOPICS: [&str; 3] = ["imu", "nonholonomic", "gps"];
-/// The Plaza topics: wheel odometry as a twist, and beacon ranges.
-pub const PLAZA_TOPICS: [&str; 2] = ["wheels", "beacons"];
-
 /// The covariance a topic's messages carry, from the sensor reading it in
 /// the configuration (`<sensor>_covariance`), `n` values.
 fn covariance(config: &FusionConfig, topic: &str, n: usize) -> Result<Option<Vec<f64>>, RunError> {
@@ -201,8 +204,9 @@ fn diag3(v: &[f64]) -> Matrix3<f64> {
 /// as ROS's `base_link`; GPS in a local metric frame, z up).
 fn kitti(dir: &Path, config: &FusionConfig) -> Result<Data, RunError> {
     let last = std::cell::Cell::new(f64::NEG_INFINITY);
-    let imu: Vec<KittiImuRow> =
-        rows(&dir.join("KittiEquivBiasedImu.txt"), b' ', |r: &KittiImuRow| forward(&last, r.t, &[r.ax, r.ay, r.az, r.wx, r.wy, r.wz]))?;
+    let imu: Vec<KittiImuRow> = rows(&dir.join("KittiEquivBiasedImu.txt"), b' ', |r: &KittiImuRow| {
+        forward(&last, r.t, &[r.ax, r.ay, r.az, r.wx, r.wy, r.wz])
+    })?;
     last.set(f64::NEG_INFINITY);
     let gps: Vec<KittiGpsRow> =
         rows(&dir.join("KittiGps_converted.txt"), b',', |r: &KittiGpsRow| forward(&last, r.t, &[r.x, r.y, r.z]))?;
@@ -210,7 +214,12 @@ fn kitti(dir: &Path, config: &FusionConfig) -> Result<Data, RunError> {
     // the first IMU row only starts the clock (its dt is its own time)
     if let Some(c) = covariance(config, "imu", 6)? {
         for r in imu.iter().skip(1) {
-            let m = ImuMsg::rates(Vector3::new(r.wx, r.wy, r.wz), diag3(&c[..3]), Vector3::new(r.ax, r.ay, r.az), diag3(&c[3..]));
+            let m = ImuMsg::rates(
+                Vector3::new(r.wx, r.wy, r.wz),
+                diag3(&c[..3]),
+                Vector3::new(r.ax, r.ay, r.az),
+                diag3(&c[3..]),
+            );
             messages.push((r.t, "imu", Message::Imu(m)));
         }
     }
@@ -286,7 +295,8 @@ fn plaza(dir: &Path, config: &FusionConfig) -> Result<Data, RunError> {
     let mut ranges: Vec<PlazaRangeRow> =
         rows(&dir.join("Plaza1_TD.csv"), b',', |r: &PlazaRangeRow| r.t.is_finite() && r.range.is_finite())?;
     ranges.sort_by(|a, b| a.t.total_cmp(&b.t));
-    let beacons: Vec<PlazaBeaconRow> = rows(&dir.join("Plaza1_TL.csv"), b',', |r: &PlazaBeaconRow| r.x.is_finite() && r.y.is_finite())?;
+    let beacons: Vec<PlazaBeaconRow> =
+        rows(&dir.join("Plaza1_TL.csv"), b',', |r: &PlazaBeaconRow| r.x.is_finite() && r.y.is_finite())?;
     last.set(f64::NEG_INFINITY);
     let truth: Vec<PlazaTruthRow> =
         rows(&dir.join("Plaza1_GT.csv"), b',', |r: &PlazaTruthRow| forward(&last, r.t, &[r.x, r.y, r.theta]))?;
@@ -307,14 +317,23 @@ fn plaza(dir: &Path, config: &FusionConfig) -> Result<Data, RunError> {
     }
     if let Some(c) = covariance(config, "beacons", 1)? {
         for r in &ranges {
-            messages.push((r.t, "beacons", Message::Range(RangeMsg { beacon: r.beacon, range: r.range, variance: c[0] })));
+            messages.push((
+                r.t,
+                "beacons",
+                Message::Range(RangeMsg { beacon: r.beacon, range: r.range, variance: c[0] }),
+            ));
         }
     }
     messages.sort_by(|a, b| a.0.total_cmp(&b.0));
     // every instance starts at the ground truth's first pose, so that the
     // frames coincide there (range-only localisation from nothing is not
     // what this compares)
-    let start = truth.first().map(|r| Start { time: r.t, position: Vector3::new(r.x, r.y, 0.0), yaw: (r.theta, 0.01), speed: None });
+    let start = truth.first().map(|r| Start {
+        time: r.t,
+        position: Vector3::new(r.x, r.y, 0.0),
+        yaw: (r.theta, 0.01),
+        speed: None,
+    });
     Ok(Data {
         layout: "Plaza",
         messages,
@@ -402,7 +421,18 @@ pub fn run(config: &FusionConfig, data: &Data) -> Result<Run, RunError> {
     times.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut tracks: BTreeMap<String, Track> = names
         .iter()
-        .map(|n| (n.clone(), Track { outputs: Vec::new(), at_reference: Vec::new(), largest_step: 0.0, largest_jump: 0.0, largest_jump_at: f64::NAN }))
+        .map(|n| {
+            (
+                n.clone(),
+                Track {
+                    outputs: Vec::new(),
+                    at_reference: Vec::new(),
+                    largest_step: 0.0,
+                    largest_jump: 0.0,
+                    largest_jump_at: f64::NAN,
+                },
+            )
+        })
         .collect();
     let mut map_to_odom = Vec::new();
     let mut next = 0;
@@ -427,12 +457,10 @@ pub fn run(config: &FusionConfig, data: &Data) -> Result<Run, RunError> {
                 let dt = e.time - prev.time;
                 // the trapezoid of the two ends' world velocities: what the
                 // motion explains, to O(dt² × jerk)
-                let moved = (prev.state.orientation * prev.state.velocity + e.state.orientation * e.state.velocity) * (0.5 * dt);
+                let moved = (prev.state.orientation * prev.state.velocity + e.state.orientation * e.state.velocity)
+                    * (0.5 * dt);
                 track.largest_step = track.largest_step.max(step.norm());
                 let jump = (step - moved).norm();
-                if jump > 3.0 && std::env::var("TRACE").is_ok() {
-                    eprintln!("{name} {:.2} jump {jump:.2} v0 {:.1?} v1 {:.1?} rpy0 {:.3?} rpy1 {:.3?} step {:.2?}", e.time - first.0, prev.state.velocity.as_slice(), e.state.velocity.as_slice(), euler(&prev.state.orientation), euler(&e.state.orientation), step.as_slice());
-                }
                 if jump > track.largest_jump {
                     track.largest_jump = jump;
                     track.largest_jump_at = e.time;

@@ -34,8 +34,8 @@ use estim_core::{Cov, Error, Gate, Measurement, Real};
 use nalgebra::{Matrix1, Vector3};
 use serde::{Deserialize, Serialize};
 
-pub use drive::Drive;
 pub use config::{FilterSection, FilterType, FusionConfig};
+pub use drive::Drive;
 pub use localizer::{Estimate, Localizer, LocalizerConfig, SensorConfig, SensorKind, SensorStats, map_to_odom};
 pub use messages::{FixMsg, ImuMsg, Message, OdometryMsg, PoseMsg, RangeMsg, TwistMsg};
 pub use motion::{DEFAULT_INITIAL_COVARIANCE, DEFAULT_PROCESS_NOISE, Matrix15, Omnidirectional};
@@ -95,7 +95,11 @@ impl RangeTo {
     /// finite or an offset that is not finite.
     pub fn calibrated(mut self, scale: f64, offset: f64) -> Result<Self, Error> {
         if !(scale > 0.0 && scale.is_finite() && offset.is_finite()) {
-            return Err(Error::InvalidParameter { what: "range calibration", value: scale, expected: "a positive scale, a finite offset" });
+            return Err(Error::InvalidParameter {
+                what: "range calibration",
+                value: scale,
+                expected: "a positive scale, a finite offset",
+            });
         }
         self.scale = scale;
         self.offset = offset;

@@ -3,7 +3,9 @@
 //! ([`Compounding`]: a pose graph's odometry edges), a car-like kinematic
 //! bicycle ([`Bicycle`]), beacons seen by range and
 //! bearing or by range alone, and a ranger whose scale and offset the filter
-//! calibrates.
+//! calibrates; and [`fusion`], ROS's robot_localization without ROS (its
+//! 15-variable model, configuration files, the navsat transform, odom and
+//! map instances side by side).
 //!
 //! Every model gives an analytic Jacobian, so the tests can hold the derived
 //! one against it and against finite differences.

@@ -24,8 +24,8 @@ fn ekf_yaml_port_has_the_yaml_values() {
     assert_eq!((l.frequency, l.sensor_timeout, l.two_d_mode), (30.0, 0.1, false));
     assert_eq!(l.world_frame, "odom");
     // the process noise in ekf.yaml is robot_localization's default diagonal
-    for i in 0..15 {
-        assert_eq!(l.process_noise_covariance[(i, i)], DEFAULT_PROCESS_NOISE[i]);
+    for (i, q) in DEFAULT_PROCESS_NOISE.iter().enumerate() {
+        assert_eq!(l.process_noise_covariance[(i, i)], *q);
     }
     assert!((l.initial_estimate_covariance - estim_robot::fusion::Matrix15::identity() * 1e-9).amax() == 0.0);
     let names: Vec<&str> = l.sensors.iter().map(|s| s.name.as_str()).collect();
@@ -66,7 +66,10 @@ fn dual_ekf_navsat_port_has_the_yaml_values() {
     assert_eq!(map.initial_estimate_covariance[(5, 5)], 1e-9);
     let n = c.navsat.unwrap();
     assert_eq!((n.frequency, n.delay), (30.0, 3.0));
-    assert_eq!((n.magnetic_declination_radians, n.yaw_offset), (0.0429351, 1.570796327));
+    // the yaml's own digits (yaw_offset is pi/2 to 10 figures)
+    #[allow(clippy::approx_constant)]
+    let yaml = (0.0429351, 1.570796327);
+    assert_eq!((n.magnetic_declination_radians, n.yaw_offset), yaml);
     assert!(!n.zero_altitude && !n.use_odometry_yaw && n.datum.is_none());
 }
 
@@ -116,7 +119,10 @@ fn a_bad_file_names_the_key_and_the_line() {
     assert_eq!(refused("[ekf]\nuse_control = true\n").0, "ekf.use_control");
     assert_eq!(refused("[ekf]\npose0 = \"p\"\npose0_rejection_threshold = -1\n").0, "ekf.pose0_rejection_threshold");
     assert_eq!(refused("[ekf]\nfrequency = \"fast\"\n").0, "ekf.frequency");
-    assert_eq!(refused("[ekf]\nodom0 = \"o\"\nodom0_differential = true\nodom0_relative = true\n").0, "ekf.odom0_relative");
+    assert_eq!(
+        refused("[ekf]\nodom0 = \"o\"\nodom0_differential = true\nodom0_relative = true\n").0,
+        "ekf.odom0_relative"
+    );
     assert_eq!(refused("[navsat_transform]\nwait_for_datum = true\n").0, "navsat_transform.wait_for_datum");
     assert_eq!(refused("[e]\ntype = \"kalman\"\n").0, "e.type");
     assert_eq!(refused("[e]\nconsider_config = [true, false, false, false, false, false, false, false, false, false, false, false, false, false, false]\n").0, "e.consider_config");

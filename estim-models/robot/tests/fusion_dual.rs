@@ -48,7 +48,8 @@ fn drive(datum: (f64, f64), speed: f64, turn_rate: f64, heading: f64, seconds: f
             next += 1;
         }
         sys.advance(t).unwrap();
-        let (Some(map), Some(odom)) = (sys.estimate("ekf_filter_node_map"), sys.estimate("ekf_filter_node_odom")) else {
+        let (Some(map), Some(odom)) = (sys.estimate("ekf_filter_node_map"), sys.estimate("ekf_filter_node_odom"))
+        else {
             continue;
         };
         if let Some(prev) = last_odom {

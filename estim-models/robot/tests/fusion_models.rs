@@ -3,7 +3,7 @@
 //! differences (three methods, `check_*_jacobian`), at states that turn,
 //! climb and accelerate.
 
-use estim_core::jacobian::{check_measurement_jacobian, check_process_jacobian};
+use estim_core::jacobian::check_process_jacobian;
 use estim_robot::fusion::{Body, Omnidirectional, from_euler};
 use nalgebra::Vector3;
 

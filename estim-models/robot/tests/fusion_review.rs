@@ -23,7 +23,11 @@ fn estimate(l: &Localizer<Ekf<Body<f64>>>) -> Estimate {
 fn pose(x: f64, var_x: f64) -> Message {
     let mut c = Matrix6::identity();
     c[(0, 0)] = var_x;
-    Message::Pose(PoseMsg { position: Vector3::new(x, 0.0, 0.0), orientation: UnitQuaternion::identity(), covariance: c })
+    Message::Pose(PoseMsg {
+        position: Vector3::new(x, 0.0, 0.0),
+        orientation: UnitQuaternion::identity(),
+        covariance: c,
+    })
 }
 
 #[test]
@@ -72,7 +76,14 @@ fn a_relative_imu_removes_gravity_with_its_own_orientation() {
     // orientation readings are relative to the first (so 0), but gravity is
     // where its absolute orientation says. Nothing may move.
     let mut c = LocalizerConfig::new("slope");
-    let mut s = SensorConfig::new("imu0", SensorKind::Imu, "imu").fusing(&[Var::Roll, Var::Pitch, Var::Yaw, Var::Ax, Var::Ay, Var::Az]);
+    let mut s = SensorConfig::new("imu0", SensorKind::Imu, "imu").fusing(&[
+        Var::Roll,
+        Var::Pitch,
+        Var::Yaw,
+        Var::Ax,
+        Var::Ay,
+        Var::Az,
+    ]);
     s.relative = true;
     s.remove_gravitational_acceleration = true;
     c.sensors.push(s);
@@ -123,7 +134,8 @@ fn a_quaternion_off_unit_is_normalised() {
     c.sensors.push(SensorConfig::new("pose0", SensorKind::Pose, "p").fusing(&[Var::Yaw]));
     let mut l = localizer(c);
     let q = UnitQuaternion::new_unchecked(Quaternion::new(2f64.sqrt(), 0.0, 0.0, 2f64.sqrt()));
-    let m = Message::Pose(PoseMsg { position: Vector3::zeros(), orientation: q, covariance: Matrix6::identity() * 0.01 });
+    let m =
+        Message::Pose(PoseMsg { position: Vector3::zeros(), orientation: q, covariance: Matrix6::identity() * 0.01 });
     l.push("p", 1.0, m).unwrap();
     l.advance(1.0).unwrap();
     let yaw = euler(&estimate(&l).state.orientation)[2];
@@ -137,8 +149,16 @@ fn a_nan_in_a_part_the_sensor_does_not_fuse_is_accepted() {
     c.sensors.push(SensorConfig::new("odom0", SensorKind::Odometry, "o").fusing(&[Var::Vx]));
     let mut l = localizer(c);
     let m = Message::Odometry(estim_robot::fusion::OdometryMsg {
-        pose: PoseMsg { position: Vector3::new(f64::NAN, 0.0, 0.0), orientation: UnitQuaternion::identity(), covariance: Matrix6::identity() * f64::NAN },
-        twist: estim_robot::fusion::TwistMsg { linear: Vector3::new(2.0, 0.0, 0.0), angular: Vector3::zeros(), covariance: Matrix6::identity() * 0.01 },
+        pose: PoseMsg {
+            position: Vector3::new(f64::NAN, 0.0, 0.0),
+            orientation: UnitQuaternion::identity(),
+            covariance: Matrix6::identity() * f64::NAN,
+        },
+        twist: estim_robot::fusion::TwistMsg {
+            linear: Vector3::new(2.0, 0.0, 0.0),
+            angular: Vector3::zeros(),
+            covariance: Matrix6::identity() * 0.01,
+        },
     });
     l.push("o", 1.0, m).unwrap();
     l.advance(1.0).unwrap();

@@ -364,7 +364,10 @@ fn filter(t: &mut Table) -> Result<LocalizerConfig, FusionError> {
         } else if w == odom_frame {
             "odom".into()
         } else {
-            return Err(t.error("world_frame", format!("`{w}` is neither map_frame (`{map_frame}`) nor odom_frame (`{odom_frame}`)")));
+            return Err(t.error(
+                "world_frame",
+                format!("`{w}` is neither map_frame (`{map_frame}`) nor odom_frame (`{odom_frame}`)"),
+            ));
         };
     }
     if let Some(q) = t.matrix15("process_noise_covariance")? {
@@ -417,7 +420,9 @@ fn sensors(t: &mut Table, kind: SensorKind, out: &mut Vec<SensorConfig>) -> Resu
         let name = format!("{prefix}{n}");
         let Some(topic) = t.string(&name)? else {
             // the error goes on the first key of this sensor or a later one
-            let number = |k: &str| k.strip_prefix(prefix).and_then(|r| r.split('_').next()).and_then(|n| n.parse::<usize>().ok());
+            let number = |k: &str| {
+                k.strip_prefix(prefix).and_then(|r| r.split('_').next()).and_then(|n| n.parse::<usize>().ok())
+            };
             let key = t
                 .entries
                 .iter()
@@ -425,7 +430,9 @@ fn sensors(t: &mut Table, kind: SensorKind, out: &mut Vec<SensorConfig>) -> Resu
                 .min_by_key(|(_, v)| v.span().start)
                 .map(|(k, _)| k.clone())
                 .unwrap_or(name.clone());
-            return Err(t.error(&key, format!("`{name}` (its topic) is missing: sensors are numbered from 0 without gaps")));
+            return Err(
+                t.error(&key, format!("`{name}` (its topic) is missing: sensors are numbered from 0 without gaps"))
+            );
         };
         let mut s = SensorConfig::new(&name, kind, &topic);
         let key = |k: &str| format!("{name}_{k}");

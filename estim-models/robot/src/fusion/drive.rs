@@ -67,13 +67,30 @@ impl Drive {
                 }),
             ));
             if k % (imu_hz / wheel_hz.max(1)) == 0 {
-                let twist = TwistMsg { linear: Vector3::new(v, 0.0, 0.0), angular: Vector3::new(0.0, 0.0, w), covariance: Matrix6::identity() * 1e-4 };
-                let pose = PoseMsg { position: Vector3::zeros(), orientation: UnitQuaternion::identity(), covariance: Matrix6::identity() };
+                let twist = TwistMsg {
+                    linear: Vector3::new(v, 0.0, 0.0),
+                    angular: Vector3::new(0.0, 0.0, w),
+                    covariance: Matrix6::identity() * 1e-4,
+                };
+                let pose = PoseMsg {
+                    position: Vector3::zeros(),
+                    orientation: UnitQuaternion::identity(),
+                    covariance: Matrix6::identity(),
+                };
                 out.push((t, "odometry/wheel", Message::Odometry(OdometryMsg { pose, twist })));
             }
             if k % (imu_hz / gps_hz.max(1)) == 0 {
                 let g = frame.geodetic_of(Enu::new(p.x, p.y, p.z));
-                out.push((t, "gps/fix", Message::Fix(FixMsg { latitude: g.lat_deg, longitude: g.lon_deg, altitude: g.height_m, covariance: var(0.5) })));
+                out.push((
+                    t,
+                    "gps/fix",
+                    Message::Fix(FixMsg {
+                        latitude: g.lat_deg,
+                        longitude: g.lon_deg,
+                        altitude: g.height_m,
+                        covariance: var(0.5),
+                    }),
+                ));
             }
         }
         out

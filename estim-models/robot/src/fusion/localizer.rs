@@ -9,7 +9,7 @@ use super::state::{Body, Var, euler, from_euler};
 use super::{Fusion, FusionError, RangeTo};
 use estim_core::history::{Fuse, Fused, History};
 use estim_core::space::log_rotation;
-use estim_core::{Error, Predict};
+use estim_core::{Error, Estimator, Predict};
 use nalgebra::{Isometry3, Matrix3, Matrix6, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -287,16 +287,18 @@ struct Sensor {
 /// blocks) instead of updating, as robot_localization's filter
 /// initialises.
 ///
-/// Cost: per reading, one prediction and one update of its size on 15
-/// states (about a microsecond with the [`Ekf`](estim_core::Ekf), see the
-/// `fusion` benches); a lagged reading replays the history after it.
+/// Cost: per message, one prediction and one update of the size of what it
+/// measures on 15 states (1.6 µs for a prediction and a 4-variable wheel
+/// odometry update with the [`Ekf`](estim_core::Ekf), the `fusion`
+/// benches); an IMU's ungated parts are one update; a lagged reading
+/// replays the history after it.
 ///
 /// Errors: [`push`](Localizer::push) refuses a message for an unknown topic or of the
 /// wrong kind, and one with a non-finite value, with a [`FusionError`];
 /// a reading the filter then refuses is counted in the sensor's
 /// [`SensorStats`] and leaves the filter as it was (the node goes on, as
 /// robot_localization's does).
-pub struct Localizer<F: Backend + Predict<Omnidirectional> + Clone> {
+pub struct Localizer<F: Estimator> {
     config: LocalizerConfig,
     motion: Omnidirectional,
     sensors: Vec<Sensor>,
@@ -309,7 +311,7 @@ pub struct Localizer<F: Backend + Predict<Omnidirectional> + Clone> {
 /// A started filter: with its history when lagged data is smoothed, alone
 /// (and its time) when not, which spares every step the history's records
 /// (a belief and a reading copied per step, for a window of zero).
-enum Running<F: Backend + Predict<Omnidirectional> + Clone> {
+enum Running<F: Estimator> {
     Alone { filter: F, now: f64, process: Omnidirectional },
     Replayed(History<F, Omnidirectional, Fusion>),
 }
@@ -485,7 +487,8 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
                 got: m.kind(),
             });
         }
-        check_message(t, m, &sensor.config.config).map_err(|source| FusionError::Message { topic: topic.to_string(), source })
+        check_message(t, m, &sensor.config.config)
+            .map_err(|source| FusionError::Message { topic: topic.to_string(), source })
     }
 
     /// Fuses every queued message of time at most `t`, in time order, then
@@ -500,10 +503,7 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
         let now = self.running.as_ref().map_or(f64::NEG_INFINITY, |h| h.now());
         if !(t >= now && t.is_finite()) {
             // refused before anything is fused: a failed call changes nothing
-            return Err(FusionError::Filter {
-                what: "advance".into(),
-                source: Error::InvalidTimeStep { dt: t - now },
-            });
+            return Err(FusionError::Filter { what: "advance".into(), source: Error::InvalidTimeStep { dt: t - now } });
         }
         let mut due: Vec<(f64, usize, Message)> = Vec::new();
         for (i, s) in self.sensors.iter_mut().enumerate() {
@@ -616,8 +616,10 @@ fn check_message(t: f64, m: &Message, config: &[bool; 15]) -> Result<(), Error> 
     let uses = |r: std::ops::Range<usize>| config[r].iter().any(|&b| b);
     let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
     let rotation = |q: &UnitQuaternion<f64>| finite(q.coords.as_slice()) && q.coords.norm() > 1e-6;
-    let pose = |p: &PoseMsg| (!uses(0..3) || finite(p.position.as_slice())) && (!uses(3..6) || rotation(&p.orientation));
-    let twist = |w: &TwistMsg| (!uses(6..9) || finite(w.linear.as_slice())) && (!uses(9..12) || finite(w.angular.as_slice()));
+    let pose =
+        |p: &PoseMsg| (!uses(0..3) || finite(p.position.as_slice())) && (!uses(3..6) || rotation(&p.orientation));
+    let twist =
+        |w: &TwistMsg| (!uses(6..9) || finite(w.linear.as_slice())) && (!uses(9..12) || finite(w.angular.as_slice()));
     let ok = match m {
         Message::Odometry(o) => pose(&o.pose) && twist(&o.twist),
         Message::Pose(p) => pose(p),
@@ -705,7 +707,13 @@ fn mask(config: &[bool; 15], range: std::ops::Range<usize>) -> [bool; 15] {
 }
 
 /// The readings of one message (none while a differential sensor primes).
-fn readings(config: &LocalizerConfig, sensor: &mut Sensor, t: f64, m: &Message, out: &mut Vec<Fusion>) -> Result<(), Error> {
+fn readings(
+    config: &LocalizerConfig,
+    sensor: &mut Sensor,
+    t: f64,
+    m: &Message,
+    out: &mut Vec<Fusion>,
+) -> Result<(), Error> {
     out.clear();
     let c = &sensor.config;
     match m {
@@ -730,7 +738,8 @@ fn readings(config: &LocalizerConfig, sensor: &mut Sensor, t: f64, m: &Message, 
                 expected: "a configured beacon",
             })?;
             let (scale, offset) = c.range_calibration;
-            let z = RangeTo::new(beacon.1, r.range, r.variance, c.pose_rejection_threshold)?.calibrated(scale, offset)?;
+            let z =
+                RangeTo::new(beacon.1, r.range, r.variance, c.pose_rejection_threshold)?.calibrated(scale, offset)?;
             out.push(Fusion::Range(z));
             return Ok(());
         }
