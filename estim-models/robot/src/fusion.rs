@@ -11,6 +11,41 @@
 //! - [`Reading`]: a message reduced to the variables a sensor's
 //!   configuration vector selects, fused as one update of that size by any
 //!   [`Backend`] (the core's `Ekf`, `Ukf`, `Eskf`).
+//! - [`Localizer`]: one filter instance (robot_localization's node):
+//!   [`SensorConfig`]s of odometry, pose, twist, IMU and range sensors,
+//!   messages ([`Message`]) pushed by topic and fused in time order.
+//! - [`FusionConfig`]: a TOML file of robot_localization's parameters
+//!   (`configs/` holds its `ekf.yaml` and dual-EKF navsat example, ported),
+//!   errors naming key and line; [`System`]: its instances and
+//!   [`NavsatTransform`] wired, with `map → odom`.
+//! - [`navsat`]: UTM (Karney's Krüger series through geo3d, the zone and
+//!   hemisphere kept from the datum) and local ENU.
+//!
+//! # Where estim differs from robot_localization, and why
+//!
+//! - The orientation is a unit quaternion integrated as `q ⊗ Exp(ω dt)`,
+//!   not three Euler angles through a matrix singular at ±90° pitch; the
+//!   body velocity turns with the body (`v̇ = a - ω × v`), where
+//!   robot_localization's `v' = v + a dt` makes an IMU's centripetal
+//!   acceleration in a turn into sideways velocity ([`Omnidirectional`]).
+//! - A differential pose's covariance is `(R₀ + R₁) / dt²`, not
+//!   robot_localization's `(R₀ + R₁) · dt` (its issues #356 and #881).
+//! - Specific force is modelled (`h = a + Rᵀ g`, the filter's orientation
+//!   and its uncertainty in the update) instead of subtracting gravity
+//!   with the IMU's own orientation, except for a relative IMU, whose
+//!   orientation readings are not absolute.
+//! - An ungated message's parts are one update, not one each; NaN in a
+//!   part a sensor does not fuse is ignored, a NaN correlation taken as
+//!   none; a quaternion off unit normalised.
+//! - The navsat transform keeps the datum's UTM zone and hemisphere for
+//!   every fix (no jump at a zone edge or the equator), takes the heading
+//!   of the latest IMU sample at or before the fix, and adds the meridian
+//!   convergence.
+//! - Consider states (`consider_config` with the `"eskf"` back-end) make an
+//!   odom instance's position integrate its velocity only: continuous by
+//!   construction.
+//! - Not implemented (refused in a file, not ignored): control input
+//!   (`use_control`), `pose_use_child_frame`.
 //!
 //! # References
 //!

@@ -272,8 +272,26 @@ impl<const K: usize> Measurement<Body<f64>> for Selected<K> {
 
 /// A back-end that can fuse a [`Reading`] of any size: an [`Ekf`](estim_core::Ekf),
 /// [`Ukf`](estim_core::Ukf) or [`Eskf`](estim_core::Eskf) of [`Body`] is
-/// one. (The bound lists the fifteen update sizes; it is implemented for
-/// every filter that has them.)
+/// one. (The bound lists the fifteen update sizes and ranges; it is
+/// implemented for every filter that has them.)
+///
+/// ```
+/// use estim_core::history::Fuse;
+/// use estim_core::{Ekf, Estimator};
+/// use estim_robot::fusion::{Body, Matrix15, Reading, Var};
+///
+/// // a wheel odometry reading of vx and vyaw into an EKF of the 15 variables
+/// let mut f = Ekf::new(Body::at_rest(), Matrix15::identity()).unwrap();
+/// let mut measured = [false; 15];
+/// let mut values = [0.0; 15];
+/// for (v, value) in [(Var::Vx, 1.5), (Var::Vyaw, 0.2)] {
+///     measured[v.index()] = true;
+///     values[v.index()] = value;
+/// }
+/// let r = Reading::new(measured, values, Matrix15::identity() * 0.01, f64::INFINITY).unwrap();
+/// assert!(r.fuse(&mut f).unwrap().accepted);
+/// assert!((f.state().velocity.x - 1.5 / 1.01).abs() < 1e-12); // K = 1 / (1 + 0.01)
+/// ```
 pub trait Backend:
     Estimator<State = Body<f64>>
     + Update<super::RangeTo>
