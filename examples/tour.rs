@@ -56,6 +56,8 @@ mod px4_flight;
 mod report;
 #[path = "lab/robot_beacons.rs"]
 mod robot_beacons;
+#[path = "lab/robot_fusion.rs"]
+mod robot_fusion;
 #[path = "lab/slam_lab.rs"]
 mod slam_lab;
 #[path = "lab/sonar_velocity.rs"]
@@ -101,6 +103,12 @@ fn main() -> Result<(), Box<dyn Error>> {
     if kitti_data {
         examples.push(kitti_ins::run);
     }
+    // robot_fusion runs on KITTI and Plaza, each when it is there
+    let fusion_data =
+        [robot_fusion::KITTI_DIR, robot_fusion::PLAZA_DIR].iter().any(|d| std::path::Path::new(d).is_dir());
+    if fusion_data {
+        examples.push(robot_fusion::tour);
+    }
     let victoria_data = std::path::Path::new(victoria_park::DEFAULT_FILE).is_file();
     if victoria_data {
         examples.push(victoria_park::run);
@@ -138,6 +146,9 @@ fn main() -> Result<(), Box<dyn Error>> {
     }
     if !kitti_data {
         println!("kitti_ins skipped: no data at {} (run it with `--example kitti_ins -- DIR`)", kitti_ins::DEFAULT_DIR);
+    }
+    if !fusion_data {
+        println!("robot_fusion skipped: no KITTI or Plaza data (run it with `--example robot_fusion -- CONFIG DIR`)");
     }
     if !victoria_data {
         println!(

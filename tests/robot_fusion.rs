@@ -18,9 +18,10 @@
 
 #[path = "../examples/lab/report.rs"]
 mod report;
-#[allow(dead_code)] // the example uses the rest
 #[path = "../examples/lab/robot_fusion.rs"]
 mod robot_fusion;
+#[path = "../examples/plot/svg.rs"]
+mod svg;
 
 use estim::robot::fusion::FusionConfig;
 use report::rms;

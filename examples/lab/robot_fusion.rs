@@ -3,6 +3,9 @@
 //! serde rows, errors by file and line), the replay through
 //! [`System`], and the scores.
 
+#![allow(dead_code)] // the example, the tour and the tests each use a part
+use crate::report::{Report, Table, rms};
+use crate::svg::{self, BLACK, BLUE, GRAY, GREEN, ORANGE, Plot, RED};
 use estim::robot::fusion::{
     Estimate, FusionConfig, FusionError, ImuMsg, Message, PoseMsg, RangeMsg, SensorKind, System, TwistMsg, euler,
 };
@@ -505,4 +508,142 @@ pub fn errors(estimates: &[(f64, Vector3<f64>)], reference: &[(f64, Vector3<f64>
 /// The yaw of an isometry, rad.
 pub fn yaw(m: &Isometry3<f64>) -> f64 {
     euler(&m.rotation)[2]
+}
+
+/// The default folders of `../shared/data/`.
+pub const KITTI_DIR: &str = "../shared/data/kitti";
+/// Plaza's.
+pub const PLAZA_DIR: &str = "../shared/data/plaza";
+
+/// The bundled configurations' folder.
+pub fn configs_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("estim-models/robot/configs")
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
+}
+
+/// What one configuration on one folder gives, in numbers: per instance,
+/// the RMS error at the reference and the largest unexplained step; the
+/// baseline's RMS (KITTI's interpolation).
+pub struct Scores {
+    /// `(instance, RMS m, largest jump m)`.
+    pub instances: Vec<(String, f64, f64)>,
+    /// The baseline's RMS, m.
+    pub baseline: Option<f64>,
+}
+
+/// Runs `config_path` on `dir` and reports it: the instances' table, the
+/// sensors' counts, `map -> odom` at the end, and the plot (tracks, and
+/// `map -> odom` over time) in `target/plots/robot_fusion_<layout>.svg`.
+pub fn report(config_path: &Path, dir: &Path) -> Result<(Report, Scores), Box<dyn std::error::Error>> {
+    let config = FusionConfig::read(config_path)?;
+    let data = load(dir, &config)?;
+    let run = run(&config, &data)?;
+    let mut out = Report::new("robot_fusion");
+    out.line(format!(
+        "{} on {} ({}): {} messages",
+        config_path.display(),
+        dir.display(),
+        data.layout,
+        data.messages.len()
+    ));
+    let what = if data.layout == "KITTI" { "held-out fixes" } else { "ground truth" };
+    let mut table = Table::new(&[
+        "instance",
+        "outputs",
+        "largest step m",
+        "largest jump m",
+        &format!("RMS at {what} m"),
+        "median m",
+    ]);
+    let mut scores = Scores { instances: Vec::new(), baseline: None };
+    for name in &run.names {
+        let t = &run.tracks[name];
+        let e = errors(&t.at_reference, &data.reference);
+        let r = rms(e.iter().copied());
+        scores.instances.push((name.clone(), r, t.largest_jump));
+        table.row([
+            name.clone(),
+            t.outputs.len().to_string(),
+            format!("{:.3}", t.largest_step),
+            format!("{:.3} at {:.1} s", t.largest_jump, t.largest_jump_at - data.messages[0].0),
+            format!("{r:.3}"),
+            format!("{:.3}", median(e)),
+        ]);
+    }
+    if let Some(b) = &data.baseline {
+        let e = errors(b, &data.reference);
+        let r = rms(e.iter().copied());
+        scores.baseline = Some(r);
+        table.row([
+            "linear interpolation".into(),
+            "-".into(),
+            "-".into(),
+            "-".into(),
+            format!("{r:.3}"),
+            format!("{:.3}", median(e)),
+        ]);
+    }
+    out.table(&table);
+    let mut counts = Table::new(&["instance", "sensor", "fused", "rejected", "dropped", "failed"]);
+    for (n, s, c) in &run.stats {
+        counts.row([n.clone(), s.clone(), c[0].to_string(), c[1].to_string(), c[2].to_string(), c[3].to_string()]);
+    }
+    out.table(&counts);
+    if let Some((t, m)) = run.map_to_odom.last() {
+        out.line(format!(
+            "map -> odom at {t:.1} s: ({:.2}, {:.2}) m, yaw {:.2} deg",
+            m.translation.x,
+            m.translation.y,
+            yaw(m).to_degrees()
+        ));
+    }
+    let colors = [BLUE, ORANGE, GREEN, RED];
+    let mut tracks = Plot::new(&format!("{}: tracks", data.layout)).x_label("x (m)").y_label("y (m)").equal_axes();
+    tracks = tracks.points(what, GRAY, data.reference.iter().map(|(_, p)| (p.x, p.y)));
+    for (i, name) in run.names.iter().enumerate() {
+        let xy: Vec<(f64, f64)> =
+            run.tracks[name].outputs.iter().map(|e| (e.state.position.x, e.state.position.y)).collect();
+        tracks = tracks.line(name, colors[i % colors.len()], xy);
+    }
+    let t0 = data.messages.first().map_or(0.0, |m| m.0);
+    let transform = Plot::new("map -> odom")
+        .x_label("time (s)")
+        .y_label("m, deg")
+        .line("x (m)", BLUE, run.map_to_odom.iter().map(|(t, m)| (t - t0, m.translation.x)))
+        .line("y (m)", ORANGE, run.map_to_odom.iter().map(|(t, m)| (t - t0, m.translation.y)))
+        .line("yaw (deg)", BLACK, run.map_to_odom.iter().map(|(t, m)| (t - t0, yaw(m).to_degrees())));
+    out.plots.push(svg::save_panels(&format!("robot_fusion_{}", data.layout.to_lowercase()), vec![tracks, transform])?);
+    Ok((out, scores))
+}
+
+/// The tour's run: `kitti.toml` on KITTI and `plaza.toml` on Plaza (each
+/// when its folder is there), in one report.
+pub fn tour(_quick: bool) -> Result<Report, Box<dyn std::error::Error>> {
+    let mut out = Report::new("robot_fusion");
+    let mut headline = Vec::new();
+    for (file, dir) in [("kitti.toml", KITTI_DIR), ("plaza.toml", PLAZA_DIR)] {
+        if !Path::new(dir).is_dir() {
+            continue;
+        }
+        let (r, s) = report(&configs_dir().join(file), Path::new(dir))?;
+        out.body.push_str(&r.body);
+        out.plots.extend(r.plots);
+        let of = |n: &str| s.instances.iter().find(|(i, _, _)| i == n);
+        match (file, of("map"), of("odom")) {
+            ("kitti.toml", Some(map), Some(odom)) => headline.push(format!(
+                "KITTI map {:.2} m at held-out fixes (interpolation {:.2} m), odom's largest jump {:.2} m",
+                map.1,
+                s.baseline.unwrap_or(f64::NAN),
+                odom.2
+            )),
+            (_, Some(map), Some(odom)) => headline.push(format!("Plaza map {:.2} m, odom {:.2} m", map.1, odom.1)),
+            _ => {}
+        }
+    }
+    out.headline = headline.join("; ");
+    Ok(out)
 }
