@@ -270,68 +270,40 @@ impl<const K: usize> Measurement<Body<f64>> for Selected<K> {
     }
 }
 
-/// A back-end that can fuse a [`Reading`] of any size: an [`Ekf`](estim_core::Ekf),
-/// [`Ukf`](estim_core::Ukf) or [`Eskf`](estim_core::Eskf) of [`Body`] is
-/// one. (The bound lists the fifteen update sizes and ranges; it is
-/// implemented for every filter that has them.)
-///
-/// ```
-/// use estim_core::history::Fuse;
-/// use estim_core::{Ekf, Estimator};
-/// use estim_robot::fusion::{Body, Matrix15, Reading, Var};
-///
-/// // a wheel odometry reading of vx and vyaw into an EKF of the 15 variables
-/// let mut f = Ekf::new(Body::at_rest(), Matrix15::identity()).unwrap();
-/// let mut measured = [false; 15];
-/// let mut values = [0.0; 15];
-/// for (v, value) in [(Var::Vx, 1.5), (Var::Vyaw, 0.2)] {
-///     measured[v.index()] = true;
-///     values[v.index()] = value;
-/// }
-/// let r = Reading::new(measured, values, Matrix15::identity() * 0.01, f64::INFINITY).unwrap();
-/// assert!(r.fuse(&mut f).unwrap().accepted);
-/// assert!((f.state().velocity.x - 1.5 / 1.01).abs() < 1e-12); // K = 1 / (1 + 0.01)
-/// ```
-pub trait Backend:
-    Estimator<State = Body<f64>>
-    + Update<super::RangeTo>
-    + Update<Selected<1>>
-    + Update<Selected<2>>
-    + Update<Selected<3>>
-    + Update<Selected<4>>
-    + Update<Selected<5>>
-    + Update<Selected<6>>
-    + Update<Selected<7>>
-    + Update<Selected<8>>
-    + Update<Selected<9>>
-    + Update<Selected<10>>
-    + Update<Selected<11>>
-    + Update<Selected<12>>
-    + Update<Selected<13>>
-    + Update<Selected<14>>
-    + Update<Selected<15>>
-{
+/// [`Backend`] and its blanket implementation, their bound (the fifteen
+/// update sizes of [`Selected`], and ranges) written once.
+macro_rules! backend {
+    ($(#[$doc:meta])* $($k:literal)+) => {
+        $(#[$doc])*
+        pub trait Backend: Estimator<State = Body<f64>> + Update<super::RangeTo> $(+ Update<Selected<$k>>)+ {}
+        impl<F> Backend for F where F: Estimator<State = Body<f64>> + Update<super::RangeTo> $(+ Update<Selected<$k>>)+ {}
+    };
 }
 
-impl<F> Backend for F where
-    F: Estimator<State = Body<f64>>
-        + Update<super::RangeTo>
-        + Update<Selected<1>>
-        + Update<Selected<2>>
-        + Update<Selected<3>>
-        + Update<Selected<4>>
-        + Update<Selected<5>>
-        + Update<Selected<6>>
-        + Update<Selected<7>>
-        + Update<Selected<8>>
-        + Update<Selected<9>>
-        + Update<Selected<10>>
-        + Update<Selected<11>>
-        + Update<Selected<12>>
-        + Update<Selected<13>>
-        + Update<Selected<14>>
-        + Update<Selected<15>>
-{
+backend! {
+    /// A back-end that can fuse a [`Reading`] of any size: an [`Ekf`](estim_core::Ekf),
+    /// [`Ukf`](estim_core::Ukf) or [`Eskf`](estim_core::Eskf) of [`Body`] is
+    /// one. (The bound lists the fifteen update sizes and ranges; it is
+    /// implemented for every filter that has them.)
+    ///
+    /// ```
+    /// use estim_core::history::Fuse;
+    /// use estim_core::{Ekf, Estimator};
+    /// use estim_robot::fusion::{Body, Matrix15, Reading, Var};
+    ///
+    /// // a wheel odometry reading of vx and vyaw into an EKF of the 15 variables
+    /// let mut f = Ekf::new(Body::at_rest(), Matrix15::identity()).unwrap();
+    /// let mut measured = [false; 15];
+    /// let mut values = [0.0; 15];
+    /// for (v, value) in [(Var::Vx, 1.5), (Var::Vyaw, 0.2)] {
+    ///     measured[v.index()] = true;
+    ///     values[v.index()] = value;
+    /// }
+    /// let r = Reading::new(measured, values, Matrix15::identity() * 0.01, f64::INFINITY).unwrap();
+    /// assert!(r.fuse(&mut f).unwrap().accepted);
+    /// assert!((f.state().velocity.x - 1.5 / 1.01).abs() < 1e-12); // K = 1 / (1 + 0.01)
+    /// ```
+    1 2 3 4 5 6 7 8 9 10 11 12 13 14 15
 }
 
 /// The gate of a Mahalanobis threshold in sigmas: reject when
