@@ -311,8 +311,10 @@ pub struct Localizer<F: Estimator> {
 /// A started filter: with its history when lagged data is smoothed, alone
 /// (and its time) when not, which spares every step the history's records
 /// (a belief and a reading copied per step, for a window of zero).
+// one per localizer, used every step: the history inline, not boxed
+#[allow(clippy::large_enum_variant)]
 enum Running<F: Estimator> {
-    Alone { filter: F, now: f64, process: Omnidirectional },
+    Alone { filter: F, now: f64 },
     Replayed(History<F, Omnidirectional, Fusion>),
 }
 
@@ -331,9 +333,10 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Running<F> {
         }
     }
 
-    fn predict(&mut self, dt: f64) -> Result<(), Error> {
+    /// Predicts `dt` on with `process` (the history has its own).
+    fn predict(&mut self, process: &Omnidirectional, dt: f64) -> Result<(), Error> {
         match self {
-            Running::Alone { filter, now, process } => {
+            Running::Alone { filter, now } => {
                 filter.predict(process, &(), dt)?;
                 *now += dt;
                 Ok(())
@@ -456,15 +459,8 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
     /// [`FusionError::Message`] for a non-finite time or value (a NaN or
     /// huge covariance only drops its variable); nothing changes then.
     pub fn push(&mut self, topic: &str, t: f64, m: Message) -> Result<(), FusionError> {
-        self.check(topic, t, &m)?;
-        let sensor = self.sensors.iter_mut().find(|s| s.config.topic == topic).expect("checked");
-        if sensor.queue.len() == sensor.config.queue_size {
-            sensor.queue.pop_front();
-            sensor.stats.dropped_queue += 1;
-        }
-        // in time order: a message older than one queued goes before it
-        let at = sensor.queue.partition_point(|(tq, _)| *tq <= t);
-        sensor.queue.insert(at, (t, m));
+        let sensor = self.checked(topic, t, &m)?;
+        self.enqueue(sensor, t, m);
         Ok(())
     }
 
@@ -475,20 +471,40 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
     ///
     /// As [`push`](Localizer::push).
     pub fn check(&self, topic: &str, t: f64, m: &Message) -> Result<(), FusionError> {
-        let sensor = self
+        self.checked(topic, t, m).map(|_| ())
+    }
+
+    /// [`check`](Localizer::check), giving the index of the sensor that
+    /// reads `topic`.
+    pub(crate) fn checked(&self, topic: &str, t: f64, m: &Message) -> Result<usize, FusionError> {
+        let i = self
             .sensors
             .iter()
-            .find(|s| s.config.topic == topic)
+            .position(|s| s.config.topic == topic)
             .ok_or_else(|| FusionError::UnknownTopic(topic.to_string()))?;
-        if !sensor.config.kind.accepts(m) {
+        let sensor = &self.sensors[i].config;
+        if !sensor.kind.accepts(m) {
             return Err(FusionError::WrongMessage {
                 topic: topic.to_string(),
-                expected: sensor.config.kind.prefix(),
+                expected: sensor.kind.prefix(),
                 got: m.kind(),
             });
         }
-        check_message(t, m, &sensor.config.config)
-            .map_err(|source| FusionError::Message { topic: topic.to_string(), source })
+        check_message(t, m, &sensor.config)
+            .map_err(|source| FusionError::Message { topic: topic.to_string(), source })?;
+        Ok(i)
+    }
+
+    /// Queues a message [`checked`](Localizer::checked) for sensor `i`.
+    pub(crate) fn enqueue(&mut self, i: usize, t: f64, m: Message) {
+        let sensor = &mut self.sensors[i];
+        if sensor.queue.len() == sensor.config.queue_size {
+            sensor.queue.pop_front();
+            sensor.stats.dropped_queue += 1;
+        }
+        // in time order: a message older than one queued goes before it
+        let at = sensor.queue.partition_point(|(tq, _)| *tq <= t);
+        sensor.queue.insert(at, (t, m));
     }
 
     /// Fuses every queued message of time at most `t`, in time order, then
@@ -507,10 +523,9 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
         }
         let mut due: Vec<(f64, usize, Message)> = Vec::new();
         for (i, s) in self.sensors.iter_mut().enumerate() {
-            while s.queue.front().is_some_and(|(tm, _)| *tm <= t) {
-                let (tm, m) = s.queue.pop_front().expect("checked non-empty");
-                due.push((tm, i, m));
-            }
+            // the queue is in time order: its messages up to t are a prefix
+            let n = s.queue.partition_point(|(tm, _)| *tm <= t);
+            due.extend(s.queue.drain(..n).map(|(tm, m)| (tm, i, m)));
         }
         // stable: same-time messages keep their sensors' order
         due.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -520,7 +535,8 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
         if let Some(h) = self.running.as_mut() {
             let dt = t - h.now();
             if dt > 0.0 {
-                h.predict(dt).map_err(|source| FusionError::Filter { what: "prediction".into(), source })?;
+                h.predict(&self.motion, dt)
+                    .map_err(|source| FusionError::Filter { what: "prediction".into(), source })?;
             }
         }
         Ok(())
@@ -565,6 +581,8 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
     /// rewinds to it. `None` when it started the filter.
     fn fuse(&mut self, t: f64, z: &Fusion) -> Result<Option<Fused>, Error> {
         let Some(h) = self.running.as_mut() else {
+            // `start` holds the filter exactly while `running` is empty: set
+            // in `new`, taken only here, and put back on each error below
             let mut filter = self.start.take().expect("a localizer holds its filter until it starts");
             if let Fusion::Variables(r) = z {
                 let (x, p) = initialise(filter.state(), filter.covariance(), r);
@@ -576,7 +594,7 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
             let mut h = if self.config.smooth_lagged_data {
                 Running::Replayed(History::new(filter, self.motion.clone(), t, self.config.history_length)?)
             } else {
-                Running::Alone { filter, now: t, process: self.motion.clone() }
+                Running::Alone { filter, now: t }
             };
             let started = match z {
                 Fusion::Variables(_) => None,
@@ -597,7 +615,7 @@ impl<F: Backend + Predict<Omnidirectional> + Clone> Localizer<F> {
         };
         let dt = t - h.now();
         if dt > 0.0 {
-            h.predict(dt)?;
+            h.predict(&self.motion, dt)?;
         }
         // a late reading: rewound to when smoothing lagged data; against the
         // present otherwise (robot_localization's behaviour)
@@ -632,7 +650,7 @@ fn check_message(t: f64, m: &Message, config: &[bool; 15]) -> Result<(), Error> 
                     || finite(i.linear_acceleration.as_slice()))
         }
         Message::Range(r) => r.range.is_finite(),
-        Message::Fix(f) => [f.latitude, f.longitude, f.altitude].iter().all(|v| v.is_finite()),
+        Message::Fix(f) => f.is_finite(),
     };
     if ok { Ok(()) } else { Err(Error::NonFinite { what: "a value the sensor fuses (or a quaternion of norm 0)" }) }
 }
@@ -751,8 +769,10 @@ fn readings(
     // one instead of three; then the plane's constraints, once each
     let mut kept = 0;
     for i in 0..out.len() {
-        let Fusion::Variables(r) = &out[i] else { unreachable!("only ranges are not variables, and they returned") };
-        if r.is_empty() {
+        // (a range is kept as it is; ranges returned above, though)
+        if let Fusion::Variables(r) = &out[i]
+            && r.is_empty()
+        {
             continue;
         }
         if kept > 0 {

@@ -108,6 +108,13 @@ pub struct FixMsg {
     pub covariance: Matrix3<f64>,
 }
 
+impl FixMsg {
+    /// Whether latitude, longitude and altitude are finite.
+    pub fn is_finite(&self) -> bool {
+        [self.latitude, self.longitude, self.altitude].iter().all(|v| v.is_finite())
+    }
+}
+
 /// A range from the body's origin to a beacon whose position the sensor's
 /// configuration gives.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -202,9 +202,10 @@ impl System {
                 if readers.is_empty() && heading.is_none() {
                     return Err(FusionError::UnknownTopic(topic.into()));
                 }
-                // all or nothing: check on copies first
+                // all or nothing: every reader checks before any queues
+                let mut sensors = Vec::with_capacity(readers.len());
                 for &i in &readers {
-                    on_node!(&self.nodes[i], l => l.check(topic, t, &m))?;
+                    sensors.push(on_node!(&self.nodes[i], l => l.checked(topic, t, &m))?);
                 }
                 if let (Some(q), Some((n, _))) = (heading, self.navsat.as_mut()) {
                     // the heading in base_link: the mount of the IMU sensor on that topic
@@ -216,8 +217,8 @@ impl System {
                     n.imu(t, q * mount.inverse())
                         .map_err(|source| FusionError::Message { topic: topic.into(), source })?;
                 }
-                for &i in &readers {
-                    on_node!(&mut self.nodes[i], l => l.push(topic, t, m.clone()))?;
+                for (&i, &sensor) in readers.iter().zip(&sensors) {
+                    on_node!(&mut self.nodes[i], l => l.enqueue(sensor, t, m.clone()));
                 }
                 Ok(())
             }
@@ -247,29 +248,30 @@ impl System {
         self.fixes.sort_by(|a, b| a.0.total_cmp(&b.0));
         let due = self.fixes.iter().take_while(|(tf, _)| *tf <= t).count();
         let fixes: Vec<(f64, FixMsg)> = self.fixes.drain(..due).collect();
+        let Self { nodes, navsat, fixes_unused, .. } = self;
         for (tf, fix) in fixes {
-            let Some((_, source)) = self.navsat.as_ref().map(|(n, i)| (n, *i)) else { break };
+            let Some((navsat, source)) = navsat.as_mut() else { break };
+            let source = *source;
             // the source brought to the fix's time, started or not (what
             // it has queued up to then may start it)
-            let now = on_node!(&self.nodes[source], l => l.estimate().map(|e| e.time));
+            let now = on_node!(&nodes[source], l => l.estimate().map(|e| e.time));
             if now.is_none_or(|now| now <= tf) {
-                on_node!(&mut self.nodes[source], l => l.advance(tf))?;
+                on_node!(&mut nodes[source], l => l.advance(tf))?;
             }
-            let Some(robot) = on_node!(&self.nodes[source], l => l.estimate()) else {
-                self.fixes_unused += 1;
+            let Some(robot) = on_node!(&nodes[source], l => l.estimate()) else {
+                *fixes_unused += 1;
                 continue;
             };
-            let (navsat, _) = self.navsat.as_mut().expect("checked above");
             let output = navsat.config().output_topic.clone();
             match navsat.convert(tf, &fix, &robot) {
                 Ok(Some(odometry)) => {
-                    for node in &mut self.nodes {
+                    for node in nodes.iter_mut() {
                         on_node!(node, l => if l.reads(&output) {
                             l.push(&output, tf, Message::Odometry(odometry.clone()))?;
                         });
                     }
                 }
-                Ok(None) | Err(_) => self.fixes_unused += 1,
+                Ok(None) | Err(_) => *fixes_unused += 1,
             }
         }
         for node in &mut self.nodes {
