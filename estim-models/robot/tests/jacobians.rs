@@ -65,7 +65,11 @@ proptest! {
             let minus = step([-e[0], -e[1], -e[2]]).ominus(&step([0.0; 3]));
             ju.set_column(k, &((plus - minus) / 2e-6));
         }
-        assert_relative_eq!(Compounding.noise(&x, &u, 0.1), ju * cov * ju.transpose(), epsilon = 1e-12);
+        // central differences of step 1e-6 at positions up to 20 m carry a
+        // rounding error of about |x| ε / h = 4e-9 of J (seen: 1e-12 on a Q
+        // entry of 1.6e-4, past the absolute 1e-12 this had): bounded by
+        // 1e-6 of Q's largest entry (2e-4), the F check's relative bound
+        assert_relative_eq!(Compounding.noise(&x, &u, 0.1), ju * cov * ju.transpose(), epsilon = 2e-10);
     }
 
     #[test]
