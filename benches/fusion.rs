@@ -44,21 +44,41 @@ fn bench_step(c: &mut Criterion) {
         reading.fuse(&mut warm).unwrap();
     }
     let (x0, p0) = (*warm.state(), *warm.covariance());
-    let f0 = Ekf::new(x0, p0).unwrap();
-    let mut f = f0.clone();
+    // the step itself, run on from the steady state (each iteration the
+    // next 20 ms): no per-iteration reset of the 1.8 kB filter, which would
+    // be a copy the step does not make
+    let mut f = Ekf::new(x0, p0).unwrap();
     g.bench_function("ekf-15/predict+odometry-4", |b| {
         b.iter(|| {
-            f.clone_from(&f0);
             f.predict(black_box(&motion), &(), 0.02).unwrap();
             black_box(black_box(&reading).fuse(&mut f).unwrap().nis)
         })
     });
     assert!(f.covariance().iter().all(|v| v.is_finite()));
-    let e0 = Eskf::new(x0, p0).unwrap();
-    let mut e = e0.clone();
+    // the two halves apart, each from the same steady state (so with the
+    // reset's copy, about 35 ns, in both)
+    let f0 = Ekf::new(x0, p0).unwrap();
+    g.bench_function("ekf-15/predict", |b| {
+        b.iter(|| {
+            f.clone_from(&f0);
+            f.predict(black_box(&motion), &(), 0.02).unwrap();
+        })
+    });
+    g.bench_function("ekf-15/odometry-4", |b| {
+        b.iter(|| {
+            f.clone_from(&f0);
+            black_box(black_box(&reading).fuse(&mut f).unwrap().nis)
+        })
+    });
+    g.bench_function("ekf-15/reset", |b| {
+        b.iter(|| {
+            f.clone_from(black_box(&f0));
+            black_box(&f);
+        })
+    });
+    let mut e = Eskf::new(x0, p0).unwrap();
     g.bench_function("eskf-15/predict+odometry-4", |b| {
         b.iter(|| {
-            e.clone_from(&e0);
             e.predict(black_box(&motion), &(), 0.02).unwrap();
             black_box(black_box(&reading).fuse(&mut e).unwrap().nis)
         })

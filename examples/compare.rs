@@ -6,8 +6,9 @@
 //! ```
 //!
 //! The problem is `robot_beacons`' (a unicycle among four beacons, one
-//! range+bearing reading a step, 700 steps), simulated 100 times (seed 31 +
-//! run). The same models run under dead reckoning, the EKF with the models'
+//! range+bearing reading a step, 700 steps), simulated 100 times by
+//! `estim::evaluate::MonteCarlo` (seed 31; each run its own generator, the
+//! runs across the cores, the table the same on any number of them). The same models run under dead reckoning, the EKF with the models'
 //! analytic Jacobians and with derived ones, the error-state filter, the UKF
 //! with Merwe and with Julier sigma points, and the RTS smoother after each
 //! filter. The table gives, per method, the RMSE of each named field of the

@@ -30,8 +30,9 @@ pub use estim_slam as slam;
 
 /// Everything a model or a filter loop needs: `use estim::prelude::*;`.
 pub mod prelude {
-    pub use estim_core::evaluate::Scorecard;
+    pub use estim_core::evaluate::{MonteCarlo, Scorecard};
     pub use estim_core::jacobian::{check_measurement_jacobian, check_process_jacobian};
+    pub use estim_core::random::SplitMix64;
     pub use estim_core::sigma_points::SigmaPoints;
     pub use estim_core::space::exp_rotation;
     pub use estim_core::{

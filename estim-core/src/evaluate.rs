@@ -1,9 +1,12 @@
 //! Scoring filter variants on a simulated scenario: RMSE per named field,
 //! NEES and NIS against their chi-square bands, time per step.
 //!
-//! The driver loop stays the caller's (each scenario simulates and feeds its
+//! A trial's loop stays the caller's (each scenario simulates and feeds its
 //! filters its own way); a [`Scorecard`] collects what the loop shows it and
-//! prints one table row per method. With `N` Monte-Carlo trials the average
+//! prints one table row per method, and [`MonteCarlo`] runs the trials:
+//! each from its own seeded generator, across the cores, with the same
+//! table on any number of threads. [`Belief::sampler`] draws a trial's
+//! truth from a prior. With `N` Monte-Carlo trials the average
 //! NEES at each step should lie inside the band of `χ²(N·D)/N`; a filter
 //! that is consistent on average but not step by step shows it in the
 //! "steps in band" column.
@@ -43,6 +46,9 @@ use crate::space::{Space, State};
 use nalgebra::Const;
 use std::fmt::Write as _;
 use std::time::Duration;
+
+mod monte_carlo;
+pub use monte_carlo::MonteCarlo;
 
 /// `eᵀ P⁻¹ e` for the error `e = truth ⊟ x`: the normalised estimation
 /// error squared, `χ²(D)` when the filter is consistent.
@@ -208,6 +214,52 @@ impl<S: State> Scorecard<S> {
     /// Counts a failed step or trial of method `method` (a filter error).
     pub fn failure(&mut self, method: usize) {
         self.tally(method).failures += 1;
+    }
+
+    /// Adds `other`'s records to this card's, as if they had been recorded
+    /// here (after this card's, in that order): how the trials of a run
+    /// split over threads or machines come back together. `O(steps)`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] when the two cards do not name the same
+    /// methods in the same order (nothing is added).
+    pub fn merge(&mut self, other: &Scorecard<S>) -> Result<(), Error> {
+        let same = self.tallies.len() == other.tallies.len()
+            && self.tallies.iter().zip(&other.tallies).all(|(a, b)| a.name == b.name);
+        if !same {
+            return Err(Error::InvalidParameter {
+                what: "scorecard to merge",
+                value: other.tallies.len() as f64,
+                expected: "the same methods, in the same order",
+            });
+        }
+        self.absorb(other);
+        Ok(())
+    }
+
+    /// [`Scorecard::merge`] of a card known to name the same methods.
+    fn absorb(&mut self, other: &Scorecard<S>) {
+        for (t, o) in self.tallies.iter_mut().zip(&other.tallies) {
+            if t.nees.len() < o.nees.len() {
+                t.nees.resize(o.nees.len(), (0.0, 0));
+            }
+            for (a, b) in t.nees.iter_mut().zip(&o.nees) {
+                a.0 += b.0;
+                a.1 += b.1;
+            }
+            for (a, b) in t.squared.iter_mut().zip(&o.squared) {
+                *a += b;
+            }
+            t.estimates += o.estimates;
+            t.nis.0 += o.nis.0;
+            t.nis.1 += o.nis.1;
+            t.nis.2 += o.nis.2;
+            t.time += o.time;
+            t.timed_steps += o.timed_steps;
+            t.trials += o.trials;
+            t.failures += o.failures;
+        }
     }
 
     /// Every method's scores, with bands at `probability`.

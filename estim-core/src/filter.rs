@@ -15,7 +15,7 @@ mod linearized;
 pub mod sigma_points;
 mod ukf;
 
-pub use belief::Belief;
+pub use belief::{Belief, Sampler};
 pub use bounded::Bounded;
 pub use ekf::Ekf;
 pub use eskf::Eskf;

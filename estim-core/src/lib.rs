@@ -34,7 +34,9 @@ pub use diagnostics::{InnovationCheck, InnovationSummary, NoiseEstimate, Verdict
 pub use error::Error;
 /// `#[derive(State)]`: a named state or measurement layout from a struct.
 pub use estim_derive::State;
-pub use filter::{Belief, Bounded, Ekf, Eskf, Estimator, Kf, Predict, PredictStep, Step, Ukf, Update, sigma_points};
+pub use filter::{
+    Belief, Bounded, Ekf, Eskf, Estimator, Kf, Predict, PredictStep, Sampler, Step, Ukf, Update, sigma_points,
+};
 pub use innovation::{Fused, Gate, Innovation};
 pub use jacobian::{reset_jacobian, transport_jacobian};
 pub use linalg::{Ldl, check_covariance};

@@ -15,7 +15,7 @@ pub use checks::check_covariance;
 #[cfg(feature = "growing")]
 pub(crate) use checks::check_result;
 pub(crate) use checks::{
-    all_finite, check_diagonal, check_dt, check_finite, check_noise, check_process_noise, upper_finite,
+    all_finite, all_within, check_diagonal, check_dt, check_finite, check_noise, check_process_noise, upper_finite,
 };
 #[cfg(feature = "growing")]
 pub(crate) use congruence::congruence_plus;

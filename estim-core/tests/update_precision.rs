@@ -222,3 +222,87 @@ ratios!(rank_one_readings, 1);
 ratios!(rank_two_readings, 2);
 ratios!(rank_three_readings, 3);
 ratios!(full_rank_readings, 4);
+
+/// The textbook Joseph form `(I - K H) P (I - K H)ᵀ + K R Kᵀ` with
+/// `K = P Hᵀ S⁻¹` (rows `frozen` zeroed), by nalgebra's dense products and
+/// inverse: the second method the wide-state updates are held to.
+fn textbook_joseph<const D: usize, const M: usize>(
+    p: &SMatrix<f64, D, D>,
+    h: &SMatrix<f64, M, D>,
+    r: &SMatrix<f64, M, M>,
+    frozen: std::ops::Range<usize>,
+) -> SMatrix<f64, D, D> {
+    let s = h * p * h.transpose() + r;
+    let mut k = p * h.transpose() * s.try_inverse().unwrap();
+    for i in frozen {
+        k.row_mut(i).fill(0.0);
+    }
+    let a = SMatrix::<f64, D, D>::identity() - k * h;
+    a * p * a.transpose() + k * r * k.transpose()
+}
+
+/// The largest entry of `a - b` over the largest of `b`.
+fn relative_gap<const D: usize>(a: &SMatrix<f64, D, D>, b: &SMatrix<f64, D, D>) -> f64 {
+    (a - b).amax() / b.amax()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    /// A 12-state update (the sparse products' size, `H` dense, selecting
+    /// states, or a mix), posterior against the textbook Joseph form, to
+    /// 1e-11 of the prior's scale; and exactly symmetric.
+    #[test]
+    fn a_wide_state_update_is_the_joseph_form(
+        l in proptest::collection::vec(-1.0f64..1.0, 78),
+        hs in proptest::collection::vec(-1.0f64..1.0, 36),
+        noise in proptest::collection::vec(-1.0f64..1.0, 3),
+        k in 0.0f64..2.0,
+        kind in 0usize..3,
+    ) {
+        let p = prior::<12>(&l, k);
+        let h = SMatrix::<f64, 3, 12>::from_fn(|m, d| match kind {
+            0 => hs[m * 12 + d],
+            1 => if d == 4 * m { 1.0 } else { 0.0 },
+            // a unit row and two sparse ones
+            _ => if m == 0 { if d == 7 { 1.0 } else { 0.0 } } else if d % 3 == m { hs[m * 12 + d] } else { 0.0 },
+        });
+        let r = SMatrix::<f64, 3, 3>::from_fn(|m, n| if m == n { 0.5 + noise[m].abs() } else { 0.0 });
+        let mut f = Kf::new(SVector::<f64, 12>::zeros(), p).unwrap();
+        f.update(&LinearSensor::new(h, r).unwrap(), &SVector::<f64, 3>::from_element(1.0)).unwrap();
+        let want = textbook_joseph(&p, &h, &r, 0..0);
+        prop_assert!(relative_gap(f.covariance(), &want) < 1e-11, "gap {:e}", relative_gap(f.covariance(), &want));
+        prop_assert_eq!(f.covariance().transpose(), *f.covariance());
+    }
+}
+
+/// The frozen states of an error-state filter (Schmidt's consider states):
+/// the Joseph form of the gain with their rows zeroed, to 1e-11.
+#[test]
+fn frozen_rows_are_the_joseph_form_of_their_gain() {
+    let l: Vec<f64> = (0..78).map(|i| ((i * 37 % 23) as f64 / 11.5) - 1.0).collect();
+    let p = prior::<12>(&l, 1.0);
+    let h = SMatrix::<f64, 2, 12>::from_fn(|m, d| if d == m || d == m + 8 { 1.0 } else { 0.0 });
+    let r = SMatrix::<f64, 2, 2>::identity() * 0.3;
+    let mut f = estim_core::Eskf::new(SVector::<f64, 12>::zeros(), p).unwrap();
+    f.freeze(6..12);
+    f.update(&LinearSensor::new(h, r).unwrap(), &SVector::<f64, 2>::new(1.0, -1.0)).unwrap();
+    let want = textbook_joseph(&p, &h, &r, 6..12);
+    assert!(relative_gap(f.covariance(), &want) < 1e-11, "gap {:e}", relative_gap(f.covariance(), &want));
+    // and the frozen states did not move
+    assert!(f.state().rows(6, 6).iter().all(|&v| v == 0.0));
+}
+
+/// A prior near the top of `f64` (variances 1e302, where the in-place
+/// update's bounds do not hold and it is computed aside and checked) gives
+/// the closed form of independent scalar states, `P R / (P + R)`.
+#[test]
+fn a_prior_near_overflow_takes_the_checked_path() {
+    let p = SMatrix::<f64, 10, 10>::identity() * 1e302;
+    let h = SMatrix::<f64, 1, 10>::from_fn(|_, d| if d == 3 { 1.0 } else { 0.0 });
+    let r = SMatrix::<f64, 1, 1>::new(3e302);
+    let mut f = Kf::new(SVector::<f64, 10>::zeros(), p).unwrap();
+    f.update(&LinearSensor::new(h, r).unwrap(), &SVector::<f64, 1>::new(1.0)).unwrap();
+    let closed = 1e302 * (3e302 / 4e302); // P R / (P + R), ordered so as not to overflow
+    assert!((f.covariance()[(3, 3)] - closed).abs() < 1e-12 * closed);
+    assert!((f.covariance()[(2, 2)] - 1e302).abs() < 1e-12 * 1e302);
+}

@@ -5,14 +5,15 @@
 use crate::report::Report;
 use crate::robot_beacons::{self, DT, P0_STD, Q, Sensors, World};
 use crate::svg::{self, BLUE, BROWN, GRAY, GREEN, ORANGE, PURPLE, Plot};
-use estim::evaluate::Scorecard;
+use estim::evaluate::{MonteCarlo, Scorecard};
 use estim::jacobian::Derived;
 use estim::prelude::*;
 use estim::robot::{Beacon, Pose, Unicycle};
 use std::error::Error;
 use std::time::{Duration, Instant};
 
-/// The seed of the first run; run `i` uses `SEED + i`.
+/// The Monte-Carlo run's seed: run `i` simulates its world from
+/// `MonteCarlo::generator(SEED, i)`.
 const SEED: u64 = 31;
 
 /// The filtered beliefs of one run, and the recording for its smoother.
@@ -104,16 +105,18 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
     let mut names: Vec<String> = methods.iter().map(|m| m.name.to_string()).collect();
     names.extend(methods.iter().skip(1).map(|m| format!("{} + RTS", m.name)));
     let name_refs: Vec<&str> = names.iter().map(String::as_str).collect();
-    let mut card = Scorecard::<Pose<f64>>::new(&name_refs);
-    for run in 0..runs {
-        let world = robot_beacons::simulate(SEED + run as u64, &robot, &sensors)?;
+    // the runs spread over the cores by estim's Monte-Carlo runner, each
+    // with its own generator: the table is the same on any number of threads
+    let text = |e: estim::Error| e.to_string();
+    let card = MonteCarlo::new(runs, SEED).run(&name_refs, |_, rng, card: &mut Scorecard<Pose<f64>>| {
+        let world = robot_beacons::simulate(rng.next_u64(), &robot, &sensors).map_err(|e| e.to_string())?;
         for (i, m) in methods.iter().enumerate() {
             let Ok(track) = (m.run)(&world, &robot, &sensors, world.x0, p0) else {
                 card.failure(i);
                 continue;
             };
             for (k, (b, truth)) in track.beliefs.iter().zip(&world.truth).enumerate() {
-                card.estimate(i, k, truth, b)?;
+                card.estimate(i, k, truth, b).map_err(text)?;
             }
             for r in &track.nis {
                 card.innovation(i, r);
@@ -122,11 +125,12 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
             if i > 0 {
                 // smoothed[k + 1] follows step k
                 for (k, (b, truth)) in track.smoothed.iter().skip(1).zip(&world.truth).enumerate() {
-                    card.estimate(methods.len() + i - 1, k, truth, b)?;
+                    card.estimate(methods.len() + i - 1, k, truth, b).map_err(text)?;
                 }
             }
         }
-    }
+        Ok::<(), String>(())
+    })?;
     let mut out = Report::new("compare");
     out.line(format!(
         "The robot beacon problem ({} steps of {DT} s, one range+bearing beacon a step), {runs} Monte-Carlo \

@@ -119,6 +119,73 @@ impl<S: State> Belief<S> {
     }
 }
 
+/// Draws from a [`Belief`] on its manifold: `x ⊞ L n` with `P = L Lᵀ`
+/// (Cholesky) and `n` standard normal, so that the draws' errors
+/// `draw ⊟ x` have covariance `P` (to first order on curved spaces, where
+/// the tangent is that of `x`). Factored once by [`Belief::sampler`]; each
+/// draw is `D` normals, a triangular product (`D²/2` multiply-adds) and a
+/// `⊞`. Deterministic for a seeded generator: the same draws on every run
+/// and machine.
+///
+/// ```
+/// use estim_core::random::SplitMix64;
+/// use estim_core::Belief;
+/// use nalgebra::{Matrix2, Vector2};
+/// let b = Belief::new(Vector2::new(1.0, -1.0), Matrix2::new(4.0, 1.0, 1.0, 1.0)).unwrap();
+/// let sampler = b.sampler().unwrap();
+/// let mut rng = SplitMix64::new(3);
+/// let n = 20_000;
+/// let mean: Vector2<f64> = (0..n).map(|_| sampler.draw(&mut rng)).sum::<Vector2<f64>>() / n as f64;
+/// assert!((mean - Vector2::new(1.0, -1.0)).norm() < 0.05); // 3.5σ of the sample mean's spread
+/// ```
+#[derive(Clone, Debug)]
+pub struct Sampler<S: State> {
+    mean: S,
+    l: Cov<S>,
+}
+
+impl<S: State<Dim = Const<D>>, const D: usize> Sampler<S> {
+    /// One draw.
+    pub fn draw(&self, rng: &mut crate::random::SplitMix64) -> S {
+        let n = SVector::<f64, D>::from_fn(|_, _| rng.normal());
+        self.mean.oplus(&(self.l * n))
+    }
+
+    /// The lower Cholesky factor `L` of `P` it draws with.
+    pub fn factor(&self) -> &Cov<S> {
+        &self.l
+    }
+}
+
+impl<S: State<Dim = Const<D>>, const D: usize> Belief<S> {
+    /// A [`Sampler`] of this belief: `P`'s Cholesky factor, or that of
+    /// `P + 1e-12 max|P| I` when `P` is only semi-definite (a variance at
+    /// zero, as a state held exactly); `O(D³)` once.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NotPositiveDefinite`] when neither factors.
+    pub fn sampler(&self) -> Result<Sampler<S>, Error> {
+        let p = self.p;
+        let l = p
+            .cholesky()
+            .or_else(|| (p + SMatrix::<f64, D, D>::identity() * (1e-12 * p.amax())).cholesky())
+            .ok_or(Error::NotPositiveDefinite { what: "covariance P" })?
+            .l();
+        Ok(Sampler { mean: self.x.clone(), l })
+    }
+
+    /// One draw from the belief (factoring `P` each call: take a
+    /// [`Belief::sampler`] for many).
+    ///
+    /// # Errors
+    ///
+    /// As [`Belief::sampler`].
+    pub fn sample(&self, rng: &mut crate::random::SplitMix64) -> Result<S, Error> {
+        Ok(self.sampler()?.draw(rng))
+    }
+}
+
 impl<S: State<Dim = Const<D>>, const D: usize> Belief<S> {
     /// The same belief with every variance kept within `[floor, ceiling]`
     /// (per tangent index): a variance below its floor is raised by adding
@@ -171,7 +238,15 @@ impl<S: State<Dim = Const<D>>, const D: usize> Belief<S> {
         self.p = p;
     }
 
+    /// Overwrites the state with one a step checked (its covariance
+    /// written in place).
+    #[inline(always)]
+    pub(crate) fn set_state_unchecked(&mut self, x: S) {
+        self.x = x;
+    }
+
     /// The covariance to write in place, for a step that keeps it valid.
+    #[inline(always)]
     pub(crate) fn covariance_mut_unchecked(&mut self) -> &mut SMatrix<f64, D, D> {
         &mut self.p
     }

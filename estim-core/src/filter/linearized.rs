@@ -10,8 +10,8 @@ use crate::filter::{Belief, Step};
 use crate::innovation::{Gate, Innovation};
 use crate::jacobian::{measurement_jacobian, process_jacobian_patterned};
 use crate::linalg::{
-    Ldl, Pattern, SPARSE_FROM, Structure, all_finite, check_diagonal, check_dt, check_noise, check_process_noise,
-    congruence_plus_into, selection, upper_finite,
+    Ldl, Pattern, SPARSE_FROM, Structure, all_finite, all_within, check_diagonal, check_dt, check_noise,
+    check_process_noise, congruence_plus_into, selection, upper_finite,
 };
 use crate::model::{Measurement, Process};
 use crate::space::{Space, State};
@@ -59,11 +59,18 @@ pub(crate) fn gain<const D: usize, const M: usize>(
     let ldl = Ldl::new(&s).ok_or(Error::NotPositiveDefinite { what: "innovation covariance S" })?;
     let nis = ldl.quadratic(y);
     check_nis(nis, gate)?;
-    // K = Pxz S⁻¹: row r of K solves S kᵣ = (row r of Pxz)ᵀ (S symmetric)
-    let mut k = SMatrix::<f64, D, M>::zeros();
-    for r in 0..D {
-        k.set_row(r, &ldl.solve(&pxz.row(r).transpose()).transpose());
-    }
+    // K = Pxz S⁻¹: row r of K solves S kᵣ = (row r of Pxz)ᵀ (S symmetric),
+    // all rows at once down contiguous columns from SPARSE_FROM states up,
+    // row by row below (the same numbers either way)
+    let k = if D >= SPARSE_FROM {
+        ldl.solve_rows(pxz)
+    } else {
+        let mut k = SMatrix::<f64, D, M>::zeros();
+        for r in 0..D {
+            k.set_row(r, &ldl.solve(&pxz.row(r).transpose()).transpose());
+        }
+        k
+    };
     let test_ratio = gate.test_ratio(y, &s, nis)?;
     Ok(Gain { k, s, nis, test_ratio })
 }
@@ -82,85 +89,190 @@ pub(crate) fn check_nis(nis: f64, gate: &Gate) -> Result<(), Error> {
     }
 }
 
-/// The Joseph-form linearised update:
+/// `U = P Hᵀ` and `S = H U + R`: read off `P` when `H` selects states (a
+/// position fix, a box tracker's `H = [I 0]`), skipping the zeros of `H`
+/// from [`SPARSE_FROM`] states up (a GPS fix's `H` has 3 non-zeros of 69),
+/// densely otherwise; the numbers of the dense product either way.
+#[inline(always)]
+fn innovation_products<const D: usize, const M: usize>(
+    p: &SMatrix<f64, D, D>,
+    h: &SMatrix<f64, M, D>,
+    r: &SMatrix<f64, M, M>,
+) -> (SMatrix<f64, D, M>, SMatrix<f64, M, M>) {
+    let read_off = |k: [usize; M]| {
+        let u = SMatrix::<f64, D, M>::from_fn(|i, m| p[(i, k[m])]);
+        let s = SMatrix::<f64, M, M>::from_fn(|m, n| u[(k[m], n)]) + r;
+        (u, s)
+    };
+    if D >= SPARSE_FROM {
+        if let Some(pattern) = Pattern::new(h) {
+            if let Some(k) = pattern.selection(h) {
+                return read_off(k);
+            }
+            let u = pattern.p_at(h, p);
+            let s = pattern.times(h, &u) + r;
+            return (u, s);
+        }
+    } else if let Some(k) = selection(h) {
+        return read_off(k);
+    }
+    let u = p * h.transpose();
+    (u, h * u + r)
+}
+
+/// The Joseph-form linearised update on `P` in place:
 /// `P⁺ = (I - K H) P (I - K H)ᵀ + K R Kᵀ`, symmetric and positive
-/// semi-definite for any gain. `p` is `None` when the gate rejected the
-/// measurement (nothing to apply).
+/// semi-definite for any gain, `K`'s frozen rows zero. `P` is written only
+/// once the result is known to be finite with non-negative variances;
+/// otherwise it is left as it was and the error says which.
 ///
 /// # References
 ///
 /// Bucy and Joseph, *Filtering for Stochastic Processes with Applications to
 /// Guidance* (1968); Bar-Shalom et al. (2001), eq. 5.2.3-18.
-pub(crate) struct Linearized<const D: usize, const M: usize> {
-    pub gain: Gain<D, M>,
-    pub p: Option<SMatrix<f64, D, D>>,
-}
-
-#[inline]
-pub(crate) fn joseph_update<const D: usize, const M: usize>(
-    p: &SMatrix<f64, D, D>,
+#[inline(always)]
+fn joseph_in_place<const D: usize, const M: usize>(
+    p: &mut SMatrix<f64, D, D>,
     h: &SMatrix<f64, M, D>,
     r: &SMatrix<f64, M, M>,
-    y: &SVector<f64, M>,
-    gate: &Gate,
-    frozen: &[usize],
-) -> Result<Linearized<D, M>, Error> {
-    // U = P Hᵀ and S = H U + R, skipping the zeros of H from SPARSE_FROM
-    // states up (a GPS fix's H has 3 non-zeros of 69), or read off P when
-    // H selects states (a box tracker's H = [I 0]): the numbers of the
-    // dense product either way
-    let (u, s) = if D >= SPARSE_FROM {
-        let pattern = Pattern::new(h);
-        let u = pattern.p_at(h, p);
-        let s = pattern.times(h, &u) + r;
-        (u, s)
-    } else if let Some(k) = selection(h) {
-        let u = SMatrix::<f64, D, M>::from_fn(|i, m| p[(i, k[m])]);
-        let s = SMatrix::<f64, M, M>::from_fn(|m, n| u[(k[m], n)]) + r;
-        (u, s)
-    } else {
-        let u = p * h.transpose();
-        (u, h * u + r)
-    };
-    let mut g = gain(&u, s, y, gate)?;
-    // frozen states get no correction: their rows of K are zero, and the
-    // Joseph form below is the exact covariance for that (suboptimal) gain,
-    // as in the Schmidt-Kalman filter's "consider" states
-    for &i in frozen {
-        if i < D {
-            g.k.row_mut(i).fill(0.0);
-        }
-    }
-    if !g.accepted() {
-        return Ok(Linearized { gain: g, p: None });
-    }
+    u: &SMatrix<f64, D, M>,
+    g: &Gain<D, M>,
+) -> Result<(), Error> {
     if r_lost(&g.s, r) {
-        return Ok(Linearized { p: Some(factored_joseph(p, h, r, &g.k)), gain: g });
+        let p_new = factored_joseph(p, h, r, &g.k);
+        return commit(p, p_new);
     }
     // The Joseph form expanded, with HP = Uᵀ and S = H P Hᵀ + R:
     // P - K Uᵀ - U Kᵀ + K S Kᵀ = P - K Uᵀ - W Kᵀ with W = U - K S. The same
     // polynomial in K, so it keeps the Joseph form's property (exact for
     // any gain, the frozen rows' included, and first-order insensitive to
-    // errors in K), in O(D² M) instead of O(D³), and only the upper
-    // triangle is computed, then mirrored: 2M products per entry, no D×D
-    // temporaries (23 states, a 3-D fix: a third of the earlier expansion).
+    // errors in K), in O(D² M) instead of O(D³), on the upper triangle
+    // only, then mirrored: 2M products per entry, no D×D temporaries.
     let w = u - g.k * g.s;
-    let mut p_new = *p;
-    for j in 0..D {
-        // column j's upper part as axpys down contiguous columns of K and
-        // W (vectorised), the terms of each entry in the order of m as
-        // before: the same numbers, bit for bit
-        let (column, _) = p_new.as_mut_slice()[j * D..].split_at_mut(j + 1);
-        for m in 0..M {
-            let (a, b) = (u[(j, m)], g.k[(j, m)]);
-            let (k, w) = (&g.k.as_slice()[m * D..m * D + j + 1], &w.as_slice()[m * D..m * D + j + 1]);
-            for ((v, &k), &w) in column.iter_mut().zip(k).zip(w) {
-                *v -= k * a + w * b;
-            }
+    // a small state's covariance is cheaper to copy than to prove good
+    // before writing (the checks below cost more than its copy)
+    if D < SPARSE_FROM {
+        let mut p_new = *p;
+        expanded_joseph(&mut p_new, u, &g.k, &w);
+        if !all_finite(p_new.as_slice()) {
+            return Err(Error::NonFinite { what: "updated covariance P" });
+        }
+        check_diagonal("updated covariance P", &p_new)?;
+        *p = p_new;
+        return Ok(());
+    }
+    // The new variances first, down the contiguous columns of K, U and W
+    // (the same operations in the same order as the loop below, so the
+    // same numbers): a negative or non-finite one refuses the update
+    // before anything is written.
+    let mut variances: [f64; D] = std::array::from_fn(|j| p[(j, j)]);
+    for m in 0..M {
+        let (k, u, w) = (g.k.column(m), u.column(m), w.column(m));
+        for (j, v) in variances.iter_mut().enumerate() {
+            *v -= k[j] * u[j] + w[j] * k[j];
         }
     }
-    mirror_upper(&mut p_new);
-    Ok(Linearized { gain: g, p: Some(p_new) })
+    if !all_finite(&variances) {
+        return Err(Error::NonFinite { what: "updated covariance P" });
+    }
+    if let Some(j) = variances.iter().position(|&v| v < 0.0) {
+        return Err(Error::NegativeVariance { what: "updated covariance P", index: j, value: variances[j] });
+    }
+    // Every entry is then finite when no term can overflow: K, U and W at
+    // most 1e150 bound each of the 2M products by 1e300, and P's entries
+    // are bounded by its variances (at most 1e300): a belief's covariance
+    // is positive semi-definite to within the checks' 1e-12, so
+    // |p_ij| ≤ √(p_ii p_jj) to within as much. Far below f64::MAX either
+    // way; past it (a belief near overflow), the update is computed aside
+    // and checked entry by entry.
+    let within = all_within(&std::array::from_fn::<f64, D, _>(|j| p[(j, j)]), 1e300)
+        && all_within(g.k.as_slice(), 1e150)
+        && all_within(u.as_slice(), 1e150)
+        && all_within(w.as_slice(), 1e150);
+    if !within {
+        let mut p_new = *p;
+        expanded_joseph(&mut p_new, u, &g.k, &w);
+        return commit(p, p_new);
+    }
+    expanded_joseph(p, u, &g.k, &w);
+    Ok(())
+}
+
+/// `P ← P⁺` when `P⁺` is finite with non-negative variances.
+#[inline(never)]
+fn commit<const D: usize>(p: &mut SMatrix<f64, D, D>, p_new: SMatrix<f64, D, D>) -> Result<(), Error> {
+    if !all_finite(p_new.as_slice()) {
+        return Err(Error::NonFinite { what: "updated covariance P" });
+    }
+    check_diagonal("updated covariance P", &p_new)?;
+    *p = p_new;
+    Ok(())
+}
+
+/// `P ← P - K Uᵀ - W Kᵀ` on the upper triangle, mirrored. Each column's
+/// entries are taken four at a time and held in registers over the `M`
+/// terms (a column kept in memory paid a load and a store per term), the
+/// terms of each entry in the order of `m`. Rows below the diagonal that
+/// a block reaches are computed and then overwritten by the mirror.
+#[inline(always)]
+fn expanded_joseph<const D: usize, const M: usize>(
+    p: &mut SMatrix<f64, D, D>,
+    u: &SMatrix<f64, D, M>,
+    k: &SMatrix<f64, D, M>,
+    w: &SMatrix<f64, D, M>,
+) {
+    let (ks, ws) = (k.as_slice(), w.as_slice());
+    if D < SPARSE_FROM {
+        // a small state's columns are too short to block: axpys down
+        // each column's upper part, the terms of each entry in the order
+        // of m as in the blocks (the same numbers)
+        for j in 0..D {
+            let (column, _) = p.as_mut_slice()[j * D..].split_at_mut(j + 1);
+            for m in 0..M {
+                let (a, b) = (u[(j, m)], k[(j, m)]);
+                let (k, w) = (&ks[m * D..m * D + j + 1], &ws[m * D..m * D + j + 1]);
+                for ((v, &k), &w) in column.iter_mut().zip(k).zip(w) {
+                    *v -= k * a + w * b;
+                }
+            }
+        }
+        mirror_upper(p);
+        return;
+    }
+    const BLOCK: usize = 4;
+    for j in 0..D {
+        let a: [f64; M] = std::array::from_fn(|m| u[(j, m)]);
+        let b: [f64; M] = std::array::from_fn(|m| k[(j, m)]);
+        let column = &mut p.as_mut_slice()[j * D..(j + 1) * D];
+        let mut start = 0;
+        while start <= j {
+            if start + BLOCK <= D {
+                let Some(v) = column[start..].first_chunk_mut::<BLOCK>() else { break };
+                let mut acc = *v;
+                for m in 0..M {
+                    let (Some(kc), Some(wc)) =
+                        (ks[m * D + start..].first_chunk::<BLOCK>(), ws[m * D + start..].first_chunk::<BLOCK>())
+                    else {
+                        break;
+                    };
+                    for t in 0..BLOCK {
+                        acc[t] -= kc[t] * a[m] + wc[t] * b[m];
+                    }
+                }
+                *v = acc;
+            } else {
+                for i in start..=j {
+                    let mut acc = column[i];
+                    for m in 0..M {
+                        acc -= ks[m * D + i] * a[m] + ws[m * D + i] * b[m];
+                    }
+                    column[i] = acc;
+                }
+            }
+            start += BLOCK;
+        }
+    }
+    mirror_upper(p);
 }
 
 /// Copies the upper triangle of `m` onto the lower.
@@ -352,17 +464,29 @@ impl<S: State<Dim = Const<D>>, const D: usize> Belief<S> {
     ) -> Result<Innovation<O, S>, Error> {
         check_noise("measurement noise R", r)?;
         let y = z.ominus(hx);
-        let lin =
-            joseph_update(self.covariance(), h, r, &y, gate, frozen).map_err(|e| diagnose_update(z, hx, h, r, e))?;
-        let report = lin.gain.report(y);
-        if let Some(p) = lin.p {
-            let x = self.state().oplus(&(lin.gain.k * y));
-            if !(x.is_finite() && all_finite(p.as_slice())) {
-                return Err(diagnose_update(z, hx, h, r, Error::NonFinite { what: "updated state" }));
+        let (u, s) = innovation_products(self.covariance(), h, r);
+        let mut g = gain(&u, s, &y, gate).map_err(|e| diagnose_update(z, hx, h, r, e))?;
+        // frozen states get no correction: their rows of K are zero, and the
+        // Joseph form is the exact covariance for that (suboptimal) gain,
+        // as in the Schmidt-Kalman filter's "consider" states
+        for &i in frozen {
+            if i < D {
+                g.k.row_mut(i).fill(0.0);
             }
-            check_diagonal("updated covariance P", &p)?;
-            self.set_unchecked(x, p);
         }
+        let report = g.report(y);
+        if !g.accepted() {
+            return Ok(report);
+        }
+        let x = self.state().oplus(&(g.k * y));
+        if !x.is_finite() {
+            return Err(diagnose_update(z, hx, h, r, Error::NonFinite { what: "updated state" }));
+        }
+        joseph_in_place(self.covariance_mut_unchecked(), h, r, &u, &g).map_err(|e| match e {
+            Error::NonFinite { .. } => diagnose_update(z, hx, h, r, Error::NonFinite { what: "updated state" }),
+            e => e,
+        })?;
+        self.set_state_unchecked(x);
         Ok(report)
     }
 }

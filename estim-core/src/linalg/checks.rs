@@ -80,6 +80,14 @@ pub(crate) fn all_finite(values: &[f64]) -> bool {
     !values.iter().fold(false, |bad, v| bad | !v.is_finite())
 }
 
+/// Whether every value is at most `limit` in size (so finite, not NaN),
+/// by the same vectorisable fold as [`all_finite`].
+#[inline(always)]
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN must count as out of bounds
+pub(crate) fn all_within(values: &[f64], limit: f64) -> bool {
+    !values.iter().fold(false, |bad, v| bad | !(v.abs() <= limit))
+}
+
 /// Checks the noise covariance's diagonal before a step: a negative variance
 /// can hide in a result that looks fine.
 #[inline(always)]
@@ -113,13 +121,24 @@ pub(crate) fn check_process_noise<const D: usize>(q: &SMatrix<f64, D, D>) -> Res
 #[allow(clippy::float_cmp)] // exact symmetry is Gershgorin's premise
 pub(crate) fn check_noise<const D: usize>(what: &'static str, q: &SMatrix<f64, D, D>) -> Result<(), Error> {
     let entries = q.as_slice();
+    // Column-major, the diagonal is every (D + 1)-th entry: in chunks of
+    // D + 1 from the start, each chunk's first entry is the diagonal and
+    // the D after it are off it (the last diagonal entry is left over),
+    // so the off-diagonal OR runs in fixed-length loops that vectorise.
     let mut off = 0u64;
-    for (j, column) in entries.chunks_exact(D).enumerate() {
-        for v in &column[..j] {
-            off |= v.to_bits() << 1;
+    if D >= 8 {
+        for chunk in entries.chunks_exact(D + 1) {
+            for v in &chunk[1..] {
+                off |= v.to_bits() << 1;
+            }
         }
-        for v in &column[j + 1..] {
-            off |= v.to_bits() << 1;
+    } else {
+        // a small matrix's columns either side of the diagonal (measured
+        // faster there than the chunks)
+        for (j, column) in entries.chunks_exact(D).enumerate() {
+            for v in column[..j].iter().chain(&column[j + 1..]) {
+                off |= v.to_bits() << 1;
+            }
         }
     }
     if off == 0 && (0..D).all(|i| q[(i, i)].is_finite()) {

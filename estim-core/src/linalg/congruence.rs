@@ -64,10 +64,12 @@ pub(crate) fn congruence_plus_into<const R: usize, const C: usize>(
     }
     if C >= SPARSE_FROM {
         let pattern = match structure {
-            Structure::Rows(rows) if C <= 64 => Pattern::from_rows(rows),
+            Structure::Rows(rows) if C <= 64 => Some(Pattern::from_rows(rows)),
             _ => Pattern::new(a),
         };
-        return sparse_congruence_plus(a, &pattern, p, q, out);
+        if let Some(pattern) = pattern {
+            return sparse_congruence_plus(a, &pattern, p, q, out);
+        }
     }
     let ap = a * p;
     for j in 0..R {
@@ -94,8 +96,10 @@ pub(crate) const SPARSE_FROM: usize = 8;
 
 /// `Some(k)` when every row `m` of `h` is the unit vector `e_{k[m]}`: a
 /// sensor that reads states directly (a position fix, a box detection's
-/// `H = [I 0]`), whose `P Hᵀ` and `H P Hᵀ` are reads of `P`. `M D`
-/// comparisons.
+/// `H = [I 0]`), whose `P Hᵀ` and `H P Hᵀ` are reads of `P`. At most
+/// `M D` comparisons, stopping at the first entry that is neither 0 nor
+/// the row's single 1 (for the small states below [`SPARSE_FROM`]; larger
+/// ones ask their [`Pattern`], which they build anyway).
 #[inline(always)]
 pub(crate) fn selection<const M: usize, const D: usize>(h: &SMatrix<f64, M, D>) -> Option<[usize; M]> {
     let mut k = [0; M];
@@ -225,57 +229,57 @@ fn near_identity_congruence_plus<const R: usize, const C: usize>(
     }
 }
 
-/// The non-zero columns of each row of a matrix `A` (NaN counts as
-/// non-zero, so that it reaches any product and the step's finiteness
-/// check): what the sparse products below skip by. Read off `A` on every
-/// call (R·C comparisons, nothing to declare or cache), so it is right for
-/// any model and any step; or, for a packed derived `F`, taken from the
-/// pattern its jets were traced with ([`Pattern::from_rows`]).
+/// The non-zero columns of each row of a matrix `A` of at most 64 columns
+/// (NaN counts as non-zero, so that it reaches any product and the step's
+/// finiteness check), as one bit mask per row: what the sparse products
+/// below skip by. Read off `A` on every call (`R C` comparisons that
+/// vectorise, nothing to declare or cache), so it is right for any model
+/// and any step; or, for a packed derived `F`, taken from the pattern its
+/// jets were traced with ([`Pattern::from_rows`]). The products walk a
+/// mask's set bits, so there are no index lists to build: building them
+/// was, for a 15-state `F` of 90 non-zeros, a sixth of the prediction
+/// (docs/performance.md). Wider matrices take the dense products
+/// ([`Pattern::new`] is `None`).
 pub(crate) struct Pattern<const R: usize, const C: usize> {
-    /// `nz[i][..len[i]]`: the columns of row `i` that are not zero (`u16`
-    /// keeps the table a quarter of `usize`'s; `C` is far below 2¹⁶ here).
-    nz: [[u16; C]; R],
-    len: [usize; R],
+    /// Bit `k` of `masks[i]`: `a_ik` is not zero.
+    masks: [u64; R],
+}
+
+/// The set bits of a mask, lowest first.
+#[derive(Clone, Copy)]
+pub(crate) struct Bits(u64);
+
+impl Iterator for Bits {
+    type Item = usize;
+    #[inline(always)]
+    fn next(&mut self) -> Option<usize> {
+        if self.0 == 0 {
+            return None;
+        }
+        let k = self.0.trailing_zeros() as usize;
+        self.0 &= self.0 - 1;
+        Some(k)
+    }
 }
 
 impl<const R: usize, const C: usize> Pattern<R, C> {
+    /// `A`'s pattern, or `None` when it has more than 64 columns.
     #[inline(always)]
-    pub(crate) fn new(a: &SMatrix<f64, R, C>) -> Self {
-        let mut nz = [[0u16; C]; R];
-        let mut len = [0usize; R];
-        if R <= 64 {
-            // column by column (contiguous): a bit mask of the rows whose
-            // entry is not zero (compares the compiler packs), then one
-            // write per non-zero; a Jacobian's few non-zeros make the
-            // second loop short
-            for (k, column) in a.as_slice().chunks_exact(R).enumerate() {
-                let mut rows = 0u64;
-                for (i, &v) in column.iter().enumerate() {
-                    #[allow(clippy::float_cmp)] // an exact zero is what can be skipped
-                    let keep = v != 0.0;
-                    rows |= u64::from(keep) << i;
-                }
-                while rows != 0 {
-                    let i = rows.trailing_zeros() as usize;
-                    nz[i][len[i]] = k as u16;
-                    len[i] += 1;
-                    rows &= rows - 1;
-                }
-            }
-            return Self { nz, len };
+    pub(crate) fn new(a: &SMatrix<f64, R, C>) -> Option<Self> {
+        if C > 64 {
+            return None;
         }
-        // taller: without branches, every index written and kept only when
-        // its entry is not zero
+        let mut masks = [0u64; R];
+        // column by column (contiguous): each row's bit for this column,
+        // compares and ORs the compiler packs two or four to a register
         for (k, column) in a.as_slice().chunks_exact(R).enumerate() {
-            for (i, &v) in column.iter().enumerate() {
-                // len[i] ≤ k < C: in bounds
-                nz[i][len[i].min(C - 1)] = k as u16;
+            for (mask, &v) in masks.iter_mut().zip(column) {
                 #[allow(clippy::float_cmp)] // an exact zero is what can be skipped
                 let keep = v != 0.0;
-                len[i] += usize::from(keep);
+                *mask |= u64::from(keep) << k;
             }
         }
-        Self { nz, len }
+        Some(Self { masks })
     }
 
     /// The pattern of a matrix whose non-zeros are known to lie in
@@ -285,32 +289,34 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
     /// changes no sum; the ones inside that happen to be zero add `0`.
     #[inline(always)]
     fn from_rows(rows: &[u64; R]) -> Self {
-        let mut nz = [[0u16; C]; R];
-        let mut len = [0usize; R];
-        for (i, &row) in rows.iter().enumerate() {
-            let mut m = row;
-            while m != 0 {
-                // a mask of C ≤ 64 columns: fewer than C bits
-                nz[i][len[i].min(C - 1)] = m.trailing_zeros() as u16;
-                len[i] += 1;
-                m &= m - 1;
-            }
-        }
-        Self { nz, len }
+        Self { masks: *rows }
     }
 
-    /// The non-zero columns of row `i`.
+    /// The non-zero columns of row `i`, in increasing order.
     #[inline(always)]
-    fn row(&self, i: usize) -> &[u16] {
-        &self.nz[i][..self.len[i]]
+    fn row(&self, i: usize) -> Bits {
+        Bits(self.masks[i])
+    }
+
+    /// [`selection`] from the masks: `Some(k)` when every row `m` of `a`
+    /// is the unit vector `e_{k[m]}` (no scan of `a`; a branchy scan was a
+    /// tenth of a 15-state update).
+    #[inline(always)]
+    pub(crate) fn selection(&self, a: &SMatrix<f64, R, C>) -> Option<[usize; R]> {
+        let mut k = [0; R];
+        for (m, k) in k.iter_mut().enumerate() {
+            *k = self.unit(a, m)?;
+        }
+        Some(k)
     }
 
     /// `Some(k)` when row `i` of `a` is the unit vector `e_k`.
     #[inline(always)]
     fn unit(&self, a: &SMatrix<f64, R, C>, i: usize) -> Option<usize> {
-        let k = self.nz[i][0] as usize;
+        let m = self.masks[i];
+        let k = m.trailing_zeros() as usize;
         #[allow(clippy::float_cmp)] // exactly one is what makes a copy exact
-        (self.len[i] == 1 && a[(i, k)] == 1.0).then_some(k)
+        (m.count_ones() == 1 && a[(i, k)] == 1.0).then_some(k)
     }
 
     /// `A B` by the rows of `A`: row `i` is `Σ_k a_ik B[k, :]` over the
@@ -322,8 +328,7 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
             Some(k) => b[(k, j)],
             None => {
                 let mut v = 0.0;
-                for &k in self.row(i) {
-                    let k = k as usize;
+                for k in self.row(i) {
                     v += a[(i, k)] * b[(k, j)];
                 }
                 v
@@ -360,8 +365,7 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
                 let full = C / BLOCK * BLOCK;
                 for start in (0..full).step_by(BLOCK) {
                     let mut sum = [0.0; BLOCK];
-                    for &k in row {
-                        let k = k as usize;
+                    for k in row {
                         let aik = a[(i, k)];
                         // a fixed-size block: the compiler unrolls it (always
                         // there: start + BLOCK <= C)
@@ -373,8 +377,7 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
                     out[start..start + BLOCK].copy_from_slice(&sum);
                 }
                 let tail = &mut out[full..];
-                for &k in row {
-                    let k = k as usize;
+                for k in row {
                     let (aik, column) = (a[(i, k)], &p[k * C + full..(k + 1) * C]);
                     for (o, v) in tail.iter_mut().zip(column) {
                         *o += aik * v;
@@ -400,7 +403,20 @@ fn sparse_congruence_plus<const R: usize, const C: usize>(
     out: &mut SMatrix<f64, R, R>,
 ) {
     let pa = pattern.p_at(a, p);
-    // (A P Aᵀ)_ij = Σ_k a_jk (P Aᵀ)_ki on the upper triangle, mirrored
+    sparse_times_transpose(a, pattern, &pa, q, out);
+}
+
+/// `A B + Q` for `B = P Aᵀ` (so symmetric): the second half of
+/// [`sparse_congruence_plus`], on the upper triangle, mirrored.
+/// `(A P Aᵀ)_ij = Σ_k a_jk (P Aᵀ)_ki`.
+#[inline(always)]
+fn sparse_times_transpose<const R: usize, const C: usize>(
+    a: &SMatrix<f64, R, C>,
+    pattern: &Pattern<R, C>,
+    pa: &SMatrix<f64, C, R>,
+    q: Option<&SMatrix<f64, R, R>>,
+    out: &mut SMatrix<f64, R, R>,
+) {
     let mut column = [0.0; R];
     for j in 0..R {
         let column = &mut column[..=j];
@@ -415,8 +431,7 @@ fn sparse_congruence_plus<const R: usize, const C: usize>(
                 // they overlap instead of waiting on one chain of additions
                 // (the same terms in the same order per entry)
                 column.fill(0.0);
-                for &k in pattern.row(j) {
-                    let k = k as usize;
+                for k in pattern.row(j) {
                     let ajk = a[(j, k)];
                     for (i, v) in column.iter_mut().enumerate() {
                         *v += ajk * pa[(k, i)];

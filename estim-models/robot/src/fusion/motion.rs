@@ -94,6 +94,7 @@ impl Process for Omnidirectional {
     type State = Body<f64>;
     type Input = ();
 
+    #[inline]
     fn predict<T: Real>(&self, x: &Body<T>, _u: &(), dt: f64) -> Body<T> {
         let vdot = x.accel - x.rate.cross(&x.velocity);
         let d = x.velocity * T::from(dt) + vdot * T::from(0.5 * dt * dt);
@@ -106,6 +107,7 @@ impl Process for Omnidirectional {
         }
     }
 
+    #[inline]
     fn noise(&self, x: &Body<f64>, _u: &(), dt: f64) -> Cov<Body<f64>> {
         let mut q = self.q * dt;
         if self.dynamic {
@@ -115,6 +117,7 @@ impl Process for Omnidirectional {
         q
     }
 
+    #[inline]
     fn jacobian(&self, x: &Body<f64>, _u: &(), dt: f64) -> Option<Jacobian<Body<f64>, Body<f64>>> {
         let r = x.orientation.to_rotation_matrix().into_inner();
         let (w, v) = (x.rate.cross_matrix(), x.velocity.cross_matrix());

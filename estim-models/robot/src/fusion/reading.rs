@@ -235,12 +235,29 @@ impl<const K: usize> Measurement<Body<f64>> for Selected<K> {
     /// (`Exp(-δ) Rᵀ g ≈ Rᵀ g + [Rᵀ g]× δ`). The model's tests hold it
     /// against the derived `H` and central differences.
     fn jacobian(&self, x: &Body<f64>) -> Option<SMatrix<f64, K, 15>> {
-        let [roll, pitch, _] = super::state::euler(&x.orientation);
-        let (sr, cr) = roll.sin_cos();
-        let (sp, cp) = pitch.sin_cos();
-        let w = nalgebra::Matrix3::new(1.0, sr * sp / cp, cr * sp / cp, 0.0, cr, -sr, 0.0, sr / cp, cr / cp);
-        let up = self.gravity.map(|g| (x.orientation.inverse() * Vector3::new(0.0, 0.0, g)).cross_matrix());
         let mut h = SMatrix::<f64, K, 15>::zeros();
+        // W and [Rᵀ g]× only when a row needs them (a wheel odometry
+        // reading of velocities is rows of the identity)
+        let angles = self.vars.iter().any(|v| v.is_angle());
+        let w = if angles {
+            let [roll, pitch, _] = super::state::euler(&x.orientation);
+            let (sr, cr) = roll.sin_cos();
+            let (sp, cp) = pitch.sin_cos();
+            // near gimbal lock (|cos pitch| below 1e-9) W is not defined:
+            // the derived H, which differentiates the model's own h, is
+            // used there
+            if cp.abs() <= 1e-9 {
+                return None;
+            }
+            nalgebra::Matrix3::new(1.0, sr * sp / cp, cr * sp / cp, 0.0, cr, -sr, 0.0, sr / cp, cr / cp)
+        } else {
+            nalgebra::Matrix3::zeros()
+        };
+        let accel = self.vars.iter().any(|v| matches!(v, Var::Ax | Var::Ay | Var::Az));
+        let up = match self.gravity {
+            Some(g) if accel => Some((x.orientation.inverse() * Vector3::new(0.0, 0.0, g)).cross_matrix()),
+            _ => None,
+        };
         for (j, v) in self.vars.iter().enumerate() {
             let i = v.index();
             match i {
@@ -260,9 +277,7 @@ impl<const K: usize> Measurement<Body<f64>> for Selected<K> {
                 _ => h[(j, i)] = 1.0,
             }
         }
-        // near gimbal lock (|cos pitch| below 1e-9) W is not defined: the
-        // derived H, which differentiates the model's own h, is used there
-        if cp.abs() > 1e-9 { Some(h) } else { None }
+        Some(h)
     }
 
     fn gate(&self) -> Gate {
