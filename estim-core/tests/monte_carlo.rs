@@ -164,11 +164,10 @@ fn cards_of_other_methods_do_not_merge() {
 #[test]
 fn the_first_failing_trial_is_the_runs_error() {
     for threads in [1, 3] {
-        let r =
-            MonteCarlo::new(30, 1)
-                .threads(threads)
-                .progress(false)
-                .run::<Vector1<f64>, _, _>(&["kf"], |i, _, _| if i % 10 == 7 { Err(i) } else { Ok(()) });
+        let r = MonteCarlo::new(30, 1)
+            .threads(threads)
+            .progress(false)
+            .run::<Vector1<f64>, _, _>(&["kf"], |i, _, _| if i % 10 == 7 { Err(i) } else { Ok(()) });
         assert_eq!(r.err(), Some(7));
     }
 }
