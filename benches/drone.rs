@@ -76,6 +76,23 @@ fn bench_drone(c: &mut Criterion) {
         })
     });
     assert!(f.covariance().iter().all(|v| v.is_finite()));
+    // the square-root option (issue 13) on the same belief: U-D factors,
+    // Thornton's prediction, Bierman's scalar updates
+    let start = UdEkf::new(x0, p0).unwrap();
+    let mut f = start.clone();
+    g.bench_function("ud-ekf/predict/analytic", |b| {
+        b.iter(|| {
+            f.clone_from(&start);
+            f.predict(black_box(&process), black_box(&imu), 1.0 / 400.0).unwrap();
+        })
+    });
+    g.bench_function("ud-ekf/update/gps-position-3", |b| {
+        b.iter(|| {
+            f.clone_from(&start);
+            black_box(f.update(black_box(&gps), black_box(&z3)).unwrap().nis)
+        })
+    });
+    assert!(f.covariance().iter().all(|v| v.is_finite()));
     g.finish();
 }
 

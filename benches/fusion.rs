@@ -84,6 +84,16 @@ fn bench_step(c: &mut Criterion) {
         })
     });
     assert!(e.covariance().iter().all(|v| v.is_finite()));
+    // the square-root option on the same step (issue 13): U-D factors,
+    // Thornton's prediction and Bierman's scalar updates
+    let mut u = UdEkf::new(x0, p0).unwrap();
+    g.bench_function("ud-ekf-15/predict+odometry-4", |b| {
+        b.iter(|| {
+            u.predict(black_box(&motion), &(), 0.02).unwrap();
+            black_box(black_box(&reading).fuse(&mut u).unwrap().nis)
+        })
+    });
+    assert!(u.covariance().iter().all(|v| v.is_finite()));
     g.finish();
 }
 

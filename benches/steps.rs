@@ -93,6 +93,7 @@ fn bench_steps(c: &mut Criterion) {
     }
     robot_step!("ekf/robot-3/analytic", Ekf::new(x0, p0).unwrap(), unicycle, beacons);
     robot_step!("ekf/robot-3/derived", Ekf::new(x0, p0).unwrap(), Derived(unicycle), beacons.map(Derived));
+    robot_step!("ud-ekf/robot-3/analytic", UdEkf::new(x0, p0).unwrap(), unicycle, beacons);
     robot_step!("ukf/robot-3", Ukf::new(x0, p0, SigmaPoints::merwe(0.5, 2.0, 0.0)).unwrap(), unicycle, beacons);
 
     // the attitude problem: one gyro prediction, then the accelerometer and

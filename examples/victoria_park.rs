@@ -2,7 +2,7 @@
 //! with its 151 trees in the state, against odometry alone.
 //!
 //! ```text
-//! cargo run --release --example victoria_park -- [FILE] [--association known|nn|jcbb] [--compressed] [--out DIR]
+//! cargo run --release --example victoria_park -- [FILE] [--association known|nn|jcbb] [--sensor range-bearing|point] [--sensor-noise FACTOR] [--compressed] [--out DIR]
 //! ```
 //!
 //! reads a GTSAM planar SLAM file (`ODOMETRY` and `LANDMARK` lines; by
@@ -23,10 +23,16 @@
 //! filter (local areas of 2.5 times the farthest sighting): the same
 //! estimate, to rounding.
 //!
+//! `--sensor point` models a sighting as the file gives it, a
+//! vehicle-frame point with the file's covariance, instead of GTSAM's range
+//! and bearing; `--sensor-noise` scales the file's sighting covariances.
+//!
 //! Prints the time and counts of each run, writes `DIR/poses.csv`
 //! (`id,x,y,theta` at every pose id of the file), `DIR/landmarks.csv`
 //! (`id,x,y` by the file's tree ids) and `DIR/dead_reckoning_poses.csv`,
-//! all in the frame of the first pose (default `DIR`:
+//! all in the frame of the first pose, and `DIR/associations.csv`
+//! (`line,tree_id,landmark_id`: the map landmark each sighting went to,
+//! empty when it was refused or ignored) (default `DIR`:
 //! `target/victoria_park`). The plot of track and map with 95 % ellipses
 //! goes to `target/plots/victoria_park_map.svg`.
 
@@ -38,7 +44,7 @@ mod svg;
 mod victoria_park;
 
 use clap::Parser;
-use estim::slam::{Association, NoiseScale, RunOptions};
+use estim::slam::{Association, NoiseScale, RunOptions, SensorModel};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -61,6 +67,13 @@ struct Args {
     /// only; the file's otherwise).
     #[arg(long, default_value = "ml")]
     odometry_noise: String,
+    /// The sighting model: range and bearing with GTSAM's noise, or the
+    /// file's vehicle-frame point with its covariance.
+    #[arg(long, default_value = "range-bearing", value_parser = ["range-bearing", "point"])]
+    sensor: String,
+    /// The factor on the file's sighting covariances.
+    #[arg(long, default_value_t = 1.0)]
+    sensor_noise: f64,
     /// Run Guivant and Nebot's compressed filter (local areas; the same
     /// estimate as the full filter).
     #[arg(long)]
@@ -92,6 +105,8 @@ fn main() -> ExitCode {
         first_estimates: args.linearization == "fej",
         odometry_scale,
         compressed: args.compressed,
+        sensor: if args.sensor == "point" { SensorModel::Point } else { SensorModel::Gtsam },
+        sensor_scale: args.sensor_noise,
         ..RunOptions::default()
     };
     match victoria_park::run_on(&args.file, &[options], &args.out) {

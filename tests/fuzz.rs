@@ -21,8 +21,8 @@ use estim::tracking::mot::{FrameOrder, parse};
 use estim::tracking::track::Detection;
 use estim::tracking::tracker::{ByteTrack, OcSort, Sort, Tracker};
 use estim::{
-    Cov, Ekf, Error, Eskf, Estimator, Kf, LinearMeasurement, LinearProcess, Measurement, Predict, Process, Real, Ukf,
-    Update, check_covariance,
+    Cov, Ekf, Error, Eskf, Estimator, Kf, LinearMeasurement, LinearProcess, Measurement, Predict, Process, Real, UdEkf,
+    Ukf, Update, check_covariance,
 };
 use nalgebra::{Matrix2, Vector2};
 use serde::{Serialize, de::DeserializeOwned};
@@ -220,6 +220,7 @@ fn filters_hold_their_promises_under_random_input() {
         ("Ekf", drive(|| Ekf::new(x0, p0).unwrap(), &mut g, "Ekf")),
         ("Eskf", drive(|| Eskf::new(x0, p0).unwrap(), &mut g, "Eskf")),
         ("Ukf", drive(|| Ukf::new(x0, p0, SigmaPoints::merwe(0.5, 2.0, 0.0)).unwrap(), &mut g, "Ukf")),
+        ("UdEkf", drive(|| UdEkf::new(x0, p0).unwrap(), &mut g, "UdEkf")),
     ];
     for (what, (calls, ok)) in report {
         println!("{what}: {calls} calls, {ok} succeeded");

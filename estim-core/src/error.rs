@@ -129,4 +129,16 @@ pub enum Error {
         /// What overflowed.
         what: &'static str,
     },
+    /// A snapshot that could not be written, or read back: malformed JSON,
+    /// a field missing or of the wrong type, or a check on read-back that
+    /// refused it (its message says which).
+    #[error("snapshot refused: {message}")]
+    Snapshot {
+        /// What was wrong (and where, for one read back).
+        message: String,
+        /// Where in the text (1-based; 0 when writing failed).
+        line: usize,
+        /// The column there (1-based; 0 when writing failed).
+        column: usize,
+    },
 }

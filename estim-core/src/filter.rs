@@ -3,7 +3,8 @@
 //! fuses, and [`PredictStep`] to record a prediction for a smoother. Each
 //! back-end states what it needs of a model as bounds: [`Kf`] takes linear
 //! models only, [`Ekf`] and [`Eskf`] any model (deriving the Jacobians they
-//! are not given), [`Ukf`] any model and never differentiates. Code written
+//! are not given), [`Ukf`] any model and never differentiates, [`UdEkf`] the
+//! [`Ekf`]'s models with its covariance carried as U-D factors. Code written
 //! against these traits runs under any back-end.
 
 mod belief;
@@ -13,6 +14,7 @@ mod eskf;
 mod kf;
 mod linearized;
 pub mod sigma_points;
+mod ud;
 mod ukf;
 
 pub use belief::{Belief, Sampler};
@@ -21,7 +23,8 @@ pub use ekf::Ekf;
 pub use eskf::Eskf;
 pub use kf::Kf;
 #[cfg(feature = "growing")]
-pub(crate) use linearized::{check_measurement, check_nis, gain};
+pub(crate) use linearized::{check_measurement, check_nis, gain, r_lost};
+pub use ud::UdEkf;
 pub use ukf::Ukf;
 
 use crate::error::Error;

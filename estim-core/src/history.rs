@@ -57,10 +57,36 @@ use std::collections::VecDeque;
 mod horizon;
 pub use horizon::Horizon;
 
-/// Times closer than this (seconds) are the same instant. Times are
-/// meant relative to the start of a run: at Unix-epoch magnitudes an `f64`
-/// second is coarser than this.
+/// Times closer than this (seconds) are the same instant, in a run that
+/// starts near time 0. A [`History`] or [`Horizon`] started at a larger
+/// time (a Unix-epoch timestamp, 1.7e9 s, where an `f64` resolves only
+/// 2.4e-7 s) takes as the same instant times closer than
+/// [`same_time`]`(start)`.
 pub const SAME_TIME: f64 = 1e-9;
+
+/// The tolerance of "the same instant" for a run that started at time
+/// `start`: [`SAME_TIME`], or one unit in the last place of `start` when
+/// that is coarser (2.4e-7 s at 1.7e9 s). Inside, times are kept relative
+/// to `start` (steps summed from 0, not onto the epoch timestamp, so they
+/// do not drift by a rounding per step), and a caller's time `t` becomes
+/// `t - start`, exact for any `t` within a factor 2 of `start`; a time the
+/// caller computed as `start + offset` is off the offset by at most half
+/// a unit of `start`, inside the tolerance.
+pub fn same_time(start: f64) -> f64 {
+    let a = start.abs();
+    let ulp = if a.is_finite() { f64::from_bits(a.to_bits() + 1) - a } else { 0.0 };
+    SAME_TIME.max(ulp)
+}
+
+/// How many epochs a [`History`] keeps at most, and inputs a [`Horizon`]
+/// buffers at most, unless told otherwise: the window is in seconds, and
+/// steps of `dt = 0` (an odometry increment's, whose model ignores `dt`)
+/// would otherwise grow it without bound. Past the cap the oldest go first
+/// (the window, or the lag, is then shorter than asked: a window of 100 s
+/// at a 1 kHz IMU needs [`History::set_max_epochs`] of 100,000). A
+/// snapshot written before the cap existed reads back with the larger of
+/// this and what it holds.
+pub const DEFAULT_MAX_STEPS: usize = 65_536;
 
 /// A start time and a span (a history's window, a horizon's lag): `now`
 /// finite, the span finite and not negative.
@@ -146,6 +172,11 @@ where
 /// instant's measurements) and how.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 struct Epoch<S: State, U> {
+    /// The epoch's number, one more than the one before it: what a record
+    /// is fused at (times can repeat: steps of `dt = 0`). Absent from older
+    /// snapshots, numbered on read-back.
+    #[serde(default)]
+    seq: u64,
     /// The instant the step ended at.
     time: f64,
     /// The predicted belief at `time`.
@@ -158,7 +189,12 @@ struct Epoch<S: State, U> {
 /// A measurement fused at an epoch.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 struct Record<Z> {
-    /// The epoch it was fused at (the last one at or before `valid`).
+    /// The number of the epoch it was fused at. Absent from older
+    /// snapshots: found by `epoch` on read-back.
+    #[serde(default)]
+    seq: Option<u64>,
+    /// The time of the epoch it was fused at (the last one at or before
+    /// `valid`).
     epoch: f64,
     /// The time it was valid at.
     valid: f64,
@@ -186,6 +222,11 @@ pub struct History<F: Estimator, P: Process, Z> {
     filter: F,
     process: P,
     window: f64,
+    /// The time the history started at: epoch and record times are
+    /// relative to it.
+    start: f64,
+    /// The most epochs kept.
+    max_epochs: usize,
     epochs: VecDeque<Epoch<F::State, P::Input>>,
     records: VecDeque<Record<Z>>,
     /// Reused for the replayed priors, so that a failed replay changes
@@ -202,6 +243,14 @@ struct Snapshot<F: Estimator, P: Process, Z> {
     filter: F,
     process: P,
     window: f64,
+    /// Absent from the snapshots of before it was kept: their times are
+    /// absolute, that is relative to 0.
+    #[serde(default)]
+    start: f64,
+    /// Absent from the snapshots of before the cap: the larger of the
+    /// default and what it holds.
+    #[serde(default)]
+    max_epochs: Option<usize>,
     epochs: VecDeque<Epoch<F::State, P::Input>>,
     records: VecDeque<Record<Z>>,
 }
@@ -214,11 +263,34 @@ impl<F: Estimator, P: Process, Z> TryFrom<Snapshot<F, P, Z>> for History<F, P, Z
             return bad("epochs in the window", 0.0);
         };
         let (earliest, now) = (first.time, last.time);
-        check_start(now, "window", s.window)?;
+        check_start(s.start, "window", s.window)?;
+        if !now.is_finite() {
+            return bad("epoch time", now);
+        }
+        let max_epochs = s.max_epochs.unwrap_or(DEFAULT_MAX_STEPS.max(s.epochs.len()));
+        if max_epochs == 0 || s.epochs.len() > max_epochs {
+            return bad("epochs in the window", s.epochs.len() as f64);
+        }
+        let same = same_time(s.start);
+        let mut s = s;
+        // older snapshots: epochs numbered in order, records by their time
+        if s.epochs.len() > 1 && s.epochs.iter().all(|e| e.seq == 0) {
+            for (i, e) in s.epochs.iter_mut().enumerate() {
+                e.seq = i as u64;
+            }
+        }
+        for r in s.records.iter_mut().filter(|r| r.seq.is_none()) {
+            let at = s.epochs.partition_point(|e| e.time <= r.epoch + same).saturating_sub(1);
+            r.seq = Some(s.epochs[at].seq);
+        }
+        let first_seq = s.epochs.front().map_or(0, |e| e.seq);
         let mut previous = f64::NEG_INFINITY;
-        for e in &s.epochs {
+        for (i, e) in s.epochs.iter().enumerate() {
             if !(e.time.is_finite() && e.time >= previous) {
                 return bad("epoch time", e.time);
+            }
+            if e.seq != first_seq.wrapping_add(i as u64) {
+                return bad("epoch number", e.seq as f64);
             }
             if let Some((_, dt)) = &e.step
                 && !(dt.is_finite() && *dt >= 0.0)
@@ -229,24 +301,31 @@ impl<F: Estimator, P: Process, Z> TryFrom<Snapshot<F, P, Z>> for History<F, P, Z
         }
         // the measurements: in the window, at or after their epoch, sorted
         // by epoch and then by time (as `update` keeps them)
-        let mut previous = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+        let mut previous = (0, f64::NEG_INFINITY);
         for r in &s.records {
-            let ordered = r.epoch > previous.0 || (r.epoch >= previous.0 && r.valid >= previous.1);
+            let seq = r.seq.unwrap_or(0);
+            let Some(at) = seq.checked_sub(first_seq).and_then(|i| s.epochs.get(i as usize)) else {
+                return bad("measurement epoch", seq as f64);
+            };
+            let ordered = seq > previous.0 || (seq == previous.0 && r.valid >= previous.1);
             if !(r.epoch.is_finite()
+                && (r.epoch - at.time).abs() <= same
                 && r.valid.is_finite()
-                && r.epoch >= earliest - SAME_TIME
-                && r.valid >= r.epoch - SAME_TIME
-                && r.valid <= now + SAME_TIME
+                && r.epoch >= earliest - same
+                && r.valid >= r.epoch - same
+                && r.valid <= now + same
                 && ordered)
             {
                 return bad("measurement time", r.valid);
             }
-            previous = (r.epoch, r.valid);
+            previous = (seq, r.valid);
         }
         Ok(Self {
             filter: s.filter,
             process: s.process,
             window: s.window,
+            start: s.start,
+            max_epochs,
             epochs: s.epochs,
             records: s.records,
             scratch: Vec::new(),
@@ -271,8 +350,34 @@ where
     pub fn new(filter: F, process: P, now: f64, window: f64) -> Result<Self, Error> {
         check_start(now, "window", window)?;
         let mut epochs = VecDeque::new();
-        epochs.push_back(Epoch { time: now, prior: filter.belief().clone(), step: None });
-        Ok(Self { filter, process, window, epochs, records: VecDeque::new(), scratch: Vec::new() })
+        epochs.push_back(Epoch { seq: 0, time: 0.0, prior: filter.belief().clone(), step: None });
+        Ok(Self {
+            filter,
+            process,
+            window,
+            start: now,
+            max_epochs: DEFAULT_MAX_STEPS,
+            epochs,
+            records: VecDeque::new(),
+            scratch: Vec::new(),
+        })
+    }
+
+    /// Keeps at most `max_epochs` epochs from now on (the oldest leave
+    /// first, before the window has passed them; default
+    /// [`DEFAULT_MAX_STEPS`]). A cap below what the history holds forgets
+    /// the oldest epochs and their measurements at once.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for 0; nothing changes.
+    pub fn set_max_epochs(&mut self, max_epochs: usize) -> Result<(), Error> {
+        if max_epochs == 0 {
+            return Err(Error::InvalidParameter { what: "history max_epochs", value: 0.0, expected: "at least 1" });
+        }
+        self.max_epochs = max_epochs;
+        self.forget();
+        Ok(())
     }
 
     /// The filter, at the present.
@@ -287,12 +392,12 @@ where
 
     /// The present: the time of the filter's estimate.
     pub fn now(&self) -> f64 {
-        self.epochs.back().map_or(f64::NAN, |e| e.time)
+        self.start + self.epochs.back().map_or(f64::NAN, |e| e.time)
     }
 
     /// The oldest time a measurement can still be fused at.
     pub fn earliest(&self) -> f64 {
-        self.epochs.front().map_or(f64::NAN, |e| e.time)
+        self.start + self.epochs.front().map_or(f64::NAN, |e| e.time)
     }
 
     /// The history's window, seconds.
@@ -317,20 +422,28 @@ where
     /// As [`Predict::predict`]; nothing changes on error.
     pub fn predict(&mut self, u: &P::Input, dt: f64) -> Result<(), Error> {
         self.filter.predict(&self.process, u, dt)?;
-        let time = self.now() + dt;
-        self.epochs.push_back(Epoch { time, prior: self.filter.belief().clone(), step: Some((u.clone(), dt)) });
-        // forget what left the window (keeping the epoch at its start)
-        while self.epochs.len() > 1 && self.epochs[1].time <= time - self.window {
+        let (seq, time) = self.epochs.back().map_or((0, 0.0), |e| (e.seq.wrapping_add(1), e.time + dt));
+        self.epochs.push_back(Epoch { seq, time, prior: self.filter.belief().clone(), step: Some((u.clone(), dt)) });
+        self.forget();
+        Ok(())
+    }
+
+    /// Forgets what left the window (keeping the epoch at its start) or
+    /// is past the count, and the measurements of forgotten epochs.
+    fn forget(&mut self) {
+        let time = self.epochs.back().map_or(0.0, |e| e.time);
+        while self.epochs.len() > 1
+            && (self.epochs[1].time <= time - self.window || self.epochs.len() > self.max_epochs)
+        {
             self.epochs.pop_front();
             if let Some(first) = self.epochs.front_mut() {
                 first.step = None;
             }
         }
-        let earliest = self.earliest();
-        while self.records.front().is_some_and(|r| r.epoch < earliest - SAME_TIME) {
+        let first = self.epochs.front().map_or(0, |e| e.seq);
+        while self.records.front().is_some_and(|r| r.seq.unwrap_or(0) < first) {
             self.records.pop_front();
         }
-        Ok(())
     }
 
     /// Fuses `z`, valid at time `t`: now if `t` is the present, otherwise at
@@ -358,18 +471,20 @@ where
     /// As [`History::update`]; on error nothing changes, none of them is
     /// fused.
     pub fn update_all<const N: usize>(&mut self, t: f64, zs: [Z; N]) -> Result<[Fused; N], Error> {
-        let (earliest, now) = (self.earliest(), self.now());
-        if !(t.is_finite() && t >= earliest - SAME_TIME && t <= now + SAME_TIME) {
-            return Err(Error::OutOfWindow { time: t, earliest, latest: now });
+        let (earliest, now) = (self.epochs.front().map_or(0.0, |e| e.time), self.epochs.back().map_or(0.0, |e| e.time));
+        let same = same_time(self.start);
+        // relative to the start, where the epochs are
+        let t_abs = t;
+        let t = t - self.start;
+        if !(t.is_finite() && t >= earliest - same && t <= now + same) {
+            return Err(Error::OutOfWindow { time: t_abs, earliest: self.earliest(), latest: self.now() });
         }
         // the epoch to fuse at: the last one at or before t
-        let at = self.epochs.partition_point(|e| e.time <= t + SAME_TIME).saturating_sub(1);
-        let epoch = self.epochs[at].time;
+        let at = self.epochs.partition_point(|e| e.time <= t + same).saturating_sub(1);
+        let (epoch, seq) = (self.epochs[at].time, self.epochs[at].seq);
         // where the new records go: after the records of earlier epochs and
         // of this epoch valid no later than t
-        let slot = self
-            .records
-            .partition_point(|r| r.epoch < epoch - SAME_TIME || (r.epoch <= epoch + SAME_TIME && r.valid <= t));
+        let slot = self.records.partition_point(|r| r.seq < Some(seq) || (r.seq == Some(seq) && r.valid <= t));
         let mut reports = [Fused { nis: 0.0, test_ratio: 0.0, accepted: false, dof: 0, log_likelihood: 0.0 }; N];
         if at + 1 == self.epochs.len() && slot == self.records.len() {
             // the present, and nothing fused here is later: no replay
@@ -388,7 +503,7 @@ where
                     }
                 }
             }
-            self.records.extend(zs.into_iter().map(|z| Record { epoch, valid: t, measurement: z }));
+            self.records.extend(zs.into_iter().map(|z| Record { seq: Some(seq), epoch, valid: t, measurement: z }));
             return Ok(reports);
         }
         let saved = self.filter.belief().clone();
@@ -399,7 +514,7 @@ where
                     e.prior = prior;
                 }
                 for (i, z) in zs.into_iter().enumerate() {
-                    self.records.insert(slot + i, Record { epoch, valid: t, measurement: z });
+                    self.records.insert(slot + i, Record { seq: Some(seq), epoch, valid: t, measurement: z });
                 }
                 Ok(reports)
             }
@@ -417,8 +532,8 @@ where
     fn replay(&mut self, at: usize, slot: usize, zs: &[Z], reports: &mut [Fused]) -> Result<(), Error> {
         self.scratch.clear();
         self.filter.restore(self.epochs[at].prior.clone());
-        let start = self.epochs[at].time;
-        let mut next = self.records.partition_point(|r| r.epoch < start - SAME_TIME);
+        let start = self.epochs[at].seq;
+        let mut next = self.records.partition_point(|r| r.seq < Some(start));
         for record in self.records.range(next..slot) {
             record.measurement.fuse(&mut self.filter)?;
         }
@@ -434,7 +549,7 @@ where
                 self.filter.predict(&self.process, u, *dt)?;
                 self.scratch.push(self.filter.belief().clone());
             }
-            while next < self.records.len() && self.records[next].epoch <= epoch.time + SAME_TIME {
+            while next < self.records.len() && self.records[next].seq <= Some(epoch.seq) {
                 self.records[next].measurement.fuse(&mut self.filter)?;
                 next += 1;
             }
@@ -447,6 +562,6 @@ impl<F: Estimator, P: Process, Z> History<F, P, Z> {
     /// The beliefs predicted at each epoch of the window, oldest first, with
     /// their times (before each instant's measurements).
     pub fn priors(&self) -> impl Iterator<Item = (f64, &Belief<F::State>)> {
-        self.epochs.iter().map(|e| (e.time, &e.prior))
+        self.epochs.iter().map(|e| (self.start + e.time, &e.prior))
     }
 }

@@ -149,7 +149,10 @@ pub struct Fused {
 /// statistics and the gate's verdict.
 ///
 /// `O` is the measurement space, `S` the state space.
+/// Built by the back-ends only (`#[non_exhaustive]`): its `log_det` is of
+/// `covariance` as the update factorised it.
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct Innovation<O: Space, S: Space> {
     /// `y = z ⊟ h(x)`, the residual of the prior.
     pub residual: Tangent<O>,
@@ -163,6 +166,10 @@ pub struct Innovation<O: Space, S: Space> {
     pub test_ratio: f64,
     /// Whether the measurement passed the gate and was fused.
     pub accepted: bool,
+    /// `ln det S`, from the factorisation the gain was solved with (NaN
+    /// when unknown: [`log_likelihood`](Self::log_likelihood) then
+    /// factorises `S` itself).
+    pub log_det: f64,
 }
 
 impl<O, S, const M: usize, const D: usize> Innovation<O, S>
@@ -172,10 +179,15 @@ where
 {
     /// `log N(y; 0, S)`, the measurement's log-likelihood under the prior.
     pub fn log_likelihood(&self) -> f64 {
-        match Ldl::new(&self.covariance) {
-            Some(f) => -0.5 * (self.nis + f.log_det() + M as f64 * (2.0 * std::f64::consts::PI).ln()),
-            None => f64::NEG_INFINITY,
-        }
+        let log_det = if self.log_det.is_nan() {
+            match Ldl::new(&self.covariance) {
+                Some(f) => f.log_det(),
+                None => return f64::NEG_INFINITY,
+            }
+        } else {
+            self.log_det
+        };
+        -0.5 * (self.nis + log_det + M as f64 * (2.0 * std::f64::consts::PI).ln())
     }
 
     /// The scalar parts of the report, the same for every measurement type

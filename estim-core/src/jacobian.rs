@@ -435,15 +435,21 @@ where
     P: Process,
     P::State: State<Dim = Const<D>>,
 {
-    let (fx, f, _) = process_jacobian_patterned::<P, D>(process, x, u, dt);
-    (fx, f)
+    match process.jacobian(x, u, dt) {
+        Some(f) => (process.predict::<f64>(x, u, dt), f),
+        None => {
+            let (fx, f, _) = derived_process_jacobian::<P, D>(process, x, u, dt);
+            (fx, f)
+        }
+    }
 }
 
-/// [`process_jacobian`] with the pattern of a packed derived `F` (bit `k`
+/// `f(x)`, its derived `F` and the pattern of a packed derived `F` (bit `k`
 /// of row `i`: `F[i, k]` may be non-zero; every other entry is exactly
-/// zero), `None` for an analytic or unpacked one.
+/// zero; `None` for an unpacked one), the model's own Jacobian not asked
+/// for.
 #[inline]
-pub(crate) fn process_jacobian_patterned<P, const D: usize>(
+pub(crate) fn derived_process_jacobian<P, const D: usize>(
     process: &P,
     x: &P::State,
     u: &P::Input,
@@ -453,10 +459,7 @@ where
     P: Process,
     P::State: State<Dim = Const<D>>,
 {
-    match process.jacobian(x, u, dt) {
-        Some(f) => (process.predict::<f64>(x, u, dt), f, None),
-        None => patterned_pass::<_, _, _, D, D>(&ProcessMap { process, u, dt }, x),
-    }
+    patterned_pass::<_, _, _, D, D>(&ProcessMap { process, u, dt }, x)
 }
 
 /// `h(x)` and `H`: analytic when supplied, derived otherwise.

@@ -2,7 +2,7 @@
 //!
 //! A model is written once, over a generic scalar ([`Real`]), on named state
 //! spaces ([`Space`], usually from `#[derive(State)]`). Back-ends ([`Kf`],
-//! [`Ekf`], [`Eskf`], [`Ukf`]) run it through one interface ([`Estimator`],
+//! [`Ekf`], [`Eskf`], [`Ukf`], the U-D factored [`UdEkf`]) run it through one interface ([`Estimator`],
 //! [`Predict`], [`Update`]); the EKF derives every Jacobian it is not given
 //! ([`jacobian`]). Every update reports its innovation and gate verdict
 //! ([`Innovation`], [`Gate`]); every failure is a typed [`Error`] that leaves
@@ -27,6 +27,7 @@ pub mod model;
 pub mod random;
 pub mod scalar;
 pub mod smoother;
+pub mod snapshot;
 pub mod space;
 
 pub use classic::{LowPass, MovingAverage, RunningAverage, Sample, StreamFilter};
@@ -35,7 +36,7 @@ pub use error::Error;
 /// `#[derive(State)]`: a named state or measurement layout from a struct.
 pub use estim_derive::State;
 pub use filter::{
-    Belief, Bounded, Ekf, Eskf, Estimator, Kf, Predict, PredictStep, Sampler, Step, Ukf, Update, sigma_points,
+    Belief, Bounded, Ekf, Eskf, Estimator, Kf, Predict, PredictStep, Sampler, Step, UdEkf, Ukf, Update, sigma_points,
 };
 pub use innovation::{Fused, Gate, Innovation};
 pub use jacobian::{reset_jacobian, transport_jacobian};

@@ -2,7 +2,8 @@
 //! fixed-size matrices: the checks a covariance must pass ([`check_covariance`]),
 //! the congruence `A P Aᵀ (+ Q)` kernels that keep a covariance exactly
 //! symmetric (dense, or skipping the zeros of a sparse `A`), and the
-//! `L D Lᵀ` factorisation ([`Ldl`]) every update's gain and NIS come from.
+//! `L D Lᵀ` factorisation ([`Ldl`]) every update's gain and NIS come from,
+//! and the U-D factors the square-root back-end carries.
 //!
 //! This layer knows matrices only: no spaces, models or filters (it sits
 //! right above [`crate::error`]).
@@ -10,6 +11,7 @@
 mod checks;
 mod congruence;
 mod ldl;
+mod ud;
 
 pub use checks::check_covariance;
 #[cfg(feature = "growing")]
@@ -24,3 +26,4 @@ pub(crate) use congruence::{
     selection, symmetrize,
 };
 pub use ldl::Ldl;
+pub(crate) use ud::{bierman, thornton, ud_factor, ud_product, ud_valid, unit_upper_solve};

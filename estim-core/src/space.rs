@@ -24,7 +24,7 @@ pub(crate) use joint::Sum;
 pub use rotation::{exp_rotation, log_rotation, right_jacobian};
 
 use crate::error::Error;
-use crate::linalg::check_covariance;
+use crate::linalg::{check_covariance, ud_product, ud_valid};
 use crate::scalar::{Derivatives, Real};
 use nalgebra::{Const, SMatrix, SVector};
 use serde::Serialize;
@@ -64,6 +64,15 @@ pub trait Dimension: 'static {
     ///
     /// As [`check_covariance`], naming `what`.
     fn check_covariance(what: &'static str, m: &Self::Square, semi: bool) -> Result<(), Error>;
+    /// Whether `ud`, U-D factors as [`UdEkf`](crate::UdEkf) keeps them
+    /// (`U` above the diagonal, `D ≥ 0` on it, zeros below, all finite),
+    /// multiplies to `p` (`U D Uᵀ` to `1e-12` of `p`'s largest entry).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] naming `what` when `ud` is not such
+    /// factors.
+    fn ud_factors_of(what: &'static str, ud: &Self::Square, p: &Self::Square) -> Result<bool, Error>;
 }
 
 impl<const N: usize> Dimension for Const<N> {
@@ -88,6 +97,16 @@ impl<const N: usize> Dimension for Const<N> {
     }
     fn check_covariance(what: &'static str, m: &SMatrix<f64, N, N>, semi: bool) -> Result<(), Error> {
         check_covariance(what, m, semi)
+    }
+    fn ud_factors_of(what: &'static str, ud: &SMatrix<f64, N, N>, p: &SMatrix<f64, N, N>) -> Result<bool, Error> {
+        if !ud_valid(ud) {
+            return Err(Error::InvalidParameter {
+                what,
+                value: f64::NAN,
+                expected: "finite, D ≥ 0 on the diagonal, zeros below it",
+            });
+        }
+        Ok((ud_product(ud) - p).amax() <= 1e-12 * p.amax())
     }
 }
 

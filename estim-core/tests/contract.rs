@@ -31,7 +31,7 @@ use approx::assert_relative_eq;
 use estim_core::sigma_points::SigmaPoints;
 use estim_core::{
     Bounded, Ekf, Error, Eskf, Estimator, Kf, LinearMeasurement, LinearModel, LinearSensor, Measurement, NO_INPUT,
-    PredictStep, Real, Ukf, Update,
+    PredictStep, Real, UdEkf, Ukf, Update,
 };
 use nalgebra::{Matrix1, Matrix1x2, Matrix2, Matrix2x1, Vector1, Vector2};
 use serde::Serialize;
@@ -152,6 +152,10 @@ trait Contract:
     fn own_tampers() -> Vec<Tamper> {
         Vec::new()
     }
+    /// What a hand edit of the snapshot's belief also edits: fields the
+    /// back-end derives from the belief (the `UdEkf`'s factors, which
+    /// would otherwise no longer multiply to the edited `P`).
+    fn after_belief_edit(_snapshot: &mut Value) {}
 }
 
 impl Contract for Kf<X> {
@@ -189,6 +193,24 @@ impl Contract for Ukf<X> {
             ("alpha = -1", |v| v["points"]["Merwe"]["alpha"] = json!(-1.0), "parameter alpha"),
             // λ = α²(n + κ) - n = -2: the points span no covariance
             ("n + lambda = 0", |v| v["points"]["Merwe"]["kappa"] = json!(-2.0), "parameter n + lambda"),
+        ]
+    }
+}
+
+impl Contract for UdEkf<X> {
+    fn make(x0: X, p0: Matrix2<f64>) -> Result<Self, Error> {
+        UdEkf::new(x0, p0)
+    }
+    fn after_belief_edit(snapshot: &mut Value) {
+        // without factors the next step factors the belief
+        snapshot.as_object_mut().unwrap().remove("factors");
+    }
+    fn own_tampers() -> Vec<Tamper> {
+        // factors are stored column by column: [D₀, 0, U₀₁, D₁]
+        vec![
+            ("a negative D", |v| v["factors"][0] = json!(-1.0), "U-D factors of P"),
+            ("an entry below the diagonal", |v| v["factors"][1] = json!(0.5), "U-D factors of P"),
+            ("a NaN (null) factor", |v| v["factors"][2] = Value::Null, "invalid type: null"),
         ]
     }
 }
@@ -363,6 +385,7 @@ fn bad_snapshots_are_refused<F: Contract>() {
 fn semi_definite_snapshots<F: Contract>() {
     let mut v = serde_json::to_value(warmed::<F>(3)).unwrap();
     v.pointer_mut(F::BELIEF).unwrap()["p"] = json!([1.0, 1.0, 1.0, 1.0]);
+    F::after_belief_edit(&mut v);
     if !F::SEMI_DEFINITE {
         return assert_refused::<F>(&v, "a singular covariance", "not positive definite");
     }
@@ -417,6 +440,7 @@ contract! {
     ekf: Ekf<X>,
     eskf: Eskf<X>,
     ukf: Ukf<X>,
+    ud_ekf: UdEkf<X>,
     bounded_ekf: Bounded<Ekf<X>, 2>,
 }
 
@@ -428,6 +452,7 @@ fn snapshot_layouts() {
     assert_eq!(fields(serde_json::to_value(warmed::<Ekf<X>>(0)).unwrap()), ["belief"]);
     assert_eq!(fields(serde_json::to_value(warmed::<Eskf<X>>(0)).unwrap()), ["belief", "frozen"]);
     assert_eq!(fields(serde_json::to_value(warmed::<Ukf<X>>(0)).unwrap()), ["belief", "points"]);
+    assert_eq!(fields(serde_json::to_value(warmed::<UdEkf<X>>(0)).unwrap()), ["belief", "factors"]);
     assert_eq!(fields(serde_json::to_value(warmed::<Bounded<Ekf<X>, 2>>(0)).unwrap()), ["ceiling", "floor", "inner"]);
     let kf = snapshot(&warmed::<Kf<X>>(0));
     assert_eq!(kf, r#"{"belief":{"x":[0.0,1.0],"p":[1.0,0.2,0.2,2.0]}}"#);

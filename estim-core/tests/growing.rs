@@ -456,11 +456,15 @@ fn snapshots_round_trip_bit_for_bit_and_bad_ones_are_refused() {
     let _ = ok.fixed().oplus(&Vector3::zeros());
 }
 
-/// A perfect reading (`R = 0`) of a block known exactly rounds the updated
-/// variance below zero: the update refuses it (a filter whose own snapshot
-/// it would refuse to read back must not be made) and changes nothing.
+/// A perfect reading (`R = 0`) of a block known exactly: `P - K Uᵀ` rounded
+/// the updated variance below zero in about 45 % of these cases (a
+/// reviewer's reproduction), and the update was refused. `R` is lost in
+/// `S` there, so the columns the reading touches now come from the Joseph
+/// form (`growing/update.rs`): every update is taken, its variances are
+/// not negative, and its snapshot reads back (a filter whose own snapshot
+/// it would refuse must not be made). A refusal still changes nothing.
 #[test]
-fn an_update_whose_result_is_not_a_covariance_is_refused() {
+fn a_perfect_reading_of_an_exact_block_is_a_covariance() {
     struct Offset(f64);
     impl Measurement<Joint<f64, f64, 2>> for Offset {
         type Output = f64;
@@ -480,7 +484,8 @@ fn an_update_whose_result_is_not_a_covariance_is_refused() {
         let before = serde_json::to_string(&g).unwrap();
         match g.update(1, &Offset(0.0), &(2.5 + 0.003 * k as f64)) {
             Ok(_) => {
-                // accepted: then its snapshot reads back
+                // accepted: a covariance, whose snapshot reads back
+                assert!((0..3).all(|i| g.covariance(i, i) >= 0.0), "k = {k}");
                 let text = serde_json::to_string(&g).unwrap();
                 assert!(serde_json::from_str::<GrowingEkf<f64, f64>>(&text).is_ok());
             }
@@ -491,8 +496,7 @@ fn an_update_whose_result_is_not_a_covariance_is_refused() {
             }
         }
     }
-    // the reviewer's reproduction rounded below zero in about 45 % of cases
-    assert!(refused > 0);
+    assert_eq!(refused, 0);
 }
 
 // ---------------------------------------------------------------------------

@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 /// own layer or above.
 const LAYERS: &[&[&str]] = &[
     &["error"],
-    &["linalg", "chi_square", "classic", "random"],
+    &["linalg", "chi_square", "classic", "random", "snapshot"],
     &["scalar"],
     &["space"],
     &["innovation"],

@@ -1,7 +1,7 @@
 //! Bad input is a typed error and leaves the filter exactly as it was.
 //!
 //! Each check is written once, generically over the back-end, and run for
-//! `Kf`, `Ekf` and `Ukf` on a linear model, and for `Ekf` and `Ukf` on the
+//! `Kf`, `Ekf`, `UdEkf` and `Ukf` on a linear model, and for `Ekf`, `UdEkf` and `Ukf` on the
 //! nonlinear pendulum as well. "Exactly as before" is the filter's own
 //! `PartialEq` against a clone taken before the call. The expected error
 //! variants and fields come from the contract in `error.rs` and the docs of
@@ -15,7 +15,7 @@ use approx::assert_relative_eq;
 use estim_core::sigma_points::SigmaPoints;
 use estim_core::{
     Cov, Ekf, Error, Estimator, Gate, Innovation, Kf, LinearMeasurement, LinearModel, LinearProcess, LinearSensor,
-    Measurement, NO_INPUT, Predict, Process, Real, Space, Ukf, Update, check_covariance, matrix_from_rows,
+    Measurement, NO_INPUT, Predict, Process, Real, Space, UdEkf, Ukf, Update, check_covariance, matrix_from_rows,
     state_from_slice, vector_from_slice,
 };
 use models::{BobSensor, Pendulum};
@@ -41,6 +41,9 @@ fn kf() -> Kf<State> {
 }
 fn ekf() -> Ekf<State> {
     Ekf::new(x0(), p0()).unwrap()
+}
+fn ud() -> UdEkf<State> {
+    UdEkf::new(x0(), p0()).unwrap()
 }
 fn ukf() -> Ukf<State> {
     Ukf::new(x0(), p0(), merwe()).unwrap()
@@ -222,9 +225,11 @@ fn nan_or_infinite_measurement() {
         let z = Vector1::new(bad);
         check_non_finite_measurement(warmed(kf()), &s, z);
         check_non_finite_measurement(warmed(ekf()), &s, z);
+        check_non_finite_measurement(warmed(ud()), &s, z);
         check_non_finite_measurement(warmed(ukf()), &s, z);
         let zz = Vector2::new(0.1, bad);
         check_non_finite_measurement(warmed_pendulum(ekf()), &BobSensor::new(), zz);
+        check_non_finite_measurement(warmed_pendulum(ud()), &BobSensor::new(), zz);
         check_non_finite_measurement(warmed_pendulum(ukf()), &BobSensor::new(), zz);
     }
 }
@@ -236,9 +241,11 @@ fn nan_in_measurement_noise() {
     let nan_r = |e: &Error| *e == Error::NonFinite { what: "measurement noise R" };
     check_bad_noise(warmed(kf()), &s, &z, nan_r);
     check_bad_noise(warmed(ekf()), &s, &z, nan_r);
+    check_bad_noise(warmed(ud()), &s, &z, nan_r);
     check_bad_noise(warmed(ukf()), &s, &z, nan_r);
     let inf = raw_position(f64::INFINITY);
     check_bad_noise(warmed(ekf()), &inf, &z, nan_r);
+    check_bad_noise(warmed(ud()), &inf, &z, nan_r);
 }
 
 /// NaN off the diagonal of a 2-D `R` (where the diagonal checks cannot see
@@ -253,6 +260,7 @@ fn nan_off_the_diagonal_of_measurement_noise() {
         let nan_r = |e: &Error| *e == Error::NonFinite { what: "measurement noise R" };
         check_bad_noise(warmed(kf()), &s, &z, nan_r);
         check_bad_noise(warmed(ekf()), &s, &z, nan_r);
+        check_bad_noise(warmed(ud()), &s, &z, nan_r);
         check_bad_noise(warmed(ukf()), &s, &z, nan_r);
     }
 }
@@ -264,6 +272,7 @@ fn negative_variance_in_measurement_noise() {
     let expected = Error::NegativeVariance { what: "measurement noise R", index: 0, value: -0.5 };
     check_update_error(warmed(kf()), &s, &z, expected.clone());
     check_update_error(warmed(ekf()), &s, &z, expected.clone());
+    check_update_error(warmed(ud()), &s, &z, expected.clone());
     check_update_error(warmed(ukf()), &s, &z, expected);
 }
 
@@ -280,12 +289,14 @@ fn innovation_covariance_not_positive_definite() {
     let expected = Error::NotPositiveDefinite { what: "measurement noise R" };
     check_update_error(Kf::new(x0(), tiny).unwrap(), &s, &z, expected.clone());
     check_update_error(Ekf::new(x0(), tiny).unwrap(), &s, &z, expected.clone());
+    check_update_error(UdEkf::new(x0(), tiny).unwrap(), &s, &z, expected.clone());
     check_update_error(Ukf::new(x0(), tiny, merwe()).unwrap(), &s, &z, expected);
     // a reading that sees nothing, without noise: S = 0
     let blind = RawSensor { h: Matrix2::zeros(), r: Matrix2::zeros() };
     let expected = Error::NotPositiveDefinite { what: "innovation covariance S" };
     check_update_error(Kf::new(x0(), tiny).unwrap(), &blind, &z, expected.clone());
     check_update_error(Ekf::new(x0(), tiny).unwrap(), &blind, &z, expected.clone());
+    check_update_error(UdEkf::new(x0(), tiny).unwrap(), &blind, &z, expected.clone());
     check_update_error(Ukf::new(x0(), tiny, merwe()).unwrap(), &blind, &z, expected);
 }
 
@@ -297,6 +308,7 @@ fn gate_of_the_wrong_dimension() {
     let expected = Error::GateDimension { gate: 3, measurement: 1 };
     check_update_error(warmed(kf()), &s, &z, expected.clone());
     check_update_error(warmed(ekf()), &s, &z, expected.clone());
+    check_update_error(warmed(ud()), &s, &z, expected.clone());
     check_update_error(warmed(ukf()), &s, &z, expected);
 }
 
@@ -308,8 +320,10 @@ fn negative_or_non_finite_time_step() {
     let m = constant_velocity();
     check_bad_dt(warmed(kf()), &m, &NO_INPUT);
     check_bad_dt(warmed(ekf()), &m, &NO_INPUT);
+    check_bad_dt(warmed(ud()), &m, &NO_INPUT);
     check_bad_dt(warmed(ukf()), &m, &NO_INPUT);
     check_bad_dt(warmed_pendulum(ekf()), &Pendulum::new(), &0.0);
+    check_bad_dt(warmed_pendulum(ud()), &Pendulum::new(), &0.0);
     check_bad_dt(warmed_pendulum(ukf()), &Pendulum::new(), &0.0);
 }
 
@@ -320,12 +334,14 @@ fn process_model_returning_nan() {
     let predicted = Error::NonFinite { what: "predicted state" };
     check_predict_error(warmed(kf()), &nan, &(), predicted.clone());
     check_predict_error(warmed(ekf()), &nan, &(), predicted.clone());
+    check_predict_error(warmed(ud()), &nan, &(), predicted.clone());
     let sigma = Error::NonFinite { what: "predicted sigma points" };
     check_predict_error(warmed(ukf()), &nan, &(), sigma.clone());
 
     // the nonlinear pendulum with a NaN parameter
     let broken = Pendulum { g_over_l: f64::NAN, ..Pendulum::new() };
-    check_predict_error(warmed_pendulum(ekf()), &broken, &0.0, predicted);
+    check_predict_error(warmed_pendulum(ekf()), &broken, &0.0, predicted.clone());
+    check_predict_error(warmed_pendulum(ud()), &broken, &0.0, predicted);
     check_predict_error(warmed_pendulum(ukf()), &broken, &0.0, sigma);
 }
 
@@ -335,6 +351,7 @@ fn process_noise_with_a_negative_variance() {
     let expected = Error::NegativeVariance { what: "process noise Q", index: 1, value: -2e-3 };
     check_predict_error(warmed(kf()), &bad, &(), expected.clone());
     check_predict_error(warmed(ekf()), &bad, &(), expected.clone());
+    check_predict_error(warmed(ud()), &bad, &(), expected.clone());
     check_predict_error(warmed(ukf()), &bad, &(), expected);
 }
 
@@ -345,6 +362,7 @@ fn process_noise_with_nan() {
         let bad = RawProcess { f: Matrix2::identity(), q };
         check_predict_error(warmed(kf()), &bad, &(), expected.clone());
         check_predict_error(warmed(ekf()), &bad, &(), expected.clone());
+        check_predict_error(warmed(ud()), &bad, &(), expected.clone());
         check_predict_error(warmed(ukf()), &bad, &(), expected.clone());
     }
 }
@@ -360,10 +378,12 @@ fn initial_covariance_not_positive_definite() {
     let expected = Error::NotPositiveDefinite { what: "covariance P" };
     assert_eq!(Kf::new(x0(), p).unwrap_err(), expected);
     assert_eq!(Ekf::new(x0(), p).unwrap_err(), expected);
+    assert_eq!(UdEkf::new(x0(), p).unwrap_err(), expected);
     assert_eq!(Ukf::new(x0(), p, merwe()).unwrap_err(), expected);
     // positive semi-definite is not enough for P0
     let singular = Matrix2::new(1.0, 1.0, 1.0, 1.0);
     assert_eq!(Ekf::new(x0(), singular).unwrap_err(), expected);
+    assert_eq!(UdEkf::new(x0(), singular).unwrap_err(), expected);
 }
 
 /// Entry (1, 0) is 0.25, entry (0, 1) is 0.5: the worst asymmetry is 0.25
@@ -380,6 +400,7 @@ fn initial_covariance_not_symmetric() {
     };
     check(Kf::new(x0(), p).unwrap_err());
     check(Ekf::new(x0(), p).unwrap_err());
+    check(UdEkf::new(x0(), p).unwrap_err());
     check(Ukf::new(x0(), p, merwe()).unwrap_err());
 }
 
@@ -389,11 +410,13 @@ fn initial_covariance_or_state_with_nan() {
     let expected = Error::NonFinite { what: "covariance P" };
     assert_eq!(Kf::new(x0(), p).unwrap_err(), expected);
     assert_eq!(Ekf::new(x0(), p).unwrap_err(), expected);
+    assert_eq!(UdEkf::new(x0(), p).unwrap_err(), expected);
     assert_eq!(Ukf::new(x0(), p, merwe()).unwrap_err(), expected);
     let x = Vector2::new(0.0, f64::INFINITY);
     let expected = Error::NonFinite { what: "state" };
     assert_eq!(Kf::new(x, p0()).unwrap_err(), expected);
     assert_eq!(Ekf::new(x, p0()).unwrap_err(), expected);
+    assert_eq!(UdEkf::new(x, p0()).unwrap_err(), expected);
     assert_eq!(Ukf::new(x, p0(), merwe()).unwrap_err(), expected);
 }
 
@@ -403,6 +426,7 @@ fn negative_initial_variance() {
     let expected = Error::NegativeVariance { what: "covariance P", index: 1, value: -1.0 };
     assert_eq!(Kf::new(x0(), p).unwrap_err(), expected);
     assert_eq!(Ekf::new(x0(), p).unwrap_err(), expected);
+    assert_eq!(UdEkf::new(x0(), p).unwrap_err(), expected);
     assert_eq!(Ukf::new(x0(), p, merwe()).unwrap_err(), expected);
 }
 
@@ -411,6 +435,7 @@ fn negative_initial_variance() {
 fn bad_reset_leaves_the_filter() {
     check_bad_reset(warmed(kf()));
     check_bad_reset(warmed(ekf()));
+    check_bad_reset(warmed(ud()));
     check_bad_reset(warmed(ukf()));
 }
 
@@ -580,6 +605,7 @@ fn outlier_behind_a_chi_square_gate() {
     let gate = Gate::chi_square(0.99, 1).unwrap();
     check_gated_out(warmed(kf()), gate, 500.0);
     check_gated_out(warmed(ekf()), gate, 500.0);
+    check_gated_out(warmed(ud()), gate, 500.0);
     check_gated_out(warmed(ukf()), gate, 500.0);
 }
 
@@ -615,6 +641,7 @@ fn sigma_gate_at_three_sigma() {
     let (x, p) = (Vector1::new(0.0), Matrix1::new(4.0));
     check_sigma_gate(Kf::new(x, p).unwrap());
     check_sigma_gate(Ekf::new(x, p).unwrap());
+    check_sigma_gate(UdEkf::new(x, p).unwrap());
     check_sigma_gate(Ukf::new(x, p, SigmaPoints::merwe(0.5, 2.0, 0.0)).unwrap());
 }
 
@@ -677,6 +704,7 @@ where
 #[test]
 fn outlier_behind_a_gate_on_the_pendulum() {
     check_gated_out_pendulum(warmed_pendulum(ekf()));
+    check_gated_out_pendulum(warmed_pendulum(ud()));
     check_gated_out_pendulum(warmed_pendulum(ukf()));
 }
 
@@ -772,11 +800,13 @@ fn process_noise_that_is_indefinite_asymmetric_or_nan_below_the_diagonal() {
     let expected = Error::NotPositiveDefinite { what: "process noise Q" };
     check_predict_error(warmed(kf()), &indefinite, &(), expected.clone());
     check_predict_error(warmed(ekf()), &indefinite, &(), expected.clone());
+    check_predict_error(warmed(ud()), &indefinite, &(), expected.clone());
     check_predict_error(warmed(ukf()), &indefinite, &(), expected);
     let lower_nan = RawProcess { f, q: Matrix2::new(1e-3, 0.0, f64::NAN, 1e-3) };
     let expected = Error::NonFinite { what: "process noise Q" };
     check_predict_error(warmed(kf()), &lower_nan, &(), expected.clone());
     check_predict_error(warmed(ekf()), &lower_nan, &(), expected.clone());
+    check_predict_error(warmed(ud()), &lower_nan, &(), expected.clone());
     check_predict_error(warmed(ukf()), &lower_nan, &(), expected);
     let asymmetric = RawProcess { f, q: Matrix2::new(1e-3, 1e-4, -1e-4, 1e-3) };
     for e in [

@@ -12,7 +12,7 @@ mod models;
 
 use estim_core::sigma_points::SigmaPoints;
 use estim_core::{
-    Ekf, Estimator, Kf, LinearModel, LinearSensor, Measurement, NO_INPUT, Predict, Process, Space, Ukf, Update,
+    Ekf, Estimator, Kf, LinearModel, LinearSensor, Measurement, NO_INPUT, Predict, Process, Space, UdEkf, Ukf, Update,
 };
 use models::{Accelerometer, BobSensor, Gyro, Pendulum};
 use nalgebra::{Matrix1, Matrix1x2, Matrix2, Matrix3, UnitQuaternion, Vector1, Vector2, Vector3};
@@ -93,6 +93,15 @@ where
 #[test]
 fn ekf_pendulum_continues_bit_for_bit() {
     let f = Ekf::new(Vector2::new(0.5, 0.0), Matrix2::identity() * 0.2).unwrap();
+    check_pendulum(f);
+}
+
+/// The square-root back-end: its U-D factors travel in the snapshot, so
+/// the restored filter's next steps start from the same factors, not from
+/// a refactored `P`.
+#[test]
+fn ud_ekf_pendulum_continues_bit_for_bit() {
+    let f = UdEkf::new(Vector2::new(0.5, 0.0), Matrix2::identity() * 0.2).unwrap();
     check_pendulum(f);
 }
 

@@ -11,7 +11,7 @@
 #![deny(clippy::float_cmp)]
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)] // matrices by index, as in the math; NaN must fail the checks
 
-use estim_core::{Estimator, Kf, LinearSensor, Update};
+use estim_core::{Estimator, Kf, LinearSensor, UdEkf, Update};
 use nalgebra::{Matrix1, Matrix1x2, Matrix2, SMatrix, SVector, Vector1};
 use proptest::prelude::*;
 
@@ -128,25 +128,32 @@ fn reference<const D: usize, const M: usize>(
     out
 }
 
-/// The filter's posterior variances against the reference's, each to 1e-6
-/// relative (and the reference's own value positive).
+/// The filters' posterior variances against the reference's, each to 1e-6
+/// relative (and the reference's own value positive): the `Kf` (its
+/// factored Joseph form where `R` is lost in `S`) and the square-root
+/// `UdEkf` (Bierman's update, on the same linear sensor).
 fn check<const D: usize, const M: usize>(
     p: SMatrix<f64, D, D>,
     h: SMatrix<f64, M, D>,
     r: SMatrix<f64, M, M>,
 ) -> Result<(), String> {
-    let mut f = Kf::new(SVector::<f64, D>::zeros(), p).map_err(|e| format!("prior: {e}"))?;
     let sensor = LinearSensor::new(h, r).map_err(|e| format!("sensor: {e}"))?;
-    f.update(&sensor, &SVector::<f64, M>::from_element(1.0)).map_err(|e| format!("update: {e}"))?;
+    let z = SVector::<f64, M>::from_element(1.0);
+    let mut kf = Kf::new(SVector::<f64, D>::zeros(), p).map_err(|e| format!("prior: {e}"))?;
+    kf.update(&sensor, &z).map_err(|e| format!("update: {e}"))?;
+    let mut ud = UdEkf::new(SVector::<f64, D>::zeros(), p).map_err(|e| format!("prior: {e}"))?;
+    ud.update(&sensor, &z).map_err(|e| format!("U-D update: {e}"))?;
     let exact = reference(&p, &h, &r);
-    for i in 0..D {
-        let (got, want) = (f.covariance()[(i, i)], exact[i][i].hi);
-        if !(want > 0.0) {
-            return Err(format!("reference variance {i} is {want:e}"));
-        }
-        let rel = (got - want).abs() / want;
-        if !(rel < 1e-6) {
-            return Err(format!("variance {i}: {got:e} against {want:e} (relative {rel:e})"));
+    for (name, got) in [("Kf", kf.covariance()), ("UdEkf", ud.covariance())] {
+        for i in 0..D {
+            let (got, want) = (got[(i, i)], exact[i][i].hi);
+            if !(want > 0.0) {
+                return Err(format!("reference variance {i} is {want:e}"));
+            }
+            let rel = (got - want).abs() / want;
+            if !(rel < 1e-6) {
+                return Err(format!("{name} variance {i}: {got:e} against {want:e} (relative {rel:e})"));
+            }
         }
     }
     Ok(())

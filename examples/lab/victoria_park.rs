@@ -3,7 +3,7 @@
 
 use crate::report::{Report, Table};
 use crate::svg::{BLACK, BLUE, GRAY, GREEN, ORANGE, Plot};
-use estim::slam::{Association, NoiseScale, Run, RunOptions, dead_reckoning, read_dataset, run_slam};
+use estim::slam::{Association, NoiseScale, Run, RunOptions, SensorModel, dead_reckoning, read_dataset, run_slam};
 use std::error::Error;
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -33,7 +33,13 @@ pub fn name(options: &RunOptions) -> String {
     };
     let linearization = if options.first_estimates { "FEJ" } else { "standard" };
     let compressed = if options.compressed { ", compressed" } else { "" };
-    format!("{association} association, {linearization} Jacobians{compressed}")
+    let sensor = match options.sensor {
+        SensorModel::Gtsam => "",
+        SensorModel::Point => ", point sensor",
+    };
+    let noise =
+        if options.sensor_scale == 1.0 { String::new() } else { format!(", sensor noise x{}", options.sensor_scale) };
+    format!("{association} association, {linearization} Jacobians{compressed}{sensor}{noise}")
 }
 
 /// Runs `file` under each association, writes the first one's
@@ -103,9 +109,10 @@ pub fn run_on(file: &Path, runs_wanted: &[RunOptions], out: &Path) -> Result<Rep
     write_poses(&out.join("poses.csv"), &main.poses)?;
     write_landmarks(&out.join("landmarks.csv"), main)?;
     write_poses(&out.join("dead_reckoning_poses.csv"), &dr)?;
+    write_assignments(&out.join("associations.csv"), main)?;
     report.line(format!(
         "{}: poses and map in {}/poses.csv and landmarks.csv (frame of the first pose), \
-         dead reckoning in dead_reckoning_poses.csv",
+         each sighting's landmark in associations.csv, dead reckoning in dead_reckoning_poses.csv",
         name(first),
         out.display()
     ));
@@ -153,6 +160,18 @@ fn write_landmarks(path: &PathBuf, run: &Run) -> Result<(), Box<dyn Error>> {
     w.write_record(["id", "x", "y"])?;
     for (id, b, _) in &run.landmarks {
         w.write_record([id.to_string(), b.x.to_string(), b.y.to_string()])?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// `line,tree_id,landmark_id` for every sighting (an empty landmark: refused
+/// or ignored), so that any association score can be computed from it.
+fn write_assignments(path: &PathBuf, run: &Run) -> Result<(), Box<dyn Error>> {
+    let mut w = csv::Writer::from_path(path)?;
+    w.write_record(["line", "tree_id", "landmark_id"])?;
+    for (line, tree, landmark) in &run.assignments {
+        w.write_record([line.to_string(), tree.to_string(), landmark.map(|l| l.to_string()).unwrap_or_default()])?;
     }
     w.flush()?;
     Ok(())

@@ -8,7 +8,7 @@
 use crate::error::Error;
 use crate::filter::{Belief, Step};
 use crate::innovation::{Gate, Innovation};
-use crate::jacobian::{measurement_jacobian, process_jacobian_patterned};
+use crate::jacobian::{derived_process_jacobian, measurement_jacobian};
 use crate::linalg::{
     Ldl, Pattern, SPARSE_FROM, Structure, all_finite, all_within, check_diagonal, check_dt, check_noise,
     check_process_noise, congruence_plus_into, selection, upper_finite,
@@ -24,6 +24,8 @@ pub(crate) struct Gain<const D: usize, const M: usize> {
     pub s: SMatrix<f64, M, M>,
     pub nis: f64,
     pub test_ratio: f64,
+    /// `ln det S`, from the gain's factorisation.
+    pub log_det: f64,
 }
 
 impl<const D: usize, const M: usize> Gain<D, M> {
@@ -43,6 +45,7 @@ impl<const D: usize, const M: usize> Gain<D, M> {
             nis: self.nis,
             test_ratio: self.test_ratio,
             accepted: self.accepted(),
+            log_det: self.log_det,
         }
     }
 }
@@ -72,7 +75,7 @@ pub(crate) fn gain<const D: usize, const M: usize>(
         k
     };
     let test_ratio = gate.test_ratio(y, &s, nis)?;
-    Ok(Gain { k, s, nis, test_ratio })
+    Ok(Gain { k, s, nis, test_ratio, log_det: ldl.log_det() })
 }
 
 /// Refuses a NIS that is not a number (a non-finite innovation), and an
@@ -94,7 +97,7 @@ pub(crate) fn check_nis(nis: f64, gate: &Gate) -> Result<(), Error> {
 /// from [`SPARSE_FROM`] states up (a GPS fix's `H` has 3 non-zeros of 69),
 /// densely otherwise; the numbers of the dense product either way.
 #[inline(always)]
-fn innovation_products<const D: usize, const M: usize>(
+pub(crate) fn innovation_products<const D: usize, const M: usize>(
     p: &SMatrix<f64, D, D>,
     h: &SMatrix<f64, M, D>,
     r: &SMatrix<f64, M, M>,
@@ -295,7 +298,7 @@ fn mirror_upper<const D: usize>(m: &mut SMatrix<f64, D, D>) {
 /// ([`check_covariance`](crate::check_covariance)); at `1e-6` the fuzzing
 /// harness (`tests/fuzz.rs`) found posteriors indefinite by 2e-11.
 #[inline]
-fn r_lost<const M: usize>(s: &SMatrix<f64, M, M>, r: &SMatrix<f64, M, M>) -> bool {
+pub(crate) fn r_lost<const M: usize>(s: &SMatrix<f64, M, M>, r: &SMatrix<f64, M, M>) -> bool {
     (0..M).any(|m| r[(m, m)] < 1e-3 * s[(m, m)])
 }
 
@@ -365,7 +368,7 @@ fn sum_of_products<const D: usize, const M: usize>(
 
 /// Names the bad input of an update that produced a non-finite or failed
 /// result (the hot path checks only the result; this runs on failure).
-fn diagnose_update<O: Space, const D: usize, const M: usize>(
+pub(crate) fn diagnose_update<O: Space, const D: usize, const M: usize>(
     z: &O,
     hx: &O,
     h: &SMatrix<f64, M, D>,
@@ -521,12 +524,42 @@ where
     P: Process<State = S>,
 {
     check_dt(dt)?;
+    with_linearized_process(belief, process, u, dt, |belief, fx, f, structure, q| {
+        belief.propagate_structured(fx, f, structure, q)?;
+        Ok(then(f))
+    })
+}
+
+/// `f(x)`, the transition `F` (the model's, or derived with its
+/// [`Structure`]) and `Q` at `belief`'s estimate, lent to `then` with the
+/// belief: what every linearised prediction starts from. An analytic `F`
+/// is borrowed from the model's `Option` (moving it out was a copy of D²
+/// numbers per step).
+#[inline(always)]
+pub(crate) fn with_linearized_process<S, P, R, const D: usize>(
+    belief: &mut Belief<S>,
+    process: &P,
+    u: &P::Input,
+    dt: f64,
+    then: impl FnOnce(&mut Belief<S>, S, &SMatrix<f64, D, D>, Structure<'_, D>, &SMatrix<f64, D, D>) -> R,
+) -> R
+where
+    S: State<Dim = Const<D>>,
+    P: Process<State = S>,
+{
     let x = belief.state();
-    let (fx, f, pattern) = process_jacobian_patterned::<P, D>(process, x, u, dt);
+    let analytic = process.jacobian(x, u, dt);
+    let derived;
+    let (fx, f, pattern) = match &analytic {
+        Some(f) => (process.predict::<f64>(x, u, dt), f, None),
+        None => {
+            derived = derived_process_jacobian::<P, D>(process, x, u, dt);
+            (derived.0.clone(), &derived.1, derived.2)
+        }
+    };
     let q = process.noise(x, u, dt);
     let structure = pattern.as_ref().map_or(Structure::Unknown, Structure::Rows);
-    belief.propagate_structured(fx, &f, structure, &q)?;
-    Ok(then(&f))
+    then(belief, fx, f, structure, &q)
 }
 
 /// [`linearized_predict`], recorded as a smoother [`Step`] (the EKF and

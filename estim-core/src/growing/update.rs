@@ -4,7 +4,7 @@
 
 use super::GrowingEkf;
 use crate::error::Error;
-use crate::filter::{check_measurement, check_nis, gain};
+use crate::filter::{check_measurement, check_nis, gain, r_lost};
 use crate::innovation::{Gate, Innovation};
 use crate::jacobian::measurement_jacobian;
 use crate::linalg::{Ldl, all_finite, check_finite, congruence_plus};
@@ -263,10 +263,15 @@ where
             nis,
             test_ratio,
             accepted: test_ratio <= 1.0,
+            log_det: ldl.log_det(),
         };
         if !report.accepted {
             return Ok(report);
         }
+        // R lost in S (a huge prior against a precise reading): the D
+        // columns H reads from the Joseph form, while the scratch still
+        // holds P's columns
+        let exact = r_lost(&s, r).then(|| joseph_columns(columns, k, h, &pjj, r, &cols, n));
         // the correction δ = K y, checked whole before anything moves, in
         // the scratch the gathered columns held (no longer needed)
         let (columns, rest) = self.work.split_at_mut(D * n);
@@ -286,13 +291,36 @@ where
         if !fixed.is_finite() || !self.blocks.iter().zip(delta[DF..].chunks_exact(DB)).all(moved) {
             return Err(Error::NonFinite { what: "updated state" });
         }
+        // (kept for the minors below when the columns were recomputed)
+        let mut variances = Vec::with_capacity(if exact.is_some() { n } else { 0 });
         for i in 0..n {
-            let v = self.p.get(i, i) - (0..MD).map(|m| k[m * n + i] * u[m * n + i]).sum::<f64>();
+            let v = match (&exact, cols.iter().position(|&c| c == i)) {
+                (Some(exact), Some(b)) => exact[b * n + i],
+                _ => self.p.get(i, i) - (0..MD).map(|m| k[m * n + i] * u[m * n + i]).sum::<f64>(),
+            };
             if !v.is_finite() {
                 return Err(Error::NonFinite { what: "updated covariance P" });
             }
             if v < 0.0 {
                 return Err(Error::NegativeVariance { what: "updated covariance P", index: i, value: v });
+            }
+            if exact.is_some() {
+                variances.push(v);
+            }
+        }
+        // the exact columns beside entries of `P - K Uᵀ`: a state outside
+        // them whose variance rounded away while its cross term with a
+        // measured one came back exact would make P indefinite (a 2×2
+        // minor below zero); such an update is refused
+        if let Some(exact) = &exact {
+            for (b, &c) in cols.iter().enumerate() {
+                let vc = exact[b * n + c];
+                for i in (0..n).filter(|i| !cols.contains(i)) {
+                    let (vi, pic) = (variances[i], exact[b * n + i]);
+                    if pic * pic > vi * vc * (1.0 + 1e-9) + f64::MIN_POSITIVE {
+                        return Err(Error::NotPositiveDefinite { what: "updated covariance P" });
+                    }
+                }
             }
         }
         let largest = |v: &[f64]| v.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
@@ -306,6 +334,13 @@ where
             b.normalize();
         }
         self.p.subtract_product(k, u, MD);
+        if let Some(exact) = exact {
+            for (b, &c) in cols.iter().enumerate() {
+                for (i, &v) in exact[b * n..(b + 1) * n].iter().enumerate() {
+                    self.p.set(i, c, v);
+                }
+            }
+        }
         Ok(report)
     }
 
@@ -316,6 +351,44 @@ where
         let n = self.dim();
         &self.work[(D + MD) * n..(D + 2 * MD) * n]
     }
+}
+
+/// The columns `cols` of the Joseph-form posterior, `n × D` column-major:
+/// `P⁺[:, c] = (P[:, c] - K H P_cc) A_ccᵀ + K R K_cᵀ` with
+/// `A_cc = I - K_c H`, the rows `c` of `K` (the Joseph form
+/// `A P Aᵀ + K R Kᵀ` with `A = I - K H̃`, whose only columns other than the
+/// identity's are `c`, read on those columns). Every term that carries
+/// `P`'s size is multiplied by `A_cc`, as small as `R / S` along the
+/// measurement, and `R` enters through `K R Kᵀ` rather than through `S`,
+/// where it rounded away: the measured variances come out about `R`, where
+/// `P - K Uᵀ` leaves the rounding of `P` (a first fix on a huge prior:
+/// 0, or a negative variance). `O(n D²)`; the other entries keep
+/// `P - K Uᵀ`, whose error is relative to their own correlation with the
+/// measured states.
+fn joseph_columns<const D: usize, const MD: usize>(
+    columns: &[f64],
+    k: &[f64],
+    h: &SMatrix<f64, MD, D>,
+    pjj: &SMatrix<f64, D, D>,
+    r: &SMatrix<f64, MD, MD>,
+    cols: &[usize; D],
+    n: usize,
+) -> Vec<f64> {
+    let kc = SMatrix::<f64, D, MD>::from_fn(|a, m| k[m * n + cols[a]]);
+    let a_cc = SMatrix::<f64, D, D>::identity() - kc * h;
+    let hp = h * pjj;
+    let rk = r * kc.transpose();
+    let mut out = vec![0.0; n * D];
+    for i in 0..n {
+        let ki = SVector::<f64, MD>::from_fn(|m, _| k[m * n + i]);
+        // row i of P[:, c] - K H P_cc
+        let x = SVector::<f64, D>::from_fn(|a, _| columns[a * n + i]) - hp.transpose() * ki;
+        let row = a_cc * x + rk.transpose() * ki;
+        for b in 0..D {
+            out[b * n + i] = row[b];
+        }
+    }
+    out
 }
 
 /// `h(x)`, if it is finite.

@@ -1,6 +1,6 @@
 //! The filter at a fixed delayed horizon: PX4 EKF2's way with late data.
 
-use super::{Fused, SAME_TIME, check_start};
+use super::{DEFAULT_MAX_STEPS, Fused, check_start, same_time};
 use crate::error::Error;
 use crate::filter::Predict;
 use crate::history::Fuse;
@@ -76,6 +76,10 @@ pub struct Horizon<F, P: Process, Z> {
     filter: F,
     process: P,
     lag: f64,
+    /// The time the horizon started at: the times below are relative to it.
+    start: f64,
+    /// The most inputs buffered.
+    max_inputs: usize,
     /// The filter's time.
     time: f64,
     /// The latest input's end.
@@ -99,6 +103,13 @@ struct Snapshot<F, P: Process, Z> {
     filter: F,
     process: P,
     lag: f64,
+    /// Absent from the snapshots of before it was kept (times from 0).
+    #[serde(default)]
+    start: f64,
+    /// Absent from the snapshots of before the cap: the larger of the
+    /// default and what it holds.
+    #[serde(default)]
+    max_inputs: Option<usize>,
     time: f64,
     now: f64,
     inputs: VecDeque<(f64, P::Input, f64)>,
@@ -109,26 +120,26 @@ impl<F, P: Process, Z> TryFrom<Snapshot<F, P, Z>> for Horizon<F, P, Z> {
     type Error = Error;
     fn try_from(s: Snapshot<F, P, Z>) -> Result<Self, Error> {
         let bad = |what, value| Err(Error::InvalidParameter { what, value, expected: "a horizon's own snapshot" });
-        check_start(s.now, "lag", s.lag)?;
-        if !(s.time.is_finite() && s.time <= s.now + SAME_TIME) {
+        check_start(s.start, "lag", s.lag)?;
+        let same = same_time(s.start);
+        let max_inputs = s.max_inputs.unwrap_or(DEFAULT_MAX_STEPS.max(s.inputs.len()));
+        if max_inputs == 0 || s.inputs.len() > max_inputs {
+            return bad("buffered inputs", s.inputs.len() as f64);
+        }
+        if !(s.now.is_finite() && s.time.is_finite() && s.time <= s.now + same) {
             return bad("horizon time", s.time);
         }
         // inputs end after the horizon, in order, by the present
         let mut last = s.time;
         for (end, _, dt) in &s.inputs {
-            if !(end.is_finite()
-                && *end >= last - SAME_TIME
-                && *end <= s.now + SAME_TIME
-                && dt.is_finite()
-                && *dt >= 0.0)
-            {
+            if !(end.is_finite() && *end >= last - same && *end <= s.now + same && dt.is_finite() && *dt >= 0.0) {
                 return bad("buffered input end", *end);
             }
             last = *end;
         }
-        let mut last = s.time - SAME_TIME;
+        let mut last = s.time - same;
         for (t, _) in &s.queue {
-            if !(t.is_finite() && *t >= last && *t <= s.now + SAME_TIME) {
+            if !(t.is_finite() && *t >= last && *t <= s.now + same) {
                 return bad("queued reading time", *t);
             }
             last = *t;
@@ -137,6 +148,8 @@ impl<F, P: Process, Z> TryFrom<Snapshot<F, P, Z>> for Horizon<F, P, Z> {
             filter: s.filter,
             process: s.process,
             lag: s.lag,
+            start: s.start,
+            max_inputs,
             time: s.time,
             now: s.now,
             inputs: s.inputs,
@@ -167,8 +180,10 @@ where
             filter,
             process,
             lag,
-            time: now,
-            now,
+            start: now,
+            max_inputs: DEFAULT_MAX_STEPS,
+            time: 0.0,
+            now: 0.0,
             inputs: VecDeque::new(),
             queue: VecDeque::new(),
             outcomes: Vec::new(),
@@ -185,20 +200,49 @@ where
         &self.process
     }
 
+    /// Buffers at most `max_inputs` inputs from now on: past it, the
+    /// oldest is predicted before the lag has passed it (default
+    /// [`DEFAULT_MAX_STEPS`]). Unlike
+    /// [`History::set_max_epochs`](super::History::set_max_epochs), which
+    /// can forget at once, a cap below what is buffered is refused:
+    /// bringing the filter forward is a prediction that could fail, which
+    /// the next [`predict`](Self::predict) makes, with its errors.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for 0 or fewer than the inputs
+    /// buffered; nothing changes.
+    pub fn set_max_inputs(&mut self, max_inputs: usize) -> Result<(), Error> {
+        if max_inputs == 0 || self.inputs.len() > max_inputs {
+            return Err(Error::InvalidParameter {
+                what: "horizon max_inputs",
+                value: max_inputs as f64,
+                expected: "at least 1 and at least the inputs already buffered",
+            });
+        }
+        self.max_inputs = max_inputs;
+        Ok(())
+    }
+
     /// The present: the end of the latest input.
     pub fn now(&self) -> f64 {
-        self.now
+        self.start + self.now
     }
 
     /// The filter's time: `lag` behind the present once enough inputs have
     /// arrived, and the oldest time a measurement can be fused at.
     pub fn horizon(&self) -> f64 {
-        self.time
+        self.start + self.time
     }
 
     /// How far behind the present the filter runs, s.
     pub fn lag(&self) -> f64 {
         self.lag
+    }
+
+    /// Inputs buffered, not predicted yet.
+    pub fn buffered(&self) -> usize {
+        self.inputs.len()
     }
 
     /// Measurements waiting for the horizon.
@@ -231,8 +275,13 @@ where
         check_dt(dt)?;
         self.process.check_input(u, dt)?;
         let end = self.now + dt;
-        let until = end - self.lag + SAME_TIME;
-        let due = self.inputs.iter().take_while(|(e, ..)| *e <= until).count() + usize::from(end <= until);
+        let same = same_time(self.start);
+        let until = end - self.lag + same;
+        // due: what the lag has passed, and past the count the oldest
+        let by_time = self.inputs.iter().take_while(|(e, ..)| *e <= until).count() + usize::from(end <= until);
+        let due = by_time.max((self.inputs.len() + 1).saturating_sub(self.max_inputs));
+        // the queue fused up to the last due input's end
+        let until = if by_time == due { until } else { self.inputs.get(due - 1).map_or(end, |(e, ..)| *e) + same };
         if due == 0 {
             self.inputs.push_back((end, u.clone(), dt));
             self.now = end;
@@ -253,7 +302,7 @@ where
                 Some((e, u, dt)) => (*e, u, *dt),
                 None => (end, u, dt),
             };
-            while next < self.queue.len() && self.queue[next].0 + SAME_TIME < step_end {
+            while next < self.queue.len() && self.queue[next].0 + same < step_end {
                 outcomes.push(self.queue[next].1.fuse(&mut self.filter));
                 next += 1;
             }
@@ -297,8 +346,11 @@ where
     ///
     /// As [`Horizon::update`] for any of them; then none is queued.
     pub fn update_all<const N: usize>(&mut self, t: f64, zs: [Z; N]) -> Result<(), Error> {
-        if !(t.is_finite() && t >= self.time - SAME_TIME && t <= self.now + SAME_TIME) {
-            return Err(Error::OutOfWindow { time: t, earliest: self.time, latest: self.now });
+        let same = same_time(self.start);
+        let t_abs = t;
+        let t = t - self.start;
+        if !(t.is_finite() && t >= self.time - same && t <= self.now + same) {
+            return Err(Error::OutOfWindow { time: t_abs, earliest: self.horizon(), latest: self.now() });
         }
         for z in &zs {
             z.check()?;
@@ -324,9 +376,9 @@ where
         F: Clone,
     {
         let mut f = self.filter.clone();
-        let mut next = 0;
+        let (mut next, same) = (0, same_time(self.start));
         for (end, u, dt) in &self.inputs {
-            while next < self.queue.len() && self.queue[next].0 + SAME_TIME < *end {
+            while next < self.queue.len() && self.queue[next].0 + same < *end {
                 // a failed fusion leaves `f` as it was: passed over
                 let _ = self.queue[next].1.fuse(&mut f);
                 next += 1;

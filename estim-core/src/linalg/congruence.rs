@@ -4,7 +4,7 @@
 //! ([`Structure::NearIdentity`]), skipping the zeros of `A` by a row
 //! [`Pattern`] from [`SPARSE_FROM`] columns up, densely below.
 
-use nalgebra::{ArrayStorage, SMatrix};
+use nalgebra::SMatrix;
 
 /// `P` made exactly symmetric: the upper triangle mirrored onto the lower.
 /// (Mirroring, not averaging with the transpose: the two halves differ only
@@ -341,18 +341,36 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
     /// exact, so the numbers are those of the dense product).
     #[inline(always)]
     pub(crate) fn p_at(&self, a: &SMatrix<f64, R, C>, p: &SMatrix<f64, C, C>) -> SMatrix<f64, C, R> {
-        // column by column as values: the matrix is built once, not zeroed
-        // and then written
-        SMatrix::from_data(ArrayStorage(std::array::from_fn(|i| self.p_at_column(a, p, i))))
+        // zeroed, then each column written where it stays (built from an
+        // array of columns, the matrix was copied twice into place: a
+        // sixth of a 15-state prediction's time)
+        let mut pa = SMatrix::<f64, C, R>::zeros();
+        for (i, column) in pa.as_mut_slice().chunks_exact_mut(C).enumerate() {
+            if let Some(column) = column.first_chunk_mut::<C>() {
+                self.p_at_column(a, p, i, column);
+            }
+        }
+        pa
     }
 
-    /// Column `i` of `P Aᵀ`.
+    /// Column `i` of `P Aᵀ`, into `out` (zeroed).
     #[inline(always)]
-    fn p_at_column(&self, a: &SMatrix<f64, R, C>, p: &SMatrix<f64, C, C>, i: usize) -> [f64; C] {
+    fn p_at_column(&self, a: &SMatrix<f64, R, C>, p: &SMatrix<f64, C, C>, i: usize, out: &mut [f64; C]) {
         let p = p.as_slice();
-        let mut out = [0.0; C];
         match self.unit(a, i) {
             Some(k) => out.copy_from_slice(&p[k * C..(k + 1) * C]),
+            // a column of at most 16 entries summed whole in registers (an
+            // 8-entry block and a scalar tail of 7 were a third of a
+            // 15-state prediction's instructions)
+            None if C <= 16 => {
+                for k in self.row(i) {
+                    let aik = a[(i, k)];
+                    let Some(column) = p[k * C..].first_chunk::<C>() else { continue };
+                    for (s, v) in out.iter_mut().zip(column) {
+                        *s += aik * v;
+                    }
+                }
+            }
             None => {
                 // in blocks of BLOCK entries summed in registers over the
                 // row's non-zeros, then stored once: each entry is
@@ -385,7 +403,6 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
                 }
             }
         }
-        out
     }
 }
 

@@ -14,6 +14,12 @@ use nalgebra::{Const, Quaternion, SVector, UnitQuaternion, Vector3};
 /// is then far below f64 resolution).
 const SMALL_ANGLE_SQUARED: f64 = 1e-10;
 
+/// `θ²` below which [`exp_rotation`] takes its series (θ < 0.032 rad).
+const EXP_SERIES: f64 = 1e-3;
+
+/// `θ²` below which [`right_jacobian`] takes its series (θ < 0.032 rad).
+const RIGHT_JACOBIAN_SERIES: f64 = 1e-3;
+
 /// `Exp(δ)`: the unit quaternion of rotation vector `d`.
 #[inline]
 pub fn exp_rotation<T: Real>(d: &Vector3<T>) -> UnitQuaternion<T> {
@@ -24,9 +30,16 @@ pub fn exp_rotation<T: Real>(d: &Vector3<T>) -> UnitQuaternion<T> {
         // first-order dual δ with zero real part, in derivative too
         // (∂θ² = 2 δ·∂δ = 0); skipping them keeps `w` a constant
         (T::one(), T::from(0.5))
-    } else if theta2.re() < SMALL_ANGLE_SQUARED {
-        // cos(θ/2) ≈ 1 - θ²/8 + θ⁴/384 ; sin(θ/2)/θ ≈ 1/2 - θ²/48
-        (-theta2 * 0.125 + theta2 * theta2 / 384.0 + 1.0, -theta2 / 48.0 + 0.5)
+    } else if theta2.re() < EXP_SERIES {
+        // cos(θ/2) = 1 - θ²/8 + θ⁴/384 - θ⁶/46080 + ... and
+        // sin(θ/2)/θ = 1/2 - θ²/48 + θ⁴/3840 - θ⁶/645120 + ..., cut where
+        // the next term is below 1e-19 of the sum at the bound: an IMU
+        // step's angle (0.002 rad at 0.1 rad/s and 50 Hz) pays no sine and
+        // cosine, and the derived Jacobians differentiate the polynomial
+        (
+            theta2 * (theta2 * (-theta2 / 46080.0 + 1.0 / 384.0) - 0.125) + 1.0,
+            theta2 * (theta2 * (-theta2 / 645120.0 + 1.0 / 3840.0) - 1.0 / 48.0) + 0.5,
+        )
     } else {
         let theta = theta2.sqrt();
         let (sin, cos) = (theta * 0.5).sin_cos();
@@ -50,12 +63,21 @@ pub fn exp_rotation<T: Real>(d: &Vector3<T>) -> UnitQuaternion<T> {
 pub fn right_jacobian(phi: &Vector3<f64>) -> nalgebra::Matrix3<f64> {
     let t2 = phi.norm_squared();
     let k = nalgebra::Matrix3::new(0.0, -phi.z, phi.y, phi.z, 0.0, -phi.x, -phi.y, phi.x, 0.0);
-    let (a, b) = if t2 < 1e-8 {
-        // (1 - cos θ)/θ² = 1/2 - θ²/24, (θ - sin θ)/θ³ = 1/6 - θ²/120
-        (0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0)
+    let (a, b) = if t2 < RIGHT_JACOBIAN_SERIES {
+        // (1 - cos θ)/θ² = 1/2 - θ²/24 + θ⁴/720 - θ⁶/40320 and
+        // (θ - sin θ)/θ³ = 1/6 - θ²/120 + θ⁴/5040 - θ⁶/362880, each cut
+        // where the next term (θ⁸/10!, θ⁸/11!) is below 6e-19 of the sum
+        // at the bound, far below f64's 1.1e-16: the closed forms cancel there (1 - cos θ loses as many
+        // digits as θ² has below 1), and an IMU step's angle is in this
+        // range, so no sine or cosine is paid per step
+        (
+            0.5 + t2 * (-1.0 / 24.0 + t2 * (1.0 / 720.0 - t2 / 40320.0)),
+            1.0 / 6.0 + t2 * (-1.0 / 120.0 + t2 * (1.0 / 5040.0 - t2 / 362880.0)),
+        )
     } else {
         let t = t2.sqrt();
-        ((1.0 - t.cos()) / t2, (t - t.sin()) / (t2 * t))
+        let (sin, cos) = t.sin_cos();
+        ((1.0 - cos) / t2, (t - sin) / (t2 * t))
     };
     nalgebra::Matrix3::identity() - k * a + k * k * b
 }
@@ -166,5 +188,60 @@ impl<T: Real> Space for UnitQuaternion<T> {
     }
     fn unname(n: &Vector3<f64>) -> SVector<f64, 3> {
         *n
+    }
+}
+
+#[cfg(test)]
+mod series_tests {
+    use super::*;
+    use nalgebra::Matrix3;
+
+    /// The closed form in double-double arithmetic would be the reference;
+    /// instead the series is held to the closed form where the closed form
+    /// is accurate (at the series' bound, θ ≈ 0.032, `1 - cos θ` keeps
+    /// all but three digits: agreement to 1e-13), and to `Exp` by central
+    /// differences (Solà 2017, eq. 183: `Exp(φ + ε) ≈ Exp(φ) Exp(J_r ε)`).
+    /// `exp_rotation`'s series against the closed form (cos θ/2, sin θ/2 / θ)
+    /// either side of its bound, where the closed form is accurate to a
+    /// few ulps: the two meet within 1e-15.
+    #[test]
+    fn the_exponential_series_meets_the_closed_form_at_its_bound() {
+        let axis = Vector3::new(0.48, -0.6, 0.64);
+        for scale in [0.999, 1.001, 0.5, 1e-3] {
+            let theta = EXP_SERIES.sqrt() * scale;
+            let q = exp_rotation(&(axis * theta));
+            let (sin, cos) = (theta * 0.5).sin_cos();
+            let closed = Quaternion::new(cos, axis.x * sin, axis.y * sin, axis.z * sin);
+            assert!((q.into_inner() - closed).norm() < 1e-15, "θ = {theta}");
+        }
+    }
+
+    #[test]
+    fn the_series_meets_the_closed_form_at_its_bound_and_differentiates_exp() {
+        let closed = |phi: &Vector3<f64>| {
+            let t2 = phi.norm_squared();
+            let t = t2.sqrt();
+            let k = Matrix3::new(0.0, -phi.z, phi.y, phi.z, 0.0, -phi.x, -phi.y, phi.x, 0.0);
+            Matrix3::identity() - k * ((1.0 - t.cos()) / t2) + k * k * ((t - t.sin()) / (t2 * t))
+        };
+        let axis = Vector3::new(0.48, -0.6, 0.64);
+        for scale in [0.999, 1.001] {
+            let phi = axis * (RIGHT_JACOBIAN_SERIES.sqrt() * scale);
+            assert!((right_jacobian(&phi) - closed(&phi)).amax() < 1e-13);
+        }
+        for theta in [1e-6, 1e-3, 0.02, 0.5] {
+            let phi = axis * theta;
+            let j = right_jacobian(&phi);
+            let h = 1e-6;
+            for c in 0..3 {
+                let mut e = Vector3::zeros();
+                e[c] = h;
+                let r0 = exp_rotation(&phi).inverse();
+                let plus = log_rotation(&(r0 * exp_rotation(&(phi + e))));
+                let minus = log_rotation(&(r0 * exp_rotation(&(phi - e))));
+                let numeric = (plus - minus) / (2.0 * h);
+                assert!((numeric - j.column(c)).amax() < 1e-8, "θ = {theta}, column {c}");
+            }
+        }
     }
 }

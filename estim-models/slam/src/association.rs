@@ -35,7 +35,12 @@ pub struct Gates {
     pub pair: f64,
     /// The NIS above which (against every landmark) a reading makes one.
     pub augment: f64,
-    /// The probability of JCBB's joint chi-square test.
+    /// The probability of JCBB's joint chi-square test. The test is never
+    /// tighter than the pairing gate: with `pair` above the quantile of
+    /// this probability, the pairing gate's own probability is taken, so
+    /// that a pairing inside the gate also passes the joint test alone (as
+    /// nearest neighbour takes it), and JCBB does not refuse what the
+    /// gates let neither pair nor make a landmark.
     pub joint_probability: f64,
     /// The fewest sightings a landmark needs to stay, once on probation.
     pub min_sightings: u32,

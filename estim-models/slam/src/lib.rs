@@ -41,6 +41,6 @@ pub use area::LocalAreas;
 pub use association::{Association, Gates};
 pub use dataset::{Dataset, DatasetError, Record, read_dataset};
 pub use map::{FirstEstimateMotion, Sighting, Slam};
-pub use run::{NoiseScale, Run, RunOptions, dead_reckoning, gtsam_sensor, reading, run_slam};
-pub use sensor::{Point, PoseAndPoint, RangeBearingSensor};
+pub use run::{NoiseScale, Run, RunOptions, SensorModel, dead_reckoning, gtsam_sensor, reading, run_slam};
+pub use sensor::{Point, PointSensor, PoseAndPoint, RangeBearingSensor};
 pub use sim::{SimConfig, SimFilter, SimRun, SimStep, World, run_simulation, simulate};

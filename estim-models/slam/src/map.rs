@@ -3,7 +3,7 @@
 //! pruning of landmarks seen too rarely.
 
 use crate::association::{Association, Fit, Gates, jcbb, nearest_neighbour};
-use estim_core::chi_square::chi_square_quantile;
+use estim_core::chi_square::{chi_square_cdf, chi_square_quantile};
 use estim_core::growing::{CompressedEkf, GrowingEkf, InverseMeasurement};
 use estim_core::jacobian::measurement_jacobian;
 use estim_core::space::Joint;
@@ -450,9 +450,14 @@ where
         let pairs = match association {
             Association::NearestNeighbour => nearest_neighbour(&fits, gates.pair),
             Association::Jcbb => {
-                let mut threshold = Vec::new();
-                let mut joint =
-                    |h: &[Option<usize>]| self.joint_nis(&models, h, gates.joint_probability, &mut threshold);
+                // never tighter than the pairing gate (see `Gates::joint_probability`)
+                // (a gate so wide its probability rounds to 1 keeps its
+                // own value for a single pairing)
+                let probability = gates.joint_probability.max(chi_square_cdf(gates.pair, DB as f64).min(1.0 - 1e-12));
+                // (a lone pairing passes at its own gate, with a margin for
+                // the joint factorisation's rounding of the same NIS)
+                let mut threshold = vec![chi_square_quantile(probability, DB as f64)?.max(gates.pair * (1.0 + 1e-9))];
+                let mut joint = |h: &[Option<usize>]| self.joint_nis(&models, h, probability, &mut threshold);
                 jcbb(&fits, gates.pair, &mut joint)
             }
         };

@@ -6,9 +6,11 @@ use crate::area::LocalAreas;
 use crate::association::{Association, Gates};
 use crate::dataset::{Dataset, DatasetError, Record};
 use crate::map::{Sighting, Slam};
-use crate::sensor::{Point, RangeBearingSensor};
+use crate::sensor::{Point, PointSensor, PoseAndPoint, RangeBearingSensor};
 use estim_core::Process;
 use estim_core::growing::GrowingEkf;
+use estim_core::growing::InverseMeasurement;
+use estim_core::{Measurement, State};
 use estim_robot::{Compounding, Pose, RangeBearing};
 use nalgebra::{Matrix2, Matrix3};
 use std::collections::HashMap;
@@ -46,6 +48,10 @@ pub struct Run {
     pub log_likelihood: f64,
     /// Local areas entered (with [`RunOptions::compressed`]).
     pub areas: usize,
+    /// Every sighting in file order: its line, its file id, and the map
+    /// landmark it was fused into or made (`None`: refused or ignored).
+    /// With known association the map ids are the file's.
+    pub assignments: Vec<(u64, u64, Option<u64>)>,
 }
 
 /// The factor on the file's odometry covariances.
@@ -80,6 +86,27 @@ pub struct RunOptions {
     /// whose range is the file's farthest sighting): the same estimate as
     /// the full filter, to rounding, at the local area's cost per reading.
     pub compressed: bool,
+    /// How a sighting is modelled.
+    pub sensor: SensorModel,
+    /// The factor on the file's sighting covariances (1: as the file
+    /// gives them). On Victoria Park the innovation likelihood with known
+    /// association grows as it falls to about 0.03 (`docs/performance.md`):
+    /// the file's sighting noise is far larger than the sightings' scatter.
+    pub sensor_scale: f64,
+}
+
+/// How a file's sighting (a vehicle-frame point and its covariance) is
+/// modelled.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SensorModel {
+    /// Range and bearing with GTSAM's noise ([`gtsam_sensor`]): the model
+    /// GTSAM's own examples, and the batch solution runs are scored
+    /// against, use.
+    #[default]
+    Gtsam,
+    /// The point as the file gives it, with the file's covariance
+    /// ([`PointSensor`]).
+    Point,
 }
 
 impl Default for RunOptions {
@@ -96,6 +123,8 @@ impl Default for RunOptions {
             iterations: 1,
             odometry_scale: NoiseScale::MaxLikelihood,
             compressed: false,
+            sensor: SensorModel::Gtsam,
+            sensor_scale: 1.0,
         }
     }
 }
@@ -195,8 +224,10 @@ pub fn run_slam(data: &Dataset, options: &RunOptions) -> Result<Run, DatasetErro
 }
 
 fn run_scaled(data: &Dataset, options: &RunOptions, odometry_scale: f64) -> Result<Run, DatasetError> {
-    if !(odometry_scale > 0.0 && odometry_scale.is_finite()) {
-        return Err(line_error(0, format!("odometry noise factor {odometry_scale} is not finite and positive")));
+    for (what, k) in [("odometry", odometry_scale), ("sensor", options.sensor_scale)] {
+        if !(k > 0.0 && k.is_finite()) {
+            return Err(line_error(0, format!("{what} noise factor {k} is not finite and positive")));
+        }
     }
     let (association, gates) = (options.association, &options.gates);
     let start = GrowingEkf::<Pose<f64>, Point>::new(Pose::new(0.0, 0.0, 0.0), Matrix3::zeros())
@@ -209,8 +240,8 @@ fn run_scaled(data: &Dataset, options: &RunOptions, odometry_scale: f64) -> Resu
         if options.compressed { Some(LocalAreas::new(farthest(data)).map_err(|e| line_error(0, e))?) } else { None };
     let mut at = first_pose(data);
     let mut run = Run { poses: vec![(at, *slam.robot())], odometry_scale, ..Run::default() };
-    // the sightings of the pose the robot is at: (line, file id, reading, sensor)
-    let mut scan: Vec<(u64, u64, RangeBearing<f64>, RangeBearingSensor)> = Vec::new();
+    // the sightings of the pose the robot is at: (line, file id, point, covariance)
+    let mut scan: Vec<(u64, u64, Point, Matrix2<f64>)> = Vec::new();
     // file ids of the sightings each map landmark took
     let mut taken: HashMap<u64, Vec<u64>> = HashMap::new();
     for r in data.records.iter().map(Some).chain([None]) {
@@ -218,7 +249,19 @@ fn run_scaled(data: &Dataset, options: &RunOptions, odometry_scale: f64) -> Resu
             if let Some(areas) = &mut areas {
                 run.areas += usize::from(areas.follow(&mut slam).map_err(|e| line_error(scan[0].0, e))?);
             }
-            fuse_scan(&mut slam, &scan, association, gates, &mut run, &mut taken)?;
+            let before = slam.len();
+            let k = options.sensor_scale;
+            let sightings = match options.sensor {
+                SensorModel::Gtsam => {
+                    fuse_scan(&mut slam, &scan, |c| gtsam_sensor(&(c * k)), reading, association, gates)
+                }
+                SensorModel::Point => {
+                    fuse_scan(&mut slam, &scan, |c| PointSensor::new(c * k), |p| *p, association, gates)
+                }
+            }?;
+            tally(&sightings, &scan, &mut run, &mut taken);
+            // what a scan made and no longer is in the map was pruned
+            run.pruned += before + sightings.iter().filter(|s| matches!(s, Sighting::Made { .. })).count() - slam.len();
             scan.clear();
         }
         match r {
@@ -237,8 +280,7 @@ fn run_scaled(data: &Dataset, options: &RunOptions, odometry_scale: f64) -> Resu
                         format!("a sighting from pose {pose}, but the robot is at pose {at}"),
                     ));
                 }
-                let sensor = gtsam_sensor(covariance).map_err(|e| line_error(*line, e))?;
-                scan.push((*line, *landmark, reading(point), sensor));
+                scan.push((*line, *landmark, *point, *covariance));
             }
             None => {}
         }
@@ -250,32 +292,51 @@ fn run_scaled(data: &Dataset, options: &RunOptions, odometry_scale: f64) -> Resu
     Ok(run)
 }
 
-fn fuse_scan(
+/// The scan's sightings fused (known association) or associated and fused,
+/// each with the sensor `sensor` makes of its covariance and the reading
+/// `read` makes of its point.
+fn fuse_scan<M, Z>(
     slam: &mut Slam<Pose<f64>, Point>,
-    scan: &[(u64, u64, RangeBearing<f64>, RangeBearingSensor)],
+    scan: &[(u64, u64, Point, Matrix2<f64>)],
+    sensor: impl Fn(&Matrix2<f64>) -> Result<M, estim_core::Error>,
+    read: impl Fn(&Point) -> Z,
     association: Option<Association>,
     gates: &Gates,
-    run: &mut Run,
-    taken: &mut HashMap<u64, Vec<u64>>,
-) -> Result<(), DatasetError> {
-    let line = scan[0].0;
-    let sightings: Vec<Sighting> = match association {
+) -> Result<Vec<Sighting>, DatasetError>
+where
+    M: Measurement<PoseAndPoint, Output = Z> + InverseMeasurement<Pose<f64>, Point, Reading = Z>,
+    Z: State<Dim = nalgebra::Const<2>>,
+{
+    let sensors: Vec<M> =
+        scan.iter().map(|(line, _, _, c)| sensor(c).map_err(|e| line_error(*line, e))).collect::<Result<_, _>>()?;
+    let readings: Vec<Z> = scan.iter().map(|s| read(&s.2)).collect();
+    match association {
         None => scan
             .iter()
-            .map(|(line, id, z, sensor)| slam.observe(*id, sensor, z).map_err(|e| line_error(*line, e)))
-            .collect::<Result<_, _>>()?,
-        Some(method) => {
-            // one sensor per scan: the file gives every sighting of a pose
-            // the same noise (a scan of mixed noise is associated with its
-            // first line's)
-            let readings: Vec<RangeBearing<f64>> = scan.iter().map(|s| s.2).collect();
-            let before = slam.len();
-            let out = slam.scan(&scan[0].3, &readings, method, gates).map_err(|e| line_error(line, e))?;
-            run.pruned += before + out.iter().filter(|s| matches!(s, Sighting::Made { .. })).count() - slam.len();
-            out
-        }
-    };
-    for (s, (_, file_id, _, _)) in sightings.iter().zip(scan) {
+            .zip(sensors.iter().zip(&readings))
+            .map(|((line, id, _, _), (sensor, z))| slam.observe(*id, sensor, z).map_err(|e| line_error(*line, e)))
+            .collect(),
+        // one sensor per scan: the file gives every sighting of a pose the
+        // same noise (a scan of mixed noise is associated with its first
+        // line's)
+        Some(method) => slam.scan(&sensors[0], &readings, method, gates).map_err(|e| line_error(scan[0].0, e)),
+    }
+}
+
+/// Counts what became of a scan's sightings, and which file ids each map
+/// landmark took.
+fn tally(
+    sightings: &[Sighting],
+    scan: &[(u64, u64, Point, Matrix2<f64>)],
+    run: &mut Run,
+    taken: &mut HashMap<u64, Vec<u64>>,
+) {
+    for (s, (line, file_id, _, _)) in sightings.iter().zip(scan) {
+        let landmark = match s {
+            Sighting::Made { id } | Sighting::Fused { id, .. } => Some(*id),
+            Sighting::Gated { .. } | Sighting::Ignored => None,
+        };
+        run.assignments.push((*line, *file_id, landmark));
         match s {
             Sighting::Made { id } => {
                 run.made += 1;
@@ -289,7 +350,6 @@ fn fuse_scan(
             Sighting::Gated { .. } | Sighting::Ignored => run.rejected += 1,
         }
     }
-    Ok(())
 }
 
 /// The map by file id, and the share of sightings that went to their own

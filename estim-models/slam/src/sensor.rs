@@ -137,3 +137,103 @@ impl InverseMeasurement<Pose<f64>, Point> for RangeBearingSensor {
         Some((gf, gz))
     }
 }
+
+/// A sensor that gives a landmark's position in the robot's frame (a tree
+/// centre from a laser scan, a marker from a camera with depth):
+/// `h(x, l) = R(θ)ᵀ (l - p)` with a full 2×2 noise covariance `R`, and its
+/// inverse `g(x, z) = p + R(θ) z`. GTSAM's planar SLAM files give their
+/// sightings this way (a vehicle-frame point and its covariance); range
+/// and bearing ([`RangeBearingSensor`]) is the same geometry in polar
+/// coordinates. No angle is wrapped and the model is smooth everywhere
+/// (range and bearing is singular at the robot's own origin). Jacobians
+/// are derived. A snapshot is checked on read-back as
+/// [`new`](Self::new) checks.
+///
+/// ```
+/// use estim_core::Measurement;
+/// use estim_robot::Pose;
+/// use estim_slam::{PointSensor, PoseAndPoint};
+/// use nalgebra::{Matrix2, Vector2};
+/// let sensor = PointSensor::new(Matrix2::identity() * 0.04).unwrap();
+/// // a tree 3 m ahead of a robot at (1, 0) facing +y
+/// let x = PoseAndPoint::new(Pose::new(1.0, 0.0, std::f64::consts::FRAC_PI_2), Vector2::new(1.0, 3.0));
+/// let z = sensor.measure::<f64>(&x);
+/// assert!((z - Vector2::new(3.0, 0.0)).norm() < 1e-12);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "PointSensorSnapshot")]
+pub struct PointSensor {
+    r: Matrix2<f64>,
+    gate: Gate,
+}
+
+/// What a [`PointSensor`] snapshot holds, checked into one.
+#[derive(Deserialize)]
+struct PointSensorSnapshot {
+    r: Matrix2<f64>,
+    gate: Gate,
+}
+
+impl TryFrom<PointSensorSnapshot> for PointSensor {
+    type Error = Error;
+    fn try_from(s: PointSensorSnapshot) -> Result<Self, Error> {
+        Ok(PointSensor::new(s.r)?.with_gate(s.gate))
+    }
+}
+
+impl PointSensor {
+    /// A sensor with noise covariance `r` on the robot-frame point.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a non-finite entry,
+    /// [`Error::NotPositiveDefinite`] unless `r` is symmetric positive
+    /// definite.
+    pub fn new(r: Matrix2<f64>) -> Result<Self, Error> {
+        if !r.iter().all(|v| v.is_finite()) {
+            return Err(Error::NonFinite { what: "point sensor noise" });
+        }
+        if r[(0, 1)] != r[(1, 0)] || !(r[(0, 0)] > 0.0 && r.determinant() > 0.0) {
+            return Err(Error::NotPositiveDefinite { what: "point sensor noise" });
+        }
+        Ok(Self { r, gate: Gate::Off })
+    }
+
+    /// The same sensor behind a gate on every update.
+    pub fn with_gate(mut self, gate: Gate) -> Self {
+        self.gate = gate;
+        self
+    }
+
+    /// The noise covariance `R` on the robot-frame point.
+    pub fn noise_covariance(&self) -> Matrix2<f64> {
+        self.r
+    }
+}
+
+impl Measurement<PoseAndPoint> for PointSensor {
+    type Output = Vector2<f64>;
+
+    fn measure<T: Real>(&self, j: &Joint<Pose<T>, Vector2<T>, 5>) -> Vector2<T> {
+        let (dx, dy) = (j.block.x - j.fixed.x, j.block.y - j.fixed.y);
+        let (s, c) = j.fixed.heading.sin_cos();
+        Vector2::new(c * dx + s * dy, c * dy - s * dx)
+    }
+
+    fn noise(&self, _x: &PoseAndPoint) -> Cov<Vector2<f64>> {
+        self.r
+    }
+
+    fn gate(&self) -> Gate {
+        self.gate
+    }
+}
+
+impl InverseMeasurement<Pose<f64>, Point> for PointSensor {
+    type Reading = Vector2<f64>;
+
+    fn invert<T: Real>(&self, p: &Pose<T>, z: &Vector2<T>) -> Vector2<T> {
+        let (s, c) = p.heading.sin_cos();
+        Vector2::new(p.x + c * z.x - s * z.y, p.y + s * z.x + c * z.y)
+    }
+}

@@ -142,3 +142,33 @@ fn ids_at_the_end_of_the_range_are_refused_not_overflowed() {
     assert_eq!((serde_json::to_string(slam.filter()).unwrap(), slam.len()), before);
     assert!(slam.landmark(u64::MAX).is_some());
 }
+
+/// JCBB's joint test is never tighter than the pairing gate: with a gate of
+/// 25 (beyond χ²(2)'s 99 % quantile, 9.21) a lone reading at NIS 16 from
+/// its landmark pairs under JCBB as under nearest neighbour, instead of
+/// being neither paired (the joint test at 99 %) nor made (inside the
+/// augmentation gate).
+#[test]
+fn jcbb_pairs_a_lone_reading_that_the_pairing_gate_lets_through() {
+    let (slam, sensor, _) = scene();
+    let gates = Gates { pair: 25.0, augment: 50.0, ..Gates::default() };
+    let x = slam.filter().joint::<5>(0).unwrap();
+    let mut z = sensor.measure::<f64>(&x);
+    z.range += 1.2; // (1.2 / 0.3)² = 16 from the range alone, inside 25
+    let nis = {
+        let mut probe = slam.clone();
+        match probe.observe(0, &sensor, &z).unwrap() {
+            Sighting::Fused { fused, .. } => fused.nis,
+            other => panic!("known association gave {other:?}"),
+        }
+    };
+    assert!(
+        nis > 9.22 && nis < 25.0,
+        "the reading's NIS is {nis}: the scene must put it between the 99 % quantile and the gate"
+    );
+    for association in [Association::NearestNeighbour, Association::Jcbb] {
+        let mut s = slam.clone();
+        let out = s.scan(&sensor, &[z], association, &gates).unwrap();
+        assert_eq!(out.iter().map(fused_into).collect::<Vec<_>>(), [Some(0)], "{association:?}");
+    }
+}

@@ -184,3 +184,91 @@ fn the_reader_names_the_bad_line() {
     let d = parse_dataset(format!("{odo}\r\n\r\nLANDMARK 1 9 3 4 0.4 0 0.4\r\n").as_bytes()).unwrap();
     assert!(matches!(d.records[1], estim_slam::Record::Landmark { line: 3, .. }));
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// The point sensor's derived `H` against its closed form
+    /// (`∂/∂p = -Rᵀ`, `∂/∂θ = [-s dx + c dy, -c dx - s dy]`, `∂/∂l = Rᵀ`)
+    /// and against central differences; its derived inverse Jacobians
+    /// against `∂g/∂f = [I | R' z]`, `∂g/∂z = R`; and `h(x, g(x, z)) = z`.
+    #[test]
+    fn point_sensor_jacobians(x in -20.0..20.0f64, y in -20.0..20.0f64, h in -3.1..3.1f64, zx in -30.0..30.0f64, zy in -30.0..30.0f64) {
+        use estim_core::jacobian::check_measurement_jacobian;
+        use estim_slam::PointSensor;
+        let sensor = PointSensor::new(nalgebra::Matrix2::new(0.2, 0.05, 0.05, 0.1)).unwrap();
+        let (p, z) = (Pose::new(x, y, h), Vector2::new(zx, zy));
+        let l = sensor.invert(&p, &z);
+        let j = PoseAndPoint::new(p, l);
+        prop_assert!((sensor.measure::<f64>(&j) - z).amax() < 1e-9);
+        let (s, c) = h.sin_cos();
+        let (dx, dy) = (l.x - x, l.y - y);
+        #[rustfmt::skip]
+        let closed = SMatrix::<f64, 2, 5>::new(
+            -c, -s, -s * dx + c * dy, c, s,
+            s, -c, -c * dx - s * dy, -s, c,
+        );
+        let derived = estim_core::jacobian::measurement_jacobian::<_, _, 5, 2>(&sensor, &j).1;
+        assert_relative_eq!(derived, closed, epsilon = 1e-12, max_relative = 1e-12);
+        prop_assert!(check_measurement_jacobian(&sensor, &j, 1e-5).is_ok());
+        // the derived inverse Jacobians, seen in the new landmark's
+        // covariance G_f P G_fᵀ + G_z R G_zᵀ
+        #[rustfmt::skip]
+        let gf = SMatrix::<f64, 2, 3>::new(1.0, 0.0, -s * zx - c * zy, 0.0, 1.0, c * zx - s * zy);
+        let gz = nalgebra::Matrix2::new(c, -s, s, c);
+        let pose_cov = Matrix3::new(0.3, 0.01, 0.02, 0.01, 0.2, -0.01, 0.02, -0.01, 0.05);
+        let mut slam = Slam::new(GrowingEkf::new(p, pose_cov).unwrap()).unwrap();
+        slam.observe(1, &sensor, &z).unwrap();
+        let (made, pbb) = slam.landmark(1).unwrap();
+        assert_relative_eq!(*made, l, epsilon = 1e-12);
+        let expected = gf * pose_cov * gf.transpose() + gz * sensor.noise_covariance() * gz.transpose();
+        assert_relative_eq!(pbb, expected, epsilon = 1e-12, max_relative = 1e-10);
+    }
+}
+
+/// A point sensor's noise must be a covariance: non-finite, asymmetric,
+/// indefinite and zero matrices are refused by name.
+#[test]
+fn point_sensor_refuses_a_bad_noise() {
+    use estim_core::Error;
+    use estim_slam::PointSensor;
+    use nalgebra::Matrix2;
+    assert!(matches!(PointSensor::new(Matrix2::new(f64::NAN, 0.0, 0.0, 1.0)), Err(Error::NonFinite { .. })));
+    for bad in
+        [Matrix2::new(1.0, 0.5, 0.4, 1.0), Matrix2::new(1.0, 2.0, 2.0, 1.0), Matrix2::zeros(), -Matrix2::identity()]
+    {
+        assert!(matches!(PointSensor::new(bad), Err(Error::NotPositiveDefinite { .. })), "{bad}");
+    }
+    // and so is a snapshot that carries one
+    let good = PointSensor::new(Matrix2::new(0.2, 0.05, 0.05, 0.1)).unwrap();
+    let json = estim_core::snapshot::to_json(&good).unwrap();
+    assert_eq!(estim_core::snapshot::from_json::<PointSensor>(&json).unwrap(), good);
+    let tampered = json.replace("0.2", "-0.2");
+    assert_ne!(tampered, json);
+    assert!(matches!(estim_core::snapshot::from_json::<PointSensor>(&tampered), Err(Error::Snapshot { .. })));
+}
+
+/// A run with a noise factor that is not finite and positive is refused by
+/// name before anything is fused, and the per-sighting assignments follow
+/// the file (known ids: each sighting to its own id).
+#[test]
+fn a_bad_noise_factor_is_refused_and_assignments_follow_the_file() {
+    use estim_slam::dataset::parse_dataset;
+    use estim_slam::{DatasetError, NoiseScale, RunOptions, SensorModel, run_slam};
+    let text = "ODOMETRY 0 1 1 0 0 0.01 0 0 0.01 0 0.001\nLANDMARK 1 7 5 1 0.1 0 0.1\nLANDMARK 1 8 3 -2 0.1 0 0.1\n";
+    let data = parse_dataset(text.as_bytes()).unwrap();
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let options = RunOptions { sensor_scale: bad, ..RunOptions::default() };
+        let err = run_slam(&data, &options).unwrap_err();
+        assert!(matches!(&err, DatasetError::Line { message, .. } if message.contains("sensor noise factor")), "{err}");
+    }
+    for sensor in [SensorModel::Gtsam, SensorModel::Point] {
+        let options = RunOptions { sensor, odometry_scale: NoiseScale::Given(1.0), ..RunOptions::default() };
+        let run = run_slam(&data, &options).unwrap();
+        assert_eq!(run.assignments, [(2, 7, Some(7)), (3, 8, Some(8))]);
+        // the point sensor puts the tree where the file says: 1 m ahead of
+        // the origin plus (5, 1) in the robot's frame
+        let (_, at, _) = run.landmarks.iter().find(|l| l.0 == 7).unwrap();
+        assert!((at - Vector2::new(6.0, 1.0)).norm() < 1e-9, "{sensor:?}: {at}");
+    }
+}

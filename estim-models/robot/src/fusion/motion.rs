@@ -109,7 +109,10 @@ impl Process for Omnidirectional {
 
     #[inline]
     fn noise(&self, x: &Body<f64>, _u: &(), dt: f64) -> Cov<Body<f64>> {
-        let mut q = self.q * dt;
+        // scaled in place: `q * dt` and `map` each built the matrix aside
+        // and copied it out
+        let mut q = self.q;
+        q.scale_mut(dt);
         if self.dynamic {
             let twist2 = x.velocity.norm_squared() + x.rate.norm_squared();
             q.fixed_view_mut::<6, 6>(0, 0).scale_mut(twist2);
