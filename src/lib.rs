@@ -37,8 +37,8 @@ pub mod prelude {
     pub use estim_core::space::exp_rotation;
     pub use estim_core::{
         Angle, Belief, Cov, Ekf, Error, Eskf, Estimator, Gate, Innovation, Jacobian, Kf, LinearModel, LinearSensor,
-        Measurement, NO_INPUT, Named, Predict, PredictStep, Process, Real, Rts, Space, State, Tangent, UdEkf, Ukf,
-        Update, With, cov_from_std, cov_from_variance, wrap_angle,
+        Measurement, NO_INPUT, Named, Predict, PredictStep, Process, Real, Rts, Smoothed, Space, State, Tangent, UdEkf,
+        Ukf, Update, With, cov_from_std, cov_from_variance, wrap_angle,
     };
     pub use nalgebra::{
         Const, Matrix1, Matrix2, Matrix3, Matrix4, Matrix5, Matrix6, SMatrix, SVector, UnitQuaternion, Vector1,

@@ -152,8 +152,7 @@ where
             card.estimate(0, k, &truth, f.belief()).unwrap();
             truths.push(truth);
         }
-        // smoothed[k + 1] follows update k
-        for (k, b) in rts.smooth(f.belief()).unwrap().iter().skip(1).enumerate() {
+        for (k, b) in rts.smooth(f.belief()).unwrap().after_steps().iter().enumerate() {
             card.estimate(1, k, &truths[k], b).unwrap();
         }
     }

@@ -46,7 +46,7 @@ pub use model::{LinearMeasurement, LinearModel, LinearProcess, LinearSensor, Mea
 /// and users share one version.
 pub use nalgebra;
 pub use scalar::{Derivatives, Dual, Jet, Real, Tracer};
-pub use smoother::Rts;
+pub use smoother::{Rts, Smoothed};
 pub use space::{
     Angle, Cov, Dimension, Field, FieldKind, Jacobian, Named, Slots, Space, State, Tangent, With, cov_from_std,
     cov_from_variance, is_curved, matrix_from_rows, state_from_slice, vector_from_slice, wrap_angle,

@@ -49,10 +49,10 @@ use serde::{Deserialize, Serialize};
 ///     f.update(&sensor, &Vector1::new(z)).unwrap();
 /// }
 /// let smoothed = rts.smooth(f.belief()).unwrap();
-/// assert_eq!(smoothed.len(), 4); // the start and after each of 3 steps
+/// assert_eq!(smoothed.after_steps().len(), 3); // one after each step
 /// // the last smoothed belief is the filter's, earlier ones are tighter
-/// assert_eq!(smoothed[3], *f.belief());
-/// assert!(smoothed[1].covariance()[0] < 2.0 / 3.0);
+/// assert_eq!(smoothed.last(), f.belief());
+/// assert!(smoothed.after_steps()[0].covariance()[0] < 2.0 / 3.0);
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Rts<S: State> {
@@ -107,9 +107,9 @@ impl<S: State<Dim = Const<D>>, const D: usize> Rts<S> {
         self.steps.is_empty()
     }
 
-    /// The smoothed beliefs at the start of every recorded step, then
-    /// `last` (the filter's belief at the end of the run, which smoothing
-    /// leaves as it is): `len() + 1` beliefs.
+    /// The run smoothed: the belief at its start and after each recorded
+    /// step, the last being `last` (the filter's belief at the end of the
+    /// run, which smoothing leaves as it is); see [`Smoothed`].
     ///
     /// Backwards from `last`, with `G = C P̂⁻¹`:
     /// `xₛ,ₖ = xₖ ⊞ G (xₛ,ₖ₊₁ ⊟ x̂ₖ₊₁)` and
@@ -120,7 +120,7 @@ impl<S: State<Dim = Const<D>>, const D: usize> Rts<S> {
     /// [`Error::NotPositiveDefinite`] when a predicted covariance cannot be
     /// inverted, [`Error::NonFinite`] when the pass produces NaN or
     /// infinity (a recording edited by hand, say).
-    pub fn smooth(&self, last: &Belief<S>) -> Result<Vec<Belief<S>>, Error> {
+    pub fn smooth(&self, last: &Belief<S>) -> Result<Smoothed<S>, Error> {
         let curved = is_curved::<S>();
         let mut out = Vec::with_capacity(self.steps.len() + 1);
         out.push(last.clone());
@@ -153,6 +153,73 @@ impl<S: State<Dim = Const<D>>, const D: usize> Rts<S> {
             out.push(next.clone());
         }
         out.reverse();
-        Ok(out)
+        Ok(Smoothed { beliefs: out })
+    }
+}
+
+/// The smoothed beliefs of a run: one at its start, before the first
+/// recorded step, and one after each step, the last of them the filter's
+/// own. Read [`Smoothed::after_steps`] beside the run's steps (and the
+/// readings fused after each), [`Smoothed::start`] for the smoothed
+/// initial condition, [`Smoothed::all`] for both in time order.
+///
+/// ```
+/// use estim_core::{Estimator, Kf, LinearModel, LinearSensor, Rts, Update, NO_INPUT};
+/// use nalgebra::{Matrix1, Vector1};
+///
+/// let walk = LinearModel::without_control(Matrix1::new(1.0), Matrix1::new(1.0)).unwrap();
+/// let sensor = LinearSensor::new(Matrix1::new(1.0), Matrix1::new(1.0)).unwrap();
+/// let mut f = Kf::new(Vector1::new(0.0), Matrix1::new(1.0)).unwrap();
+/// let mut rts = Rts::new();
+/// let readings = [1.0, 2.0, 1.5];
+/// for z in readings {
+///     rts.predict(&mut f, &walk, &NO_INPUT, 1.0).unwrap();
+///     f.update(&sensor, &Vector1::new(z)).unwrap();
+/// }
+/// let smoothed = rts.smooth(f.belief()).unwrap();
+/// // one belief per reading, in the readings' order
+/// for (b, z) in smoothed.after_steps().iter().zip(readings) {
+///     assert!((b.state()[0] - z).abs() < 1.0);
+/// }
+/// assert_eq!(smoothed.after_steps().len(), readings.len());
+/// assert_eq!(smoothed.last(), f.belief());
+/// assert_eq!(smoothed.all().len(), readings.len() + 1);
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct Smoothed<S: State> {
+    /// `steps + 1` beliefs, the start first.
+    beliefs: Vec<Belief<S>>,
+}
+
+impl<S: State> Smoothed<S> {
+    /// The smoothed belief at the start of the run, before the first
+    /// recorded step (the filter's initial belief, revised by the whole
+    /// run).
+    pub fn start(&self) -> &Belief<S> {
+        &self.beliefs[0]
+    }
+
+    /// The smoothed belief after each recorded step, in order: as many as
+    /// the steps, entry `k` after step `k` (and after the readings fused
+    /// before step `k + 1`).
+    pub fn after_steps(&self) -> &[Belief<S>] {
+        &self.beliefs[1..]
+    }
+
+    /// The last belief: the filter's own at the end of the run, which
+    /// smoothing leaves as it is.
+    pub fn last(&self) -> &Belief<S> {
+        &self.beliefs[self.beliefs.len() - 1]
+    }
+
+    /// [`Smoothed::start`] then [`Smoothed::after_steps`]: every belief
+    /// in time order, one more than the steps.
+    pub fn all(&self) -> &[Belief<S>] {
+        &self.beliefs
+    }
+
+    /// The beliefs of [`Smoothed::all`], owned.
+    pub fn into_vec(self) -> Vec<Belief<S>> {
+        self.beliefs
     }
 }

@@ -82,7 +82,7 @@ fn smoothed(r: &Run) -> Vec<Belief<Vector2<f64>>> {
         rts.predict(&mut kf, &model, &Vector1::new(r.u[k]), 1.0).unwrap();
         kf.update(&sensor, &Vector1::new(r.z[k])).unwrap();
     }
-    rts.smooth(kf.belief()).unwrap()
+    rts.smooth(kf.belief()).unwrap().into_vec()
 }
 
 #[test]
@@ -107,5 +107,5 @@ fn a_corrupt_recording_is_an_error() {
     rts.push(Step { from: b.clone(), to: b.clone(), cross: Matrix2::new(f64::NAN, 0.0, 0.0, 1.0) });
     assert!(matches!(rts.smooth(&b), Err(Error::NonFinite { .. })));
     let empty: Rts<Vector2<f64>> = Rts::new();
-    assert_eq!(empty.smooth(&b).unwrap(), vec![b]);
+    assert_eq!(empty.smooth(&b).unwrap().into_vec(), vec![b]);
 }

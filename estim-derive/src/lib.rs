@@ -55,6 +55,38 @@ use syn::{DeriveInput, parse_macro_input};
 /// field not over the scalar, `#[angle]` on a non-scalar field, a field
 /// named `dim`) are reported on the offending tokens, all in one pass.
 ///
+/// # What the struct derives beside `State`
+///
+/// - **`Clone` and `Debug` are required**: a `Space` is both, over every
+///   scalar. Without one the compiler's error names `Space::With<U>` or
+///   `Space::Named` and ends with "consider annotating `Pose<U>` with
+///   `#[derive(Clone)]`": add the derive it names.
+/// - `Copy`, `PartialEq`, `serde::Serialize` / `Deserialize` are optional
+///   (snapshots of a filter need the serde pair).
+/// - **With a rotation field, bound the scalar on the struct**:
+///   `struct Attitude<T: Real>`. The standard derives bound only what they
+///   derive (`T: PartialEq`), and nalgebra's `UnitQuaternion<T>` is
+///   `PartialEq` (or `Copy`, or serialisable) only for a real scalar, so
+///   `#[derive(PartialEq)]` on `struct Attitude<T>` fails with "binary
+///   operation `==` cannot be applied to type `Unit<Quaternion<T>>`". The
+///   bound on the struct is carried into every derived impl, and costs
+///   nothing: `State` needs `T: Real` anyway.
+///
+/// ```
+/// use estim_core::Real;
+/// use estim_derive::State;
+/// use nalgebra::{UnitQuaternion, Vector3};
+///
+/// #[derive(State, Clone, Copy, Debug, PartialEq)]
+/// struct Attitude<T: Real> {
+///     q: UnitQuaternion<T>,
+///     gyro_bias: Vector3<T>,
+/// }
+///
+/// let a = Attitude::<f64> { q: UnitQuaternion::identity(), gyro_bias: Vector3::zeros() };
+/// assert_eq!(a, a.clone());
+/// ```
+///
 /// # Example
 ///
 /// ```

@@ -19,7 +19,7 @@ const SEED: u64 = 31;
 /// The filtered beliefs of one run, and the recording for its smoother.
 struct Track {
     beliefs: Vec<Belief<Pose<f64>>>,
-    smoothed: Vec<Belief<Pose<f64>>>,
+    smoothed: Smoothed<Pose<f64>>,
     nis: Vec<Innovation<estim::robot::RangeBearing<f64>, Pose<f64>>>,
     elapsed: Duration,
 }
@@ -123,8 +123,7 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
             }
             card.time(i, track.elapsed, world.truth.len());
             if i > 0 {
-                // smoothed[k + 1] follows step k
-                for (k, (b, truth)) in track.smoothed.iter().skip(1).zip(&world.truth).enumerate() {
+                for (k, (b, truth)) in track.smoothed.after_steps().iter().zip(&world.truth).enumerate() {
                     card.estimate(methods.len() + i - 1, k, truth, b).map_err(text)?;
                 }
             }

@@ -755,10 +755,9 @@ pub fn fuse(data: &Kitti, gps_std: (f64, f64), nhc: Option<&NonHolonomic>) -> Ru
     }
     out.gaps = gaps;
     let smoothed = estim::drone::interval::smooth(&rts, filter.belief())?;
-    // smoothed[0] is the start; smoothed[k] where the k-th step ends
     out.smoothed = marks
         .iter()
-        .zip(smoothed.iter().skip(1))
+        .zip(smoothed.after_steps())
         .filter_map(|(mark, b)| mark.map(|fix| (fix, *b.state(), *b.covariance())))
         .collect();
     Ok(out)

@@ -605,10 +605,10 @@ where
         let p = f.belief().covariance();
         out.covariances.push(Matrix2::new(p[(0, 0)], p[(0, 1)], p[(1, 0)], p[(1, 1)]));
     }
-    // smoothed[j] is the belief after recorded step j - 1
+    // marks count the steps recorded by each output time
     let smoothed = rts.smooth(f.belief())?;
     for &j in &marks {
-        let b = &smoothed[j];
+        let b = &smoothed.all()[j];
         let p = b.covariance();
         out.smoothed.0.push(to_pose(b.state()));
         out.smoothed.1.push(Matrix2::new(p[(0, 0)], p[(0, 1)], p[(1, 0)], p[(1, 1)]));

@@ -145,9 +145,9 @@ fn smoothing_the_attitude_stays_consistent_and_helps() {
             truths.push(r.truth);
         }
         let smoothed = rts.smooth(eskf.belief()).unwrap();
-        // smoothed[k + 1] follows step k; score the same steps as the filter
+        // score the same steps as the filter
         for k in (sim.vector_every - 1..STEPS).step_by(sim.vector_every) {
-            card.estimate(1, k / sim.vector_every, &truths[k], &smoothed[k + 1]).unwrap();
+            card.estimate(1, k / sim.vector_every, &truths[k], &smoothed.after_steps()[k]).unwrap();
         }
     }
     println!("{}", card.table(0.95).unwrap());

@@ -14,7 +14,7 @@
 use crate::imu::{Imu, Strapdown};
 use crate::state::NavState;
 use estim_core::smoother::Step;
-use estim_core::{Belief, Error, Eskf, Estimator, Predict, Rts};
+use estim_core::{Belief, Error, Eskf, Estimator, Predict, Rts, Smoothed};
 use nalgebra::SMatrix;
 
 /// The predictions since the last update, composed: record them with
@@ -43,7 +43,7 @@ use nalgebra::SMatrix;
 /// }
 /// assert_eq!(rts.len(), 3); // one step per second, not per sample
 /// let smoothed = rts.smooth(filter.belief()).unwrap();
-/// assert_eq!(smoothed.len(), 4);
+/// assert_eq!(smoothed.after_steps().len(), 3);
 /// ```
 #[derive(Clone, Debug)]
 pub struct Interval {
@@ -109,6 +109,6 @@ impl Interval {
 /// # Errors
 ///
 /// As `Rts::smooth`.
-pub fn smooth(rts: &Rts<NavState<f64>>, last: &Belief<NavState<f64>>) -> Result<Vec<Belief<NavState<f64>>>, Error> {
+pub fn smooth(rts: &Rts<NavState<f64>>, last: &Belief<NavState<f64>>) -> Result<Smoothed<NavState<f64>>, Error> {
     rts.smooth(last)
 }

@@ -1,0 +1,3 @@
+//! Review probes for UdEkf (placeholder while building).
+#[test]
+fn placeholder() {}
