@@ -335,7 +335,7 @@ impl<F: Estimator, P: Process, Z> TryFrom<Snapshot<F, P, Z>> for History<F, P, Z
 
 impl<F, P, Z> History<F, P, Z>
 where
-    F: Predict<P>,
+    F: Predict<P> + Clone,
     P: Process,
     P::Input: Clone,
     Z: Fuse<F>,
@@ -492,12 +492,15 @@ where
                 // one: a failed fuse already leaves the filter as it was
                 reports[0] = zs[0].fuse(&mut self.filter)?;
             } else {
-                let saved = self.filter.belief().clone();
+                // the whole filter, not its belief: a back-end may hold
+                // more than its belief (the UdEkf's factors), and a failed
+                // call must leave all of it as it was
+                let saved = self.filter.clone();
                 for (z, report) in zs.iter().zip(reports.iter_mut()) {
                     match z.fuse(&mut self.filter) {
                         Ok(r) => *report = r,
                         Err(e) => {
-                            self.filter.restore(saved);
+                            self.filter = saved;
                             return Err(e);
                         }
                     }
@@ -506,7 +509,7 @@ where
             self.records.extend(zs.into_iter().map(|z| Record { seq: Some(seq), epoch, valid: t, measurement: z }));
             return Ok(reports);
         }
-        let saved = self.filter.belief().clone();
+        let saved = self.filter.clone();
         match self.replay(at, slot, &zs, &mut reports) {
             Ok(()) => {
                 // commit: the replayed priors, and the records
@@ -520,7 +523,7 @@ where
             }
             Err(e) => {
                 self.scratch.clear();
-                self.filter.restore(saved);
+                self.filter = saved;
                 Err(e)
             }
         }

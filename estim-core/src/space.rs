@@ -65,8 +65,9 @@ pub trait Dimension: 'static {
     /// As [`check_covariance`], naming `what`.
     fn check_covariance(what: &'static str, m: &Self::Square, semi: bool) -> Result<(), Error>;
     /// Whether `ud`, U-D factors as [`UdEkf`](crate::UdEkf) keeps them
-    /// (`U` above the diagonal, `D ≥ 0` on it, zeros below, all finite),
-    /// multiplies to `p` (`U D Uᵀ` to `1e-12` of `p`'s largest entry).
+    /// (`U` above the diagonal, `D ≥ 0` on it, zeros below, a zero column
+    /// above a zero `D`, all finite), multiplies to `p` (each entry of
+    /// `U D Uᵀ` within `1e-12 √(p_ii p_jj)` of `p`'s).
     ///
     /// # Errors
     ///
@@ -103,10 +104,14 @@ impl<const N: usize> Dimension for Const<N> {
             return Err(Error::InvalidParameter {
                 what,
                 value: f64::NAN,
-                expected: "finite, D ≥ 0 on the diagonal, zeros below it",
+                expected: "finite, D ≥ 0 on the diagonal, zeros below it and above a zero D",
             });
         }
-        Ok((ud_product(ud) - p).amax() <= 1e-12 * p.amax())
+        // entry by entry, against the scale of its own variances (a small
+        // variance edited a millionfold is not lost in a large one's 1e-12)
+        let product = ud_product(ud);
+        Ok((0..N)
+            .all(|j| (0..N).all(|i| (product[(i, j)] - p[(i, j)]).abs() <= 1e-12 * (p[(i, i)] * p[(j, j)]).sqrt())))
     }
 }
 

@@ -20,7 +20,7 @@ pub fn run(_quick: bool) -> Result<Report, Box<dyn Error>> {
         .iter()
         .enumerate()
         .flat_map(|(k, objs)| {
-            objs.iter().map(move |(id, b)| MotRow { frame: k as u32 + 1, id: *id as i64, bbox: *b, conf: 1.0 })
+            objs.iter().map(move |(id, b)| MotRow { frame: k as u32 + 1, id: Some(*id), bbox: *b, conf: 1.0 })
         })
         .collect();
     let mut report = Report::new("tracking_lab");
@@ -55,7 +55,7 @@ pub fn run(_quick: bool) -> Result<Report, Box<dyn Error>> {
         for dets in &scene.frames {
             let out = tracker.update(dets)?;
             let frame = tracker.frame();
-            rows.extend(out.iter().map(|t| MotRow { frame, id: t.id as i64, bbox: t.bbox, conf: 1.0 }));
+            rows.extend(out.iter().map(|t| MotRow { frame, id: Some(t.id), bbox: t.bbox, conf: 1.0 }));
             for v in tracker.live() {
                 let Some(b) = v.bbox else { continue };
                 if v.status == TrackStatus::Tentative {

@@ -33,8 +33,8 @@ use serde::{Deserialize, Serialize};
 ///
 /// `D` can therefore never turn negative, and a prior far larger than the
 /// noise (a first GPS fix on a filter started at `1e10`) keeps the noise's
-/// contribution to rounding, with no special path: the posterior's
-/// smallest variance is as exact as the reading allows.
+/// contribution to rounding, with no special path, for noise-to-prior
+/// ratios down to about `1e-300` (where the noise nears the subnormals).
 /// [`Estimator::covariance`] is `U D Uᵀ`, formed after each step.
 ///
 /// The gate, the NIS and the reported [`Innovation`] (`S`, the batch gain
@@ -52,7 +52,10 @@ use serde::{Deserialize, Serialize};
 ///
 /// # Errors
 ///
-/// Those of [`Ekf`](crate::Ekf): a failed call changes nothing.
+/// Those of [`Ekf`](crate::Ekf), for the same inputs: a failed call changes
+/// nothing. A covariance or noise that passes the checks always factors
+/// (one only semi-definite to within their `1e-12` is factored with their
+/// jitter).
 ///
 /// # References
 ///
@@ -138,9 +141,8 @@ impl<S: State<Dim = Const<D>>, const D: usize> UdEkf<S> {
     /// # Errors
     ///
     /// [`Error::NotPositiveDefinite`] when a belief written since the last
-    /// step does not factor (it is semi-definite only to within the
-    /// checks' tolerance, with a pivot below `-1e-9` of its largest
-    /// variance).
+    /// step does not factor, which a belief (checked on every way in)
+    /// always does: kept for safety, not expected.
     pub fn factors(&self) -> Result<(SMatrix<f64, D, D>, SVector<f64, D>), Error> {
         let ud = self.current_factors()?;
         let u = SMatrix::<f64, D, D>::from_fn(|i, j| match i.cmp(&j) {
@@ -170,6 +172,15 @@ impl<S: State> Estimator for UdEkf<S> {
     fn belief_mut(&mut self) -> &mut Belief<S> {
         self.factors = None;
         &mut self.belief
+    }
+    /// Puts back a belief; the factors (of `P` alone) are kept when its
+    /// covariance is the one the filter holds, and formed again at the next
+    /// step otherwise.
+    fn restore(&mut self, belief: Belief<S>) {
+        if belief.covariance() != self.belief.covariance() {
+            self.factors = None;
+        }
+        self.belief = belief;
     }
 }
 

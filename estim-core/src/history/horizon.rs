@@ -161,7 +161,7 @@ impl<F, P: Process, Z> TryFrom<Snapshot<F, P, Z>> for Horizon<F, P, Z> {
 
 impl<F, P, Z> Horizon<F, P, Z>
 where
-    F: Predict<P>,
+    F: Predict<P> + Clone,
     P: Process,
     P::Input: Clone,
     Z: Fuse<F>,
@@ -292,7 +292,8 @@ where
         // on the common path (one prediction, nothing to fuse) the filter's
         // own atomic predict is the whole step.
         let fusing = self.queue.front().is_some_and(|(t, _)| *t < until);
-        let saved = (fusing || due > 1).then(|| self.filter.belief().clone());
+        // the whole filter (see History::update_all)
+        let saved = (fusing || due > 1).then(|| self.filter.clone());
         let mut outcomes = std::mem::take(&mut self.outcomes);
         outcomes.clear();
         let mut time = self.time;
@@ -308,7 +309,7 @@ where
             }
             if let Err(e) = self.filter.predict(&self.process, step_u, step_dt) {
                 if let Some(saved) = saved {
-                    self.filter.restore(saved);
+                    self.filter = saved;
                 }
                 self.outcomes = outcomes;
                 return Err(e);

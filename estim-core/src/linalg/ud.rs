@@ -22,31 +22,48 @@
 use nalgebra::{SMatrix, SVector};
 
 /// The factors of a positive semi-definite `p` (its upper triangle is
-/// read), or `None` when a pivot is not finite or negative beyond
-/// rounding (below `-1e-9` of the largest variance: `p` is not a
-/// covariance). A zero pivot, of a semi-definite `p`, gives a zero `D`
-/// entry and a zero column of `U` above it. `N³ / 6` multiply-adds.
+/// read), or `None` when `p` is not one. A matrix only semi-definite to
+/// within the checks' tolerance (indefinite by up to `1e-12` of its largest
+/// entry, which [`check_covariance`](crate::check_covariance) lets through)
+/// is factored with the checks' jitter, `p + 1e-12 max|p| I`, as they
+/// factor it; an exactly semi-definite one without (a zero pivot gives a
+/// zero `D` entry and a zero column of `U` above it, so `R = 0` adds
+/// nothing). `N³ / 6` multiply-adds, twice when the jitter is needed.
 pub(crate) fn ud_factor<const N: usize>(p: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
-    let scale = (0..N).map(|i| p[(i, i)]).fold(0.0, f64::max);
+    let jitter = 1e-12 * p.amax().max(f64::MIN_POSITIVE);
+    factor_within(p, jitter).or_else(|| factor_within(&(p + SMatrix::<f64, N, N>::identity() * jitter), jitter))
+}
+
+/// [`ud_factor`]'s pass: `None` for a pivot below `-tolerance`, or a zero
+/// pivot whose column is not zero to within `tolerance` (`p` indefinite).
+/// Each term is formed as `U_jk (U_ik d_k)`, whose inner product is
+/// bounded by `p`'s entries, so no intermediate overflows where `p` does
+/// not.
+fn factor_within<const N: usize>(p: &SMatrix<f64, N, N>, tolerance: f64) -> Option<SMatrix<f64, N, N>> {
     let mut ud = SMatrix::<f64, N, N>::zeros();
     for j in (0..N).rev() {
+        // w_k = U_jk d_k, a residual of p's row j (bounded by it)
+        let w: [f64; N] = std::array::from_fn(|k| if k > j { ud[(j, k)] * ud[(k, k)] } else { 0.0 });
         let mut dj = p[(j, j)];
         for k in j + 1..N {
-            dj -= ud[(j, k)] * ud[(j, k)] * ud[(k, k)];
+            dj -= ud[(j, k)] * w[k];
         }
-        if !dj.is_finite() || dj < -1e-9 * scale {
+        if !dj.is_finite() || dj < -tolerance {
             return None;
         }
-        if dj > 0.0 {
-            ud[(j, j)] = dj;
-            for i in 0..j {
-                let mut v = p[(i, j)];
-                for k in j + 1..N {
-                    v -= ud[(i, k)] * ud[(j, k)] * ud[(k, k)];
-                }
+        for i in 0..j {
+            let mut v = p[(i, j)];
+            for k in j + 1..N {
+                v -= ud[(i, k)] * w[k];
+            }
+            if dj > 0.0 {
                 ud[(i, j)] = v / dj;
+            } else if v.is_nan() || v.abs() > tolerance {
+                // a zero pivot with a correlation left over: indefinite
+                return None;
             }
         }
+        ud[(j, j)] = dj.max(0.0);
     }
     Some(ud)
 }
@@ -81,9 +98,19 @@ pub(crate) fn ud_product<const N: usize>(ud: &SMatrix<f64, N, N>) -> SMatrix<f64
 }
 
 /// Whether `ud` holds factors as this module keeps them: finite, `D ≥ 0`,
-/// zeros below the diagonal.
+/// zeros below the diagonal, and a zero column of `U` above every zero
+/// entry of `D` (such a column multiplies nothing; every step here writes
+/// it zero, so that nothing in it can overflow a later product).
 pub(crate) fn ud_valid<const N: usize>(ud: &SMatrix<f64, N, N>) -> bool {
-    (0..N).all(|j| ud[(j, j)] >= 0.0 && (0..N).all(|i| ud[(i, j)].is_finite() && (i <= j || ud[(i, j)] == 0.0)))
+    (0..N).all(|j| {
+        let dj = ud[(j, j)];
+        dj >= 0.0
+            && dj.is_finite()
+            && (0..N).all(|i| {
+                let v = ud[(i, j)];
+                i == j || (v.is_finite() && (i < j || v == 0.0) && (i > j || dj > 0.0 || v == 0.0))
+            })
+    })
 }
 
 /// Thornton's prediction: the factors of `F P Fᵀ + Q` from those of `P`
@@ -136,9 +163,10 @@ pub(crate) fn thornton<const N: usize>(
 /// noise variance `r ≥ 0`: the factors of `P - P hᵀ h P / (h P hᵀ + r)` in
 /// place, and the gain `k = P hᵀ / (h P hᵀ + r)` returned. `D`'s entries
 /// are scaled by ratios in `[0, 1]` of sums of non-negative terms, so they
-/// stay non-negative and `r` is never lost against `h P hᵀ`. A reading
+/// stay non-negative and `r` is not lost against `h P hᵀ`. A reading
 /// that sees nothing (`h P hᵀ + r = 0`) changes nothing and has zero gain.
-/// `1.5 N²` multiply-adds.
+/// (Exact to rounding down to `r / (h P hᵀ)` of about `1e-300`, where
+/// `r` itself nears the subnormals.) `1.5 N²` multiply-adds.
 pub(crate) fn bierman<const N: usize>(ud: &mut SMatrix<f64, N, N>, h: &SVector<f64, N>, r: f64) -> SVector<f64, N> {
     // f = Uᵀ hᵀ, v = D f
     let f: [f64; N] = std::array::from_fn(|j| h[j] + dot(&ud.column(j).as_slice()[..j], &h.as_slice()[..j]));
@@ -149,7 +177,12 @@ pub(crate) fn bierman<const N: usize>(ud: &mut SMatrix<f64, N, N>, h: &SVector<f
         let before = alpha;
         alpha += f[j] * v[j];
         if alpha > 0.0 {
-            ud[(j, j)] *= before / alpha;
+            // d before / alpha, the ratio first unless it underflows (a
+            // reading 1e-300 against a prior 1e30: the ratio is below the
+            // smallest normal, the product is not)
+            let ratio = before / alpha;
+            let dj = ud[(j, j)];
+            ud[(j, j)] = if ratio >= 1e-200 { dj * ratio } else { (dj * before) / alpha };
         }
         // with nothing seen before j (r = 0 and the earlier terms zero) the
         // gain's earlier entries are zero and U's column stays as it is
@@ -157,10 +190,19 @@ pub(crate) fn bierman<const N: usize>(ud: &mut SMatrix<f64, N, N>, h: &SVector<f
         let column = &mut ud.as_mut_slice()[j * N..j * N + j];
         for (u, ki) in column.iter_mut().zip(k.iter_mut()) {
             let old = *u;
-            *u = old + lambda * *ki;
+            // a zero gain entry leaves U as it is, whatever lambda (which
+            // overflows when the reading's noise is tiny and nothing before
+            // j was seen: inf times 0 would be NaN)
+            if *ki != 0.0 {
+                *u = old + lambda * *ki;
+            }
             *ki += old * v[j];
         }
         k[j] = v[j];
+        if ud[(j, j)] == 0.0 {
+            // a direction now known exactly: its column multiplies nothing
+            ud.as_mut_slice()[j * N..j * N + j].fill(0.0);
+        }
     }
     if alpha > 0.0 { k / alpha } else { SVector::zeros() }
 }
@@ -193,9 +235,21 @@ fn unit_upper<const N: usize>(ud: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
     })
 }
 
+/// `a · b` in four interleaved partial sums (a sum in one chain waits on
+/// each addition; four vectorise), then the remainder.
 #[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut lanes = [0.0; 4];
+    let (ac, bc) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ac.remainder().iter().zip(bc.remainder()).map(|(x, y)| x * y).sum();
+    for (x, y) in ac.zip(bc) {
+        for l in 0..4 {
+            lanes[l] += x[l] * y[l];
+        }
+    }
+    (lanes[0] + lanes[2]) + (lanes[1] + lanes[3]) + tail
 }
 
 #[cfg(test)]

@@ -83,13 +83,22 @@ pub enum TrackingError {
         /// The frame on the line before.
         previous: u32,
     },
+    /// A row of ground truth or results without an id (`-1`, a
+    /// detection's): it cannot be matched to an object.
+    #[error("{what}: a row of frame {frame} has no id (-1); every object scored needs one")]
+    MissingId {
+        /// Which input ("ground truth" or "results").
+        what: &'static str,
+        /// The frame.
+        frame: u32,
+    },
     /// An id that appears twice in one frame of ground truth or results.
     #[error("{what}: id {id} appears twice in frame {frame}")]
     DuplicateId {
         /// Which input ("ground truth" or "results").
         what: &'static str,
         /// The id.
-        id: i64,
+        id: u64,
         /// The frame.
         frame: u32,
     },

@@ -21,17 +21,21 @@ pub const PAPER_MAX_GAP: u32 = 20;
 /// use estim_tracking::BBox;
 /// use estim_tracking::interpolation::interpolate;
 /// use estim_tracking::mot::MotRow;
-/// let r = |frame, x| MotRow { frame, id: 1, bbox: BBox { x, y: 0.0, w: 10.0, h: 10.0 }, conf: 1.0 };
+/// let r = |frame, x| MotRow { frame, id: Some(1), bbox: BBox { x, y: 0.0, w: 10.0, h: 10.0 }, conf: 1.0 };
 /// let filled = interpolate(&[r(1, 0.0), r(4, 30.0)], 20);
 /// assert_eq!(filled.len(), 4);
 /// assert!((filled[1].bbox.x - 10.0).abs() < 1e-12 && (filled[2].bbox.x - 20.0).abs() < 1e-12);
 /// ```
 pub fn interpolate(rows: &[MotRow], max_gap: u32) -> Vec<MotRow> {
-    let mut by_id: BTreeMap<i64, Vec<MotRow>> = BTreeMap::new();
-    for r in rows {
-        by_id.entry(r.id).or_default().push(*r);
-    }
+    let mut by_id: BTreeMap<u64, Vec<MotRow>> = BTreeMap::new();
     let mut out = Vec::with_capacity(rows.len());
+    for r in rows {
+        match r.id {
+            Some(id) => by_id.entry(id).or_default().push(*r),
+            // a row without an id belongs to no track: kept as it is
+            None => out.push(*r),
+        }
+    }
     for (_, mut track) in by_id {
         track.sort_by_key(|r| r.frame);
         track.dedup_by_key(|r| r.frame);

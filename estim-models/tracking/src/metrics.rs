@@ -62,7 +62,7 @@ pub(crate) struct Sequence {
     pub num_hyp_ids: usize,
 }
 
-fn dense(ids: &mut HashMap<i64, usize>, id: i64) -> usize {
+fn dense(ids: &mut HashMap<u64, usize>, id: u64) -> usize {
     let n = ids.len();
     *ids.entry(id).or_insert(n)
 }
@@ -80,7 +80,10 @@ impl Sequence {
         let mut frames = Vec::with_capacity(last as usize);
         for (g, h) in gt_frames.iter().zip(&hyp_frames) {
             for (what, rows) in [("ground truth", g), ("results", h)] {
-                let mut seen: Vec<i64> = rows.iter().map(|r| r.id).collect();
+                let mut seen = Vec::with_capacity(rows.len());
+                for r in rows.iter() {
+                    seen.push(r.id.ok_or(TrackingError::MissingId { what, frame: r.frame })?);
+                }
                 seen.sort_unstable();
                 if let Some(w) = seen.windows(2).find(|w| w[0] == w[1]) {
                     return Err(TrackingError::DuplicateId { what, id: w[0], frame: rows[0].frame });
@@ -93,8 +96,9 @@ impl Sequence {
                 }
             }
             frames.push(Frame {
-                gt: g.iter().map(|r| dense(&mut gt_ids, r.id)).collect(),
-                hyp: h.iter().map(|r| dense(&mut hyp_ids, r.id)).collect(),
+                // every id was checked present above
+                gt: g.iter().map(|r| dense(&mut gt_ids, r.id.unwrap_or_default())).collect(),
+                hyp: h.iter().map(|r| dense(&mut hyp_ids, r.id.unwrap_or_default())).collect(),
                 iou,
             });
         }

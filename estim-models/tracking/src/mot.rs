@@ -22,8 +22,10 @@ use std::path::Path;
 pub struct MotRow {
     /// The frame, 1-based.
     pub frame: u32,
-    /// The object id (-1 for detections).
-    pub id: i64,
+    /// The object's id, the type trackers give their tracks
+    /// ([`TrackedBox::id`](crate::tracker::TrackedBox)); `None` for a
+    /// detection, written `-1` in the file.
+    pub id: Option<u64>,
     /// The box.
     pub bbox: BBox,
     /// Detector confidence, or in ground truth the flag "consider this
@@ -95,6 +97,19 @@ pub fn parse(text: &str, order: FrameOrder) -> Result<Vec<MotRow>, TrackingError
         if !(id_f.is_finite() && id_f.fract().abs() < 1e-9 && id_f.abs() < 9e15) {
             return Err(TrackingError::Malformed { line, reason: format!("id {id_f} is not an integer") });
         }
+        // -1 is the format's "no id" (detections); no other negative id
+        // means anything
+        // (an integer below 9e15 in magnitude: exact as an i64)
+        let id = match id_f.round() as i64 {
+            -1 => None,
+            v if v >= 0 => Some(v as u64),
+            v => {
+                return Err(TrackingError::Malformed {
+                    line,
+                    reason: format!("id {v} is negative (only -1, no id, is)"),
+                });
+            }
+        };
         let x: f64 = field(&parts, 2, "x", line)?;
         let y: f64 = field(&parts, 3, "y", line)?;
         let w: f64 = field(&parts, 4, "width", line)?;
@@ -113,7 +128,7 @@ pub fn parse(text: &str, order: FrameOrder) -> Result<Vec<MotRow>, TrackingError
             return Err(TrackingError::FrameOrder { line, frame, previous: p });
         }
         previous = Some((frame, line));
-        rows.push(MotRow { frame, id: id_f as i64, bbox: BBox { x, y, w, h }, conf });
+        rows.push(MotRow { frame, id, bbox: BBox { x, y, w, h }, conf });
     }
     if order == FrameOrder::Any {
         rows.sort_by_key(|r| (r.frame, r.id));
@@ -159,7 +174,8 @@ pub fn format_results(rows: &[MotRow]) -> String {
     let mut s = String::with_capacity(rows.len() * 48);
     for r in rows {
         let b = r.bbox;
-        let _ = writeln!(s, "{},{},{:.2},{:.2},{:.2},{:.2},1,-1,-1,-1", r.frame, r.id, b.x, b.y, b.w, b.h);
+        let id = r.id.map_or(-1, |id| id as i128);
+        let _ = writeln!(s, "{},{},{:.2},{:.2},{:.2},{:.2},1,-1,-1,-1", r.frame, id, b.x, b.y, b.w, b.h);
     }
     s
 }

@@ -126,7 +126,7 @@ pub fn run<T: Tracker + ?Sized>(tracker: &mut T, frames: &[Vec<Detection>]) -> R
             .update(dets)
             .map_err(|e| TrackingError::Frame { frame: tracker.frame() + 1, source: Box::new(e) })?;
         let frame = tracker.frame();
-        rows.extend(out.into_iter().map(|t| MotRow { frame, id: t.id as i64, bbox: t.bbox, conf: 1.0 }));
+        rows.extend(out.into_iter().map(|t| MotRow { frame, id: Some(t.id), bbox: t.bbox, conf: 1.0 }));
     }
     Ok(rows)
 }

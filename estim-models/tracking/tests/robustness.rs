@@ -124,3 +124,21 @@ fn empty_ground_truth_is_an_error() {
     let e = estim_tracking::metrics::evaluate(&[], &hyp).expect_err("nothing to score against");
     assert!(matches!(e, estim_tracking::TrackingError::EmptyGroundTruth), "{e}");
 }
+
+/// Ids: `-1` is the MOTChallenge format's "no id" (detection files), read
+/// as `None` and written back as `-1`; any other negative id is refused with
+/// its line; a row without an id cannot be scored (the format's spec,
+/// motchallenge.net/instructions: "-1 for detections").
+#[test]
+fn ids_are_the_trackers_type_and_minus_one_is_none() {
+    let rows = parse("1,-1,10,20,30,60,0.9\n1,7,10,20,30,60,1\n", FrameOrder::Sorted).unwrap();
+    assert_eq!((rows[0].id, rows[1].id), (None, Some(7)));
+    let text = estim_tracking::mot::format_results(&rows);
+    assert!(text.starts_with("1,-1,10.00,20.00,30.00,60.00"), "{text}");
+    let back = parse(&text, FrameOrder::Sorted).unwrap();
+    assert_eq!(back.iter().map(|r| r.id).collect::<Vec<_>>(), [None, Some(7)]);
+    let e = parse("1,-2,10,20,30,60,1\n", FrameOrder::Sorted).unwrap_err();
+    assert!(matches!(e, TrackingError::Malformed { line: 1, .. }), "{e}");
+    let scored = evaluate(&rows[1..], &rows[..1]);
+    assert!(matches!(scored, Err(TrackingError::MissingId { what: "results", frame: 1 })), "{scored:?}");
+}

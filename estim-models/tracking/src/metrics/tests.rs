@@ -6,8 +6,8 @@ use crate::bbox::BBox;
 use crate::mot::MotRow;
 use approx::assert_relative_eq;
 
-fn row(frame: u32, id: i64, x: f64, y: f64, w: f64, h: f64) -> MotRow {
-    MotRow { frame, id, bbox: BBox { x, y, w, h }, conf: 1.0 }
+fn row(frame: u32, id: u64, x: f64, y: f64, w: f64, h: f64) -> MotRow {
+    MotRow { frame, id: Some(id), bbox: BBox { x, y, w, h }, conf: 1.0 }
 }
 
 /// One object for four frames, tracked perfectly but under id 7 for two

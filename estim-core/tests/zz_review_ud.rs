@@ -1,3 +1,0 @@
-//! Review probes for UdEkf (placeholder while building).
-#[test]
-fn placeholder() {}
