@@ -125,10 +125,12 @@ where
 }
 
 /// A back-end the INS can run: it predicts with [`Strapdown`] and fuses
-/// every aiding sensor. Implemented for every filter that can (`Eskf`,
-/// `Ekf`, `Ukf` and `Bounded` around them all qualify).
+/// every aiding sensor, and clones (a failed call puts the whole filter
+/// back). Implemented for every filter that can (`Eskf`, `Ekf`, `UdEkf`,
+/// `Ukf` and `Bounded` around them all qualify).
 pub trait NavFilter:
     Predict<Strapdown, State = NavState<f64>>
+    + Clone
     + Update<GpsPosition>
     + Update<GpsVelocity>
     + Update<Baro>
@@ -142,6 +144,7 @@ pub trait NavFilter:
 
 impl<F> NavFilter for F where
     F: Predict<Strapdown, State = NavState<f64>>
+        + Clone
         + Update<GpsPosition>
         + Update<GpsVelocity>
         + Update<Baro>
