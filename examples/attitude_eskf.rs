@@ -25,12 +25,7 @@
 //! the ESKF's ±3σ, UKF beside it, and the gyro bias estimate over the truth,
 //! for the first run).
 
-#[path = "lab/attitude_eskf.rs"]
-mod attitude_eskf;
-#[path = "lab/report.rs"]
-mod report;
-#[path = "plot/svg.rs"]
-mod svg;
+use estim_lab::attitude_eskf;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     attitude_eskf::run(false)?.print();

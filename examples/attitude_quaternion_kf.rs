@@ -15,18 +15,22 @@
 //! Plot: `target/plots/attitude_quaternion_kf.svg` (roll, pitch and yaw of
 //! each filter minus PX4's).
 
-#[path = "lab/attitude_quaternion_kf.rs"]
-#[allow(dead_code)] // `run` is the tour's entry
-mod attitude_quaternion_kf;
-#[path = "lab/px4_flight.rs"]
-mod px4_flight;
-#[path = "lab/report.rs"]
-mod report;
-#[path = "plot/svg.rs"]
-mod svg;
+use estim_lab::{attitude_quaternion_kf, px4_flight};
+
+use clap::Parser;
+
+/// Attitude from a real PX4 flight's IMU: a linear quaternion KF against the
+/// error-state filter and PX4's own estimate.
+#[derive(Parser)]
+struct Args {
+    /// The folder holding the flight's sample_*_0.csv files (default: the
+    /// data beside the repository).
+    dir: Option<std::path::PathBuf>,
+}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let dir = std::env::args().nth(1).unwrap_or_else(|| px4_flight::DEFAULT_DIR.to_string());
-    attitude_quaternion_kf::run_on(std::path::Path::new(&dir))?.print();
+    let args = Args::parse();
+    let dir = args.dir.unwrap_or_else(|| px4_flight::DEFAULT_DIR.into());
+    attitude_quaternion_kf::run_on(&dir)?.print();
     Ok(())
 }

@@ -21,12 +21,7 @@
 //! They go to `target/plots/battery_estimate.svg` and
 //! `target/plots/battery_gain.svg`.
 
-#[path = "lab/battery.rs"]
-mod battery;
-#[path = "lab/report.rs"]
-mod report;
-#[path = "plot/svg.rs"]
-mod svg;
+use estim_lab::battery;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     battery::run(false)?.print();

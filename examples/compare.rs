@@ -18,15 +18,7 @@
 //! Plot: `target/plots/compare_nees.svg` (each filter's NEES averaged over
 //! the runs, over time, inside its band, with the EKF's smoother beside).
 
-#[path = "lab/compare.rs"]
-mod compare;
-#[path = "lab/report.rs"]
-mod report;
-#[path = "lab/robot_beacons.rs"]
-#[allow(dead_code)] // compare uses its simulation, not its run
-mod robot_beacons;
-#[path = "plot/svg.rs"]
-mod svg;
+use estim_lab::compare;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     compare::run(false)?.print();

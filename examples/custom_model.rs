@@ -26,12 +26,7 @@
 //! same numbers. The plot, `target/plots/custom_model.svg`, shows the first
 //! swing's angle and rate with ±2σ bands and the angle error over all runs.
 
-#[path = "lab/custom_model.rs"]
-mod custom_model;
-#[path = "lab/report.rs"]
-mod report;
-#[path = "plot/svg.rs"]
-mod svg;
+use estim_lab::custom_model;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     custom_model::run(false)?.print();

@@ -21,6 +21,7 @@
 //! errors (the filter's at its own time, the output's at the present), so a
 //! fast run that went wrong shows.
 
+use clap::{Parser, ValueEnum};
 use estim::drone::sim::{GpsHandling, ImuErrors, Sensors, Trajectory, aligned_prior, feed, monte_carlo_flight};
 use estim::drone::{Ins, Sensor, Strapdown};
 use estim::prelude::*;
@@ -29,9 +30,33 @@ use rand::rngs::StdRng;
 use rand_distr::{Distribution, StandardNormal};
 use std::time::Instant;
 
+/// An hour (or SECONDS) of simulated 400 Hz flight through the 23-DOF INS,
+/// timed.
+#[derive(Parser)]
+struct Args {
+    /// The flight's length in seconds.
+    #[arg(default_value_t = 3600.0)]
+    seconds: f64,
+    /// How late readings are fused.
+    #[arg(value_enum, default_value_t = Engine::Horizon)]
+    engine: Engine,
+}
+
+/// The two ways with late readings.
+#[derive(Clone, Copy, ValueEnum)]
+enum Engine {
+    /// PX4 EKF2's delayed horizon: each reading fused at its own time.
+    Horizon,
+    /// Rewind and replay from the reading's time.
+    History,
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let seconds: f64 = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(3600.0);
-    let engine = std::env::args().nth(2).unwrap_or_else(|| "horizon".into());
+    let Args { seconds, engine } = Args::parse();
+    let engine = match engine {
+        Engine::Horizon => "horizon",
+        Engine::History => "history",
+    };
     let sensors = Sensors { imu_rate: 400.0, ..Sensors::default() };
     let mut rng = StdRng::seed_from_u64(7);
     let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
@@ -60,10 +85,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             (wall, *ins.counts(), *ins.filter().state(), ins.filter_time(), *ins.output())
         }};
     }
-    let (wall, counts, filter, at, output) = match engine.as_str() {
+    let (wall, counts, filter, at, output) = match engine {
         "horizon" => run!(Ins::delayed(filter, Strapdown::px4(), 0.0, 0.12)?),
-        "history" => run!(Ins::new(filter, Strapdown::px4(), 0.0, 0.3)?),
-        other => return Err(format!("unknown engine {other}: horizon or history").into()),
+        _ => run!(Ins::new(filter, Strapdown::px4(), 0.0, 0.3)?),
     };
     for s in [Sensor::GpsPosition, Sensor::GpsVelocity, Sensor::Baro, Sensor::Mag] {
         println!("  {s:?}: {} fused, {} rejected", counts.fused(s), counts.rejected(s));

@@ -22,12 +22,7 @@
 //! gates) and `drone_ins_faults.svg` (lane attitude errors around the IMU
 //! fault and the switch; position error through the GPS glitch).
 
-#[path = "lab/drone_ins.rs"]
-mod drone_ins;
-#[path = "lab/report.rs"]
-mod report;
-#[path = "plot/svg.rs"]
-mod svg;
+use estim_lab::drone_ins;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     drone_ins::run(false)?.print();

@@ -23,12 +23,7 @@
 //! `target/plots/filters_compare_step.svg` and
 //! `target/plots/filters_compare_climb.svg`.
 
-#[path = "lab/filters_compare.rs"]
-mod filters_compare;
-#[path = "lab/report.rs"]
-mod report;
-#[path = "plot/svg.rs"]
-mod svg;
+use estim_lab::filters_compare;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     filters_compare::run(false)?.print();

@@ -10,17 +10,22 @@
 //! to 9 states and 6 measurements, and the unicycle range-bearing robot under
 //! the EKF or the UKF (Merwe or Julier points).
 
-#[path = "fixture/runner.rs"]
-mod runner;
+use estim_lab::fixture as runner;
 
+use clap::Parser;
 use std::process::ExitCode;
 
+/// Runs filterpy fixture files through estim and prints the largest
+/// differences.
+#[derive(Parser)]
+struct Args {
+    /// The fixture files (JSON, in the format of ../shared/fixtures/filterpy/).
+    #[arg(required = true)]
+    paths: Vec<String>,
+}
+
 fn main() -> ExitCode {
-    let paths: Vec<String> = std::env::args().skip(1).collect();
-    if paths.is_empty() {
-        eprintln!("usage: fixture PATH.json [PATH.json ...]");
-        return ExitCode::from(2);
-    }
+    let Args { paths } = Args::parse();
     let mut failed = false;
     for path in &paths {
         let text = match std::fs::read_to_string(path) {

@@ -22,12 +22,7 @@
 //! is the blend weight it chose. The plot (`target/plots/gyro_accel_fusion.svg`)
 //! shows the angle tracks, the errors, and the bias estimates.
 
-#[path = "lab/gyro_accel_fusion.rs"]
-mod gyro_accel_fusion;
-#[path = "lab/report.rs"]
-mod report;
-#[path = "plot/svg.rs"]
-mod svg;
+use estim_lab::gyro_accel_fusion;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     gyro_accel_fusion::run(false)?.print();

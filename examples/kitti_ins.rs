@@ -118,25 +118,28 @@
 //! held-out fix, log scale), `kitti_innovations.svg` (normalised GPS
 //! innovations per axis with the ±1.96 band).
 
-#[path = "lab/kitti_ins.rs"]
-mod kitti_ins;
-#[path = "lab/report.rs"]
-mod report;
-#[path = "plot/svg.rs"]
-mod svg;
+use estim_lab::kitti_ins;
 
+use clap::Parser;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+/// A real car's IMU and GPS (KITTI): the INS scored at the fixes it was not
+/// given.
+#[derive(Parser)]
+struct Args {
+    /// The folder holding KittiEquivBiasedImu.txt and the GPS files
+    /// (default: the data beside the repository).
+    dir: Option<PathBuf>,
+}
+
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let result = match args.as_slice() {
-        [dir] => kitti_ins::run_on(&PathBuf::from(dir)).map(|(report, _)| report),
-        [] if Path::new(kitti_ins::DEFAULT_DIR).is_dir() => kitti_ins::run(false),
-        _ => {
-            eprintln!(
-                "usage: cargo run --release --example kitti_ins -- DIR   (reads DIR/KittiEquivBiasedImu.txt, ...)"
-            );
+    let args = Args::parse();
+    let result = match args.dir {
+        Some(dir) => kitti_ins::run_on(&dir).map(|(report, _)| report),
+        None if Path::new(kitti_ins::DEFAULT_DIR).is_dir() => kitti_ins::run(false),
+        None => {
+            eprintln!("give DIR (reads DIR/KittiEquivBiasedImu.txt, ...): no data beside the repository");
             return ExitCode::from(2);
         }
     };

@@ -19,6 +19,7 @@
 //!     --gt ../shared/data/mot15/TUD-Campus/gt.txt
 //! ```
 
+use clap::{Parser, ValueEnum};
 use estim::tracking::TrackingError;
 use estim::tracking::interpolation::interpolate;
 use estim::tracking::metrics::evaluate;
@@ -28,46 +29,42 @@ use estim::tracking::tracker::{ByteTrack, OcSort, Sort, Tracker, run};
 use std::error::Error;
 use std::time::Instant;
 
-const USAGE: &str =
-    "usage: mot --tracker sort|bytetrack|ocsort --det DET.txt --out RESULT.txt [--gt GT.txt] [--interpolate MAX_GAP]";
-
+/// Runs a tracker over a MOTChallenge detection file and writes its results.
+#[derive(Parser)]
 struct Args {
-    tracker: String,
+    /// The tracker, each with its authors' parameters.
+    #[arg(long, value_enum)]
+    tracker: Which,
+    /// The detections (MOT15 format: frame,id,x,y,w,h,conf,..., frames in order).
+    #[arg(long)]
     det: String,
+    /// Where the results go (MOTChallenge format).
+    #[arg(long)]
     out: String,
+    /// Ground truth to score the run against (IoU 0.5).
+    #[arg(long)]
     gt: Option<String>,
+    /// Fill track gaps of up to this many frames linearly afterwards.
+    #[arg(long, value_name = "MAX_GAP")]
     interpolate: Option<u32>,
 }
 
-fn parse_args() -> Result<Args, String> {
-    let mut it = std::env::args().skip(1);
-    let (mut tracker, mut det, mut out, mut gt, mut gap) = (None, None, None, None, None);
-    while let Some(flag) = it.next() {
-        let slot = match flag.as_str() {
-            "--tracker" => &mut tracker,
-            "--det" => &mut det,
-            "--out" => &mut out,
-            "--gt" => &mut gt,
-            "--interpolate" => &mut gap,
-            "-h" | "--help" => return Err(USAGE.to_string()),
-            other => return Err(format!("unknown argument {other:?}\n{USAGE}")),
-        };
-        *slot = Some(it.next().ok_or_else(|| format!("{flag} needs a value\n{USAGE}"))?);
-    }
-    let need = |v: Option<String>, name: &str| v.ok_or_else(|| format!("missing {name}\n{USAGE}"));
-    let interpolate = match gap {
-        Some(g) => {
-            Some(g.parse::<u32>().map_err(|_| format!("--interpolate needs a frame count, not {g:?}\n{USAGE}"))?)
+/// The trackers `--tracker` names.
+#[derive(Clone, Copy, ValueEnum)]
+enum Which {
+    Sort,
+    Bytetrack,
+    Ocsort,
+}
+
+impl Which {
+    fn name(self) -> &'static str {
+        match self {
+            Which::Sort => "sort",
+            Which::Bytetrack => "bytetrack",
+            Which::Ocsort => "ocsort",
         }
-        None => None,
-    };
-    Ok(Args {
-        tracker: need(tracker, "--tracker")?,
-        det: need(det, "--det")?,
-        out: need(out, "--out")?,
-        gt,
-        interpolate,
-    })
+    }
 }
 
 fn main() {
@@ -78,25 +75,15 @@ fn main() {
 }
 
 fn run_cli() -> Result<(), Box<dyn Error>> {
-    let args = match parse_args() {
-        Ok(a) => a,
-        Err(message) => {
-            eprintln!("{message}");
-            std::process::exit(2);
+    let args = Args::parse();
+    let make = |which: Which| -> Box<dyn Tracker> {
+        match which {
+            Which::Sort => Box::new(Sort::original()),
+            Which::Bytetrack => Box::new(ByteTrack::original()),
+            Which::Ocsort => Box::new(OcSort::original()),
         }
     };
-    let make = |name: &str| -> Option<Box<dyn Tracker>> {
-        match name {
-            "sort" => Some(Box::new(Sort::original())),
-            "bytetrack" => Some(Box::new(ByteTrack::original())),
-            "ocsort" => Some(Box::new(OcSort::original())),
-            _ => None,
-        }
-    };
-    let Some(mut tracker) = make(&args.tracker) else {
-        eprintln!("unknown tracker {:?}: sort, bytetrack or ocsort\n{USAGE}", args.tracker);
-        std::process::exit(2);
-    };
+    let mut tracker = make(args.tracker);
     let det = read_detections(&args.det)?;
     let frames = detections_by_frame(&det)?;
     let started = Instant::now();
@@ -108,9 +95,11 @@ fn run_cli() -> Result<(), Box<dyn Error>> {
             let text = std::fs::read_to_string(&args.det)?;
             let lines: Vec<usize> =
                 text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()).map(|(k, _)| k + 1).collect();
-            let culprit = det.iter().zip(&lines).filter(|(r, _)| r.frame == frame).find(|(r, _)| {
-                make(&args.tracker).is_some_and(|mut t| t.update(&[Detection::new(r.bbox, r.conf)]).is_err())
-            });
+            let culprit = det
+                .iter()
+                .zip(&lines)
+                .filter(|(r, _)| r.frame == frame)
+                .find(|(r, _)| make(args.tracker).update(&[Detection::new(r.bbox, r.conf)]).is_err());
             return Err(match culprit {
                 Some((_, line)) => format!("{}: line {line} (frame {frame}): {source}", args.det),
                 None => format!("{}: frame {frame}: {source}", args.det),
@@ -127,7 +116,7 @@ fn run_cli() -> Result<(), Box<dyn Error>> {
     }
     write_results(&args.out, &rows)?;
     let ids = rows.iter().map(|r| r.id).collect::<std::collections::BTreeSet<_>>().len();
-    println!("{} on {}", args.tracker, args.det);
+    println!("{} on {}", args.tracker.name(), args.det);
     println!(
         "  frames {:>6}   detections {:>7}   result rows {:>7}   ids {:>5}",
         frames.len(),

@@ -78,23 +78,31 @@
 //! of the textbook, gated and calibrated EKFs with the ±1.96 band),
 //! `plaza_error.svg` (position error over time).
 
-#[path = "lab/plaza.rs"]
-mod plaza;
-#[path = "lab/report.rs"]
-mod report;
-#[path = "plot/svg.rs"]
-mod svg;
+use estim_lab::plaza;
 
+use clap::Parser;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// Plaza: odometry and radio ranges to four beacons, against ground truth.
+#[derive(Parser)]
+struct Args {
+    /// The folder holding NAME_DR.csv, NAME_TD.csv, NAME_TL.csv and NAME_GT.csv
+    /// (default: the data beside the repository).
+    dir: Option<PathBuf>,
+    /// The run's name (Plaza1, Plaza2).
+    name: Option<String>,
+}
+
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let result = match args.as_slice() {
-        [dir, name] => plaza::run_on(&PathBuf::from(dir), name),
-        [] if std::path::Path::new(plaza::DEFAULT_DIR).is_dir() => plaza::run(false),
+    let args = Args::parse();
+    let result = match (args.dir, args.name) {
+        (Some(dir), Some(name)) => plaza::run_on(&dir, &name),
+        (None, None) if std::path::Path::new(plaza::DEFAULT_DIR).is_dir() => plaza::run(false),
         _ => {
-            eprintln!("usage: cargo run --release --example plaza -- DIR NAME   (reads DIR/NAME_{{DR,TD,TL,GT}}.csv)");
+            eprintln!(
+                "give DIR and NAME (reads DIR/NAME_{{DR,TD,TL,GT}}.csv), or neither with the data beside the repository"
+            );
             return ExitCode::from(2);
         }
     };

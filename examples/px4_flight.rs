@@ -90,23 +90,28 @@
 //! ours and the complementary filter) and `px4_flight_difference.svg`
 //! (each minus PX4, with our filter's ±2σ).
 
-#[path = "lab/px4_flight.rs"]
-mod px4_flight;
-#[path = "lab/report.rs"]
-mod report;
-#[path = "plot/svg.rs"]
-mod svg;
+use estim_lab::px4_flight;
 
+use clap::Parser;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// A real PX4 flight: the error-state INS against EKF2's attitude and a
+/// complementary filter.
+#[derive(Parser)]
+struct Args {
+    /// The folder holding the flight's sample_*_0.csv files (default: the
+    /// data beside the repository).
+    dir: Option<PathBuf>,
+}
+
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let result = match args.as_slice() {
-        [dir] => px4_flight::run_on(&PathBuf::from(dir)),
-        [] if std::path::Path::new(px4_flight::DEFAULT_DIR).is_dir() => px4_flight::run(false),
-        _ => {
-            eprintln!("usage: cargo run --release --example px4_flight -- DIR   (reads DIR/sample_*_0.csv)");
+    let args = Args::parse();
+    let result = match args.dir {
+        Some(dir) => px4_flight::run_on(&dir),
+        None if std::path::Path::new(px4_flight::DEFAULT_DIR).is_dir() => px4_flight::run(false),
+        None => {
+            eprintln!("give DIR (reads DIR/sample_*_0.csv): no data beside the repository");
             return ExitCode::from(2);
         }
     };

@@ -26,12 +26,7 @@
 //! `robot_beacons_range_only.svg` (tracks over the truth with 2σ ellipses),
 //! `robot_beacons_error.svg` (position error over time).
 
-#[path = "lab/report.rs"]
-mod report;
-#[path = "lab/robot_beacons.rs"]
-mod robot_beacons;
-#[path = "plot/svg.rs"]
-mod svg;
+use estim_lab::robot_beacons;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     robot_beacons::run(false)?.print();

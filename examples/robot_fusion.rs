@@ -27,12 +27,7 @@
 //! errors at the reference, and every sensor's counts; the tracks and `map →
 //! odom` over time go to `target/plots/robot_fusion_<layout>.svg`.
 
-#[path = "lab/report.rs"]
-mod report;
-#[path = "lab/robot_fusion.rs"]
-mod robot_fusion;
-#[path = "plot/svg.rs"]
-mod svg;
+use estim_lab::robot_fusion;
 
 use clap::Parser;
 use std::path::PathBuf;

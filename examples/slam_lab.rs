@@ -15,12 +15,7 @@
 //! every reading right. Prints the tables; the plot (the map with 95 %
 //! ellipses above the NEES over time) goes to `target/plots/slam_lab.svg`.
 
-#[path = "lab/report.rs"]
-mod report;
-#[path = "lab/slam_lab.rs"]
-mod slam_lab;
-#[path = "plot/svg.rs"]
-mod svg;
+use estim_lab::slam_lab;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     slam_lab::run(false)?.print();

@@ -20,8 +20,7 @@
 //! apart their estimates end; the track and the map go to
 //! `target/plots/slam_large.svg`.
 
-#[path = "plot/svg.rs"]
-mod svg;
+use estim_lab::svg;
 
 use clap::Parser;
 use estim::slam::{SimConfig, SimFilter, SimRun, World, run_simulation, simulate};

@@ -20,12 +20,7 @@
 //! with its ±2σ band over the finite differences and the truth, and the
 //! finite differences at full scale.
 
-#[path = "lab/report.rs"]
-mod report;
-#[path = "lab/sonar_velocity.rs"]
-mod sonar_velocity;
-#[path = "plot/svg.rs"]
-mod svg;
+use estim_lab::sonar_velocity;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     sonar_velocity::run(false)?.print();

@@ -30,44 +30,11 @@
 //! than a complementary filter on every axis; and a real car's IMU and GPS,
 //! scored at the fixes it was not given.
 
-#[path = "lab/attitude_eskf.rs"]
-mod attitude_eskf;
-#[path = "lab/attitude_quaternion_kf.rs"]
-mod attitude_quaternion_kf;
-#[path = "lab/battery.rs"]
-mod battery;
-#[path = "lab/compare.rs"]
-mod compare;
-#[path = "lab/custom_model.rs"]
-mod custom_model;
-#[path = "lab/drone_ins.rs"]
-mod drone_ins;
-#[path = "lab/filters_compare.rs"]
-mod filters_compare;
-#[path = "lab/gyro_accel_fusion.rs"]
-mod gyro_accel_fusion;
-#[path = "lab/kitti_ins.rs"]
-mod kitti_ins;
-#[path = "lab/plaza.rs"]
-mod plaza;
-#[path = "lab/px4_flight.rs"]
-mod px4_flight;
-#[path = "lab/report.rs"]
-mod report;
-#[path = "lab/robot_beacons.rs"]
-mod robot_beacons;
-#[path = "lab/robot_fusion.rs"]
-mod robot_fusion;
-#[path = "lab/slam_lab.rs"]
-mod slam_lab;
-#[path = "lab/sonar_velocity.rs"]
-mod sonar_velocity;
-#[path = "plot/svg.rs"]
-mod svg;
-#[path = "lab/tracking_lab.rs"]
-mod tracking_lab;
-#[path = "lab/victoria_park.rs"]
-mod victoria_park;
+use estim_lab::{
+    attitude_eskf, attitude_quaternion_kf, battery, compare, custom_model, drone_ins, filters_compare,
+    gyro_accel_fusion, kitti_ins, plaza, px4_flight, report, robot_beacons, robot_fusion, slam_lab, sonar_velocity,
+    tracking_lab, victoria_park,
+};
 
 use report::{Report, Table};
 use std::error::Error;

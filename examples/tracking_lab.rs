@@ -17,12 +17,7 @@
 //! estimated centre, its predictions while coasting as markers, gates every
 //! fourth coasting frame, the occluder outline).
 
-#[path = "lab/report.rs"]
-mod report;
-#[path = "plot/svg.rs"]
-mod svg;
-#[path = "lab/tracking_lab.rs"]
-mod tracking_lab;
+use estim_lab::tracking_lab;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     tracking_lab::run(false)?.print();

@@ -36,12 +36,7 @@
 //! `target/victoria_park`). The plot of track and map with 95 % ellipses
 //! goes to `target/plots/victoria_park_map.svg`.
 
-#[path = "lab/report.rs"]
-mod report;
-#[path = "plot/svg.rs"]
-mod svg;
-#[path = "lab/victoria_park.rs"]
-mod victoria_park;
+use estim_lab::victoria_park;
 
 use clap::Parser;
 use estim::slam::{Association, NoiseScale, RunOptions, SensorModel};

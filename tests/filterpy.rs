@@ -4,8 +4,7 @@
 //! (filterpy 2.0.0 produced the expected numbers; an independent numpy
 //! implementation reproduces them to 1e-14).
 
-#[path = "../examples/fixture/runner.rs"]
-mod runner;
+use estim_lab::fixture as runner;
 
 use std::path::PathBuf;
 

@@ -11,13 +11,7 @@
 //!   here "clearly" is by at least a factor of two (the run gives 0.31 m
 //!   against 1.00 m).
 
-#[allow(dead_code)]
-#[path = "../examples/lab/kitti_ins.rs"]
-mod kitti_ins;
-#[path = "../examples/lab/report.rs"]
-mod report;
-#[path = "../examples/plot/svg.rs"]
-mod svg;
+use estim_lab::kitti_ins;
 
 use approx::assert_abs_diff_eq;
 use kitti_ins::{DataError, Kitti};

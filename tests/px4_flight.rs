@@ -14,12 +14,7 @@
 //! beyond the targets. The 8 ms lag is this log's, from matching EKF2's
 //! published body rates to the gyro's; the test allows 4 to 12 ms.
 
-#[path = "../examples/lab/px4_flight.rs"]
-mod px4_flight;
-#[path = "../examples/lab/report.rs"]
-mod report;
-#[path = "../examples/plot/svg.rs"]
-mod svg;
+use estim_lab::px4_flight;
 
 use px4_flight::{DataError, Flight, evaluate};
 use std::path::{Path, PathBuf};

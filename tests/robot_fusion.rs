@@ -16,12 +16,7 @@
 //!   (wheels alone) on the ground truth: ranges must at least halve the
 //!   error of dead reckoning.
 
-#[path = "../examples/lab/report.rs"]
-mod report;
-#[path = "../examples/lab/robot_fusion.rs"]
-mod robot_fusion;
-#[path = "../examples/plot/svg.rs"]
-mod svg;
+use estim_lab::{report, robot_fusion};
 
 use estim::robot::fusion::FusionConfig;
 use report::rms;
