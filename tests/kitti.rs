@@ -12,6 +12,7 @@
 //!   against 1.00 m).
 
 use estim_lab::kitti_ins;
+use estim_lab::table::TableError;
 
 use approx::assert_abs_diff_eq;
 use kitti_ins::{DataError, Kitti};
@@ -93,9 +94,9 @@ fn malformed_input_gives_a_typed_error_with_file_and_line() {
     // a cell that is not a number on the GPS file's line 4
     write_drive(&dir, 700, "Time,X,Y,Z\n100,0,0,0\n101,1,0,0\n102,two,0,0\n103,3,0,0\n");
     match Kitti::load(&dir) {
-        Err(DataError::Parse { path, line: 4, column: "x", text }) => {
+        Err(DataError::Table(TableError::Line { path, line: 4, message })) => {
             assert!(path.ends_with(kitti_ins::GPS_FILE));
-            assert_eq!(text, "two");
+            assert!(message.contains("column `x`"), "{message}");
         }
         other => panic!("expected a parse error on line 4, got {:?}", other.err()),
     }
@@ -107,10 +108,12 @@ fn malformed_input_gives_a_typed_error_with_file_and_line() {
     assert!(matches!(Kitti::load(&dir), Err(DataError::TimeNotIncreasing { line: 4, .. })));
     // a short line
     write_drive(&dir, 700, "Time,X,Y,Z\n100,0,0,0\n101,1,0\n");
-    assert!(matches!(Kitti::load(&dir), Err(DataError::ShortLine { line: 3, found: 3, expected: 4, .. })));
+    assert!(matches!(Kitti::load(&dir), Err(DataError::Table(TableError::Line { line: 3, .. }))));
     // a missing column
     write_drive(&dir, 700, "Time,X,Y\n100,0,0\n");
-    assert!(matches!(Kitti::load(&dir), Err(DataError::MissingColumn { column: "z", .. })));
+    assert!(
+        matches!(Kitti::load(&dir), Err(DataError::Table(TableError::MissingColumn { ref column, .. })) if column == "z")
+    );
     // too few fixes
     write_drive(&dir, 700, "Time,X,Y,Z\n100,0,0,0\n101,1,0,0\n");
     assert!(matches!(Kitti::load(&dir), Err(DataError::TooFew { found: 2, needed: 6, .. })));
@@ -118,7 +121,11 @@ fn malformed_input_gives_a_typed_error_with_file_and_line() {
     write_drive(&dir, 700, GOOD_GPS);
     let imu = std::fs::read_to_string(dir.join(kitti_ins::IMU_FILE)).unwrap().replacen("9.80665", "NaN", 3);
     std::fs::write(dir.join(kitti_ins::IMU_FILE), imu).unwrap();
-    assert!(matches!(Kitti::load(&dir), Err(DataError::Parse { line: 2, column: "accelZ", .. })));
+    // (the table's column names are matched in lower case)
+    assert!(matches!(
+        Kitti::load(&dir),
+        Err(DataError::Table(TableError::Line { line: 2, ref message, .. })) if message.contains("`accelz`")
+    ));
     // a noise figure that is not positive
     write_drive(&dir, 700, GOOD_GPS);
     let meta = std::fs::read_to_string(dir.join(kitti_ins::METADATA_FILE))
@@ -129,7 +136,7 @@ fn malformed_input_gives_a_typed_error_with_file_and_line() {
     // a missing file
     write_drive(&dir, 700, GOOD_GPS);
     std::fs::remove_file(dir.join(kitti_ins::GPS_FILE)).unwrap();
-    assert!(matches!(Kitti::load(&dir), Err(DataError::Io { .. })));
+    assert!(matches!(Kitti::load(&dir), Err(DataError::Table(TableError::Io { .. }))));
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -15,6 +15,7 @@
 //! published body rates to the gyro's; the test allows 4 to 12 ms.
 
 use estim_lab::px4_flight;
+use estim_lab::table::TableError;
 
 use px4_flight::{DataError, Flight, evaluate};
 use std::path::{Path, PathBuf};
@@ -69,9 +70,10 @@ fn malformed_logs_give_typed_errors_with_file_and_line() {
     let bad = format!("{HEADER}\n{}{}", row(0, "0", "0.004"), row(4000, "abc", "0.004"));
     let dir = scratch("parse", &bad, ATTITUDE);
     match Flight::load(&dir) {
-        Err(DataError::Parse { path, line, column, text }) => {
+        Err(DataError::Table(TableError::Line { path, line, message })) => {
             assert!(path.ends_with("sample_sensor_combined_0.csv"));
-            assert_eq!((line, column.as_str(), text.as_str()), (3, "gyro_rad[0]", "abc"));
+            assert_eq!(line, 3);
+            assert!(message.contains("`gyro_rad[0]`"), "{message}");
         }
         other => panic!("expected a parse error, got {:?}", other.err()),
     }
@@ -85,16 +87,16 @@ fn malformed_logs_give_typed_errors_with_file_and_line() {
     assert!(matches!(Flight::load(&dir), Err(DataError::Invalid { line: 2, .. })));
     // a missing column, a short line, a quaternion that is not unit, no file
     let dir = scratch("column", "timestamp,gyro_rad[0]\n0,0\n", ATTITUDE);
-    assert!(matches!(Flight::load(&dir), Err(DataError::MissingColumn { .. })));
+    assert!(matches!(Flight::load(&dir), Err(DataError::Table(TableError::MissingColumn { .. }))));
     let dir = scratch("short", &format!("{HEADER}\n0,0,0\n"), ATTITUDE);
-    assert!(matches!(Flight::load(&dir), Err(DataError::ShortLine { line: 2, .. })));
+    assert!(matches!(Flight::load(&dir), Err(DataError::Table(TableError::Line { line: 2, .. }))));
     let q = "timestamp,q[0],q[1],q[2],q[3]\n0,2,0,0,0\n";
     let dir = scratch("quaternion", &format!("{HEADER}\n{}", row(0, "0", "0.004")), q);
     let e = Flight::load(&dir).err().expect("a non-unit quaternion is refused");
     assert!(matches!(e, DataError::Invalid { line: 2, .. }));
     assert!(e.to_string().contains("sample_vehicle_attitude_0.csv:2"), "{e}");
     let missing = std::env::temp_dir().join("estim-px4-no-such-folder");
-    assert!(matches!(Flight::load(&missing), Err(DataError::Io { .. })));
+    assert!(matches!(Flight::load(&missing), Err(DataError::Table(TableError::Io { .. }))));
     // a log too short to start from is an error, not a panic
     let dir = scratch("short-log", &format!("{HEADER}\n{}", row(0, "0", "0.004")), ATTITUDE);
     assert!(evaluate(&dir, false).is_err());

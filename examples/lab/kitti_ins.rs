@@ -10,9 +10,11 @@
 
 use crate::report::{Report, Table};
 use crate::svg::{self, BLACK, BLUE, GRAY, GREEN, ORANGE, Plot, RED};
+use crate::table::{self, Finite, Row, TableError};
 use estim::diagnostics::InnovationCheck;
 use estim::drone::{GpsPosition, Imu, Interval, Learning, NavState, NonHolonomic, Strapdown};
 use estim::prelude::*;
+use serde::Deserialize;
 use std::error::Error;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -107,16 +109,8 @@ pub type NoiseFit = ((f64, f64), Vec<(f64, f64)>);
 /// What went wrong reading a drive.
 #[derive(Debug)]
 pub enum DataError {
-    /// A file could not be read.
-    Io { path: PathBuf, source: std::io::Error },
-    /// A file has no header or no data lines.
-    Empty { path: PathBuf },
-    /// A file's header lacks a column.
-    MissingColumn { path: PathBuf, column: &'static str },
-    /// A line has too few cells.
-    ShortLine { path: PathBuf, line: usize, found: usize, expected: usize },
-    /// A cell is not a finite number.
-    Parse { path: PathBuf, line: usize, column: &'static str, text: String },
+    /// A file could not be read, or has a bad line (which it names).
+    Table(TableError),
     /// Time did not move forward.
     TimeNotIncreasing { path: PathBuf, line: usize, t: f64, previous: f64 },
     /// A number is out of its range (a noise figure that is not positive).
@@ -125,20 +119,16 @@ pub enum DataError {
     TooFew { path: PathBuf, what: &'static str, found: usize, needed: usize },
 }
 
+impl From<TableError> for DataError {
+    fn from(e: TableError) -> Self {
+        DataError::Table(e)
+    }
+}
+
 impl fmt::Display for DataError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            DataError::Io { path, source } => write!(f, "{}: {source}", path.display()),
-            DataError::Empty { path } => write!(f, "{}: no header or no data lines", path.display()),
-            DataError::MissingColumn { path, column } => {
-                write!(f, "{}: no column `{column}` in the header", path.display())
-            }
-            DataError::ShortLine { path, line, found, expected } => {
-                write!(f, "{}:{line}: {found} cells, expected at least {expected}", path.display())
-            }
-            DataError::Parse { path, line, column, text } => {
-                write!(f, "{}:{line}: column `{column}`: `{text}` is not a finite number", path.display())
-            }
+            DataError::Table(e) => write!(f, "{e}"),
             DataError::TimeNotIncreasing { path, line, t, previous } => {
                 write!(f, "{}:{line}: time {t} does not follow the previous line's {previous}", path.display())
             }
@@ -155,75 +145,50 @@ impl fmt::Display for DataError {
 impl Error for DataError {
     fn source(&self) -> Option<&(dyn Error + 'static)> {
         match self {
-            DataError::Io { source, .. } => Some(source),
+            DataError::Table(e) => Some(e),
             _ => None,
         }
     }
 }
 
-/// Reads a table's `columns` by header name (comma- or whitespace-separated,
-/// whichever the header uses; names matched without case): one
-/// `(line number, values)` per data line, blank lines skipped.
-fn read_columns(path: &Path, columns: &[&'static str]) -> Result<Vec<(usize, Vec<f64>)>, DataError> {
-    let text = std::fs::read_to_string(path).map_err(|source| DataError::Io { path: path.into(), source })?;
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-    let Some((_, header)) = lines.next() else {
-        return Err(DataError::Empty { path: path.into() });
-    };
-    let comma = header.contains(',');
-    let split = |line: &'_ str| -> Vec<String> {
-        if comma {
-            line.split(',').map(|c| c.trim().to_string()).collect()
-        } else {
-            line.split_whitespace().map(str::to_string).collect()
-        }
-    };
-    let names: Vec<String> = split(header).into_iter().map(|c| c.to_ascii_lowercase()).collect();
-    let index: Vec<usize> = columns
-        .iter()
-        .map(|c| {
-            names
-                .iter()
-                .position(|h| *h == c.to_ascii_lowercase())
-                .ok_or(DataError::MissingColumn { path: path.into(), column: c })
-        })
-        .collect::<Result<_, _>>()?;
-    let needed = index.iter().max().map_or(0, |m| m + 1);
-    let mut rows = Vec::new();
-    for (i, line) in lines {
-        let cells = split(line);
-        if cells.len() < needed {
-            return Err(DataError::ShortLine { path: path.into(), line: i + 1, found: cells.len(), expected: needed });
-        }
-        let values = index
-            .iter()
-            .zip(columns)
-            .map(|(&j, &column)| match cells[j].parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
-                _ => Err(DataError::Parse { path: path.into(), line: i + 1, column, text: cells[j].clone() }),
-            })
-            .collect::<Result<Vec<f64>, _>>()?;
-        rows.push((i + 1, values));
-    }
-    if rows.is_empty() {
-        return Err(DataError::Empty { path: path.into() });
-    }
-    Ok(rows)
+/// A line of the IMU file (names matched in lower case).
+#[derive(Deserialize)]
+struct ImuLine {
+    time: Finite,
+    dt: Finite,
+    accelx: Finite,
+    accely: Finite,
+    accelz: Finite,
+    omegax: Finite,
+    omegay: Finite,
+    omegaz: Finite,
 }
 
-/// Checks the first value of each row (time) strictly increases.
-fn check_time(path: &Path, rows: &[(usize, Vec<f64>)]) -> Result<(), DataError> {
-    for w in rows.windows(2) {
-        if w[1].1[0] <= w[0].1[0] {
-            return Err(DataError::TimeNotIncreasing {
-                path: path.into(),
-                line: w[1].0,
-                t: w[1].1[0],
-                previous: w[0].1[0],
-            });
-        }
+/// The metadata file's line: the IMU's noise figures.
+#[derive(Deserialize)]
+struct MetadataLine {
+    accelerometersigma: Finite,
+    gyroscopesigma: Finite,
+    accelerometerbiassigma: Finite,
+    gyroscopebiassigma: Finite,
+    averagedeltat: Finite,
+}
+
+/// A line of the GPS file: a fix in the local ENU frame.
+#[derive(Deserialize)]
+struct GpsLine {
+    time: Finite,
+    x: Finite,
+    y: Finite,
+    z: Finite,
+}
+
+/// Checks that the times of `rows` strictly increase.
+fn check_time<T>(path: &Path, rows: &[Row<T>], time: impl Fn(&T) -> f64) -> Result<(), DataError> {
+    match table::time_out_of_order(rows, time, true) {
+        Some((line, t, previous)) => Err(DataError::TimeNotIncreasing { path: path.into(), line, t, previous }),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// The body axes of the data are x forward, y left, z up (FLU: the
@@ -295,61 +260,68 @@ impl Kitti {
     /// failure names the file and line.
     pub fn load(dir: &Path) -> Result<Self, DataError> {
         let imu_path = dir.join(IMU_FILE);
-        let rows =
-            read_columns(&imu_path, &["time", "dt", "accelX", "accelY", "accelZ", "omegaX", "omegaY", "omegaZ"])?;
-        check_time(&imu_path, &rows)?;
+        let rows: Vec<Row<ImuLine>> = table::read(&imu_path)?;
+        check_time(&imu_path, &rows, |r| r.time.0)?;
         if rows.len() < 3 {
             return Err(DataError::TooFew { path: imu_path, what: "IMU samples", found: rows.len(), needed: 3 });
         }
         let mut dt_disagreements = 0;
         for w in rows.windows(2) {
-            if (w[1].1[1] - (w[1].1[0] - w[0].1[0])).abs() > 1e-3 {
+            let (a, b) = (&w[0].value, &w[1].value);
+            if (b.dt.0 - (b.time.0 - a.time.0)).abs() > 1e-3 {
                 dt_disagreements += 1;
             }
         }
-        let imu = rows
+        let mut imu = rows
             .iter()
-            .map(|(_, v)| ImuSample {
-                t: v[0],
-                accel: flu_to_frd(Vector3::new(v[2], v[3], v[4])),
-                gyro: flu_to_frd(Vector3::new(v[5], v[6], v[7])),
+            .map(|Row { value: v, .. }| ImuSample {
+                t: v.time.0,
+                accel: flu_to_frd(Vector3::new(v.accelx.0, v.accely.0, v.accelz.0)),
+                gyro: flu_to_frd(Vector3::new(v.omegax.0, v.omegay.0, v.omegaz.0)),
                 filled: false,
             })
             .collect::<Vec<_>>();
-        let mut imu = imu;
         mark_filled(&mut imu);
 
         let meta_path = dir.join(METADATA_FILE);
-        let names =
-            ["AccelerometerSigma", "GyroscopeSigma", "AccelerometerBiasSigma", "GyroscopeBiasSigma", "AverageDeltaT"];
-        let meta = read_columns(&meta_path, &names)?;
-        let (line, v) = &meta[0];
-        for (value, column) in v.iter().zip(names) {
-            if *value <= 0.0 {
+        let meta: Vec<Row<MetadataLine>> = table::read(&meta_path)?;
+        let Row { line, value: m } = &meta[0];
+        let figures = [
+            (m.accelerometersigma.0, "AccelerometerSigma"),
+            (m.gyroscopesigma.0, "GyroscopeSigma"),
+            (m.accelerometerbiassigma.0, "AccelerometerBiasSigma"),
+            (m.gyroscopebiassigma.0, "GyroscopeBiasSigma"),
+            (m.averagedeltat.0, "AverageDeltaT"),
+        ];
+        for (value, column) in figures {
+            if value <= 0.0 {
                 return Err(DataError::OutOfRange {
                     path: meta_path,
                     line: *line,
                     column,
-                    value: *value,
+                    value,
                     expected: "positive",
                 });
             }
         }
         let noise = ImuNoise {
-            accel_sigma: v[0],
-            gyro_sigma: v[1],
-            accel_bias_sigma: v[2],
-            gyro_bias_sigma: v[3],
-            average_dt: v[4],
+            accel_sigma: figures[0].0,
+            gyro_sigma: figures[1].0,
+            accel_bias_sigma: figures[2].0,
+            gyro_bias_sigma: figures[3].0,
+            average_dt: figures[4].0,
         };
 
         let gps_path = dir.join(GPS_FILE);
-        let fixes = read_columns(&gps_path, &["time", "x", "y", "z"])?;
-        check_time(&gps_path, &fixes)?;
+        let fixes: Vec<Row<GpsLine>> = table::read(&gps_path)?;
+        check_time(&gps_path, &fixes, |r| r.time.0)?;
         if fixes.len() < 6 {
             return Err(DataError::TooFew { path: gps_path, what: "GPS fixes", found: fixes.len(), needed: 6 });
         }
-        let gps = fixes.iter().map(|(_, v)| (v[0], enu_to_ned(Vector3::new(v[1], v[2], v[3])))).collect();
+        let gps = fixes
+            .iter()
+            .map(|Row { value: v, .. }| (v.time.0, enu_to_ned(Vector3::new(v.x.0, v.y.0, v.z.0))))
+            .collect();
         Ok(Self { imu, noise, gps, dt_disagreements })
     }
 

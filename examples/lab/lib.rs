@@ -23,5 +23,13 @@ pub mod robot_fusion;
 pub mod slam_lab;
 pub mod sonar_velocity;
 pub mod svg;
+pub mod table;
 pub mod tracking_lab;
 pub mod victoria_park;
+
+/// The workspace's root (this crate lives in its `examples/lab/`): where
+/// `target/plots/` and the bundled configurations are.
+pub fn workspace_root() -> &'static std::path::Path {
+    let lab = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    lab.ancestors().nth(2).unwrap_or(lab)
+}

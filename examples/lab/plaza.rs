@@ -9,6 +9,7 @@
 
 use crate::report::{Report, Table, rms};
 use crate::svg::{self, BLACK, BLUE, BROWN, CYAN, GRAY, GREEN, OLIVE, ORANGE, PURPLE, Plot, RED};
+use crate::table::{self, Finite, Row as Line, TableError};
 use estim::diagnostics::{InnovationCheck, InnovationSummary, NoiseEstimate};
 use estim::prelude::*;
 use estim::robot::{
@@ -16,6 +17,7 @@ use estim::robot::{
     odometry_step,
 };
 use nalgebra::{Matrix5, Vector5};
+use serde::Deserialize;
 use std::error::Error;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -61,42 +63,30 @@ const PROBABILITY: f64 = 0.95;
 /// What went wrong reading a Plaza run.
 #[derive(Debug)]
 pub enum DataError {
-    /// A file could not be read.
-    Io { path: PathBuf, source: std::io::Error },
-    /// A file's header lacks a column.
-    MissingColumn { path: PathBuf, column: &'static str },
-    /// A cell is not a finite number.
-    Parse { path: PathBuf, line: usize, column: &'static str, text: String },
-    /// A line has too few cells.
-    ShortLine { path: PathBuf, line: usize, found: usize, expected: usize },
+    /// A file could not be read, or has a bad line (which it names).
+    Table(TableError),
     /// Time went backwards.
     TimeBackwards { path: PathBuf, line: usize, t: f64, previous: f64 },
     /// A range names a beacon that the beacon file does not list.
     UnknownBeacon { path: PathBuf, line: usize, beacon: f64 },
-    /// A file has no header or no data lines.
-    Empty { path: PathBuf },
+}
+
+impl From<TableError> for DataError {
+    fn from(e: TableError) -> Self {
+        DataError::Table(e)
+    }
 }
 
 impl fmt::Display for DataError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            DataError::Io { path, source } => write!(f, "{}: {source}", path.display()),
-            DataError::MissingColumn { path, column } => {
-                write!(f, "{}: no column `{column}` in the header", path.display())
-            }
-            DataError::Parse { path, line, column, text } => {
-                write!(f, "{}:{line}: column `{column}`: `{text}` is not a finite number", path.display())
-            }
-            DataError::ShortLine { path, line, found, expected } => {
-                write!(f, "{}:{line}: {found} cells, expected at least {expected}", path.display())
-            }
+            DataError::Table(e) => write!(f, "{e}"),
             DataError::TimeBackwards { path, line, t, previous } => {
                 write!(f, "{}:{line}: time {t} is before the previous line's {previous}", path.display())
             }
             DataError::UnknownBeacon { path, line, beacon } => {
                 write!(f, "{}:{line}: beacon {beacon} is not in the beacon file", path.display())
             }
-            DataError::Empty { path } => write!(f, "{}: no data lines", path.display()),
         }
     }
 }
@@ -104,61 +94,50 @@ impl fmt::Display for DataError {
 impl Error for DataError {
     fn source(&self) -> Option<&(dyn Error + 'static)> {
         match self {
-            DataError::Io { source, .. } => Some(source),
+            DataError::Table(e) => Some(e),
             _ => None,
         }
     }
 }
 
-/// Reads a CSV file's `columns` (by header name, any order, extra columns
-/// ignored): one `(line number, values)` per data line; blank lines skipped.
-fn read_columns(path: &Path, columns: &[&'static str]) -> Result<Vec<(usize, Vec<f64>)>, DataError> {
-    let text = std::fs::read_to_string(path).map_err(|source| DataError::Io { path: path.into(), source })?;
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-    let header: Vec<String> = match lines.next() {
-        Some((_, h)) => h.split(',').map(|c| c.trim().to_ascii_lowercase()).collect(),
-        None => return Err(DataError::Empty { path: path.into() }),
-    };
-    let index: Vec<usize> = columns
-        .iter()
-        .map(|c| header.iter().position(|h| h == c).ok_or(DataError::MissingColumn { path: path.into(), column: c }))
-        .collect::<Result<_, _>>()?;
-    let needed = index.iter().max().map_or(0, |m| m + 1);
-    let mut rows = Vec::new();
-    for (i, line) in lines {
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        if cells.len() < needed {
-            return Err(DataError::ShortLine { path: path.into(), line: i + 1, found: cells.len(), expected: needed });
-        }
-        let values = index
-            .iter()
-            .zip(columns)
-            .map(|(&j, &column)| match cells[j].parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
-                _ => Err(DataError::Parse { path: path.into(), line: i + 1, column, text: cells[j].to_string() }),
-            })
-            .collect::<Result<Vec<f64>, _>>()?;
-        rows.push((i + 1, values));
-    }
-    if rows.is_empty() {
-        return Err(DataError::Empty { path: path.into() });
-    }
-    Ok(rows)
+/// A line of `NAME_DR.csv`: the odometry increment ending at `t`.
+#[derive(Deserialize)]
+struct OdometryRow {
+    t: Finite,
+    distance: Finite,
+    dheading: Finite,
 }
 
-/// Checks the first value of each row (time) never decreases.
-fn check_time(path: &Path, rows: &[(usize, Vec<f64>)]) -> Result<(), DataError> {
-    for w in rows.windows(2) {
-        if w[1].1[0] < w[0].1[0] {
-            return Err(DataError::TimeBackwards {
-                path: path.into(),
-                line: w[1].0,
-                t: w[1].1[0],
-                previous: w[0].1[0],
-            });
-        }
+/// A line of `NAME_TL.csv`: a beacon's position.
+#[derive(Deserialize)]
+struct BeaconRow {
+    beacon: Finite,
+    x: Finite,
+    y: Finite,
+}
+
+/// A line of `NAME_TD.csv`: a range to a beacon.
+#[derive(Deserialize)]
+struct RangeRow {
+    t: Finite,
+    beacon: Finite,
+    range: Finite,
+}
+
+/// A line of `NAME_GT.csv`: the true position.
+#[derive(Deserialize)]
+struct TruthRow {
+    t: Finite,
+    x: Finite,
+    y: Finite,
+}
+
+/// Checks that the times of `rows` never decrease.
+fn check_time<T>(path: &Path, rows: &[Line<T>], time: impl Fn(&T) -> f64) -> Result<(), DataError> {
+    match table::time_out_of_order(rows, time, false) {
+        Some((line, t, previous)) => Err(DataError::TimeBackwards { path: path.into(), line, t, previous }),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// One range reading.
@@ -187,34 +166,37 @@ impl Plaza {
     pub fn load(dir: &Path, name: &str) -> Result<Self, DataError> {
         let file = |kind: &str| dir.join(format!("{name}_{kind}.csv"));
         let (dr, td, tl, gt) = (file("DR"), file("TD"), file("TL"), file("GT"));
-        let odometry = read_columns(&dr, &["t", "distance", "dheading"])?;
-        check_time(&dr, &odometry)?;
-        let beacons: Vec<(i64, Vector2<f64>)> = read_columns(&tl, &["beacon", "x", "y"])?
+        let odometry: Vec<Line<OdometryRow>> = table::read(&dr)?;
+        check_time(&dr, &odometry, |r| r.t.0)?;
+        let beacons: Vec<(i64, Vector2<f64>)> = table::read::<BeaconRow>(&tl)?
             .into_iter()
-            .map(|(_, v)| (v[0].round() as i64, Vector2::new(v[1], v[2])))
+            .map(|r| (r.value.beacon.0.round() as i64, Vector2::new(r.value.x.0, r.value.y.0)))
             .collect();
-        let ranges_raw = read_columns(&td, &["t", "beacon", "range"])?;
+        let ranges_raw: Vec<Line<RangeRow>> = table::read(&td)?;
         let mut ranges = Vec::with_capacity(ranges_raw.len());
-        for (line, v) in ranges_raw {
+        for Line { line, value: v } in ranges_raw {
             let beacon = beacons
                 .iter()
-                .position(|(id, _)| (*id as f64 - v[1]).abs() < 1e-9)
-                .ok_or(DataError::UnknownBeacon { path: td.clone(), line, beacon: v[1] })?;
-            ranges.push(Range { t: v[0], beacon, range: v[2] });
+                .position(|(id, _)| (*id as f64 - v.beacon.0).abs() < 1e-9)
+                .ok_or(DataError::UnknownBeacon { path: td.clone(), line, beacon: v.beacon.0 })?;
+            ranges.push(Range { t: v.t.0, beacon, range: v.range.0 });
         }
         // range logs arrive in blocks that are not always in time order
         // (Plaza1 has two blocks logged late): fuse them in time order
         let ranges_out_of_order = ranges.windows(2).filter(|w| w[1].t < w[0].t).count();
         ranges.sort_by(|a, b| a.t.total_cmp(&b.t));
-        let truth = read_columns(&gt, &["t", "x", "y"])?;
-        check_time(&gt, &truth)?;
+        let truth: Vec<Line<TruthRow>> = table::read(&gt)?;
+        check_time(&gt, &truth, |r| r.t.0)?;
         Ok(Self {
             name: name.to_string(),
-            odometry: odometry.into_iter().map(|(_, v)| (v[0], Odometry { distance: v[1], dheading: v[2] })).collect(),
+            odometry: odometry
+                .into_iter()
+                .map(|r| (r.value.t.0, Odometry { distance: r.value.distance.0, dheading: r.value.dheading.0 }))
+                .collect(),
             ranges,
             ranges_out_of_order,
             beacons,
-            truth: truth.into_iter().map(|(_, v)| (v[0], v[1], v[2])).collect(),
+            truth: truth.into_iter().map(|r| (r.value.t.0, r.value.x.0, r.value.y.0)).collect(),
         })
     }
 

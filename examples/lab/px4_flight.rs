@@ -11,12 +11,14 @@
 
 use crate::report::{Report, Table, rms};
 use crate::svg::{self, BLACK, BLUE, GRAY, ORANGE, Plot};
+use crate::table::{self, Finite, Row, TableError};
 use estim::diagnostics::{InnovationCheck, InnovationSummary, NoiseEstimate};
 use estim::drone::{
     Baro, FakePosition, Imu, Learning, MagHeading, Magnetometer, NavState, Strapdown, ZeroRotation, ZeroVelocity,
 };
 use estim::prelude::*;
 use nalgebra::Quaternion;
+use serde::Deserialize;
 use std::error::Error;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -73,45 +75,11 @@ const PROBABILITY: f64 = 0.95;
 
 // ------------------------------------------------------------------- the data
 
-/// What went wrong reading a PX4 log.
+/// What went wrong reading a flight log.
 #[derive(Debug)]
 pub enum DataError {
-    /// A file could not be read.
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        source: std::io::Error,
-    },
-    /// A file's header lacks a column.
-    MissingColumn {
-        /// The file.
-        path: PathBuf,
-        /// The column's header name.
-        column: String,
-    },
-    /// A cell is not a finite number.
-    Parse {
-        /// The file.
-        path: PathBuf,
-        /// The line, from 1 (the header is line 1).
-        line: usize,
-        /// The column's header name.
-        column: String,
-        /// The cell as written.
-        text: String,
-    },
-    /// A line has too few cells.
-    ShortLine {
-        /// The file.
-        path: PathBuf,
-        /// The line, from 1.
-        line: usize,
-        /// Cells on it.
-        found: usize,
-        /// Cells the wanted columns need.
-        expected: usize,
-    },
+    /// A file could not be read, or has a bad line (which it names).
+    Table(TableError),
     /// Time went backwards.
     TimeBackwards {
         /// The file.
@@ -137,11 +105,6 @@ pub enum DataError {
         /// What it should be.
         expected: &'static str,
     },
-    /// A file has no header or no data lines.
-    Empty {
-        /// The file.
-        path: PathBuf,
-    },
     /// The log does not hold enough to run on.
     TooShort {
         /// What is missing.
@@ -149,26 +112,22 @@ pub enum DataError {
     },
 }
 
+impl From<TableError> for DataError {
+    fn from(e: TableError) -> Self {
+        DataError::Table(e)
+    }
+}
+
 impl fmt::Display for DataError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            DataError::Io { path, source } => write!(f, "{}: {source}", path.display()),
-            DataError::MissingColumn { path, column } => {
-                write!(f, "{}: no column `{column}` in the header", path.display())
-            }
-            DataError::Parse { path, line, column, text } => {
-                write!(f, "{}:{line}: column `{column}`: `{text}` is not a finite number", path.display())
-            }
-            DataError::ShortLine { path, line, found, expected } => {
-                write!(f, "{}:{line}: {found} cells, expected at least {expected}", path.display())
-            }
+            DataError::Table(e) => write!(f, "{e}"),
             DataError::TimeBackwards { path, line, t, previous } => {
                 write!(f, "{}:{line}: time {t} is before the previous line's {previous}", path.display())
             }
             DataError::Invalid { path, line, column, value, expected } => {
                 write!(f, "{}:{line}: column `{column}`: {value} is not {expected}", path.display())
             }
-            DataError::Empty { path } => write!(f, "{}: no data lines", path.display()),
             DataError::TooShort { what } => write!(f, "the log is too short: {what}"),
         }
     }
@@ -177,84 +136,75 @@ impl fmt::Display for DataError {
 impl Error for DataError {
     fn source(&self) -> Option<&(dyn Error + 'static)> {
         match self {
-            DataError::Io { source, .. } => Some(source),
+            DataError::Table(e) => Some(e),
             _ => None,
         }
     }
 }
 
-/// A CSV file's wanted columns: `(line number, values)` per data line, in
-/// the order asked; `optional` columns the header lacks read as `None`.
-struct Columns {
-    path: PathBuf,
-    rows: Vec<(usize, Vec<Option<f64>>)>,
+/// A line of `sample_sensor_combined_0.csv` (the baro columns are absent
+/// from some logs).
+#[derive(Deserialize)]
+struct CombinedLine {
+    timestamp: Finite,
+    #[serde(rename = "gyro_rad[0]")]
+    gyro_x: Finite,
+    #[serde(rename = "gyro_rad[1]")]
+    gyro_y: Finite,
+    #[serde(rename = "gyro_rad[2]")]
+    gyro_z: Finite,
+    gyro_integral_dt: Finite,
+    #[serde(rename = "accelerometer_m_s2[0]")]
+    accel_x: Finite,
+    #[serde(rename = "accelerometer_m_s2[1]")]
+    accel_y: Finite,
+    #[serde(rename = "accelerometer_m_s2[2]")]
+    accel_z: Finite,
+    accelerometer_integral_dt: Finite,
+    magnetometer_timestamp_relative: Finite,
+    #[serde(rename = "magnetometer_ga[0]")]
+    mag_x: Finite,
+    #[serde(rename = "magnetometer_ga[1]")]
+    mag_y: Finite,
+    #[serde(rename = "magnetometer_ga[2]")]
+    mag_z: Finite,
+    #[serde(default)]
+    baro_timestamp_relative: Option<Finite>,
+    #[serde(default)]
+    baro_alt_meter: Option<Finite>,
 }
 
-/// Reads `columns` (by header name, any order, extra columns ignored) of
-/// the CSV file at `path`; the ones in `optional` may be missing from the
-/// header. Blank lines are skipped.
-fn read_columns(path: &Path, columns: &[&str], optional: &[&str]) -> Result<Columns, DataError> {
-    let text = std::fs::read_to_string(path).map_err(|source| DataError::Io { path: path.into(), source })?;
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-    let header: Vec<&str> = match lines.next() {
-        Some((_, h)) => h.split(',').map(str::trim).collect(),
-        None => return Err(DataError::Empty { path: path.into() }),
-    };
-    let mut index = Vec::with_capacity(columns.len());
-    for c in columns {
-        match header.iter().position(|h| h == c) {
-            Some(i) => index.push(Some(i)),
-            None if optional.contains(c) => index.push(None),
-            None => return Err(DataError::MissingColumn { path: path.into(), column: c.to_string() }),
-        }
-    }
-    let needed = index.iter().flatten().max().map_or(0, |m| m + 1);
-    let mut rows = Vec::new();
-    for (i, line) in lines {
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        if cells.len() < needed {
-            return Err(DataError::ShortLine { path: path.into(), line: i + 1, found: cells.len(), expected: needed });
-        }
-        let mut values = Vec::with_capacity(columns.len());
-        for (j, column) in index.iter().zip(columns) {
-            values.push(match j {
-                None => None,
-                Some(j) => match cells[*j].parse::<f64>() {
-                    Ok(v) if v.is_finite() => Some(v),
-                    _ => {
-                        return Err(DataError::Parse {
-                            path: path.into(),
-                            line: i + 1,
-                            column: column.to_string(),
-                            text: cells[*j].to_string(),
-                        });
-                    }
-                },
-            });
-        }
-        rows.push((i + 1, values));
-    }
-    if rows.is_empty() {
-        return Err(DataError::Empty { path: path.into() });
-    }
-    Ok(Columns { path: path.into(), rows })
+/// A line of `sample_vehicle_attitude_0.csv` (the rates are absent from
+/// some logs).
+#[derive(Deserialize)]
+struct AttitudeLine {
+    timestamp: Finite,
+    #[serde(rename = "q[0]")]
+    qw: Finite,
+    #[serde(rename = "q[1]")]
+    qx: Finite,
+    #[serde(rename = "q[2]")]
+    qy: Finite,
+    #[serde(rename = "q[3]")]
+    qz: Finite,
+    #[serde(default)]
+    rollspeed: Option<Finite>,
+    #[serde(default)]
+    pitchspeed: Option<Finite>,
+    #[serde(default)]
+    yawspeed: Option<Finite>,
 }
 
-impl Columns {
-    /// Checks that column 0 (time) never decreases.
-    fn check_time(&self) -> Result<(), DataError> {
-        for w in self.rows.windows(2) {
-            let (t0, t1) = (w[0].1[0].unwrap_or(0.0), w[1].1[0].unwrap_or(0.0));
-            if t1 < t0 {
-                return Err(DataError::TimeBackwards { path: self.path.clone(), line: w[1].0, t: t1, previous: t0 });
-            }
-        }
-        Ok(())
+/// Checks that the times of `rows` never decrease.
+fn check_time<T>(path: &Path, rows: &[Row<T>], time: impl Fn(&T) -> f64) -> Result<(), DataError> {
+    match table::time_out_of_order(rows, time, false) {
+        Some((line, t, previous)) => Err(DataError::TimeBackwards { path: path.into(), line, t, previous }),
+        None => Ok(()),
     }
+}
 
-    fn invalid(&self, line: usize, column: &str, value: f64, expected: &'static str) -> DataError {
-        DataError::Invalid { path: self.path.clone(), line, column: column.to_string(), value, expected }
-    }
+fn invalid(path: &Path, line: usize, column: &str, value: f64, expected: &'static str) -> DataError {
+    DataError::Invalid { path: path.into(), line, column: column.to_string(), value, expected }
 }
 
 /// One IMU row of `sensor_combined`.
@@ -310,50 +260,35 @@ impl Flight {
     /// for bit the same.
     pub fn load(dir: &Path) -> Result<Self, DataError> {
         let combined = dir.join("sample_sensor_combined_0.csv");
-        let names = [
-            "timestamp",
-            "gyro_rad[0]",
-            "gyro_rad[1]",
-            "gyro_rad[2]",
-            "gyro_integral_dt",
-            "accelerometer_m_s2[0]",
-            "accelerometer_m_s2[1]",
-            "accelerometer_m_s2[2]",
-            "accelerometer_integral_dt",
-            "magnetometer_timestamp_relative",
-            "magnetometer_ga[0]",
-            "magnetometer_ga[1]",
-            "magnetometer_ga[2]",
-            "baro_timestamp_relative",
-            "baro_alt_meter",
-        ];
-        let c = read_columns(&combined, &names, &["baro_timestamp_relative", "baro_alt_meter"])?;
-        c.check_time()?;
-        let t0_us = c.rows[0].1[0].unwrap_or(0.0);
+        let rows: Vec<Row<CombinedLine>> = table::read(&combined)?;
+        check_time(&combined, &rows, |r| r.timestamp.0)?;
+        let t0_us = rows[0].value.timestamp.0;
         let seconds = |us: f64| (us - t0_us) * 1e-6;
-        let mut imu = Vec::with_capacity(c.rows.len());
+        let mut imu = Vec::with_capacity(rows.len());
         let mut mag: Vec<(f64, Vector3<f64>)> = Vec::new();
         let mut baro: Vec<(f64, f64)> = Vec::new();
         let (mut mag_repeats, mut last_mag_us, mut last_baro_us) = (0, f64::NAN, f64::NAN);
         let mut last_baro = f64::NAN;
-        for (line, v) in &c.rows {
-            let get = |k: usize| v[k].unwrap_or(0.0);
-            let us = get(0);
-            for (k, name) in [(4, "gyro_integral_dt"), (8, "accelerometer_integral_dt")] {
-                if !(get(k) > 0.0 && get(k) < 1.0) {
-                    return Err(c.invalid(*line, name, get(k), "an interval in (0, 1) s"));
+        for Row { line, value: v } in &rows {
+            let us = v.timestamp.0;
+            for (dt, name) in [
+                (v.gyro_integral_dt.0, "gyro_integral_dt"),
+                (v.accelerometer_integral_dt.0, "accelerometer_integral_dt"),
+            ] {
+                if !(dt > 0.0 && dt < 1.0) {
+                    return Err(invalid(&combined, *line, name, dt, "an interval in (0, 1) s"));
                 }
             }
             imu.push(ImuRow {
                 t: seconds(us),
-                rate: Vector3::new(get(1), get(2), get(3)),
-                gyro_dt: get(4),
-                accel: Vector3::new(get(5), get(6), get(7)),
-                accel_dt: get(8),
+                rate: Vector3::new(v.gyro_x.0, v.gyro_y.0, v.gyro_z.0),
+                gyro_dt: v.gyro_integral_dt.0,
+                accel: Vector3::new(v.accel_x.0, v.accel_y.0, v.accel_z.0),
+                accel_dt: v.accelerometer_integral_dt.0,
             });
-            if get(9) != RELATIVE_INVALID {
-                let at = us + get(9);
-                let field = Vector3::new(get(10), get(11), get(12));
+            if v.magnetometer_timestamp_relative.0 != RELATIVE_INVALID {
+                let at = us + v.magnetometer_timestamp_relative.0;
+                let field = Vector3::new(v.mag_x.0, v.mag_y.0, v.mag_z.0);
                 let last = mag.last().map(|m| m.1);
                 if at != last_mag_us && last != Some(field) {
                     mag.push((seconds(at), field));
@@ -362,7 +297,7 @@ impl Flight {
                 }
                 last_mag_us = at;
             }
-            if let (Some(rel), Some(alt)) = (v[13], v[14])
+            if let (Some(Finite(rel)), Some(Finite(alt))) = (v.baro_timestamp_relative, v.baro_alt_meter)
                 && rel != RELATIVE_INVALID
             {
                 let at = us + rel;
@@ -374,21 +309,18 @@ impl Flight {
             }
         }
         let path = dir.join("sample_vehicle_attitude_0.csv");
-        let rates = ["rollspeed", "pitchspeed", "yawspeed"];
-        let a =
-            read_columns(&path, &["timestamp", "q[0]", "q[1]", "q[2]", "q[3]", rates[0], rates[1], rates[2]], &rates)?;
+        let attitude: Vec<Row<AttitudeLine>> = table::read(&path)?;
+        check_time(&path, &attitude, |r| r.timestamp.0)?;
         let mut px4_rates = Vec::new();
-        a.check_time()?;
-        let mut px4 = Vec::with_capacity(a.rows.len());
-        for (line, v) in &a.rows {
-            let get = |k: usize| v[k].unwrap_or(0.0);
-            let q = Quaternion::new(get(1), get(2), get(3), get(4));
+        let mut px4 = Vec::with_capacity(attitude.len());
+        for Row { line, value: v } in &attitude {
+            let q = Quaternion::new(v.qw.0, v.qx.0, v.qy.0, v.qz.0);
             if (q.norm() - 1.0).abs() > 0.01 {
-                return Err(a.invalid(*line, "q", q.norm(), "a unit quaternion's norm (1 within 0.01)"));
+                return Err(invalid(&path, *line, "q", q.norm(), "a unit quaternion's norm (1 within 0.01)"));
             }
-            px4.push((seconds(get(0)), UnitQuaternion::from_quaternion(q)));
-            if let (Some(x), Some(y), Some(z)) = (v[5], v[6], v[7]) {
-                px4_rates.push((seconds(get(0)), Vector3::new(x, y, z)));
+            px4.push((seconds(v.timestamp.0), UnitQuaternion::from_quaternion(q)));
+            if let (Some(x), Some(y), Some(z)) = (v.rollspeed, v.pitchspeed, v.yawspeed) {
+                px4_rates.push((seconds(v.timestamp.0), Vector3::new(x.0, y.0, z.0)));
             }
         }
         // the magnetometer's relative times can step back across rows

@@ -517,7 +517,7 @@ pub const PLAZA_DIR: &str = "../shared/data/plaza";
 
 /// The bundled configurations' folder.
 pub fn configs_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("estim-models/robot/configs")
+    crate::workspace_root().join("estim-models/robot/configs")
 }
 
 fn median(mut v: Vec<f64>) -> f64 {

@@ -452,7 +452,7 @@ pub fn save_panels(name: &str, panels: Vec<Plot>) -> Result<PathBuf, Box<dyn Err
 pub fn plot_path(name: &str) -> Result<PathBuf, Box<dyn Error>> {
     let target = std::env::var_os("CARGO_TARGET_DIR")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target"));
+        .unwrap_or_else(|| crate::workspace_root().join("target"));
     let dir = target.join("plots");
     std::fs::create_dir_all(&dir)?;
     Ok(dir.join(format!("{name}.svg")))
