@@ -4,6 +4,9 @@
 //! [`svg`] (the plots). Each `examples/NAME.rs` is the command line around
 //! `estim_lab::NAME`; the real-data tests under `tests/` call the same
 //! functions. Not published: it is the examples' code, not estim's API.
+// The modules' docs walk through each example's steps, private functions
+// included (read with `cargo doc -p estim-lab --document-private-items`).
+#![allow(rustdoc::private_intra_doc_links)]
 
 pub mod attitude_eskf;
 pub mod attitude_quaternion_kf;
