@@ -26,4 +26,4 @@ pub(crate) use congruence::{
     selection, symmetrize,
 };
 pub use ldl::Ldl;
-pub(crate) use ud::{bierman, thornton, ud_factor, ud_product, ud_valid, unit_upper_solve};
+pub(crate) use ud::{bierman, thornton, ud_factor, ud_product, ud_valid, unit_upper, unit_upper_solve};

@@ -8,7 +8,7 @@ use crate::innovation::Innovation;
 use crate::jacobian::measurement_jacobian;
 use crate::linalg::{
     all_finite, bierman, check_diagonal, check_dt, check_noise, check_process_noise, thornton, ud_factor, ud_product,
-    ud_valid, unit_upper_solve,
+    ud_valid, unit_upper, unit_upper_solve,
 };
 use crate::model::{Measurement, Process};
 use crate::space::{Cov, Dimension, Space, State};
@@ -145,12 +145,7 @@ impl<S: State<Dim = Const<D>>, const D: usize> UdEkf<S> {
     /// always does: kept for safety, not expected.
     pub fn factors(&self) -> Result<(SMatrix<f64, D, D>, SVector<f64, D>), Error> {
         let ud = self.current_factors()?;
-        let u = SMatrix::<f64, D, D>::from_fn(|i, j| match i.cmp(&j) {
-            std::cmp::Ordering::Less => ud[(i, j)],
-            std::cmp::Ordering::Equal => 1.0,
-            std::cmp::Ordering::Greater => 0.0,
-        });
-        Ok((u, ud.diagonal()))
+        Ok((unit_upper(&ud), ud.diagonal()))
     }
 
     /// The factors carried, or those of the belief written last.

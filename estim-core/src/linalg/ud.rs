@@ -227,7 +227,7 @@ pub(crate) fn unit_upper_solve<const N: usize, const C: usize>(
 }
 
 /// `U` of the factors: the strict upper triangle, a unit diagonal.
-fn unit_upper<const N: usize>(ud: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
+pub(crate) fn unit_upper<const N: usize>(ud: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
     SMatrix::<f64, N, N>::from_fn(|i, j| match i.cmp(&j) {
         std::cmp::Ordering::Less => ud[(i, j)],
         std::cmp::Ordering::Equal => 1.0,
