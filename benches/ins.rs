@@ -1,6 +1,6 @@
 //! The framework's speed proof on a state of realistic size: a 15-DOF
 //! strapdown INS with a 6-D GPS position + velocity fix
-//! (`estim-core/tests/support/ins.rs`), one EKF step (predict + update) with
+//! (`estim-core/tests/suite/support/ins.rs`), one EKF step (predict + update) with
 //! the model's analytic Jacobians against the same step with derived ones, in
 //! one run; and each Jacobian alone.
 //!
@@ -12,7 +12,7 @@
 //! with the manifold ends written down
 //! (`docs/performance.md` explains the choice and what was rejected).
 
-#[path = "../estim-core/tests/support/ins.rs"]
+#[path = "../estim-core/tests/suite/support/ins.rs"]
 mod ins;
 
 use criterion::{Criterion, criterion_group, criterion_main};

@@ -34,6 +34,63 @@ pub use classic::{LowPass, MovingAverage, RunningAverage, Sample, StreamFilter};
 pub use diagnostics::{InnovationCheck, InnovationSummary, NoiseEstimate, Verdict};
 pub use error::Error;
 /// `#[derive(State)]`: a named state or measurement layout from a struct.
+///
+/// A derived struct with a rotation and `PartialEq` (the scalar bounded on
+/// the struct, as the derive's docs explain):
+///
+/// ```
+/// use estim_core::Real;
+/// use estim_core::State;
+/// use nalgebra::{UnitQuaternion, Vector3};
+///
+/// #[derive(State, Clone, Copy, Debug, PartialEq)]
+/// struct Attitude<T: Real> {
+///     q: UnitQuaternion<T>,
+///     gyro_bias: Vector3<T>,
+/// }
+///
+/// let a = Attitude::<f64> { q: UnitQuaternion::identity(), gyro_bias: Vector3::zeros() };
+/// assert_eq!(a, a.clone());
+/// ```
+///
+/// A state with a scalar, an angle, a rotation and a vector:
+///
+/// ```
+/// use estim_core::Space;
+/// use estim_core::State;
+/// use nalgebra::{UnitQuaternion, Vector3};
+///
+/// #[derive(State, Clone, Debug)]
+/// struct Pose<T> {
+///     x: T,
+///     y: T,
+///     #[angle]
+///     heading: T,
+/// }
+///
+/// #[derive(State, Clone, Debug)]
+/// struct Attitude<T> {
+///     q: UnitQuaternion<T>,
+///     gyro_bias: Vector3<T>,
+/// }
+///
+/// assert_eq!(Pose::<f64>::DIM, 3);
+/// assert_eq!(Pose::<f64>::HEADING, 2..3);
+/// assert_eq!(Attitude::<f64>::GYRO_BIAS, 3..6);
+///
+/// // heading wraps through pi
+/// let p = Pose { x: 1.0, y: 2.0, heading: 3.0 };
+/// let moved = p.oplus(&nalgebra::Vector3::new(0.0, 0.0, 0.5));
+/// assert!((moved.heading - (3.5 - std::f64::consts::TAU)).abs() < 1e-12);
+///
+/// // standard deviations by field name
+/// let sigma = AttitudeTangent {
+///     q: Vector3::new(0.01, 0.01, 0.02),
+///     gyro_bias: Vector3::repeat(1e-3),
+/// };
+/// let v = Attitude::<f64>::unname(&sigma);
+/// assert!((v[2] - 0.02).abs() < 1e-15);
+/// ```
 pub use estim_derive::State;
 pub use filter::{
     Belief, Bounded, Ekf, Eskf, Estimator, Kf, Predict, PredictStep, Sampler, Step, UdEkf, Ukf, Update, sigma_points,

@@ -72,59 +72,12 @@ use syn::{DeriveInput, parse_macro_input};
 ///   bound on the struct is carried into every derived impl, and costs
 ///   nothing: `State` needs `T: Real` anyway.
 ///
-/// ```
-/// use estim_core::Real;
-/// use estim_derive::State;
-/// use nalgebra::{UnitQuaternion, Vector3};
+/// # Examples
 ///
-/// #[derive(State, Clone, Copy, Debug, PartialEq)]
-/// struct Attitude<T: Real> {
-///     q: UnitQuaternion<T>,
-///     gyro_bias: Vector3<T>,
-/// }
-///
-/// let a = Attitude::<f64> { q: UnitQuaternion::identity(), gyro_bias: Vector3::zeros() };
-/// assert_eq!(a, a.clone());
-/// ```
-///
-/// # Example
-///
-/// ```
-/// use estim_core::Space;
-/// use estim_derive::State;
-/// use nalgebra::{UnitQuaternion, Vector3};
-///
-/// #[derive(State, Clone, Debug)]
-/// struct Pose<T> {
-///     x: T,
-///     y: T,
-///     #[angle]
-///     heading: T,
-/// }
-///
-/// #[derive(State, Clone, Debug)]
-/// struct Attitude<T> {
-///     q: UnitQuaternion<T>,
-///     gyro_bias: Vector3<T>,
-/// }
-///
-/// assert_eq!(Pose::<f64>::DIM, 3);
-/// assert_eq!(Pose::<f64>::HEADING, 2..3);
-/// assert_eq!(Attitude::<f64>::GYRO_BIAS, 3..6);
-///
-/// // heading wraps through pi
-/// let p = Pose { x: 1.0, y: 2.0, heading: 3.0 };
-/// let moved = p.oplus(&nalgebra::Vector3::new(0.0, 0.0, 0.5));
-/// assert!((moved.heading - (3.5 - std::f64::consts::TAU)).abs() < 1e-12);
-///
-/// // standard deviations by field name
-/// let sigma = AttitudeTangent {
-///     q: Vector3::new(0.01, 0.01, 0.02),
-///     gyro_bias: Vector3::repeat(1e-3),
-/// };
-/// let v = Attitude::<f64>::unname(&sigma);
-/// assert!((v[2] - 0.02).abs() < 1e-15);
-/// ```
+/// On the re-export `estim_core::State` (and `estim::State`), where they are
+/// compiled and run as doc tests: here they would need estim-core as a
+/// dev-dependency of this proc-macro crate, which Cargo builds a second time
+/// for the host, nalgebra and all.
 #[proc_macro_derive(State, attributes(angle))]
 pub fn derive_state(input: TokenStream) -> TokenStream {
     let input = parse_macro_input!(input as DeriveInput);

@@ -5,7 +5,7 @@
 //! variance is ever negative, and the estimate stays with the truth.
 //! Release only (`.ci/run` runs the ignored tests in release).
 
-mod support;
+use crate::support;
 
 use estim_core::{Bounded, Eskf, Estimator, Space};
 use estim_drone::sim::{GpsHandling, ImuErrors, Sensors, Trajectory, feed, monte_carlo_flight};

@@ -8,8 +8,7 @@
 //! `Predict::predict` / `Update::update`.
 #![deny(clippy::float_cmp)]
 
-#[path = "support/models.rs"]
-mod models;
+use crate::support::models;
 
 use approx::assert_relative_eq;
 use estim_core::sigma_points::SigmaPoints;

@@ -10,8 +10,7 @@
 //! the 1e-6 they are held to.
 #![deny(clippy::float_cmp)]
 
-#[path = "support/models.rs"]
-mod models;
+use crate::support::models;
 
 use approx::assert_relative_eq;
 use estim_core::jacobian::{

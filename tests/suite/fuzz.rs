@@ -9,9 +9,9 @@
 //! semi-definite (`check_covariance`, the constructors' own test). A
 //! snapshot read back is a filter these checks accept.
 //!
-//! `cargo test --test fuzz` runs a short budget (`ESTIM_FUZZ_CASES`,
+//! `cargo test --test suite fuzz` runs a short budget (`ESTIM_FUZZ_CASES`,
 //! default 3000 per target); `ESTIM_FUZZ_CASES=200000 cargo test --release
-//! --test fuzz` a long one.
+//! --test suite fuzz` a long one.
 
 use estim::history::{History, Horizon};
 use estim::random::SplitMix64;

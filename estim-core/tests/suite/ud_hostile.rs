@@ -9,8 +9,7 @@
 //! `D`; and `History`'s failed calls dropping the factors.
 #![allow(clippy::float_cmp)]
 
-#[path = "support/models.rs"]
-mod models;
+use crate::support::models;
 
 use estim_core::history::History;
 use estim_core::{

@@ -4,7 +4,7 @@
 //! closed form: N × mean NEES ~ χ²(23 N) for a consistent filter), and a
 //! filter told an IMU ten times quieter than the simulated one fails it.
 
-mod support;
+use crate::support;
 
 use estim_core::evaluate::Scorecard;
 use estim_core::{Eskf, Estimator};

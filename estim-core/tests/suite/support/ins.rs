@@ -3,9 +3,9 @@
 //! of realistic size, with hand-written analytic Jacobians to compare against.
 //!
 //! It lives with the test support because estim-core knows no model; the
-//! integration tests include it with `#[path = "support/ins.rs"] mod ins;`
-//! and the facade's bench `benches/ins.rs` with
-//! `#[path = "../estim-core/tests/support/ins.rs"] mod ins;`. (The drone
+//! integration tests reach it as `crate::support::ins` and the facade's bench
+//! `benches/ins.rs` includes it with
+//! `#[path = "../estim-core/tests/suite/support/ins.rs"] mod ins;`. (The drone
 //! crate will have its own, richer 23-DOF model.)
 //!
 //! Conventions: the attitude `q` rotates body vectors into the navigation

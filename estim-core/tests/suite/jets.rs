@@ -12,10 +12,8 @@
 //!   equal to rounding.
 #![deny(clippy::float_cmp)]
 
-#[path = "support/ins.rs"]
-mod ins;
-#[path = "support/models.rs"]
-mod models;
+use crate::support::ins;
+use crate::support::models;
 
 use approx::assert_relative_eq;
 use estim_core::jacobian::{derive_measurement, derive_process};

@@ -2,7 +2,7 @@
 //! glitch, a failing IMU among three. The expected outcomes are the issue's
 //! requirements and physical bounds, stated in each test.
 
-mod support;
+use crate::support;
 
 use estim_core::{Estimator, Space};
 use estim_drone::sim::GpsHandling;

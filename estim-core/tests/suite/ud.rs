@@ -7,8 +7,7 @@
 //! closed form of the information filter, `P⁺ = (P⁻¹ + Hᵀ R⁻¹ H)⁻¹`.
 #![deny(clippy::float_cmp)]
 
-#[path = "support/models.rs"]
-mod models;
+use crate::support::models;
 
 use estim_core::{
     Ekf, Error, Estimator, LinearModel, LinearSensor, NO_INPUT, Predict, PredictStep, Process, UdEkf, Update,

@@ -3,8 +3,8 @@
 //! can hold the autodiff Jacobian, the analytic one and central finite
 //! differences against each other.
 //!
-//! Included with `#[path = "support/models.rs"] mod models;`; every test crate
-//! uses a different subset, hence the `dead_code` allowance.
+//! Every test module uses a different subset, hence the `dead_code`
+//! allowance.
 #![allow(dead_code)]
 
 use estim_core::{Angle, Cov, Measurement, Process, Real, Space, wrap_angle};

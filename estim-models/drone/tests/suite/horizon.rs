@@ -5,7 +5,7 @@
 //! least twice as good as on arrival; an output without jumps) and the
 //! history's results on the same flights, a second method.
 
-mod support;
+use crate::support;
 
 use estim_core::{Eskf, Estimator};
 use estim_drone::sim::{Flight, GpsHandling, ImuErrors, Sensors, Trajectory, feed};

@@ -8,8 +8,7 @@
 //! relative; central differences (step 1e-6) are held to 1e-6.
 #![deny(clippy::float_cmp)]
 
-#[path = "support/ins.rs"]
-mod ins;
+use crate::support::ins;
 
 use approx::assert_relative_eq;
 use estim_core::jacobian::{Derived, three_way_measurement, three_way_process};

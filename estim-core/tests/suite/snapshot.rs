@@ -7,8 +7,7 @@
 //! fails (`one_ulp_is_detected` shows the comparison is that sharp).
 #![deny(clippy::float_cmp)]
 
-#[path = "support/models.rs"]
-mod models;
+use crate::support::models;
 
 use estim_core::sigma_points::SigmaPoints;
 use estim_core::{

@@ -1,0 +1,4 @@
+//! Models and helpers the test modules share.
+
+pub mod ins;
+pub mod models;
