@@ -5,7 +5,6 @@
 //! `cargo test --workspace`). Run one part with `cargo test --test suite
 //! MODULE::`.
 
-mod support;
 mod bounded;
 mod classic;
 mod contract;
@@ -26,6 +25,7 @@ mod robustness;
 mod smoother;
 mod snapshot;
 mod spaces;
+mod support;
 mod transition_pattern;
 mod ud;
 mod ud_hostile;

@@ -6,11 +6,12 @@
 
 use crate::support;
 
-use estim_core::evaluate::Scorecard;
+use estim_core::evaluate::{MonteCarlo, Scorecard};
 use estim_core::{Eskf, Estimator};
 use estim_drone::sim::{Flight, ImuErrors, Sensors, Trajectory};
 use estim_drone::sim::{GpsHandling, SensorModels};
 use estim_drone::*;
+use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 use support::{drive, flight};
 
 const RUNS: usize = 40;
@@ -41,16 +42,23 @@ fn circle_flights_are_consistent() {
     let sensors = Sensors::default();
     let m = sensors.models();
     let trajectory = Trajectory::Circle { radius: 15.0, speed: 5.0 };
-    let mut card = Scorecard::new(&["eskf", "eskf, IMU noise told 10x too small"]);
     let quiet =
         Strapdown { gyro_noise: imu.noise.gyro_noise / 10.0, accel_noise: imu.noise.accel_noise / 10.0, ..imu.noise };
-    let mut rejected = 0;
-    for r in 0..RUNS {
-        let (start, f) = flight(7000 + r as u64, &trajectory, &imu, &sensors, SECONDS);
-        let ins = run(&mut card, 0, imu.noise, start, &f, &m);
-        rejected += Sensor::ALL.iter().map(|s| ins.counts().rejected(*s)).sum::<usize>();
-        run(&mut card, 1, quiet, start, &f, &m);
-    }
+    let rejected = AtomicUsize::new(0);
+    // the runs on every core; the runner merges the cards in run order, so
+    // the figures are those of a serial loop (each run's flight from its
+    // own seed, not from the runner's generator)
+    let card = MonteCarlo::new(RUNS, 0)
+        .progress(false)
+        .run(&["eskf", "eskf, IMU noise told 10x too small"], |r, _, card| {
+            let (start, f) = flight(7000 + r as u64, &trajectory, &imu, &sensors, SECONDS);
+            let ins = run(card, 0, imu.noise, start, &f, &m);
+            rejected.fetch_add(Sensor::ALL.iter().map(|s| ins.counts().rejected(*s)).sum::<usize>(), Relaxed);
+            run(card, 1, quiet, start, &f, &m);
+            Ok::<(), ()>(())
+        })
+        .unwrap();
+    let rejected = rejected.into_inner();
     println!("{}", card.table(0.95).unwrap());
     println!("rejected by the gates over all runs: {rejected}");
     let s = card.summary(0.95).unwrap();

@@ -5,9 +5,9 @@
 //! `cargo test --workspace`). Run one part with `cargo test --test suite
 //! MODULE::`.
 
-mod support;
 mod faults;
 mod flights;
 mod horizon;
 mod jacobians;
 mod long_flight;
+mod support;

@@ -132,7 +132,8 @@ fn same(ours: &[MotRow], reference: &[MotRow], what: &str) {
     }
 }
 
-fn every_tracker(frames: &[Vec<Detection>], what: &str) {
+/// SORT on its box model and on the textbook filter: the same report.
+fn sort_agrees(frames: &[Vec<Detection>], what: &str) {
     let sort = run(&mut Sort::original(), frames).unwrap();
     let reference = run(
         &mut Sort::new(Textbook(SortBox::original()), estim_tracking::cost::Iou, SortParams::ORIGINAL).unwrap(),
@@ -140,23 +141,58 @@ fn every_tracker(frames: &[Vec<Detection>], what: &str) {
     )
     .unwrap();
     same(&sort, &reference, &format!("SORT on {what}"));
+    assert!(!sort.is_empty(), "SORT on {what}: nothing reported");
+}
+
+/// ByteTrack on its box model and on the textbook filter.
+fn bytetrack_agrees(frames: &[Vec<Detection>], what: &str) {
     let byte = run(&mut ByteTrack::original(), frames).unwrap();
     let reference =
         run(&mut ByteTrack::new(Textbook(XyahBox::bytetrack()), ByteTrackParams::default()).unwrap(), frames).unwrap();
     same(&byte, &reference, &format!("ByteTrack on {what}"));
+    assert!(!byte.is_empty(), "ByteTrack on {what}: nothing reported");
+}
+
+/// OC-SORT on its box model and on the textbook filter.
+fn ocsort_agrees(frames: &[Vec<Detection>], what: &str) {
     let oc = run(&mut OcSort::original(), frames).unwrap();
     let reference =
         run(&mut OcSort::new(Textbook(SortBox::original()), OcSortParams::default()).unwrap(), frames).unwrap();
     same(&oc, &reference, &format!("OC-SORT on {what}"));
-    assert!(!sort.is_empty() && !byte.is_empty() && !oc.is_empty(), "{what}: nothing reported");
+    assert!(!oc.is_empty(), "OC-SORT on {what}: nothing reported");
+}
+
+/// The seeded synthetic crowd of 300 (one test per tracker, so that they
+/// run side by side).
+fn crowd() -> Vec<Vec<Detection>> {
+    estim_tracking::synthetic::crowd(300, 40, 3).frames
 }
 
 #[test]
-fn trackers_report_what_they_report_on_the_textbook_kf() {
-    every_tracker(&estim_tracking::synthetic::crowd(300, 40, 3).frames, "a crowd of 300");
+fn sort_reports_what_it_reports_on_the_textbook_kf_in_a_crowd() {
+    sort_agrees(&crowd(), "a crowd of 300");
+}
+
+#[test]
+fn bytetrack_reports_what_it_reports_on_the_textbook_kf_in_a_crowd() {
+    bytetrack_agrees(&crowd(), "a crowd of 300");
+}
+
+#[test]
+fn ocsort_reports_what_it_reports_on_the_textbook_kf_in_a_crowd() {
+    ocsort_agrees(&crowd(), "a crowd of 300");
+}
+
+#[test]
+fn trackers_report_what_they_report_on_the_textbook_kf_on_tud_campus() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/mot15/TUD-Campus");
     match read_detections(dir.join("det.txt")) {
-        Ok(det) => every_tracker(&detections_by_frame(&det).unwrap(), "TUD-Campus"),
+        Ok(det) => {
+            let frames = detections_by_frame(&det).unwrap();
+            sort_agrees(&frames, "TUD-Campus");
+            bytetrack_agrees(&frames, "TUD-Campus");
+            ocsort_agrees(&frames, "TUD-Campus");
+        }
         Err(_) => println!("TUD-Campus skipped: {} not found", dir.display()),
     }
 }
