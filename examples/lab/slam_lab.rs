@@ -82,7 +82,7 @@ pub fn run(quick: bool) -> Result<Report, Box<dyn Error>> {
     report.table(&assoc);
     report.line(
         "the scene where nearest neighbour fails and JCBB does not (a pose error that moves every \
-         predicted landmark alike) is `estim-models/slam/tests/association.rs`",
+         predicted landmark alike) is `estim-models/slam/tests/suite/association.rs`",
     );
     report.headline = format!("scans in the NEES band: {}", headline.join(", "));
     // plots: the run's map, and the NEES over time

@@ -296,7 +296,7 @@ fn mirror_upper<const D: usize>(m: &mut SMatrix<f64, D, D>) {
 /// the variance collapses to 0 instead of about `R`). At the threshold it
 /// is 2e-13, inside the `1e-12` a covariance may miss semi-definiteness by
 /// ([`check_covariance`](crate::check_covariance)); at `1e-6` the fuzzing
-/// harness (`tests/fuzz.rs`) found posteriors indefinite by 2e-11.
+/// harness (`tests/suite/fuzz.rs` of the facade) found posteriors indefinite by 2e-11.
 #[inline]
 pub(crate) fn r_lost<const M: usize>(s: &SMatrix<f64, M, M>, r: &SMatrix<f64, M, M>) -> bool {
     (0..M).any(|m| r[(m, m)] < 1e-3 * s[(m, m)])

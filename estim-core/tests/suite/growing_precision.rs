@@ -1,7 +1,7 @@
 //! The growing state's update keeps `R`'s contribution however large the
 //! prior (issue 13, section 1), as the fixed-size back-ends do: against the
 //! fixed-size `Ekf` on the same stacked state, whose update
-//! `tests/update_precision.rs` holds to a double-double reference.
+//! `tests/suite/update_precision.rs` holds to a double-double reference.
 #![cfg(feature = "growing")]
 
 use estim_core::growing::GrowingEkf;

@@ -113,7 +113,7 @@ impl Default for RunOptions {
     /// Known association, Bailey's gates, first-estimates Jacobians, the
     /// odometry noise's factor of greatest likelihood (on Victoria Park,
     /// first estimates bring the map from 19 m to 4 m RMS of the batch
-    /// optimum and the tuned noise on to 2: `tests/victoria_park.rs`,
+    /// optimum and the tuned noise on to 2: `tests/suite/victoria_park.rs`,
     /// `docs/performance.md`).
     fn default() -> Self {
         Self {
