@@ -4,11 +4,15 @@
 //! `vehicle_attitude` on the same flight.
 //!
 //! ```text
+//! cargo run --release --example px4_flight -- FILE.ulg
 //! cargo run --release --example px4_flight -- DIR
 //! ```
 //!
-//! reads `DIR/sample_sensor_combined_0.csv` and
-//! `DIR/sample_vehicle_attitude_0.csv` (PX4 uORB topics as pyulog writes
+//! reads a PX4 ULog file as it is (`estim::drone::ulog`; `sensor_combined`
+//! with the magnetometer and baro inside, PX4's older layout, or beside it
+//! in `vehicle_magnetometer` and `vehicle_air_data`, the current one), or
+//! `DIR/sample_sensor_combined_0.csv` and
+//! `DIR/sample_vehicle_attitude_0.csv` (the same topics as pyulog exports
 //! them); with no argument `../shared/data/px4` if that folder exists.
 //! Columns are found by their header names; a missing file or column, a
 //! cell that is not a finite number, a short line, time going back, an
@@ -100,8 +104,8 @@ use std::process::ExitCode;
 /// complementary filter.
 #[derive(Parser)]
 struct Args {
-    /// The folder holding the flight's sample_*_0.csv files (default: the
-    /// data beside the repository).
+    /// A PX4 ULog file, or the folder holding the flight's sample_*_0.csv
+    /// files (default: the data beside the repository).
     dir: Option<PathBuf>,
 }
 
@@ -111,7 +115,7 @@ fn main() -> ExitCode {
         Some(dir) => px4_flight::run_on(&dir),
         None if std::path::Path::new(px4_flight::DEFAULT_DIR).is_dir() => px4_flight::run(false),
         None => {
-            eprintln!("give DIR (reads DIR/sample_*_0.csv): no data beside the repository");
+            eprintln!("give FILE.ulg or DIR (reads DIR/sample_*_0.csv): no data beside the repository");
             return ExitCode::from(2);
         }
     };

@@ -13,6 +13,7 @@ use crate::report::{Report, Table, rms};
 use crate::svg::{self, BLACK, BLUE, GRAY, ORANGE, Plot};
 use crate::table::{self, Finite, Row, TableError};
 use estim::diagnostics::{InnovationCheck, InnovationSummary, NoiseEstimate};
+use estim::drone::ulog::{Topic, Ulog, UlogError};
 use estim::drone::{
     Baro, FakePosition, Imu, Learning, MagHeading, Magnetometer, NavState, Strapdown, ZeroRotation, ZeroVelocity,
 };
@@ -105,6 +106,15 @@ pub enum DataError {
         /// What it should be.
         expected: &'static str,
     },
+    /// A ULog file that does not read (what and at which byte).
+    Ulog(PathBuf, UlogError),
+    /// A ULog file without a topic or column the run needs.
+    MissingTopic {
+        /// The file.
+        path: PathBuf,
+        /// The topic, or `topic.column`.
+        what: String,
+    },
     /// The log does not hold enough to run on.
     TooShort {
         /// What is missing.
@@ -128,6 +138,8 @@ impl fmt::Display for DataError {
             DataError::Invalid { path, line, column, value, expected } => {
                 write!(f, "{}:{line}: column `{column}`: {value} is not {expected}", path.display())
             }
+            DataError::Ulog(path, e) => write!(f, "{}: {e}", path.display()),
+            DataError::MissingTopic { path, what } => write!(f, "{}: no `{what}` in the log", path.display()),
             DataError::TooShort { what } => write!(f, "the log is too short: {what}"),
         }
     }
@@ -261,7 +273,125 @@ impl Flight {
     pub fn load(dir: &Path) -> Result<Self, DataError> {
         let combined = dir.join("sample_sensor_combined_0.csv");
         let rows: Vec<Row<CombinedLine>> = table::read(&combined)?;
-        check_time(&combined, &rows, |r| r.timestamp.0)?;
+        let path = dir.join("sample_vehicle_attitude_0.csv");
+        let attitude: Vec<Row<AttitudeLine>> = table::read(&path)?;
+        Self::from_rows(&combined, &rows, &path, &attitude, Vec::new(), Vec::new())
+    }
+
+    /// Reads a ULog file as PX4 wrote it ([`estim::drone::ulog`]), in
+    /// either of PX4's layouts: the older `sensor_combined` with the
+    /// magnetometer and baro inside it, or the current one with them in
+    /// `vehicle_magnetometer` and `vehicle_air_data`. The current layout
+    /// logs the integration intervals in microseconds, the older in
+    /// seconds: an interval of 1 or more is read as microseconds (an IMU
+    /// does not integrate for a second). Errors name the file and the
+    /// message: the "line" of a row is its index in its topic, from 1.
+    pub fn load_ulog(path: &Path) -> Result<Self, DataError> {
+        let log = Ulog::read(path).map_err(|e| DataError::Ulog(path.into(), e))?;
+        let missing = |what: String| DataError::MissingTopic { path: path.into(), what };
+        let topic = |name: &str| log.topic(name, 0).ok_or_else(|| missing(name.to_string()));
+        // a column, every value finite (as the CSV reader's `Finite` cells)
+        let column = |t: &Topic, topic: &str, name: &str| -> Result<Vec<f64>, DataError> {
+            let values = t.column(name).ok_or_else(|| missing(format!("{topic}.{name}")))?;
+            match values.iter().position(|v| !v.is_finite()) {
+                Some(k) => Err(invalid(path, k + 1, &format!("{topic}.{name}"), values[k], "a finite number")),
+                None => Ok(values.to_vec()),
+            }
+        };
+        let combined = topic("sensor_combined")?;
+        let c = |name: &str| column(combined, "sensor_combined", name);
+        let (timestamp, gyro, accel) = (
+            c("timestamp")?,
+            [c("gyro_rad[0]")?, c("gyro_rad[1]")?, c("gyro_rad[2]")?],
+            [c("accelerometer_m_s2[0]")?, c("accelerometer_m_s2[1]")?, c("accelerometer_m_s2[2]")?],
+        );
+        let (gyro_dt, accel_dt) = (c("gyro_integral_dt")?, c("accelerometer_integral_dt")?);
+        let seconds = |dt: f64| if dt >= 1.0 { dt * 1e-6 } else { dt };
+        // the older layout's magnetometer and baro, when sensor_combined has them
+        let inner_mag = combined.column("magnetometer_ga[0]").is_some();
+        let optional = |name: &str| combined.column(name).map(|_| c(name)).transpose();
+        let mag_rel = optional("magnetometer_timestamp_relative")?;
+        let mag = [optional("magnetometer_ga[0]")?, optional("magnetometer_ga[1]")?, optional("magnetometer_ga[2]")?];
+        let (baro_rel, baro_alt) = (optional("baro_timestamp_relative")?, optional("baro_alt_meter")?);
+        let at = |v: &Option<Vec<f64>>, k: usize, default: f64| v.as_ref().map_or(default, |v| v[k]);
+        let rows: Vec<Row<CombinedLine>> = (0..combined.len())
+            .map(|k| Row {
+                line: k + 1,
+                value: CombinedLine {
+                    timestamp: Finite(timestamp[k]),
+                    gyro_x: Finite(gyro[0][k]),
+                    gyro_y: Finite(gyro[1][k]),
+                    gyro_z: Finite(gyro[2][k]),
+                    gyro_integral_dt: Finite(seconds(gyro_dt[k])),
+                    accel_x: Finite(accel[0][k]),
+                    accel_y: Finite(accel[1][k]),
+                    accel_z: Finite(accel[2][k]),
+                    accelerometer_integral_dt: Finite(seconds(accel_dt[k])),
+                    magnetometer_timestamp_relative: Finite(if inner_mag {
+                        at(&mag_rel, k, RELATIVE_INVALID)
+                    } else {
+                        RELATIVE_INVALID
+                    }),
+                    mag_x: Finite(at(&mag[0], k, 0.0)),
+                    mag_y: Finite(at(&mag[1], k, 0.0)),
+                    mag_z: Finite(at(&mag[2], k, 0.0)),
+                    baro_timestamp_relative: baro_rel.as_ref().map(|v| Finite(v[k])),
+                    baro_alt_meter: baro_alt.as_ref().map(|v| Finite(v[k])),
+                },
+            })
+            .collect();
+        // the current layout: the magnetometer and baro topics beside it
+        let mut extra_mag = Vec::new();
+        let mut extra_baro = Vec::new();
+        if !inner_mag {
+            let m = topic("vehicle_magnetometer")?;
+            let f = |name: &str| column(m, "vehicle_magnetometer", name);
+            let (t, x, y, z) =
+                (f("timestamp")?, f("magnetometer_ga[0]")?, f("magnetometer_ga[1]")?, f("magnetometer_ga[2]")?);
+            extra_mag = (0..m.len()).map(|k| (t[k], Vector3::new(x[k], y[k], z[k]))).collect();
+            if let Some(a) = log.topic("vehicle_air_data", 0) {
+                let (t, alt) =
+                    (column(a, "vehicle_air_data", "timestamp")?, column(a, "vehicle_air_data", "baro_alt_meter")?);
+                extra_baro = t.into_iter().zip(alt).collect();
+            }
+        }
+        let a = topic("vehicle_attitude")?;
+        let v = |name: &str| column(a, "vehicle_attitude", name);
+        let (t, q) = (v("timestamp")?, [v("q[0]")?, v("q[1]")?, v("q[2]")?, v("q[3]")?]);
+        let rate = |name: &str| a.column(name).map(|_| v(name)).transpose();
+        let rates = [rate("rollspeed")?, rate("pitchspeed")?, rate("yawspeed")?];
+        let attitude: Vec<Row<AttitudeLine>> = (0..a.len())
+            .map(|k| Row {
+                line: k + 1,
+                value: AttitudeLine {
+                    timestamp: Finite(t[k]),
+                    qw: Finite(q[0][k]),
+                    qx: Finite(q[1][k]),
+                    qy: Finite(q[2][k]),
+                    qz: Finite(q[3][k]),
+                    rollspeed: rates[0].as_ref().map(|r| Finite(r[k])),
+                    pitchspeed: rates[1].as_ref().map(|r| Finite(r[k])),
+                    yawspeed: rates[2].as_ref().map(|r| Finite(r[k])),
+                },
+            })
+            .collect();
+        Self::from_rows(path, &rows, path, &attitude, extra_mag, extra_baro)
+    }
+
+    /// The flight from its rows, however they were read; `extra_mag` and
+    /// `extra_baro` are samples `(µs, value)` from topics of their own.
+    fn from_rows(
+        combined: &Path,
+        rows: &[Row<CombinedLine>],
+        path: &Path,
+        attitude: &[Row<AttitudeLine>],
+        extra_mag: Vec<(f64, Vector3<f64>)>,
+        extra_baro: Vec<(f64, f64)>,
+    ) -> Result<Self, DataError> {
+        if rows.is_empty() {
+            return Err(DataError::TooShort { what: "no IMU rows" });
+        }
+        check_time(combined, rows, |r| r.timestamp.0)?;
         let t0_us = rows[0].value.timestamp.0;
         let seconds = |us: f64| (us - t0_us) * 1e-6;
         let mut imu = Vec::with_capacity(rows.len());
@@ -269,14 +399,14 @@ impl Flight {
         let mut baro: Vec<(f64, f64)> = Vec::new();
         let (mut mag_repeats, mut last_mag_us, mut last_baro_us) = (0, f64::NAN, f64::NAN);
         let mut last_baro = f64::NAN;
-        for Row { line, value: v } in &rows {
+        for Row { line, value: v } in rows {
             let us = v.timestamp.0;
             for (dt, name) in [
                 (v.gyro_integral_dt.0, "gyro_integral_dt"),
                 (v.accelerometer_integral_dt.0, "accelerometer_integral_dt"),
             ] {
                 if !(dt > 0.0 && dt < 1.0) {
-                    return Err(invalid(&combined, *line, name, dt, "an interval in (0, 1) s"));
+                    return Err(invalid(combined, *line, name, dt, "an interval in (0, 1) s"));
                 }
             }
             imu.push(ImuRow {
@@ -308,21 +438,21 @@ impl Flight {
                 last_baro = alt;
             }
         }
-        let path = dir.join("sample_vehicle_attitude_0.csv");
-        let attitude: Vec<Row<AttitudeLine>> = table::read(&path)?;
-        check_time(&path, &attitude, |r| r.timestamp.0)?;
+        check_time(path, attitude, |r| r.timestamp.0)?;
         let mut px4_rates = Vec::new();
         let mut px4 = Vec::with_capacity(attitude.len());
-        for Row { line, value: v } in &attitude {
+        for Row { line, value: v } in attitude {
             let q = Quaternion::new(v.qw.0, v.qx.0, v.qy.0, v.qz.0);
             if (q.norm() - 1.0).abs() > 0.01 {
-                return Err(invalid(&path, *line, "q", q.norm(), "a unit quaternion's norm (1 within 0.01)"));
+                return Err(invalid(path, *line, "q", q.norm(), "a unit quaternion's norm (1 within 0.01)"));
             }
             px4.push((seconds(v.timestamp.0), UnitQuaternion::from_quaternion(q)));
             if let (Some(x), Some(y), Some(z)) = (v.rollspeed, v.pitchspeed, v.yawspeed) {
                 px4_rates.push((seconds(v.timestamp.0), Vector3::new(x.0, y.0, z.0)));
             }
         }
+        mag.extend(extra_mag.into_iter().map(|(us, field)| (seconds(us), field)));
+        baro.extend(extra_baro.into_iter().map(|(us, alt)| (seconds(us), alt)));
         // the magnetometer's relative times can step back across rows
         mag.sort_by(|x, y| x.0.total_cmp(&y.0));
         baro.sort_by(|x, y| x.0.total_cmp(&y.0));
@@ -874,11 +1004,11 @@ pub struct Outcome {
     pub three_axis: Option<(ErrorStateRun, Comparison, Option<InnovationSummary>)>,
 }
 
-/// Reads the flight in `dir` and runs both filters against PX4; with
+/// Reads the flight in `dir` (a folder of CSVs, or a ULog file) and runs both filters against PX4; with
 /// `three_axis` also the error-state filter fusing all three magnetometer
 /// axes.
 pub fn evaluate(dir: &Path, three_axis: bool) -> Result<Outcome, Box<dyn Error>> {
-    let flight = Flight::load(dir)?;
+    let flight = if dir.is_file() { Flight::load_ulog(dir)? } else { Flight::load(dir)? };
     if flight.mag.is_empty() {
         return Err(Box::new(DataError::TooShort { what: "no magnetometer samples" }));
     }

@@ -130,3 +130,137 @@ fn a_still_synthetic_log_with_a_baro_runs_level() {
         assert!(rms.iter().all(|r| *r < 0.05), "{rms:?} deg");
     }
 }
+
+/// The ULog file as PX4 wrote it and pyulog's CSV export of it are one
+/// flight: every IMU row, magnetometer and baro sample and PX4 attitude the
+/// same. The log holds `f32`s; the CSV their shortest decimals, which read
+/// back to the same `f32` but not to the same `f64`, so values are compared
+/// as the `f32` they are, times (integer microseconds) exactly, and PX4's
+/// quaternions (normalised on reading) to 1e-6. (The ULog reader's own
+/// columns are held against the CSVs cell by cell in estim-drone's suite.)
+#[test]
+fn the_ulog_file_and_its_csv_export_are_the_same_flight() {
+    let dir = Path::new(px4_flight::DEFAULT_DIR);
+    let ulog = dir.join("sample.ulg");
+    if !ulog.is_file() {
+        println!("skipped: {} not found", ulog.display());
+        return;
+    }
+    let (a, b) = (Flight::load_ulog(&ulog).unwrap(), Flight::load(dir).unwrap());
+    let f32s = |v: &nalgebra::Vector3<f64>| v.map(|x| x as f32);
+    assert_eq!(a.imu.len(), b.imu.len());
+    for (x, y) in a.imu.iter().zip(&b.imu) {
+        assert!(x.t == y.t && f32s(&x.rate) == f32s(&y.rate) && f32s(&x.accel) == f32s(&y.accel), "IMU at {} s", x.t);
+        assert!(x.gyro_dt as f32 == y.gyro_dt as f32 && x.accel_dt as f32 == y.accel_dt as f32, "dt at {} s", x.t);
+    }
+    assert_eq!(a.mag.len(), b.mag.len());
+    for (x, y) in a.mag.iter().zip(&b.mag) {
+        assert!(x.0 == y.0 && f32s(&x.1) == f32s(&y.1), "magnetometer at {} s", x.0);
+    }
+    assert_eq!(a.baro.len(), b.baro.len());
+    assert_eq!(a.px4.len(), b.px4.len());
+    for (x, y) in a.px4.iter().zip(&b.px4) {
+        assert!(x.0 == y.0 && (x.1.coords - y.1.coords).norm() < 1e-6, "PX4 attitude at {} s", x.0);
+    }
+    assert_eq!(a.px4_rates.len(), b.px4_rates.len());
+    assert_eq!((a.t0_us, a.mag_repeats), (b.t0_us, b.mag_repeats));
+    // and a file that is not a ULog is a typed error naming it
+    let not_ulog = dir.join("sample_vehicle_attitude_0.csv");
+    match Flight::load_ulog(&not_ulog) {
+        Err(DataError::Ulog(path, e)) => assert!(path == not_ulog && e.offset == 0, "{e}"),
+        other => panic!("expected a ULog error, got {:?}", other.err()),
+    }
+}
+
+/// PX4's current layout, in a ULog built here byte by byte (PX4's "ULog
+/// File Format"): `sensor_combined` without the magnetometer and baro, its
+/// integration intervals in microseconds (`uint32_t`), and the magnetometer
+/// and baro in `vehicle_magnetometer` and `vehicle_air_data`. The flight
+/// read from it holds the values written, intervals in seconds.
+#[test]
+fn the_current_ulog_layout_reads_with_its_own_magnetometer_and_baro_topics() {
+    fn msg(kind: u8, body: &[u8]) -> Vec<u8> {
+        let mut m = (body.len() as u16).to_le_bytes().to_vec();
+        m.push(kind);
+        m.extend_from_slice(body);
+        m
+    }
+    let mut f = b"ULog\x01\x12\x35\x01".to_vec();
+    f.extend_from_slice(&0u64.to_le_bytes());
+    f.extend(msg(b'F', b"sensor_combined:uint64_t timestamp;float[3] gyro_rad;uint32_t gyro_integral_dt;int32_t accelerometer_timestamp_relative;float[3] accelerometer_m_s2;uint32_t accelerometer_integral_dt;uint8_t accelerometer_clipping;uint8_t[3] _padding0;"));
+    f.extend(msg(b'F', b"vehicle_magnetometer:uint64_t timestamp;uint64_t timestamp_sample;uint32_t device_id;float[3] magnetometer_ga;uint8_t calibration_count;uint8_t[3] _padding0;"));
+    f.extend(msg(b'F', b"vehicle_air_data:uint64_t timestamp;uint64_t timestamp_sample;uint32_t baro_device_id;float baro_alt_meter;float baro_temp_celcius;float baro_pressure_pa;float rho;"));
+    f.extend(msg(b'F', b"vehicle_attitude:uint64_t timestamp;uint64_t timestamp_sample;float[4] q;float[4] delta_q_reset;uint8_t quat_reset_counter;uint8_t[7] _padding0;"));
+    for (id, name) in
+        [(0u16, "sensor_combined"), (1, "vehicle_magnetometer"), (2, "vehicle_air_data"), (3, "vehicle_attitude")]
+    {
+        let mut a = vec![0u8];
+        a.extend_from_slice(&id.to_le_bytes());
+        a.extend_from_slice(name.as_bytes());
+        f.extend(msg(b'A', &a));
+    }
+    let le32 = |x: f32| x.to_le_bytes();
+    let t0 = 5_000_000u64;
+    let (n, step) = (500u64, 4000u64);
+    for k in 0..n {
+        let us = t0 + k * step;
+        let mut d = 0u16.to_le_bytes().to_vec();
+        d.extend_from_slice(&us.to_le_bytes());
+        for g in [0.001f32, -0.002, 0.0005] {
+            d.extend_from_slice(&le32(g));
+        }
+        d.extend_from_slice(&(step as u32).to_le_bytes());
+        d.extend_from_slice(&0i32.to_le_bytes());
+        for a in [0.0f32, 0.0, -9.80665] {
+            d.extend_from_slice(&le32(a));
+        }
+        d.extend_from_slice(&(step as u32).to_le_bytes());
+        d.push(0);
+        f.extend(msg(b'D', &d));
+        if k % 5 == 0 {
+            let mut m = 1u16.to_le_bytes().to_vec();
+            m.extend_from_slice(&us.to_le_bytes());
+            m.extend_from_slice(&us.to_le_bytes());
+            m.extend_from_slice(&7u32.to_le_bytes());
+            for b in [0.2f32, 0.0, 0.4 + k as f32 * 1e-4] {
+                m.extend_from_slice(&le32(b));
+            }
+            m.extend_from_slice(&[0, 0, 0, 0]);
+            f.extend(msg(b'D', &m));
+            let mut q = 3u16.to_le_bytes().to_vec();
+            q.extend_from_slice(&us.to_le_bytes());
+            q.extend_from_slice(&us.to_le_bytes());
+            for c in [1.0f32, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0] {
+                q.extend_from_slice(&le32(c));
+            }
+            q.extend_from_slice(&[0; 8]);
+            f.extend(msg(b'D', &q));
+        }
+        if k % 10 == 0 {
+            let mut b = 2u16.to_le_bytes().to_vec();
+            b.extend_from_slice(&us.to_le_bytes());
+            b.extend_from_slice(&us.to_le_bytes());
+            b.extend_from_slice(&3u32.to_le_bytes());
+            for x in [100.0f32 + k as f32 * 0.01, 20.0, 101_325.0, 1.2] {
+                b.extend_from_slice(&le32(x));
+            }
+            f.extend(msg(b'D', &b));
+        }
+    }
+    let path = std::env::temp_dir().join(format!("estim_current_layout_{}.ulg", std::process::id()));
+    std::fs::write(&path, &f).unwrap();
+    let flight = Flight::load_ulog(&path).unwrap();
+    std::fs::remove_file(&path).ok();
+    assert_eq!(flight.imu.len(), n as usize);
+    assert_eq!(flight.t0_us, t0 as f64);
+    let first = &flight.imu[0];
+    assert_eq!((first.gyro_dt, first.accel_dt), (step as f64 * 1e-6, step as f64 * 1e-6));
+    assert_eq!(first.rate.map(|x| x as f32), nalgebra::Vector3::new(0.001f32, -0.002, 0.0005));
+    // every magnetometer sample new (the field changes each time), at its own time
+    assert_eq!(flight.mag.len(), (n / 5) as usize);
+    assert_eq!(flight.mag[3].0, 3.0 * 5.0 * step as f64 * 1e-6);
+    assert_eq!(flight.mag[3].1[2] as f32, 0.4 + 15.0 * 1e-4);
+    assert_eq!(flight.baro.len(), (n / 10) as usize);
+    assert_eq!(flight.baro[2], (2.0 * 10.0 * step as f64 * 1e-6, f64::from(100.0f32 + 20.0 * 0.01)));
+    assert_eq!(flight.px4.len(), (n / 5) as usize);
+}

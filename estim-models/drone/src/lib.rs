@@ -21,6 +21,8 @@
 //!   per-sensor counts; [`Lanes`] for redundant IMUs.
 //! - [`sim`]: a flight simulator (trajectories, MEMS IMU, delayed GPS,
 //!   baro, magnetometer, airspeed) that records the truth.
+//! - [`ulog`]: PX4's ULog flight logs read as they are (topics as columns,
+//!   parameters), with typed errors that name the byte offset.
 //!
 //! The models run under `estim_core::Eskf` (or any back-end) like any
 //! other; Jacobians the models do not give are derived.
@@ -34,6 +36,7 @@ pub mod limits;
 pub mod sensors;
 pub mod sim;
 pub mod state;
+pub mod ulog;
 
 pub use imu::{Imu, Learning, Strapdown, right_jacobian, skew};
 pub use ins::{Counts, DelayedIns, Delays, Fix, Fusion, Ins, NavFilter, Output, Sensor};

@@ -11,3 +11,4 @@ mod horizon;
 mod jacobians;
 mod long_flight;
 mod support;
+mod ulog;
