@@ -281,11 +281,13 @@ impl Flight {
     /// Reads a ULog file as PX4 wrote it ([`estim::drone::ulog`]), in
     /// either of PX4's layouts: the older `sensor_combined` with the
     /// magnetometer and baro inside it, or the current one with them in
-    /// `vehicle_magnetometer` and `vehicle_air_data`. The current layout
-    /// logs the integration intervals in microseconds, the older in
-    /// seconds: an interval of 1 or more is read as microseconds (an IMU
-    /// does not integrate for a second). Errors name the file and the
-    /// message: the "line" of a row is its index in its topic, from 1.
+    /// `vehicle_magnetometer` and `vehicle_air_data`, each sample at its
+    /// `timestamp_sample` (the time it was measured, as the older layout's
+    /// relative stamps give; `timestamp` if the log has none). The current
+    /// layout logs the integration intervals as integer microseconds, the
+    /// older as float seconds: the field's declared type says which. Errors
+    /// name the file and the message: the "line" of a row is its index in
+    /// its topic, from 1.
     pub fn load_ulog(path: &Path) -> Result<Self, DataError> {
         let log = Ulog::read(path).map_err(|e| DataError::Ulog(path.into(), e))?;
         let missing = |what: String| DataError::MissingTopic { path: path.into(), what };
@@ -305,8 +307,13 @@ impl Flight {
             [c("gyro_rad[0]")?, c("gyro_rad[1]")?, c("gyro_rad[2]")?],
             [c("accelerometer_m_s2[0]")?, c("accelerometer_m_s2[1]")?, c("accelerometer_m_s2[2]")?],
         );
-        let (gyro_dt, accel_dt) = (c("gyro_integral_dt")?, c("accelerometer_integral_dt")?);
-        let seconds = |dt: f64| if dt >= 1.0 { dt * 1e-6 } else { dt };
+        // PX4's current layout logs the intervals as integer microseconds,
+        // the older as float seconds: the field's declared type says which
+        let interval = |name: &str| -> Result<Vec<f64>, DataError> {
+            let us = combined.is_integer(name) == Some(true);
+            Ok(c(name)?.into_iter().map(|dt| if us { dt * 1e-6 } else { dt }).collect())
+        };
+        let (gyro_dt, accel_dt) = (interval("gyro_integral_dt")?, interval("accelerometer_integral_dt")?);
         // the older layout's magnetometer and baro, when sensor_combined has them
         let inner_mag = combined.column("magnetometer_ga[0]").is_some();
         let optional = |name: &str| combined.column(name).map(|_| c(name)).transpose();
@@ -322,11 +329,11 @@ impl Flight {
                     gyro_x: Finite(gyro[0][k]),
                     gyro_y: Finite(gyro[1][k]),
                     gyro_z: Finite(gyro[2][k]),
-                    gyro_integral_dt: Finite(seconds(gyro_dt[k])),
+                    gyro_integral_dt: Finite(gyro_dt[k]),
                     accel_x: Finite(accel[0][k]),
                     accel_y: Finite(accel[1][k]),
                     accel_z: Finite(accel[2][k]),
-                    accelerometer_integral_dt: Finite(seconds(accel_dt[k])),
+                    accelerometer_integral_dt: Finite(accel_dt[k]),
                     magnetometer_timestamp_relative: Finite(if inner_mag {
                         at(&mag_rel, k, RELATIVE_INVALID)
                     } else {
@@ -346,12 +353,15 @@ impl Flight {
         if !inner_mag {
             let m = topic("vehicle_magnetometer")?;
             let f = |name: &str| column(m, "vehicle_magnetometer", name);
+            // each sample at the time it was measured, where the log says
+            let stamp =
+                |t: &Topic| if t.column("timestamp_sample").is_some() { "timestamp_sample" } else { "timestamp" };
             let (t, x, y, z) =
-                (f("timestamp")?, f("magnetometer_ga[0]")?, f("magnetometer_ga[1]")?, f("magnetometer_ga[2]")?);
+                (f(stamp(m))?, f("magnetometer_ga[0]")?, f("magnetometer_ga[1]")?, f("magnetometer_ga[2]")?);
             extra_mag = (0..m.len()).map(|k| (t[k], Vector3::new(x[k], y[k], z[k]))).collect();
             if let Some(a) = log.topic("vehicle_air_data", 0) {
                 let (t, alt) =
-                    (column(a, "vehicle_air_data", "timestamp")?, column(a, "vehicle_air_data", "baro_alt_meter")?);
+                    (column(a, "vehicle_air_data", stamp(a))?, column(a, "vehicle_air_data", "baro_alt_meter")?);
                 extra_baro = t.into_iter().zip(alt).collect();
             }
         }

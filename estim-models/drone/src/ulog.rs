@@ -14,9 +14,18 @@
 //! past and not returned; the last field's padding may be cut from a data
 //! message, as PX4 logs it.
 //!
+//! The spec's rules for parsers are kept: a log cut inside its last message
+//! (a power loss) is read up to the message before; the flag bits' unknown
+//! incompatibilities refuse the log; appended data (the `DATA_APPENDED`
+//! flag) is read from the offsets the flag bits give, a message cut by the
+//! end of the first part dropped there; unknown message types are skipped.
+//!
 //! Cost: one pass over the file, `O(file size)`; every column is stored as
 //! `f64` (integers up to 2⁵³ exactly, which covers PX4's microsecond
-//! timestamps).
+//! timestamps). A topic's layout is flattened once, at its first data
+//! message, and bounded by the u16 message size (at most 65535 columns, each
+//! name at most 255 bytes), so what a hostile file makes is bounded by the
+//! data it holds.
 //!
 //! The flight logs of both of PX4's layouts read alike: the older
 //! `sensor_combined` with the magnetometer and barometer inside, and the
@@ -26,6 +35,7 @@
 use std::collections::HashMap;
 use std::fmt;
 use std::path::Path;
+use std::rc::Rc;
 
 /// What was wrong with a ULog file, and where.
 #[derive(Clone, Debug, PartialEq)]
@@ -43,7 +53,10 @@ pub enum UlogErrorKind {
     Io(String),
     /// The file does not start with ULog's magic bytes.
     NotUlog,
-    /// The file ends inside a message or the header.
+    /// The file ends inside its header, or a message is shorter than its
+    /// type's fixed part. (A file that ends inside its last message is read
+    /// up to the message before, as the spec asks of a parser: a log cut by
+    /// a power loss.)
     Truncated,
     /// A format definition that does not parse (its text).
     BadFormat(String),
@@ -60,6 +73,9 @@ pub enum UlogErrorKind {
     SizeMismatch(String),
     /// A parameter or information message that does not parse.
     BadKeyValue,
+    /// The flag bits set an incompatibility this reader does not know
+    /// (the spec: such a log must not be read).
+    IncompatibleFlags,
 }
 
 impl fmt::Display for UlogError {
@@ -68,7 +84,7 @@ impl fmt::Display for UlogError {
         match &self.kind {
             UlogErrorKind::Io(e) => write!(f, "cannot read the file: {e}"),
             UlogErrorKind::NotUlog => write!(f, "not a ULog file (no ULog magic)"),
-            UlogErrorKind::Truncated => write!(f, "the file ends inside a message"),
+            UlogErrorKind::Truncated => write!(f, "the header or a message is cut short"),
             UlogErrorKind::BadFormat(s) => write!(f, "format definition `{s}` does not parse"),
             UlogErrorKind::UnknownType(s) => write!(f, "field type `{s}` is not defined"),
             UlogErrorKind::RecursiveFormat(s) => write!(f, "format `{s}` contains itself"),
@@ -76,6 +92,7 @@ impl fmt::Display for UlogError {
             UlogErrorKind::UnknownMessageId(id) => write!(f, "data for message id {id}, which no subscription gave"),
             UlogErrorKind::SizeMismatch(s) => write!(f, "a data message of `{s}` does not match its format"),
             UlogErrorKind::BadKeyValue => write!(f, "a parameter or information message does not parse"),
+            UlogErrorKind::IncompatibleFlags => write!(f, "the log sets incompatible flags this reader does not know"),
         }
     }
 }
@@ -100,6 +117,10 @@ enum Scalar {
 }
 
 impl Scalar {
+    fn is_integer(self) -> bool {
+        !matches!(self, Scalar::F32 | Scalar::F64)
+    }
+
     fn parse(name: &str) -> Option<Scalar> {
         Some(match name {
             "int8_t" => Scalar::I8,
@@ -166,18 +187,24 @@ struct Layout {
 }
 
 /// What a subscription's message id stands for: a topic instance and its
-/// layout.
+/// layout (shared by every instance of the topic), flattened at the first
+/// data message, so that what a log makes is bounded by the data it holds.
 #[derive(Clone, Debug)]
 struct Subscription {
     key: (String, u8),
-    layout: Layout,
+    layout: Option<Rc<Layout>>,
 }
+
+/// The longest flattened column name: PX4's are a few dozen characters,
+/// and the bound keeps a small malicious file from naming gigabytes.
+const MAX_NAME: usize = 255;
 
 /// A topic's data: the columns by name, one value per logged message.
 #[derive(Clone, Debug, Default)]
 pub struct Topic {
     names: Vec<String>,
     index: HashMap<String, usize>,
+    integer: Vec<bool>,
     values: Vec<Vec<f64>>,
 }
 
@@ -191,6 +218,14 @@ impl Topic {
     /// The column names, in the format's order (padding left out).
     pub fn names(&self) -> &[String] {
         &self.names
+    }
+
+    /// Whether column `name` is logged as an integer (`uint32_t`, …) rather
+    /// than a float; `None` when the topic has no such column. PX4 changed
+    /// some fields' types between versions (`gyro_integral_dt`: `float`
+    /// seconds, then `uint32_t` microseconds).
+    pub fn is_integer(&self, name: &str) -> Option<bool> {
+        self.index.get(name).map(|&i| self.integer[i])
     }
 
     /// The number of logged messages.
@@ -263,26 +298,54 @@ impl Ulog {
         }
         let mut log =
             Ulog { start_us: u64::from_le_bytes(bytes[8..16].try_into().unwrap_or([0; 8])), ..Ulog::default() };
-        let mut formats: HashMap<String, String> = HashMap::new();
-        let mut layouts: HashMap<String, Layout> = HashMap::new();
+        let mut formats: HashMap<String, (String, usize)> = HashMap::new();
+        let mut layouts: HashMap<String, Rc<Layout>> = HashMap::new();
         let mut subscriptions: HashMap<u16, Subscription> = HashMap::new();
+        // offsets where appended data starts (flag bits): a message cut by
+        // the end of the first part is dropped there, not read across
+        let mut appended: Vec<usize> = Vec::new();
         let mut at = 16;
         while at < bytes.len() {
-            if bytes.len() - at < 3 {
-                return err(at, UlogErrorKind::Truncated);
+            let end = appended.iter().copied().find(|&a| a > at).unwrap_or(bytes.len());
+            if end - at < 3 {
+                at = end;
+                continue;
             }
             let size = usize::from(u16::from_le_bytes([bytes[at], bytes[at + 1]]));
             let kind = bytes[at + 2];
-            let Some(body) = bytes.get(at + 3..at + 3 + size) else {
-                return err(at, UlogErrorKind::Truncated);
-            };
+            if at + 3 + size > end {
+                // cut: by the end of the file (read up to here) or of the
+                // part before appended data (go on from the appended data)
+                at = end;
+                continue;
+            }
+            let body = &bytes[at + 3..at + 3 + size];
             match kind {
+                b'B' if at == 16 => {
+                    // compat[8], incompat[8], appended offsets[3] (u64)
+                    if body.len() < 40 {
+                        return err(at, UlogErrorKind::Truncated);
+                    }
+                    // incompat bit 0 of byte 0: data appended; any other is unknown
+                    if body[8] & !1 != 0 || body[9..16].iter().any(|&b| b != 0) {
+                        return err(at, UlogErrorKind::IncompatibleFlags);
+                    }
+                    if body[8] & 1 == 1 {
+                        for k in 0..3 {
+                            let o = u64::from_le_bytes(body[16 + 8 * k..24 + 8 * k].try_into().unwrap_or([0; 8]));
+                            if o > 0 && (o as usize) < bytes.len() {
+                                appended.push(o as usize);
+                            }
+                        }
+                        appended.sort_unstable();
+                    }
+                }
                 b'F' => {
                     let text = String::from_utf8_lossy(body).into_owned();
                     let Some((name, _)) = text.split_once(':') else {
                         return err(at, UlogErrorKind::BadFormat(text));
                     };
-                    formats.insert(name.to_string(), text.clone());
+                    formats.insert(name.to_string(), (text.clone(), at));
                 }
                 b'P' => {
                     let (key, value) =
@@ -305,28 +368,28 @@ impl Ulog {
                     let multi = body[0];
                     let id = u16::from_le_bytes([body[1], body[2]]);
                     let topic = String::from_utf8_lossy(&body[3..]).trim_end_matches('\0').to_string();
-                    if !layouts.contains_key(&topic) {
-                        let layout = layout(&topic, &formats, 0)
-                            .map_err(|kind| UlogError { offset: at, kind })?
-                            .ok_or(UlogError { offset: at, kind: UlogErrorKind::UnknownTopic(topic.clone()) })?;
-                        layouts.insert(topic.clone(), layout);
+                    if !formats.contains_key(&topic) {
+                        return err(at, UlogErrorKind::UnknownTopic(topic));
                     }
-                    let layout = layouts[&topic].clone();
-                    let data = log.topics.entry((topic.clone(), multi)).or_default();
-                    if data.names.is_empty() {
-                        data.names = layout.columns.iter().map(|c| c.name.clone()).collect();
-                        data.index = data.names.iter().enumerate().map(|(i, n)| (n.clone(), i)).collect();
-                        data.values = vec![Vec::new(); layout.columns.len()];
-                    }
-                    subscriptions.insert(id, Subscription { key: (topic, multi), layout });
+                    subscriptions.insert(id, Subscription { key: (topic, multi), layout: None });
                 }
                 b'D' => {
                     if body.len() < 2 {
                         return err(at, UlogErrorKind::Truncated);
                     }
                     let id = u16::from_le_bytes([body[0], body[1]]);
-                    let Some(Subscription { key, layout }) = subscriptions.get(&id) else {
+                    let Some(Subscription { key, layout }) = subscriptions.get_mut(&id) else {
                         return err(at, UlogErrorKind::UnknownMessageId(id));
+                    };
+                    let layout = match layout {
+                        Some(l) => Rc::clone(l),
+                        None => {
+                            let l = flatten(&key.0, &formats, &mut layouts, 0)
+                                .map_err(|(offset, kind)| UlogError { offset, kind })?
+                                .ok_or(UlogError { offset: at, kind: UlogErrorKind::UnknownTopic(key.0.clone()) })?;
+                            *layout = Some(Rc::clone(&l));
+                            l
+                        }
                     };
                     let payload = &body[2..];
                     // the last field's padding may be cut; a field itself may not
@@ -334,14 +397,21 @@ impl Ulog {
                     if payload.len() < needed || payload.len() > layout.size {
                         return err(at, UlogErrorKind::SizeMismatch(key.0.clone()));
                     }
-                    if let Some(data) = log.topics.get_mut(key) {
-                        for (values, c) in data.values.iter_mut().zip(&layout.columns) {
-                            values.push(c.scalar.read(&payload[c.offset..]));
-                        }
+                    // a topic's columns are made at its first data message,
+                    // so subscriptions alone cost nothing
+                    let data = log.topics.entry(key.clone()).or_default();
+                    if data.values.len() != layout.columns.len() {
+                        data.names = layout.columns.iter().map(|c| c.name.clone()).collect();
+                        data.index = data.names.iter().enumerate().map(|(i, n)| (n.clone(), i)).collect();
+                        data.integer = layout.columns.iter().map(|c| c.scalar.is_integer()).collect();
+                        data.values = vec![Vec::new(); layout.columns.len()];
+                    }
+                    for (values, c) in data.values.iter_mut().zip(&layout.columns) {
+                        values.push(c.scalar.read(&payload[c.offset..]));
                     }
                 }
-                // flag bits, information, defaults, removal, log strings,
-                // sync and dropout markers: nothing the estimator reads
+                // information, defaults, removal, log strings, sync and
+                // dropout markers: nothing the estimator reads
                 _ => {}
             }
             at += 3 + size;
@@ -370,27 +440,45 @@ fn key_value(body: &[u8]) -> Option<(String, &[u8])> {
 
 /// The flattened columns of format `topic` and its size in bytes; `None`
 /// when no format defines it. Nested formats are flattened as
-/// `field.subfield`, arrays as `field[i]`; padding is skipped.
-fn layout(topic: &str, formats: &HashMap<String, String>, depth: usize) -> Result<Option<Layout>, UlogErrorKind> {
-    // PX4's topics nest a few levels at most; a deeper chain is a cycle
-    if depth > 16 {
-        return Err(UlogErrorKind::RecursiveFormat(topic.to_string()));
+/// `field.subfield`, arrays as `field[i]`; padding is skipped. Each format is
+/// flattened once (`done`); an error names the offset of the format message
+/// at fault.
+fn flatten(
+    topic: &str,
+    formats: &HashMap<String, (String, usize)>,
+    done: &mut HashMap<String, Rc<Layout>>,
+    depth: usize,
+) -> Result<Option<Rc<Layout>>, (usize, UlogErrorKind)> {
+    if let Some(l) = done.get(topic) {
+        return Ok(Some(Rc::clone(l)));
     }
-    let Some(text) = formats.get(topic) else { return Ok(None) };
+    let Some((text, at)) = formats.get(topic) else { return Ok(None) };
+    // PX4's topics nest a few levels; a chain deeper than any message could
+    // hold (each level at least a byte) is a cycle
+    if depth > 64 {
+        return Err((*at, UlogErrorKind::RecursiveFormat(topic.to_string())));
+    }
+    let bad = || (*at, UlogErrorKind::BadFormat(text.clone()));
     let fields = text.split_once(':').map_or("", |(_, f)| f);
     let mut columns = Vec::new();
     let mut offset = 0;
-    for field in fields.split(';').filter(|f| !f.is_empty()) {
-        let bad = || UlogErrorKind::BadFormat(text.clone());
+    // a data message is at most 65535 bytes (its size is a u16), so no
+    // format is larger, and none has more columns; checked before the
+    // columns are made
+    const MAX: usize = u16::MAX as usize;
+    for field in fields.split(';').filter(|f| !f.trim().is_empty()) {
         let (ty, name) = field.trim().split_once(' ').ok_or_else(bad)?;
         let (base, count) = match ty.split_once('[') {
-            Some((base, n)) => (base, n.strip_suffix(']').and_then(|n| n.parse::<usize>().ok()).ok_or_else(bad)?),
+            Some((base, n)) => (
+                base,
+                n.strip_suffix(']')
+                    .filter(|n| n.bytes().all(|b| b.is_ascii_digit()))
+                    .and_then(|n| n.parse::<usize>().ok())
+                    .ok_or_else(bad)?,
+            ),
             None => (ty, 1),
         };
-        // a data message is at most 65535 bytes (its size is a u16), so no
-        // format is larger; checked before the columns are made
-        const MAX: usize = u16::MAX as usize;
-        if count > MAX {
+        if count > MAX || name.trim() != name || name.is_empty() || name.len() > MAX_NAME {
             return Err(bad());
         }
         let label = |i: usize| if ty.contains('[') { format!("{name}[{i}]") } else { name.to_string() };
@@ -406,22 +494,24 @@ fn layout(topic: &str, formats: &HashMap<String, String>, depth: usize) -> Resul
             }
             offset += count * scalar.size();
         } else {
-            let Layout { columns: inner, size } =
-                layout(base, formats, depth + 1)?.ok_or_else(|| UlogErrorKind::UnknownType(base.to_string()))?;
-            if offset + count * size > MAX {
+            let inner = flatten(base, formats, done, depth + 1)?
+                .ok_or_else(|| (*at, UlogErrorKind::UnknownType(base.to_string())))?;
+            if offset + count * inner.size > MAX || columns.len() + count * inner.columns.len() > MAX {
                 return Err(bad());
             }
             for i in 0..count {
-                for c in &inner {
-                    columns.push(Column {
-                        name: format!("{}.{}", label(i), c.name),
-                        offset: offset + i * size + c.offset,
-                        scalar: c.scalar,
-                    });
+                for c in &inner.columns {
+                    let name = format!("{}.{}", label(i), c.name);
+                    if name.len() > MAX_NAME {
+                        return Err(bad());
+                    }
+                    columns.push(Column { name, offset: offset + i * inner.size + c.offset, scalar: c.scalar });
                 }
             }
-            offset += count * size;
+            offset += count * inner.size;
         }
     }
-    Ok(Some(Layout { columns, size: offset }))
+    let l = Rc::new(Layout { columns, size: offset });
+    done.insert(topic.to_string(), Rc::clone(&l));
+    Ok(Some(l))
 }

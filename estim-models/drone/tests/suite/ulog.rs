@@ -131,9 +131,11 @@ fn a_hand_made_log_reads_back_its_values() {
 }
 
 #[test]
-fn every_truncation_is_a_typed_error() {
+fn a_cut_log_reads_up_to_its_last_whole_message() {
+    // the spec's rule for parsers: a log cut short (a power loss) is read
+    // up to the message before the cut; only a cut header is an error
     let full = hand_made();
-    // a cut at a message boundary is a shorter, valid log; anywhere else an error
+    let rows = |log: &Ulog| log.topic("probe", 0).map_or(0, |t| t.len());
     let mut boundaries = vec![16];
     let mut at = 16;
     while at < full.len() {
@@ -142,14 +144,45 @@ fn every_truncation_is_a_typed_error() {
     }
     for cut in 0..full.len() {
         let r = Ulog::parse(&full[..cut]);
-        if boundaries.contains(&cut) {
-            assert!(r.is_ok(), "cut at {cut} (a boundary): {r:?}");
-        } else {
-            let e = r.expect_err("a cut inside a message");
-            assert_eq!(e.kind, UlogErrorKind::Truncated, "cut at {cut}: {e}");
-            assert!(e.offset <= cut, "cut at {cut}: offset {}", e.offset);
+        if cut < 16 {
+            let e = r.expect_err("a cut header");
+            assert!(e.kind == UlogErrorKind::Truncated && e.offset == 0, "cut at {cut}: {e}");
+            continue;
         }
+        let log = r.unwrap_or_else(|e| panic!("cut at {cut}: {e}"));
+        // the same as the log cut at the last boundary before
+        let last = *boundaries.iter().filter(|&&b| b <= cut).max().unwrap();
+        let whole = Ulog::parse(&full[..last]).unwrap();
+        assert_eq!(rows(&log), rows(&whole), "cut at {cut}");
+        assert_eq!(log.param("EKF2_MAG_DECL"), whole.param("EKF2_MAG_DECL"), "cut at {cut}");
     }
+    assert_eq!(rows(&Ulog::parse(&full[..full.len() - 1]).unwrap()), 2);
+}
+
+#[test]
+fn flag_bits_refuse_unknown_incompatibilities_and_read_appended_data() {
+    let mut unknown = hand_made();
+    unknown[16 + 3 + 8] = 0b10; // incompat byte 0, bit 1: not defined
+    assert_eq!(Ulog::parse(&unknown).unwrap_err().kind, UlogErrorKind::IncompatibleFlags);
+    // appended data: the first part ends inside a message, the appended
+    // part starts at the offset the flag bits give
+    let base = hand_made();
+    let mut f = base.clone();
+    f.truncate(f.len() - 5); // the last message (a parameter) cut
+    let offset = f.len();
+    let mut d = 7u16.to_le_bytes().to_vec();
+    d.extend_from_slice(&2_000_000u64.to_le_bytes());
+    for x in [5.0f32, 6.0, 7.0, 8.0] {
+        d.extend_from_slice(&x.to_le_bytes());
+    }
+    d.extend_from_slice(&9i16.to_le_bytes());
+    f.extend(msg(b'D', &d));
+    f[16 + 3 + 8] = 1; // data appended
+    f[16 + 3 + 16..16 + 3 + 24].copy_from_slice(&(offset as u64).to_le_bytes());
+    let log = Ulog::parse(&f).unwrap();
+    let probe = log.topic("probe", 0).unwrap();
+    assert_eq!(probe.column("timestamp").unwrap(), [1_000_100.0, 1_000_200.0, 2_000_000.0]);
+    assert_eq!(probe.column("t").unwrap(), [-5.0, 300.0, 9.0]);
 }
 
 #[test]
@@ -172,19 +205,26 @@ fn malformed_logs_name_what_is_wrong_and_where() {
         a.extend_from_slice(name);
         msg(b'A', &a)
     };
+    let data = msg(b'D', &[3, 0, 0, 0, 0, 0]);
     let cases: Vec<(Vec<u8>, UlogErrorKind)> = vec![
-        (head(&[msg(b'F', b"a:quaternion q;"), add(b"a")]), UlogErrorKind::UnknownType("quaternion".into())),
+        (
+            head(&[msg(b'F', b"a:quaternion q;"), add(b"a"), data.clone()]),
+            UlogErrorKind::UnknownType("quaternion".into()),
+        ),
         (head(&[add(b"ghost")]), UlogErrorKind::UnknownTopic("ghost".into())),
         (head(&[msg(b'D', &[4, 0, 1, 2])]), UlogErrorKind::UnknownMessageId(4)),
-        (head(&[msg(b'F', b"a:float[x] v;"), add(b"a")]), UlogErrorKind::BadFormat("a:float[x] v;".into())),
+        (
+            head(&[msg(b'F', b"a:float[x] v;"), add(b"a"), data.clone()]),
+            UlogErrorKind::BadFormat("a:float[x] v;".into()),
+        ),
         (head(&[msg(b'F', b"no colon")]), UlogErrorKind::BadFormat("no colon".into())),
         // larger than any message can be: refused before its columns are made
         (
-            head(&[msg(b'F', b"a:float[18446744073709551615] v;"), add(b"a")]),
+            head(&[msg(b'F', b"a:float[18446744073709551615] v;"), add(b"a"), data.clone()]),
             UlogErrorKind::BadFormat("a:float[18446744073709551615] v;".into()),
         ),
         (
-            head(&[msg(b'F', b"b:double[8000] w;"), msg(b'F', b"a:b[9] v;"), add(b"a")]),
+            head(&[msg(b'F', b"b:double[8000] w;"), msg(b'F', b"a:b[9] v;"), add(b"a"), data.clone()]),
             UlogErrorKind::BadFormat("a:b[9] v;".into()),
         ),
         (
@@ -194,6 +234,9 @@ fn malformed_logs_name_what_is_wrong_and_where() {
         (head(&[msg(b'P', &key_value("double X", &[0; 8]))]), UlogErrorKind::BadKeyValue),
         (head(&[msg(b'P', &[200, b'a'])]), UlogErrorKind::BadKeyValue),
     ];
+    // a format's error names the format message (the first after the header)
+    let e = Ulog::parse(&cases[0].0).unwrap_err();
+    assert_eq!(e.offset, 16, "{e}");
     for (bytes, kind) in cases {
         let e = Ulog::parse(&bytes).unwrap_err();
         assert_eq!(e.kind, kind, "{e}");
@@ -201,7 +244,7 @@ fn malformed_logs_name_what_is_wrong_and_where() {
         assert!(!e.to_string().is_empty());
     }
     // a cycle of formats: one of them named
-    let cycle = head(&[msg(b'F', b"a:b x;"), msg(b'F', b"b:a y;"), add(b"a")]);
+    let cycle = head(&[msg(b'F', b"a:b x;"), msg(b'F', b"b:a y;"), add(b"a"), data.clone()]);
     let e = Ulog::parse(&cycle).unwrap_err();
     assert!(matches!(&e.kind, UlogErrorKind::RecursiveFormat(f) if f == "a" || f == "b"), "{e}");
     let missing = Ulog::read("/nonexistent/flight.ulg").unwrap_err();
