@@ -4,7 +4,11 @@
 //! (the `drone_hour` example's flight) fused at PX4's delayed horizon, ten
 //! samples of one hour each.
 //!
-//! `cargo bench --bench drone` (the hour alone: `-- hour`, about a minute).
+//! Also the whole pipeline per IMU sample over a simulated minute, with the
+//! filter at PX4's default 10 ms period and at every sample.
+//!
+//! `cargo bench --bench drone` (the hour alone: `-- hour`, about a minute;
+//! the pipeline: `-- pipeline`).
 //! Each iteration starts from the same belief.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -130,5 +134,50 @@ fn bench_hour(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_drone, bench_hour);
+/// The whole pipeline per IMU sample, as PX4 EKF2's `update()` is timed:
+/// a simulated minute of 400 Hz IMU with GPS (10 Hz, 110 ms late), baro and
+/// magnetometer (50 Hz) at the delayed horizon (120 ms), the output
+/// predictor at every sample; the filter at PX4's default period (10 ms,
+/// the IMU down-sampled to 100 Hz) and at every sample. Criterion's
+/// throughput gives the time per IMU sample.
+fn bench_pipeline(c: &mut Criterion) {
+    use estim::drone::sim::{GpsHandling, ImuErrors, Sensors, Trajectory, aligned_prior, feed, monte_carlo_flight};
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    let sensors = Sensors { imu_rate: 400.0, ..Sensors::default() };
+    let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+    let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
+    let (start, flight) = monte_carlo_flight(
+        &Trajectory::aggressive(),
+        &ImuErrors::mems(),
+        &sensors,
+        &aligned_prior(),
+        60.0,
+        &mut normal,
+    );
+    let p0 = estim::cov_from_std::<NavState<f64>>(&aligned_prior());
+    let models = sensors.models();
+    let mut g = c.benchmark_group("drone-23/pipeline");
+    g.sample_size(20);
+    g.throughput(criterion::Throughput::Elements(flight.imu.len() as u64));
+    for (name, period) in
+        [("imu400-filter100-gps10-baro50-mag50/horizon", 0.01), ("imu400-filter400-gps10-baro50-mag50/horizon", 0.0)]
+    {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let mut ins =
+                    estim::drone::Ins::delayed(Eskf::new(start, p0).unwrap(), Strapdown::px4(), 0.0, 0.12).unwrap();
+                ins.set_filter_period(period).unwrap();
+                feed(&mut ins, &flight.imu, &flight, &models, GpsHandling::default(), |_, _| {}).unwrap();
+                // a run that went wrong must not pass for a fast one
+                let truth = flight.truth.last().unwrap();
+                assert!((ins.output().position - truth.position).norm() < 2.0);
+                black_box(ins.counts().fused(estim::drone::Sensor::GpsPosition))
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_drone, bench_hour, bench_pipeline);
 criterion_main!(benches);

@@ -2,6 +2,7 @@
 //! readings fused at their own time, rejections counted per sensor, and a
 //! continuous output at IMU rate.
 
+use crate::downsample::DownSampler;
 use crate::imu::{Imu, Strapdown};
 use crate::sensors::{Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroVelocity};
 use crate::state::NavState;
@@ -338,6 +339,24 @@ pub trait Fusion<F>: sealed::Sealed {
 
     /// The report in a receipt, if it has one.
     fn report(receipt: &Self::Receipt) -> Option<&Fused>;
+
+    /// Readings valid at `t`, after the engine's present but not after
+    /// the samples `down` has combined since: a history first predicts
+    /// those samples as one step, so that its filter is at the present
+    /// when it fuses them, as without down-sampling; a horizon keeps them
+    /// in `held`, in time order, for an [`Ins`] to pass on after its next
+    /// step (it fuses them `lag` later anyway).
+    ///
+    /// # Errors
+    ///
+    /// As [`Fusion::take`]; nothing changes on error.
+    fn take_ahead<const N: usize>(
+        &mut self,
+        t: f64,
+        fixes: [Fix; N],
+        down: &mut DownSampler,
+        held: &mut VecDeque<(f64, Fix)>,
+    ) -> Result<[Self::Receipt; N], Error>;
 }
 
 mod sealed {
@@ -374,6 +393,31 @@ impl<F: NavFilter> Fusion<F> for History<F, Strapdown, Fix> {
     fn report(receipt: &Fused) -> Option<&Fused> {
         Some(receipt)
     }
+    fn take_ahead<const N: usize>(
+        &mut self,
+        t: f64,
+        fixes: [Fix; N],
+        down: &mut DownSampler,
+        _: &mut VecDeque<(f64, Fix)>,
+    ) -> Result<[Fused; N], Error> {
+        let mut next = down.clone();
+        let Some((imu, dt)) = next.flush() else { return self.update_all(t, fixes) };
+        // the whole history, to put back if the fusion fails after the
+        // prediction (only on this path: readings ahead of a down-sampled
+        // filter)
+        let saved = self.clone();
+        self.predict(&imu, dt)?;
+        match self.update_all(t, fixes) {
+            Ok(reports) => {
+                *down = next;
+                Ok(reports)
+            }
+            Err(e) => {
+                *self = saved;
+                Err(e)
+            }
+        }
+    }
 }
 
 impl<F: NavFilter> Fusion<F> for Horizon<F, Strapdown, Fix> {
@@ -401,6 +445,26 @@ impl<F: NavFilter> Fusion<F> for Horizon<F, Strapdown, Fix> {
     }
     fn report(_: &()) -> Option<&Fused> {
         None
+    }
+    fn take_ahead<const N: usize>(
+        &mut self,
+        t: f64,
+        fixes: [Fix; N],
+        down: &mut DownSampler,
+        held: &mut VecDeque<(f64, Fix)>,
+    ) -> Result<[(); N], Error> {
+        let latest = Horizon::now(self) + down.pending();
+        if !(t.is_finite() && t <= latest + SAME_TIME) {
+            return Err(Error::OutOfWindow { time: t, earliest: self.horizon(), latest });
+        }
+        for z in &fixes {
+            Fuse::<F>::check(z)?;
+        }
+        let at = held.partition_point(|(q, _)| *q <= t);
+        for (i, z) in fixes.into_iter().enumerate() {
+            held.insert(at + i, (t, z));
+        }
+        Ok([(); N])
     }
 }
 
@@ -448,6 +512,13 @@ pub struct Ins<F: Estimator<State = NavState<f64>>, E = History<F, Strapdown, Fi
     /// The latest outcome per sensor.
     #[serde(default)]
     last: [Option<Fused>; 8],
+    /// The IMU samples since the filter's last step, combined.
+    #[serde(default)]
+    down: DownSampler,
+    /// At a horizon, readings newer than the filter's last step, for the
+    /// next one.
+    #[serde(default, deserialize_with = "held_in_order")]
+    held: VecDeque<(f64, Fix)>,
     #[serde(skip)]
     filter: std::marker::PhantomData<F>,
 }
@@ -487,6 +558,19 @@ impl Delays {
             Sensor::ZeroVelocity | Sensor::FakePosition => self.other,
         }
     }
+}
+
+/// Held readings from a snapshot: finite times in order.
+fn held_in_order<'de, D: serde::Deserializer<'de>>(d: D) -> Result<VecDeque<(f64, Fix)>, D::Error> {
+    let held = VecDeque::<(f64, Fix)>::deserialize(d)?;
+    let mut last = f64::NEG_INFINITY;
+    for (t, _) in &held {
+        if !(t.is_finite() && *t >= last) {
+            return Err(serde::de::Error::custom(format!("held reading at {t} s: not finite and in time order")));
+        }
+        last = *t;
+    }
+    Ok(held)
 }
 
 /// An [`Ins`] at PX4's delayed horizon ([`Ins::delayed`]).
@@ -547,6 +631,8 @@ where
             output,
             delays: Delays::default(),
             last: [None; 8],
+            down: DownSampler::default(),
+            held: VecDeque::new(),
             filter: std::marker::PhantomData,
         }
     }
@@ -625,9 +711,49 @@ where
         self.last[sensor.index()].as_ref()
     }
 
-    /// The present time.
+    /// The present time: the end of the last IMU sample.
     pub fn now(&self) -> f64 {
-        self.engine.now()
+        self.engine.now() + self.down.pending()
+    }
+
+    /// The filter's period (0, the default: every IMU sample).
+    pub fn filter_period(&self) -> f64 {
+        self.down.period()
+    }
+
+    /// Runs the filter at `period` seconds instead of at every IMU sample,
+    /// as PX4 EKF2 does (`EKF2_PREDICT_US`, 10 ms by default): the samples
+    /// in between are combined with coning and sculling corrections
+    /// ([`DownSampler`]) and predicted as one step, while the output
+    /// predictor goes on at the IMU's rate. A reading newer than the
+    /// filter's last step waits for the next step at a horizon; through a
+    /// history the samples so far are predicted first. Cost: a combination
+    /// per sample (about a quaternion product and a rotation) and one
+    /// prediction per period instead of one per sample. Samples taken
+    /// before the call and not yet predicted stay in the next step.
+    ///
+    /// Process noise given as densities ([`Strapdown::px4`]) adds the same
+    /// over a period whatever the filter rate; [`Strapdown::px4_per_step`]
+    /// should be given the filter's period, which is the step PX4 applies
+    /// its parameters to.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for a negative or non-finite period, or
+    /// one the fusion cannot hold a reading for (not shorter than a
+    /// history's window; longer than a horizon's lag); nothing changes on
+    /// error.
+    pub fn set_filter_period(&mut self, period: f64) -> Result<(), Error> {
+        let down = DownSampler::new(period)?;
+        if !self.engine.takes_delay(period) {
+            return Err(Error::InvalidParameter {
+                what: "filter period",
+                value: period,
+                expected: "shorter than the history window (within a horizon's lag)",
+            });
+        }
+        self.down.set_period(down.period());
+        Ok(())
     }
 
     /// Predicts with one IMU sample of interval `dt` (at a horizon the
@@ -656,19 +782,62 @@ where
         dt: f64,
         mut fused: impl FnMut(Sensor, &Result<Fused, Error>),
     ) -> Result<(), Error> {
-        let (counts, last) = (&mut self.counts, &mut self.last);
-        self.engine.advance(imu, dt, &mut |fix, outcome| {
-            let sensor = fix.sensor();
-            counts.count(sensor, &outcome);
-            if let Ok(r) = &outcome {
-                last[sensor.index()] = Some(*r);
-            }
-            fused(sensor, &outcome);
-        })?;
+        // the sample into a copy of the running combination, kept only when
+        // the step it completes (if any) succeeds; with no period and
+        // nothing pending the sample comes back as it was
+        let mut down = self.down.clone();
+        if let Some((combined, step)) = down.push(imu, dt)? {
+            let (counts, last) = (&mut self.counts, &mut self.last);
+            self.engine.advance(&combined, step, &mut |fix, outcome| {
+                let sensor = fix.sensor();
+                counts.count(sensor, &outcome);
+                if let Ok(r) = &outcome {
+                    last[sensor.index()] = Some(*r);
+                }
+                fused(sensor, &outcome);
+            })?;
+            self.down = down;
+            self.release_held(&mut fused);
+        } else {
+            self.down = down;
+        }
         let filter = *self.engine.filter().state();
         let process = *self.engine.process();
-        self.output.step(&process, &filter, self.engine.filter_time(), imu, self.engine.now(), dt);
+        let now = self.now();
+        self.output.step(&process, &filter, self.engine.filter_time(), imu, now, dt);
         Ok(())
+    }
+
+    /// Passes the held readings the filter's last step reached to the
+    /// engine (a horizon: they are fused when it gets there).
+    fn release_held(&mut self, fused: &mut impl FnMut(Sensor, &Result<Fused, Error>)) {
+        while let Some(&(t, fix)) = self.held.front() {
+            if t > self.engine.now() + SAME_TIME {
+                break;
+            }
+            self.held.pop_front();
+            let sensor = fix.sensor();
+            match self.engine.take(t, [fix]) {
+                Ok([receipt]) => self.receipt(sensor, &receipt),
+                // checked when taken and within the lag (the period is
+                // shorter): not expected, but counted if it happens
+                Err(e) => {
+                    let outcome = Err(e);
+                    self.counts.count(sensor, &outcome);
+                    fused(sensor, &outcome);
+                }
+            }
+        }
+    }
+
+    /// Readings valid at `t` into the engine, or ahead of it
+    /// ([`Fusion::take_ahead`]) when the filter has not yet reached `t`.
+    fn take<const N: usize>(&mut self, t: f64, fixes: [Fix; N]) -> Result<[E::Receipt; N], Error> {
+        if self.down.samples() > 0 && t > self.engine.now() + SAME_TIME {
+            self.engine.take_ahead(t, fixes, &mut self.down, &mut self.held)
+        } else {
+            self.engine.take(t, fixes)
+        }
     }
 
     /// Takes `fix`, valid at time `t`.
@@ -678,7 +847,7 @@ where
     /// As [`Fusion::take`]; nothing changes on error.
     pub fn fuse(&mut self, t: f64, fix: Fix) -> Result<E::Receipt, Error> {
         let sensor = fix.sensor();
-        let [receipt] = self.engine.take(t, [fix])?;
+        let [receipt] = self.take(t, [fix])?;
         self.receipt(sensor, &receipt);
         Ok(receipt)
     }
@@ -705,7 +874,7 @@ where
         pos: Vector3<f64>,
         vel: Vector3<f64>,
     ) -> Result<(E::Receipt, E::Receipt), Error> {
-        let [p, v] = self.engine.take(t, [Fix::GpsPosition(*position, pos), Fix::GpsVelocity(*velocity, vel)])?;
+        let [p, v] = self.take(t, [Fix::GpsPosition(*position, pos), Fix::GpsVelocity(*velocity, vel)])?;
         self.receipt(Sensor::GpsPosition, &p);
         self.receipt(Sensor::GpsVelocity, &v);
         Ok((p, v))

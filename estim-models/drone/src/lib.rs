@@ -9,6 +9,9 @@
 //!   magnetometer, magnetic heading, airspeed, zero velocity, zero rotation,
 //!   fake position, the non-holonomic constraint of a car,
 //!   each a `Measurement` with PX4's default noise and gate.
+//! - [`DownSampler`]: IMU samples combined to a filter rate with coning
+//!   and sculling corrections ([`Ins::set_filter_period`]: PX4's 100 Hz
+//!   filter on a 400 Hz IMU).
 //! - [`Interval`]: the IMU predictions between two updates composed into
 //!   one RTS smoother step, so a smoothed run keeps one step per update
 //!   ([`interval::smooth`] runs the smoother compiled here).
@@ -28,6 +31,7 @@
 //! other; Jacobians the models do not give are derived.
 #![deny(missing_docs)]
 
+pub mod downsample;
 pub mod imu;
 pub mod ins;
 pub mod interval;
@@ -38,6 +42,7 @@ pub mod sim;
 pub mod state;
 pub mod ulog;
 
+pub use downsample::DownSampler;
 pub use imu::{Imu, Learning, Strapdown, right_jacobian, skew};
 pub use ins::{Counts, DelayedIns, Delays, Fix, Fusion, Ins, NavFilter, Output, Sensor};
 pub use interval::Interval;

@@ -5,6 +5,7 @@
 //! `cargo test --workspace`). Run one part with `cargo test --test suite
 //! MODULE::`.
 
+mod downsample;
 mod faults;
 mod flights;
 mod horizon;
