@@ -13,6 +13,7 @@ use crate::report::{Report, Table, rms};
 use crate::svg::{self, BLACK, BLUE, GRAY, ORANGE, Plot};
 use crate::table::{self, Finite, Row, TableError};
 use estim::diagnostics::{InnovationCheck, InnovationSummary, NoiseEstimate};
+use estim::drone::DownSampler;
 use estim::drone::ulog::{Topic, Ulog, UlogError};
 use estim::drone::{
     Baro, FakePosition, Imu, Learning, MagHeading, Magnetometer, NavState, Strapdown, ZeroRotation, ZeroVelocity,
@@ -59,9 +60,12 @@ const ACCEL_BIAS_INIT: f64 = 0.2;
 const GYRO_BIAS_INIT: f64 = 0.1;
 const POSITION_INIT: f64 = 0.5;
 const VELOCITY_INIT: f64 = 0.5;
-/// Magnetic declination: no GPS, so no position to look it up at; PX4's
-/// `EKF2_MAG_DECL` default.
-const DECLINATION: f64 = 0.0;
+/// Magnetic declination when the log does not give it (a CSV folder has
+/// no parameters): PX4's `EKF2_MAG_DECL` default, deg.
+const DEFAULT_DECLINATION_DEG: f64 = 0.0;
+/// The filter's period when the log does not give it: PX4's
+/// `EKF2_PREDICT_US` default, µs.
+const DEFAULT_PREDICT_US: f64 = 10_000.0;
 /// A logging gap: consecutive IMU rows further apart than this many times
 /// their integration interval.
 const GAP_FACTOR: f64 = 1.5;
@@ -115,6 +119,17 @@ pub enum DataError {
         /// The topic, or `topic.column`.
         what: String,
     },
+    /// A ULog parameter outside what it can be.
+    BadParameter {
+        /// The file.
+        path: PathBuf,
+        /// The parameter.
+        name: &'static str,
+        /// Its value, in the parameter's unit.
+        value: f64,
+        /// What it should be.
+        expected: &'static str,
+    },
     /// The log does not hold enough to run on.
     TooShort {
         /// What is missing.
@@ -140,6 +155,9 @@ impl fmt::Display for DataError {
             }
             DataError::Ulog(path, e) => write!(f, "{}: {e}", path.display()),
             DataError::MissingTopic { path, what } => write!(f, "{}: no `{what}` in the log", path.display()),
+            DataError::BadParameter { path, name, value, expected } => {
+                write!(f, "{}: parameter {name} = {value} is not {expected}", path.display())
+            }
             DataError::TooShort { what } => write!(f, "the log is too short: {what}"),
         }
     }
@@ -259,6 +277,49 @@ pub struct Flight {
     pub px4_rates: Vec<(f64, Vector3<f64>)>,
     /// The first IMU row's time stamp, µs (the zero of every `t`).
     pub t0_us: f64,
+    /// The estimator's settings the log gives, or PX4's defaults.
+    pub settings: Settings,
+}
+
+/// What the run takes from the log's parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// Magnetic declination, rad (`EKF2_MAG_DECL`, or the older
+    /// `ATT_MAG_DECL`, both in degrees; PX4 keeps there the value it last
+    /// looked up from the world magnetic model at the GPS position).
+    pub declination: f64,
+    /// The filter's period, s (`EKF2_PREDICT_US`): the IMU is down-sampled
+    /// to it.
+    pub filter_period: f64,
+    /// Where each came from: a parameter's name, or "default".
+    pub source: [&'static str; 2],
+}
+
+impl Default for Settings {
+    /// PX4's defaults: declination 0, a 10 ms filter period.
+    fn default() -> Self {
+        Self {
+            declination: DEFAULT_DECLINATION_DEG.to_radians(),
+            filter_period: DEFAULT_PREDICT_US * 1e-6,
+            source: ["default", "default"],
+        }
+    }
+}
+
+impl Settings {
+    /// From a log's parameters: the first of each list that the log has.
+    fn from_ulog(log: &Ulog) -> Self {
+        let mut s = Self::default();
+        if let Some((name, v)) = ["EKF2_MAG_DECL", "ATT_MAG_DECL"].iter().find_map(|n| Some((*n, log.param(n)?))) {
+            s.declination = v.value().to_radians();
+            s.source[0] = name;
+        }
+        if let Some(v) = log.param("EKF2_PREDICT_US") {
+            s.filter_period = v.value() * 1e-6;
+            s.source[1] = "EKF2_PREDICT_US";
+        }
+        s
+    }
 }
 
 impl Flight {
@@ -385,7 +446,19 @@ impl Flight {
                 },
             })
             .collect();
-        Self::from_rows(path, &rows, path, &attitude, extra_mag, extra_baro)
+        let mut flight = Self::from_rows(path, &rows, path, &attitude, extra_mag, extra_baro)?;
+        flight.settings = Settings::from_ulog(&log);
+        let (decl, period) = (flight.settings.declination, flight.settings.filter_period);
+        if !(decl.is_finite() && decl.abs() <= std::f64::consts::PI) {
+            let (name, value) = (flight.settings.source[0], decl.to_degrees());
+            return Err(DataError::BadParameter { path: path.into(), name, value, expected: "within ±180 deg" });
+        }
+        if !(period.is_finite() && (0.0..1.0).contains(&period)) {
+            let value = period * 1e6;
+            let expected = "a period in [0, 1 000 000) µs";
+            return Err(DataError::BadParameter { path: path.into(), name: "EKF2_PREDICT_US", value, expected });
+        }
+        Ok(flight)
     }
 
     /// The flight from its rows, however they were read; `extra_mag` and
@@ -466,7 +539,7 @@ impl Flight {
         // the magnetometer's relative times can step back across rows
         mag.sort_by(|x, y| x.0.total_cmp(&y.0));
         baro.sort_by(|x, y| x.0.total_cmp(&y.0));
-        Ok(Self { imu, mag, mag_repeats, baro, px4, px4_rates, t0_us })
+        Ok(Self { imu, mag, mag_repeats, baro, px4, px4_rates, t0_us, settings: Settings::default() })
     }
 
     /// The duration of the IMU log, s.
@@ -590,14 +663,17 @@ impl Start {
         let roll = (-accel.y).atan2(-accel.z);
         let pitch = accel.x.atan2((accel.y * accel.y + accel.z * accel.z).sqrt());
         let level = UnitQuaternion::from_euler_angles(roll, pitch, 0.0);
-        let yaw = MagHeading::heading_of(&level, &field, DECLINATION);
+        let yaw = MagHeading::heading_of(&level, &field, flight.settings.declination);
         let attitude = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
         let mut noise = None;
         if still && window.len() > 2 && mags.len() > 2 {
             let g = NoiseEstimate::<3>::from_samples(&window.iter().map(|r| r.rate).collect::<Vec<_>>(), PROBABILITY)?;
             let a = NoiseEstimate::<3>::from_samples(&window.iter().map(|r| r.accel).collect::<Vec<_>>(), PROBABILITY)?;
             let h = NoiseEstimate::from_scalars(
-                &mags.iter().map(|m| MagHeading::heading_of(&attitude, m, DECLINATION)).collect::<Vec<_>>(),
+                &mags
+                    .iter()
+                    .map(|m| MagHeading::heading_of(&attitude, m, flight.settings.declination))
+                    .collect::<Vec<_>>(),
                 PROBABILITY,
             )?;
             let gyro_std = g.covariance.diagonal().map(f64::sqrt);
@@ -691,9 +767,14 @@ pub enum MagFusion {
 /// Runs the drone crate's error-state filter (`Eskf` over `NavState` with
 /// the `Strapdown` process) on the flight from `start`:
 ///
-/// - **predict** on every IMU row with its delta angle and delta velocity
-///   over their integral intervals, with PX4's default IMU noise as EKF2
-///   applies it (`Strapdown::px4_per_step` at the log's interval);
+/// - **predict** with the IMU rows' delta angles and delta velocities over
+///   their integral intervals, down-sampled to `period` (the log's
+///   `EKF2_PREDICT_US`; 0 for every row) with coning and sculling
+///   corrections (`DownSampler`), with PX4's default IMU noise as EKF2
+///   applies it (`Strapdown::px4_per_step` at the filter's step); the
+///   readings are fused at the filter's steps, as PX4 does, and the
+///   attitude is reported at every row (the filter's, brought forward by
+///   the rows not yet predicted);
 /// - **magnetometer**: each new sample as a magnetic heading (PX4's choice
 ///   on the ground, `EKF2_MAG_TYPE` automatic), levelled by the filter's
 ///   roll and pitch, `EKF2_HEAD_NOISE` 0.3 rad, 3σ gate; the earth field,
@@ -706,9 +787,17 @@ pub enum MagFusion {
 ///   position reset to the estimate when the at-rest verdict changes); at
 ///   rest also zero velocity (0.2 m/s) and zero rotation (the mean gyro
 ///   over those 0.2 s is its bias, 0.015 rad/s).
-pub fn error_state(flight: &Flight, start: &Start, fusion: MagFusion) -> Result<ErrorStateRun, Box<dyn Error>> {
+pub fn error_state(
+    flight: &Flight,
+    start: &Start,
+    fusion: MagFusion,
+    period: f64,
+) -> Result<ErrorStateRun, Box<dyn Error>> {
     let first = &flight.imu[start.index];
-    let process = Strapdown::px4_per_step(first.gyro_dt).with_learning(Learning {
+    let mut down = DownSampler::new(period)?;
+    // the filter's step: the whole number of rows the down-sampler takes
+    let rows_per_step = ((period - 0.5 * first.gyro_dt) / first.gyro_dt - 1e-6).ceil().max(1.0);
+    let process = Strapdown::px4_per_step(rows_per_step * first.gyro_dt).with_learning(Learning {
         gyro_bias: true,
         accel_bias: true,
         magnetic: false,
@@ -768,13 +857,34 @@ pub fn error_state(flight: &Flight, start: &Start, fusion: MagFusion) -> Result<
     };
     for (row, hold) in steps(flight, start) {
         if let Some((imu, dt)) = hold {
+            // a gap: the rows so far, then the gap, each a step of its own
+            if let Some((pending, dt)) = down.flush() {
+                f.predict(&process, &pending, dt)?;
+            }
             f.predict(&process, &imu, dt)?;
             run.gaps.0 += 1;
             run.gaps.1 = run.gaps.1.max(dt + row.gyro_dt);
         }
         let imu = row.sample();
-        f.predict(&process, &imu, row.gyro_dt)?;
+        let step = down.push(&imu, row.gyro_dt)?;
         let at_rest = rest.step(row.t, &imu, row.gyro_dt);
+        let Some((combined, dt)) = step else {
+            // between the filter's steps: its attitude brought forward by
+            // the rows since (bias-corrected), its deviations as they are
+            let (pending, dt) = down.combined();
+            let turn = pending.delta_angle - f.state().gyro_bias * dt;
+            let p = f.covariance();
+            let a = NavState::<f64>::ATTITUDE.start;
+            run.track.push((row.t, f.state().attitude * exp_rotation(&turn)));
+            run.sigma.push([p[(a, a)].sqrt(), p[(a + 1, a + 1)].sqrt(), p[(a + 2, a + 2)].sqrt()]);
+            run.at_rest.push(at_rest);
+            if at_rest {
+                rate_sum += imu.delta_angle;
+                rate_time += row.gyro_dt;
+            }
+            continue;
+        };
+        f.predict(&process, &combined, dt)?;
         if at_rest != was_at_rest {
             let p = f.state().position;
             last_known = Vector2::new(p.x, p.y);
@@ -793,7 +903,7 @@ pub fn error_state(flight: &Flight, start: &Start, fusion: MagFusion) -> Result<
             mag.next();
             let accepted = match fusion {
                 MagFusion::Heading => {
-                    let z = MagHeading::heading_of(&f.state().attitude, &field, DECLINATION);
+                    let z = MagHeading::heading_of(&f.state().attitude, &field, flight.settings.declination);
                     let report = f.update(&heading, &Angle(z))?;
                     run.mag_check.record(&report)?;
                     report.accepted
@@ -860,13 +970,16 @@ pub struct Complementary {
     pub tilt_gain: f64,
     /// Heading gain, 1/s.
     pub heading_gain: f64,
+    /// Magnetic declination, rad.
+    pub declination: f64,
     last_mag: Option<f64>,
 }
 
 impl Complementary {
-    /// A filter at `attitude` with the example's gains.
-    pub fn new(attitude: UnitQuaternion<f64>) -> Self {
-        Self { attitude, tilt_gain: CF_TILT_GAIN, heading_gain: CF_HEADING_GAIN, last_mag: None }
+    /// A filter at `attitude` with the example's gains, in a field of
+    /// declination `declination` (rad).
+    pub fn new(attitude: UnitQuaternion<f64>, declination: f64) -> Self {
+        Self { attitude, tilt_gain: CF_TILT_GAIN, heading_gain: CF_HEADING_GAIN, declination, last_mag: None }
     }
 
     /// One IMU row: integrate the rate, pull the tilt towards the
@@ -886,7 +999,7 @@ impl Complementary {
     pub fn mag(&mut self, t: f64, field: &Vector3<f64>) {
         let dt = self.last_mag.map_or(0.0, |l| (t - l).clamp(0.0, 1.0));
         self.last_mag = Some(t);
-        let heading = MagHeading::heading_of(&self.attitude, field, DECLINATION);
+        let heading = MagHeading::heading_of(&self.attitude, field, self.declination);
         let error = wrap_angle(heading - euler(&self.attitude)[2]);
         let turn = UnitQuaternion::from_scaled_axis(Vector3::z() * (error * self.heading_gain * dt));
         self.attitude = turn * self.attitude;
@@ -895,7 +1008,7 @@ impl Complementary {
 
 /// Runs the complementary filter from `start`; `(t, attitude)` per IMU row.
 pub fn complementary(flight: &Flight, start: &Start) -> Vec<(f64, UnitQuaternion<f64>)> {
-    let mut cf = Complementary::new(start.attitude);
+    let mut cf = Complementary::new(start.attitude, flight.settings.declination);
     let mut mag = flight.mag.iter().skip_while(|m| m.0 <= start.t).peekable();
     let mut track = Vec::with_capacity(flight.imu.len() - start.index);
     for (row, hold) in steps(flight, start) {
@@ -1002,6 +1115,9 @@ pub struct Outcome {
     pub cf: Vec<(f64, UnitQuaternion<f64>)>,
     /// Ours against PX4.
     pub ours_vs_px4: Comparison,
+    /// Ours with the filter at every IMU row instead of the log's period,
+    /// against PX4.
+    pub every_row: Comparison,
     /// The complementary filter against PX4.
     pub cf_vs_px4: Comparison,
     /// The heading innovation check's summary (`None` with too few updates).
@@ -1023,9 +1139,11 @@ pub fn evaluate(dir: &Path, three_axis: bool) -> Result<Outcome, Box<dyn Error>>
         return Err(Box::new(DataError::TooShort { what: "no magnetometer samples" }));
     }
     let start = Start::from_still(&flight)?;
-    let ours = error_state(&flight, &start, MagFusion::Heading)?;
+    let period = flight.settings.filter_period;
+    let ours = error_state(&flight, &start, MagFusion::Heading, period)?;
+    let every_row = compare(&error_state(&flight, &start, MagFusion::Heading, 0.0)?.track, &flight.px4, 0.0);
     let three_axis = if three_axis {
-        let run = error_state(&flight, &start, MagFusion::ThreeAxis)?;
+        let run = error_state(&flight, &start, MagFusion::ThreeAxis, period)?;
         let vs = compare(&run.track, &flight.px4, 0.0);
         let summary = run.mag_check.summary(LAGS, PROBABILITY).ok();
         Some((run, vs, summary))
@@ -1038,7 +1156,7 @@ pub fn evaluate(dir: &Path, three_axis: bool) -> Result<Outcome, Box<dyn Error>>
     let lagged = publication_lag(&flight)
         .map(|lag| (lag, compare(&ours.track, &flight.px4, lag), compare(&cf, &flight.px4, lag)));
     let heading_summary = ours.mag_check.summary(LAGS, PROBABILITY).ok();
-    Ok(Outcome { flight, start, ours, cf, ours_vs_px4, cf_vs_px4, heading_summary, lagged, three_axis })
+    Ok(Outcome { flight, start, ours, cf, ours_vs_px4, every_row, cf_vs_px4, heading_summary, lagged, three_axis })
 }
 
 // ------------------------------------------------------------------ the report
@@ -1074,7 +1192,15 @@ pub fn run_on(dir: &Path) -> Result<Report, Box<dyn Error>> {
     ));
     let (roll, pitch, yaw) = o.start.attitude.euler_angles();
     out.line(format!(
-        "start at {:.2} s from the first {START_SECONDS} s ({}): roll {:.2}, pitch {:.2}, yaw {:.2} deg from levelling and magnetic heading (declination 0)",
+        "declination {:.2} deg ({}), filter period {:.1} ms ({}; IMU rows {:.1} ms apart)",
+        f.settings.declination.to_degrees(),
+        f.settings.source[0],
+        f.settings.filter_period * 1e3,
+        f.settings.source[1],
+        f.imu.get(o.start.index).map_or(f64::NAN, |r| r.gyro_dt * 1e3),
+    ));
+    out.line(format!(
+        "start at {:.2} s from the first {START_SECONDS} s ({}): roll {:.2}, pitch {:.2}, yaw {:.2} deg from levelling and magnetic heading",
         o.start.t,
         if o.start.still { "still by PX4's at-rest test" } else { "NOT still: PX4's initial deviations used" },
         roll.to_degrees(),
@@ -1108,6 +1234,12 @@ pub fn run_on(dir: &Path) -> Result<Report, Box<dyn Error>> {
             .into_iter()
             .chain(deg3(ours))
             .chain([format!("0.2 / 0.2 / 1.5 and below the CF: {}", if meets { "met" } else { "NOT met" })]),
+    );
+    t.row(
+        ["error-state, filter at every IMU row".to_string()]
+            .into_iter()
+            .chain(deg3(&o.every_row.rms))
+            .chain(["the same within noise".to_string()]),
     );
     t.row(
         [format!("complementary (tilt {CF_TILT_GAIN}/s, heading {CF_HEADING_GAIN}/s)")]

@@ -9,9 +9,11 @@
 //! 0.29 and 2.57 deg for its complementary filter; ours reproduces that to
 //! within 0.05 deg in roll and pitch and 0.6 deg in yaw (its gains are not
 //! given), which the test holds loosely so it checks the reference is the
-//! same kind of filter. Our run's figures (0.15 / 0.14 / 0.30 deg; 0.09 /
-//! 0.13 / 0.29 with EKF2's 8 ms publication lag out) are not asserted
-//! beyond the targets. The 8 ms lag is this log's, from matching EKF2's
+//! same kind of filter. Our run's figures (0.12 / 0.16 / 0.25 deg at PX4's
+//! default 10 ms filter period, 0.15 / 0.14 / 0.30 at every IMU row) are
+//! not asserted beyond the targets, which both runs must meet; the
+//! down-sampling may move no axis by half the roll and pitch target
+//! (0.1 deg). The 8 ms lag is this log's, from matching EKF2's
 //! published body rates to the gyro's; the test allows 4 to 12 ms.
 
 use estim_lab::px4_flight;
@@ -34,6 +36,12 @@ fn error_state_beats_the_complementary_filter_and_meets_the_targets() {
         assert!(ours[axis] < cf[axis], "{name}: error-state {} not below complementary {}", ours[axis], cf[axis]);
     }
     assert!(ours[0] <= 0.2 && ours[1] <= 0.2 && ours[2] <= 1.5, "targets 0.2 / 0.2 / 1.5 deg: {ours:?}");
+    // the filter at every IMU row: the same targets, and close
+    let every = o.every_row.rms;
+    println!("every IMU row {every:?} deg");
+    assert!(every[0] <= 0.2 && every[1] <= 0.2 && every[2] <= 1.5, "{every:?}");
+    assert!((0..3).all(|i| (every[i] - ours[i]).abs() < 0.1), "{every:?} against {ours:?}");
+    assert!((o.flight.settings.filter_period - 0.01).abs() < 1e-12, "PX4's default period for a CSV folder");
     // the complementary filter is the issue's kind: 0.22 / 0.29 / 2.57 deg
     assert!((cf[0] - 0.22).abs() < 0.1 && (cf[1] - 0.29).abs() < 0.1 && (cf[2] - 2.57).abs() < 1.0, "{cf:?}");
     // the log as described in ../shared/data/README.md: no baro, the mag repeats
@@ -176,9 +184,44 @@ fn the_ulog_file_and_its_csv_export_are_the_same_flight() {
 /// File Format"): `sensor_combined` without the magnetometer and baro, its
 /// integration intervals in microseconds (`uint32_t`), and the magnetometer
 /// and baro in `vehicle_magnetometer` and `vehicle_air_data`. The flight
-/// read from it holds the values written, intervals in seconds.
+/// read from it holds the values written, intervals in seconds, and the
+/// run's settings the parameters written (`EKF2_MAG_DECL` in degrees,
+/// `EKF2_PREDICT_US` in µs); a declination out of range is a typed error
+/// naming the parameter.
 #[test]
 fn the_current_ulog_layout_reads_with_its_own_magnetometer_and_baro_topics() {
+    let (n, step) = (500u64, 4000u64);
+    let path = std::env::temp_dir().join(format!("estim_current_layout_{}.ulg", std::process::id()));
+    std::fs::write(&path, current_layout(n, step, 12.5, 20_000)).unwrap();
+    let flight = Flight::load_ulog(&path).unwrap();
+    let t0 = 5_000_000u64;
+    assert_eq!(flight.imu.len(), n as usize);
+    assert_eq!(flight.t0_us, t0 as f64);
+    let first = &flight.imu[0];
+    assert_eq!((first.gyro_dt, first.accel_dt), (step as f64 * 1e-6, step as f64 * 1e-6));
+    assert_eq!(first.rate.map(|x| x as f32), nalgebra::Vector3::new(0.001f32, -0.002, 0.0005));
+    // every magnetometer sample new (the field changes each time), at its own time
+    assert_eq!(flight.mag.len(), (n / 5) as usize);
+    assert_eq!(flight.mag[3].0, 3.0 * 5.0 * step as f64 * 1e-6);
+    assert_eq!(flight.mag[3].1[2] as f32, 0.4 + 15.0 * 1e-4);
+    assert_eq!(flight.baro.len(), (n / 10) as usize);
+    assert_eq!(flight.baro[2], (2.0 * 10.0 * step as f64 * 1e-6, f64::from(100.0f32 + 20.0 * 0.01)));
+    assert_eq!(flight.px4.len(), (n / 5) as usize);
+    let s = &flight.settings;
+    assert_eq!((s.declination, s.filter_period), (f64::from(12.5f32).to_radians(), 20_000.0 * 1e-6));
+    assert_eq!(s.source, ["EKF2_MAG_DECL", "EKF2_PREDICT_US"]);
+    std::fs::write(&path, current_layout(n, step, 250.0, 20_000)).unwrap();
+    match Flight::load_ulog(&path) {
+        Err(DataError::BadParameter { name, value, .. }) => assert_eq!(name, "EKF2_MAG_DECL", "{value}"),
+        Err(e) => panic!("a declination of 250 deg: {e}"),
+        Ok(_) => panic!("a declination of 250 deg read"),
+    }
+    std::fs::remove_file(&path).ok();
+}
+
+/// The current-layout log of the test above: `n` IMU rows `step` µs apart,
+/// with parameters `EKF2_MAG_DECL` (deg) and `EKF2_PREDICT_US` (µs).
+fn current_layout(n: u64, step: u64, declination: f32, predict_us: i32) -> Vec<u8> {
     fn msg(kind: u8, body: &[u8]) -> Vec<u8> {
         let mut m = (body.len() as u16).to_le_bytes().to_vec();
         m.push(kind);
@@ -191,6 +234,14 @@ fn the_current_ulog_layout_reads_with_its_own_magnetometer_and_baro_topics() {
     f.extend(msg(b'F', b"vehicle_magnetometer:uint64_t timestamp;uint64_t timestamp_sample;uint32_t device_id;float[3] magnetometer_ga;uint8_t calibration_count;uint8_t[3] _padding0;"));
     f.extend(msg(b'F', b"vehicle_air_data:uint64_t timestamp;uint64_t timestamp_sample;uint32_t baro_device_id;float baro_alt_meter;float baro_temp_celcius;float baro_pressure_pa;float rho;"));
     f.extend(msg(b'F', b"vehicle_attitude:uint64_t timestamp;uint64_t timestamp_sample;float[4] q;float[4] delta_q_reset;uint8_t quat_reset_counter;uint8_t[7] _padding0;"));
+    for (key, value) in
+        [("float EKF2_MAG_DECL", declination.to_le_bytes()), ("int32_t EKF2_PREDICT_US", predict_us.to_le_bytes())]
+    {
+        let mut p = vec![key.len() as u8];
+        p.extend_from_slice(key.as_bytes());
+        p.extend_from_slice(&value);
+        f.extend(msg(b'P', &p));
+    }
     for (id, name) in
         [(0u16, "sensor_combined"), (1, "vehicle_magnetometer"), (2, "vehicle_air_data"), (3, "vehicle_attitude")]
     {
@@ -201,7 +252,6 @@ fn the_current_ulog_layout_reads_with_its_own_magnetometer_and_baro_topics() {
     }
     let le32 = |x: f32| x.to_le_bytes();
     let t0 = 5_000_000u64;
-    let (n, step) = (500u64, 4000u64);
     for k in 0..n {
         let us = t0 + k * step;
         let mut d = 0u16.to_le_bytes().to_vec();
@@ -247,20 +297,5 @@ fn the_current_ulog_layout_reads_with_its_own_magnetometer_and_baro_topics() {
             f.extend(msg(b'D', &b));
         }
     }
-    let path = std::env::temp_dir().join(format!("estim_current_layout_{}.ulg", std::process::id()));
-    std::fs::write(&path, &f).unwrap();
-    let flight = Flight::load_ulog(&path).unwrap();
-    std::fs::remove_file(&path).ok();
-    assert_eq!(flight.imu.len(), n as usize);
-    assert_eq!(flight.t0_us, t0 as f64);
-    let first = &flight.imu[0];
-    assert_eq!((first.gyro_dt, first.accel_dt), (step as f64 * 1e-6, step as f64 * 1e-6));
-    assert_eq!(first.rate.map(|x| x as f32), nalgebra::Vector3::new(0.001f32, -0.002, 0.0005));
-    // every magnetometer sample new (the field changes each time), at its own time
-    assert_eq!(flight.mag.len(), (n / 5) as usize);
-    assert_eq!(flight.mag[3].0, 3.0 * 5.0 * step as f64 * 1e-6);
-    assert_eq!(flight.mag[3].1[2] as f32, 0.4 + 15.0 * 1e-4);
-    assert_eq!(flight.baro.len(), (n / 10) as usize);
-    assert_eq!(flight.baro[2], (2.0 * 10.0 * step as f64 * 1e-6, f64::from(100.0f32 + 20.0 * 0.01)));
-    assert_eq!(flight.px4.len(), (n / 5) as usize);
+    f
 }

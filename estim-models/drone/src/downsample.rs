@@ -132,14 +132,16 @@ impl DownSampler {
     /// down-sampler is unchanged on error.
     pub fn push(&mut self, imu: &Imu, dt: f64) -> Result<Option<(Imu, f64)>, Error> {
         Self::check(imu, dt)?;
-        if self.samples == 0 && dt >= self.period - 0.5 * dt {
+        if self.samples == 0 && dt >= self.period - 0.5 * dt - 1e-9 {
             // a sample that is a whole step by itself, as it came (its
             // combination is itself, but the exponential and logarithm
             // would change it by rounding)
             return Ok(Some((*imu, dt)));
         }
         self.add(imu, dt);
-        if self.dt >= self.period - 0.5 * dt { Ok(self.flush()) } else { Ok(None) }
+        // within a nanosecond: sums of the intervals may fall an ulp short of
+        // a tie (250 Hz into 10 ms is one: two samples or three)
+        if self.dt >= self.period - 0.5 * dt - 1e-9 { Ok(self.flush()) } else { Ok(None) }
     }
 
     /// The samples taken since the last emitted one, combined, and a fresh
