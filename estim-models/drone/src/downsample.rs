@@ -23,12 +23,26 @@
 //! With the biases zero, the combined step's attitude and velocity are
 //! those of the per-sample steps to rounding (a test checks it). What the
 //! combined step does differently: the biases are removed as `b T` over
-//! the whole interval (a second-order difference in `b × Δθ`, as in PX4),
+//! the whole interval (a difference of about half the interval's rotation
+//! relative to `b T`, as in PX4; the samples are emitted early once they
+//! have turned the body by [`MAX_ANGLE`], so it stays within 5 %),
 //! the position is integrated by one trapezoid over the interval instead of
 //! one per sample (exact while the acceleration is constant over it; the
 //! difference grows with the jerk, `~ j T³ / 12`), and the covariance is
 //! propagated once, with the noise of the whole interval (densities times
 //! `T`: the same total).
+//!
+//! Readings: the samples not yet predicted are kept, so that a reading
+//! among them splits them at the last sample's end at or before its time
+//! (where the filter at every sample fuses it) without moving the periods'
+//! grid ([`DownSampler::split`], [`Ins::set_filter_period`]). A reading
+//! older than the filter's last step is fused at the start of the step it
+//! falls in, up to a period early, as PX4 EKF2 fuses at its filter steps;
+//! a sensor whose instants lie on the IMU's grid of periods (the simulator's
+//! do) loses nothing. Cutting those steps too would need the raw samples
+//! kept until the delayed horizon predicts them.
+//!
+//! [`Ins::set_filter_period`]: crate::Ins::set_filter_period
 //!
 //! [`Strapdown`]: crate::Strapdown
 
@@ -73,15 +87,24 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct DownSampler {
     period: f64,
-    /// `A`: the rotation from the body at the interval's start to the body
-    /// now.
+    /// The samples since the last emitted step, each with its interval:
+    /// kept so that a reading inside them can split them at its time
+    /// ([`DownSampler::split`]).
+    samples: Vec<(Imu, f64)>,
+    /// The time since the last step that completed a period, s: a step a
+    /// reading split off does not move the periods' grid.
+    #[serde(default)]
+    phase: f64,
+    /// Their combination so far: `A`, the rotation from the body at the
+    /// interval's start to the body now,
+    #[serde(skip)]
     rotation: UnitQuaternion<f64>,
-    /// The delta velocities so far, in the start frame.
+    /// the delta velocities in the start frame,
+    #[serde(skip)]
     velocity: Vector3<f64>,
-    /// The time so far, s.
+    /// and the time, s.
+    #[serde(skip)]
     dt: f64,
-    /// The samples so far.
-    samples: usize,
 }
 
 impl DownSampler {
@@ -119,52 +142,145 @@ impl DownSampler {
 
     /// How many samples were taken since the last emitted one.
     pub fn samples(&self) -> usize {
-        self.samples
+        self.samples.len()
     }
 
     /// Takes one sample of interval `dt`; returns the combined sample and
-    /// its interval when the period is complete.
+    /// its interval when the period is complete, or earlier, once the
+    /// samples have turned the body by [`MAX_ANGLE`].
     ///
     /// # Errors
     ///
     /// [`Error::NonFinite`] for a non-finite sample and
-    /// [`Error::InvalidTimeStep`] for a negative or non-finite `dt`; the
+    /// [`Error::InvalidTimeStep`] for a negative or non-finite `dt`; a
+    /// sample to be combined with others (not one that is a step by
+    /// itself) beyond what an IMU can read, more than [`MAX_SAMPLE_ANGLE`]
+    /// rad or [`MAX_SAMPLE_VELOCITY`] m/s, is [`Error::InvalidParameter`]:
+    /// taken into a sum, it would make every later step fail. The
     /// down-sampler is unchanged on error.
     pub fn push(&mut self, imu: &Imu, dt: f64) -> Result<Option<(Imu, f64)>, Error> {
+        let step = self.completed_by(imu, dt)?;
+        if step.is_some() {
+            self.stepped(dt);
+        } else {
+            self.add(imu, dt);
+        }
+        Ok(step)
+    }
+
+    /// Whether a sample of interval `dt` ends the current period.
+    fn ends_period(&self, dt: f64) -> bool {
+        // within a nanosecond: sums of the intervals may fall an ulp short of
+        // a tie (250 Hz into 10 ms is one: two samples or three)
+        self.phase + dt >= self.period - 0.5 * dt - 1e-9
+    }
+
+    /// The step [`DownSampler::completed_by`] gave for a sample of
+    /// interval `dt` was taken: the samples start afresh, and so does the
+    /// period if the step ended it.
+    pub(crate) fn stepped(&mut self, dt: f64) {
+        self.phase = if self.ends_period(dt) { 0.0 } else { self.phase + dt };
+        self.clear();
+    }
+
+    /// What [`DownSampler::push`] would return, without taking the sample:
+    /// the step it completes, if any (an [`Ins`](crate::Ins) takes it only
+    /// once the step has been predicted).
+    ///
+    /// # Errors
+    ///
+    /// As [`DownSampler::push`].
+    pub(crate) fn completed_by(&self, imu: &Imu, dt: f64) -> Result<Option<(Imu, f64)>, Error> {
         Self::check(imu, dt)?;
-        if self.samples == 0 && dt >= self.period - 0.5 * dt - 1e-9 {
+        let turned = |q: &UnitQuaternion<f64>| q.imag().norm_squared() >= SIN_HALF_MAX_ANGLE * SIN_HALF_MAX_ANGLE;
+        if self.samples.is_empty() && (self.ends_period(dt) || turned(&exp_rotation(&(imu.delta_angle * 0.5)))) {
             // a sample that is a whole step by itself, as it came (its
             // combination is itself, but the exponential and logarithm
             // would change it by rounding)
             return Ok(Some((*imu, dt)));
         }
-        self.add(imu, dt);
-        // within a nanosecond: sums of the intervals may fall an ulp short of
-        // a tie (250 Hz into 10 ms is one: two samples or three)
-        if self.dt >= self.period - 0.5 * dt - 1e-9 { Ok(self.flush()) } else { Ok(None) }
+        Self::check_combinable(imu)?;
+        let mut sum = Sum { rotation: self.rotation, velocity: self.velocity, dt: self.dt };
+        sum.add(imu, dt);
+        Ok((self.ends_period(dt) || turned(&sum.rotation)).then(|| sum.combined()))
     }
 
-    /// The samples taken since the last emitted one, combined, and a fresh
-    /// start; `None` when there are none.
-    pub fn flush(&mut self) -> Option<(Imu, f64)> {
-        if self.samples == 0 {
-            return None;
-        }
-        let combined = self.combined();
+    /// Takes `imu` into the sum (checked by [`DownSampler::completed_by`]).
+    pub(crate) fn add(&mut self, imu: &Imu, dt: f64) {
+        let mut sum = Sum { rotation: self.rotation, velocity: self.velocity, dt: self.dt };
+        sum.add(imu, dt);
+        (self.rotation, self.velocity, self.dt) = (sum.rotation, sum.velocity, sum.dt);
+        self.samples.push((*imu, dt));
+        self.phase += dt;
+    }
+
+    /// The samples so far dropped (the period's phase kept).
+    fn clear(&mut self) {
+        self.samples.clear();
         self.rotation = UnitQuaternion::identity();
         self.velocity = Vector3::zeros();
         self.dt = 0.0;
-        self.samples = 0;
+    }
+
+    /// The samples taken since the last emitted one, combined, and a fresh
+    /// start (a new period); `None` when there are none.
+    pub fn flush(&mut self) -> Option<(Imu, f64)> {
+        if self.samples.is_empty() {
+            return None;
+        }
+        let combined = self.combined();
+        self.clear();
+        self.phase = 0.0;
         Some(combined)
+    }
+
+    /// The leading samples that end within `until` seconds of the last
+    /// emitted step, combined, the others kept; `None` when the first
+    /// sample ends later. A reading valid `until` after the filter's last
+    /// step is then fused where the filter at every sample would fuse it:
+    /// at the last sample's end at or before its time. The periods' grid
+    /// stays where it was: the next step ends the current period.
+    pub fn split(&mut self, until: f64) -> Option<(Imu, f64)> {
+        let mut end = 0.0;
+        let n = self.samples.iter().take_while(|(_, dt)| {
+            end += dt;
+            end <= until + 1e-9
+        });
+        let n = n.count();
+        if n == 0 {
+            return None;
+        }
+        let phase = self.phase;
+        let rest = self.samples.split_off(n);
+        let head = self.combined();
+        self.clear();
+        for (imu, dt) in rest {
+            self.add(&imu, dt);
+        }
+        self.phase = phase;
+        Some(head)
     }
 
     /// The samples taken so far, combined (without starting afresh).
     pub fn combined(&self) -> (Imu, f64) {
-        let delta_angle = log_rotation(&self.rotation);
-        // the start frame's sum seen from the mid frame Exp(φ/2), which the
-        // strapdown step rotates it back from
-        let delta_velocity = exp_rotation(&(delta_angle * 0.5)).inverse_transform_vector(&self.velocity);
-        (Imu { delta_angle, delta_velocity }, self.dt)
+        Sum { rotation: self.rotation, velocity: self.velocity, dt: self.dt }.combined()
+    }
+
+    /// A sample within what an IMU reads, to be summed with others.
+    fn check_combinable(imu: &Imu) -> Result<(), Error> {
+        for (what, v, most) in [
+            ("IMU delta angle", imu.delta_angle.norm(), MAX_SAMPLE_ANGLE),
+            ("IMU delta velocity", imu.delta_velocity.norm(), MAX_SAMPLE_VELOCITY),
+        ] {
+            if v > most {
+                return Err(Error::InvalidParameter {
+                    what,
+                    value: v,
+                    expected: "within what an IMU reads in a sample",
+                });
+            }
+        }
+        Ok(())
     }
 
     fn check(imu: &Imu, dt: f64) -> Result<(), Error> {
@@ -174,7 +290,16 @@ impl DownSampler {
         let finite = imu.delta_angle.iter().chain(imu.delta_velocity.iter()).all(|v| v.is_finite());
         if finite { Ok(()) } else { Err(Error::NonFinite { what: "IMU sample" }) }
     }
+}
 
+/// A running combination of samples (see the module docs).
+struct Sum {
+    rotation: UnitQuaternion<f64>,
+    velocity: Vector3<f64>,
+    dt: f64,
+}
+
+impl Sum {
     fn add(&mut self, imu: &Imu, dt: f64) {
         let half = exp_rotation(&(imu.delta_angle * 0.5));
         let mid = self.rotation * half;
@@ -183,14 +308,28 @@ impl DownSampler {
         // long intervals of many samples: keep the quaternion on the sphere
         self.rotation.renormalize_fast();
         self.dt += dt;
-        self.samples += 1;
+    }
+
+    fn combined(&self) -> (Imu, f64) {
+        let delta_angle = log_rotation(&self.rotation);
+        // the start frame's sum seen from the mid frame Exp(φ/2), which the
+        // strapdown step rotates it back from
+        let delta_velocity = exp_rotation(&(delta_angle * 0.5)).inverse_transform_vector(&self.velocity);
+        (Imu { delta_angle, delta_velocity }, self.dt)
     }
 }
 
 impl Default for DownSampler {
     /// Every sample as it came (a period of 0).
     fn default() -> Self {
-        Self { period: 0.0, rotation: UnitQuaternion::identity(), velocity: Vector3::zeros(), dt: 0.0, samples: 0 }
+        Self {
+            period: 0.0,
+            samples: Vec::new(),
+            phase: 0.0,
+            rotation: UnitQuaternion::identity(),
+            velocity: Vector3::zeros(),
+            dt: 0.0,
+        }
     }
 }
 
@@ -198,30 +337,46 @@ impl Default for DownSampler {
 #[derive(Deserialize)]
 struct Snapshot {
     period: f64,
-    rotation: UnitQuaternion<f64>,
-    velocity: Vector3<f64>,
-    dt: f64,
-    samples: usize,
+    samples: Vec<(Imu, f64)>,
+    #[serde(default)]
+    phase: f64,
 }
 
 impl<'de> Deserialize<'de> for DownSampler {
+    /// The samples are checked as [`DownSampler::push`] checks a sample to
+    /// be combined, and the sum rebuilt from them. (They may span more
+    /// than the period: one set shorter than the samples pending takes
+    /// effect at the next sample.)
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let s = Snapshot::deserialize(d)?;
         let mut out = DownSampler::new(s.period).map_err(serde::de::Error::custom)?;
-        let q = s.rotation.as_ref();
-        let finite = q.coords.iter().chain(s.velocity.iter()).all(|v| v.is_finite());
-        if !(finite && (q.norm() - 1.0).abs() < 1e-6 && s.dt.is_finite() && s.dt >= 0.0) {
-            return Err(serde::de::Error::custom("a down-sampler's snapshot with a non-finite or non-unit sum"));
+        for (imu, dt) in &s.samples {
+            Self::check(imu, *dt).and_then(|()| Self::check_combinable(imu)).map_err(serde::de::Error::custom)?;
+            out.add(imu, *dt);
         }
-        #[allow(clippy::float_cmp)] // a fresh sum is exactly empty
-        let empty = s.dt == 0.0 && s.velocity == Vector3::zeros() && q.imag() == Vector3::zeros();
-        if s.samples == 0 && !empty {
-            return Err(serde::de::Error::custom("a down-sampler's snapshot with a sum but no samples"));
+        // the phase spans at least the samples pending
+        if !(s.phase.is_finite() && s.phase >= out.dt - 1e-9) {
+            return Err(serde::de::Error::custom(format!("a down-sampler's snapshot with phase {} s", s.phase)));
         }
-        out.rotation = s.rotation;
-        out.velocity = s.velocity;
-        out.dt = s.dt;
-        out.samples = s.samples;
+        out.phase = s.phase;
         Ok(out)
     }
 }
+
+/// The rotation after which the samples are emitted whatever the period,
+/// rad. The biases are removed over the whole interval, `b T`, where the
+/// samples' own steps remove `b dt` from each in its own frame: the two
+/// differ by about half the interval's rotation, relative (a vehicle
+/// turning at 10 rad/s turns 0.1 rad in PX4's 10 ms). At 0.1 rad that is
+/// 5 % of one step's `b T`, and the filter steps faster only while the
+/// vehicle turns faster than `MAX_ANGLE / period`.
+pub const MAX_ANGLE: f64 = 0.1;
+/// `sin(MAX_ANGLE / 2)`: a unit quaternion's vector part has this length at
+/// `MAX_ANGLE` (`sin(0.05)`).
+const SIN_HALF_MAX_ANGLE: f64 = 0.049_979_169_270_678_33;
+/// The largest delta angle of a sample that is combined with others, rad:
+/// 35 rad is a second at a 2000 deg/s gyro's full scale.
+pub const MAX_SAMPLE_ANGLE: f64 = 1e3;
+/// The largest delta velocity of a sample that is combined with others,
+/// m/s: 2000 m/s is a second at a 200 g accelerometer's full scale.
+pub const MAX_SAMPLE_VELOCITY: f64 = 1e6;

@@ -286,7 +286,7 @@ impl Output {
     }
 }
 
-use estim_core::history::SAME_TIME;
+use estim_core::history::{SAME_TIME, same_time};
 
 /// How an [`Ins`] deals with late readings, one of two:
 ///
@@ -303,7 +303,7 @@ use estim_core::history::SAME_TIME;
 ///   kept in [`Ins::last`]. Readings later than `lag` are refused.
 ///
 /// Implemented by those two only.
-pub trait Fusion<F>: sealed::Sealed {
+pub trait Fusion<F>: sealed::Sealed + Clone {
     /// What taking a reading gives back at once.
     type Receipt: Copy;
 
@@ -340,23 +340,8 @@ pub trait Fusion<F>: sealed::Sealed {
     /// The report in a receipt, if it has one.
     fn report(receipt: &Self::Receipt) -> Option<&Fused>;
 
-    /// Readings valid at `t`, after the engine's present but not after
-    /// the samples `down` has combined since: a history first predicts
-    /// those samples as one step, so that its filter is at the present
-    /// when it fuses them, as without down-sampling; a horizon keeps them
-    /// in `held`, in time order, for an [`Ins`] to pass on after its next
-    /// step (it fuses them `lag` later anyway).
-    ///
-    /// # Errors
-    ///
-    /// As [`Fusion::take`]; nothing changes on error.
-    fn take_ahead<const N: usize>(
-        &mut self,
-        t: f64,
-        fixes: [Fix; N],
-        down: &mut DownSampler,
-        held: &mut VecDeque<(f64, Fix)>,
-    ) -> Result<[Self::Receipt; N], Error>;
+    /// The earliest time a reading can be taken at.
+    fn earliest(&self) -> f64;
 }
 
 mod sealed {
@@ -393,30 +378,8 @@ impl<F: NavFilter> Fusion<F> for History<F, Strapdown, Fix> {
     fn report(receipt: &Fused) -> Option<&Fused> {
         Some(receipt)
     }
-    fn take_ahead<const N: usize>(
-        &mut self,
-        t: f64,
-        fixes: [Fix; N],
-        down: &mut DownSampler,
-        _: &mut VecDeque<(f64, Fix)>,
-    ) -> Result<[Fused; N], Error> {
-        let mut next = down.clone();
-        let Some((imu, dt)) = next.flush() else { return self.update_all(t, fixes) };
-        // the whole history, to put back if the fusion fails after the
-        // prediction (only on this path: readings ahead of a down-sampled
-        // filter)
-        let saved = self.clone();
-        self.predict(&imu, dt)?;
-        match self.update_all(t, fixes) {
-            Ok(reports) => {
-                *down = next;
-                Ok(reports)
-            }
-            Err(e) => {
-                *self = saved;
-                Err(e)
-            }
-        }
+    fn earliest(&self) -> f64 {
+        History::now(self) - self.window()
     }
 }
 
@@ -446,25 +409,8 @@ impl<F: NavFilter> Fusion<F> for Horizon<F, Strapdown, Fix> {
     fn report(_: &()) -> Option<&Fused> {
         None
     }
-    fn take_ahead<const N: usize>(
-        &mut self,
-        t: f64,
-        fixes: [Fix; N],
-        down: &mut DownSampler,
-        held: &mut VecDeque<(f64, Fix)>,
-    ) -> Result<[(); N], Error> {
-        let latest = Horizon::now(self) + down.pending();
-        if !(t.is_finite() && t <= latest + SAME_TIME) {
-            return Err(Error::OutOfWindow { time: t, earliest: self.horizon(), latest });
-        }
-        for z in &fixes {
-            Fuse::<F>::check(z)?;
-        }
-        let at = held.partition_point(|(q, _)| *q <= t);
-        for (i, z) in fixes.into_iter().enumerate() {
-            held.insert(at + i, (t, z));
-        }
-        Ok([(); N])
+    fn earliest(&self) -> f64 {
+        self.horizon()
     }
 }
 
@@ -502,7 +448,10 @@ impl<F: NavFilter> Fusion<F> for Horizon<F, Strapdown, Fix> {
 /// assert_eq!(px4.counts().fused(estim_drone::Sensor::Baro), 1);
 /// ```
 #[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(bound(serialize = "E: Serialize", deserialize = "E: Deserialize<'de>"))]
+#[serde(
+    bound(serialize = "E: Serialize", deserialize = "E: Deserialize<'de> + Fusion<F>, F: NavFilter"),
+    try_from = "InsSnapshot<F, E>"
+)]
 pub struct Ins<F: Estimator<State = NavState<f64>>, E = History<F, Strapdown, Fix>> {
     engine: E,
     counts: Counts,
@@ -515,12 +464,42 @@ pub struct Ins<F: Estimator<State = NavState<f64>>, E = History<F, Strapdown, Fi
     /// The IMU samples since the filter's last step, combined.
     #[serde(default)]
     down: DownSampler,
-    /// At a horizon, readings newer than the filter's last step, for the
-    /// next one.
-    #[serde(default, deserialize_with = "held_in_order")]
-    held: VecDeque<(f64, Fix)>,
     #[serde(skip)]
     filter: std::marker::PhantomData<F>,
+}
+
+/// What an [`Ins`] snapshot holds, checked into one.
+#[derive(Deserialize)]
+#[serde(bound(deserialize = "E: Deserialize<'de>"))]
+struct InsSnapshot<F: Estimator<State = NavState<f64>>, E> {
+    engine: E,
+    counts: Counts,
+    output: Output,
+    #[serde(default)]
+    delays: Delays,
+    #[serde(default)]
+    last: [Option<Fused>; 8],
+    #[serde(default)]
+    down: DownSampler,
+    #[serde(skip)]
+    filter: std::marker::PhantomData<F>,
+}
+
+impl<F: NavFilter, E: Fusion<F>> TryFrom<InsSnapshot<F, E>> for Ins<F, E> {
+    type Error = Error;
+    /// The engine checks itself; here what lies between it and the
+    /// present: a filter period the engine can take (as
+    /// [`Ins::set_filter_period`]) and delays it can take (as
+    /// [`Ins::set_delays`]); the down-sampler checked its samples.
+    fn try_from(s: InsSnapshot<F, E>) -> Result<Self, Error> {
+        let mut ins = Self::around(s.engine, s.output);
+        ins.set_filter_period(s.down.period())?;
+        ins.set_delays(s.delays)?;
+        ins.counts = s.counts;
+        ins.last = s.last;
+        ins.down = s.down;
+        Ok(ins)
+    }
 }
 
 /// How long after the instant it describes each sensor's reading arrives,
@@ -558,19 +537,6 @@ impl Delays {
             Sensor::ZeroVelocity | Sensor::FakePosition => self.other,
         }
     }
-}
-
-/// Held readings from a snapshot: finite times in order.
-fn held_in_order<'de, D: serde::Deserializer<'de>>(d: D) -> Result<VecDeque<(f64, Fix)>, D::Error> {
-    let held = VecDeque::<(f64, Fix)>::deserialize(d)?;
-    let mut last = f64::NEG_INFINITY;
-    for (t, _) in &held {
-        if !(t.is_finite() && *t >= last) {
-            return Err(serde::de::Error::custom(format!("held reading at {t} s: not finite and in time order")));
-        }
-        last = *t;
-    }
-    Ok(held)
 }
 
 /// An [`Ins`] at PX4's delayed horizon ([`Ins::delayed`]).
@@ -632,7 +598,6 @@ where
             delays: Delays::default(),
             last: [None; 8],
             down: DownSampler::default(),
-            held: VecDeque::new(),
             filter: std::marker::PhantomData,
         }
     }
@@ -685,7 +650,9 @@ where
     }
 
     /// The time of the filter's estimate: the present through a history,
-    /// `lag` ago at a horizon.
+    /// `lag` ago at a horizon; with a filter period
+    /// ([`Ins::set_filter_period`]), the filter's last step (through a
+    /// history, up to a period ago).
     pub fn filter_time(&self) -> f64 {
         self.engine.filter_time()
     }
@@ -721,16 +688,24 @@ where
         self.down.period()
     }
 
+    /// The IMU samples taken since the filter's last step.
+    pub fn pending_samples(&self) -> usize {
+        self.down.samples()
+    }
+
     /// Runs the filter at `period` seconds instead of at every IMU sample,
     /// as PX4 EKF2 does (`EKF2_PREDICT_US`, 10 ms by default): the samples
     /// in between are combined with coning and sculling corrections
     /// ([`DownSampler`]) and predicted as one step, while the output
     /// predictor goes on at the IMU's rate. A reading newer than the
-    /// filter's last step waits for the next step at a horizon; through a
-    /// history the samples so far are predicted first. Cost: a combination
-    /// per sample (about a quaternion product and a rotation) and one
-    /// prediction per period instead of one per sample. Samples taken
-    /// before the call and not yet predicted stay in the next step.
+    /// filter's last step splits the samples not yet predicted at its time
+    /// (the last sample's end at or before it, where the filter at every
+    /// sample fuses it): the filter steps there once more. Cost: a
+    /// combination per sample (about a quaternion product and a rotation)
+    /// and one prediction per period instead of one per sample, plus one
+    /// per reading that arrives between steps, with a copy of the engine
+    /// (through a history, its records). Samples taken before the call and
+    /// not yet predicted stay in the next step.
     ///
     /// Process noise given as densities ([`Strapdown::px4`]) adds the same
     /// over a period whatever the filter rate; [`Strapdown::px4_per_step`]
@@ -782,11 +757,10 @@ where
         dt: f64,
         mut fused: impl FnMut(Sensor, &Result<Fused, Error>),
     ) -> Result<(), Error> {
-        // the sample into a copy of the running combination, kept only when
-        // the step it completes (if any) succeeds; with no period and
-        // nothing pending the sample comes back as it was
-        let mut down = self.down.clone();
-        if let Some((combined, step)) = down.push(imu, dt)? {
+        // the sample is taken only once the step it completes (if any) has
+        // succeeded; with no period and nothing pending it is the step, as
+        // it came
+        if let Some((combined, step)) = self.down.completed_by(imu, dt)? {
             let (counts, last) = (&mut self.counts, &mut self.last);
             self.engine.advance(&combined, step, &mut |fix, outcome| {
                 let sensor = fix.sensor();
@@ -796,10 +770,9 @@ where
                 }
                 fused(sensor, &outcome);
             })?;
-            self.down = down;
-            self.release_held(&mut fused);
+            self.down.stepped(dt);
         } else {
-            self.down = down;
+            self.down.add(imu, dt);
         }
         let filter = *self.engine.filter().state();
         let process = *self.engine.process();
@@ -808,35 +781,49 @@ where
         Ok(())
     }
 
-    /// Passes the held readings the filter's last step reached to the
-    /// engine (a horizon: they are fused when it gets there).
-    fn release_held(&mut self, fused: &mut impl FnMut(Sensor, &Result<Fused, Error>)) {
-        while let Some(&(t, fix)) = self.held.front() {
-            if t > self.engine.now() + SAME_TIME {
-                break;
-            }
-            self.held.pop_front();
-            let sensor = fix.sensor();
-            match self.engine.take(t, [fix]) {
-                Ok([receipt]) => self.receipt(sensor, &receipt),
-                // checked when taken and within the lag (the period is
-                // shorter): not expected, but counted if it happens
-                Err(e) => {
-                    let outcome = Err(e);
-                    self.counts.count(sensor, &outcome);
-                    fused(sensor, &outcome);
-                }
-            }
-        }
-    }
-
-    /// Readings valid at `t` into the engine, or ahead of it
-    /// ([`Fusion::take_ahead`]) when the filter has not yet reached `t`.
+    /// Readings valid at `t` into the engine. A reading inside the samples
+    /// not yet predicted splits them: those that end at or before `t` are
+    /// predicted as one step (at a horizon, buffered) and the reading is
+    /// fused at their end, the last sample's end at or before its time,
+    /// which is where the filter at every sample fuses it; the other
+    /// samples stay pending. Nothing changes on error (the engine is
+    /// copied on this path only).
     fn take<const N: usize>(&mut self, t: f64, fixes: [Fix; N]) -> Result<[E::Receipt; N], Error> {
-        if self.down.samples() > 0 && t > self.engine.now() + SAME_TIME {
-            self.engine.take_ahead(t, fixes, &mut self.down, &mut self.held)
-        } else {
-            self.engine.take(t, fixes)
+        let now = self.engine.now();
+        if self.down.samples() == 0 || t <= now + same_time(now) {
+            return self.engine.take(t, fixes);
+        }
+        let present = self.now();
+        if !(t.is_finite() && t <= present + same_time(present)) {
+            return Err(Error::OutOfWindow { time: t, earliest: self.engine.earliest(), latest: present });
+        }
+        for z in &fixes {
+            Fuse::<F>::check(z)?;
+        }
+        let mut down = self.down.clone();
+        let saved = (self.engine.clone(), self.counts, self.last);
+        if let Some((imu, dt)) = down.split(t - now) {
+            let (counts, last) = (&mut self.counts, &mut self.last);
+            self.engine.advance(&imu, dt, &mut |fix, outcome| {
+                let sensor = fix.sensor();
+                counts.count(sensor, &outcome);
+                if let Ok(r) = &outcome {
+                    last[sensor.index()] = Some(*r);
+                }
+            })?;
+        }
+        // the split's end, or the filter's last step when the first pending
+        // sample already ends after t
+        let at = self.engine.now().min(t);
+        match self.engine.take(at, fixes) {
+            Ok(receipts) => {
+                self.down = down;
+                Ok(receipts)
+            }
+            Err(e) => {
+                (self.engine, self.counts, self.last) = saved;
+                Err(e)
+            }
         }
     }
 

@@ -103,7 +103,7 @@ pub struct Lanes<F: estim_core::Estimator<State = NavState<f64>>, E = History<F,
 
 /// What a [`Lanes`] snapshot holds, checked into one.
 #[derive(Deserialize)]
-#[serde(bound(deserialize = "E: Deserialize<'de>"))]
+#[serde(bound(deserialize = "E: Deserialize<'de> + Fusion<F>, F: NavFilter"))]
 struct Snapshot<F: estim_core::Estimator<State = NavState<f64>>, E> {
     lanes: Vec<Ins<F, E>>,
     scores: Vec<f64>,
@@ -183,6 +183,16 @@ where
                 what: "lane time",
                 value: l.filter_time(),
                 expected: "every lane at the same time and filter time",
+            });
+        }
+        // and step their filters together: the same period, at the same
+        // point of it
+        let (period, pending) = (lanes[0].filter_period(), lanes[0].pending_samples());
+        if let Some(l) = lanes.iter().find(|l| l.filter_period() != period || l.pending_samples() != pending) {
+            return Err(Error::InvalidParameter {
+                what: "lane filter period",
+                value: l.filter_period(),
+                expected: "every lane at the same filter period, with the same samples pending",
             });
         }
         let n = lanes.len();

@@ -149,11 +149,11 @@ fn a_period_of_zero_passes_samples_through_and_bad_input_changes_nothing() {
     assert_eq!(back, down);
     assert_eq!(serde_json::to_string(&back).unwrap(), text);
     let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
-    value["rotation"] = serde_json::json!([0.5, 0.0, 0.0, 0.5]);
-    assert!(serde_json::from_value::<DownSampler>(value.clone()).is_err(), "a rotation off the unit sphere");
-    value["rotation"] = serde_json::json!([0.0, 0.0, 0.0, 1.0]);
-    value["samples"] = serde_json::json!(0);
-    assert!(serde_json::from_value::<DownSampler>(value).is_err(), "a sum with no samples");
+    value["samples"][0][0]["delta_angle"] = serde_json::json!([1e9, 0.0, 0.0]);
+    assert!(serde_json::from_value::<DownSampler>(value.clone()).is_err(), "a sample beyond an IMU's range");
+    value["samples"][0][0]["delta_angle"] = serde_json::json!([0.0, 0.0, 0.0]);
+    value["samples"][0][1] = serde_json::json!(-1.0);
+    assert!(serde_json::from_value::<DownSampler>(value).is_err(), "a negative interval");
 }
 
 const RUNS: usize = 40;
@@ -239,11 +239,11 @@ fn a_filter_period_changes_neither_accuracy_nor_consistency() {
 }
 
 /// At PX4's delayed horizon, readings newer than the filter's last step
-/// wait for the next one: every reading is fused or rejected, none fails,
-/// and the counts and the output at the end match the filter run at every
-/// sample closely (the same readings, fused up to a period apart).
+/// split the samples not yet predicted at their time: every reading is
+/// fused or rejected, none fails, and the counts and the output at the end
+/// match the filter run at every sample closely.
 #[test]
-fn at_a_horizon_readings_ahead_of_the_filter_wait_for_its_next_step() {
+fn at_a_horizon_readings_between_the_filter_steps_split_them() {
     let imu = ImuErrors::mems();
     let sensors = Sensors { imu_rate: 400.0, ..Sensors::default() };
     let m = sensors.models();
@@ -313,4 +313,215 @@ fn through_a_history_a_reading_ahead_brings_the_filter_to_it() {
     assert!(ins.set_filter_period(0.3).is_err(), "a period not shorter than the window");
     assert!(ins.set_filter_period(f64::NAN).is_err());
     assert!((ins.filter_period() - 0.01).abs() < 1e-15);
+}
+
+/// With biases, the combined step removes `b T` in the interval's middle
+/// frame where the samples' own steps remove `b dt` each in its own: the
+/// two differ by about half the interval's rotation relative to `b T`
+/// (the first-order term of rotating a constant vector through the
+/// interval). On a 31.5 rad/s spin with a 0.1 s period the rotation would
+/// pass π within one step; the down-sampler emits once the samples have
+/// turned by `MAX_ANGLE`, so every step stays within that bound.
+#[test]
+fn fast_turns_end_a_step_early_so_the_bias_stays_right() {
+    let dt = 1.0 / 400.0;
+    let process = Strapdown::px4();
+    let x0 = NavState {
+        gyro_bias: Vector3::new(0.02, 0.0, 0.0),
+        accel_bias: Vector3::new(0.3, 0.0, 0.0),
+        ..NavState::at_rest(UnitQuaternion::identity(), Vector3::new(0.2, 0.0, 0.4))
+    };
+    let sample = Imu::from_rates(Vector3::new(0.0, 0.0, 31.5), Vector3::new(0.5, 0.0, -9.8), dt);
+    let mut down = DownSampler::new(0.1).unwrap();
+    let (mut each, mut start, mut steps) = (x0, x0, 0);
+    let sample_angle = sample.delta_angle.norm();
+    for _ in 0..400 {
+        each = process.predict::<f64>(&each, &sample, dt);
+        let Some((combined, step)) = down.push(&sample, dt).unwrap() else { continue };
+        steps += 1;
+        let once = process.predict::<f64>(&start, &combined, step);
+        let turn = combined.delta_angle.norm();
+        assert!(turn <= estim_drone::downsample::MAX_ANGLE + sample_angle + 1e-12, "a step turned {turn} rad");
+        // the first-order bound, half the step's rotation times b T, with
+        // a margin of 1.5
+        let bound = |b: f64| 1.5 * 0.5 * turn * b * step + 1e-12;
+        let (attitude, velocity) = (each.attitude.angle_to(&once.attitude), (each.velocity - once.velocity).norm());
+        assert!(attitude <= bound(0.02), "step {steps}: attitude {attitude:e} > {:e}", bound(0.02));
+        assert!(velocity <= bound(0.3), "step {steps}: velocity {velocity:e} > {:e}", bound(0.3));
+        start = each;
+    }
+    // 31.5 rad/s turns 0.079 rad a sample: two samples a step, not 40
+    assert_eq!(steps, 200);
+}
+
+/// A sample beyond any IMU's range is refused at once when it would be
+/// combined with others (taken into the sum, it made every later step
+/// fail); the INS goes on with the next good sample.
+#[test]
+fn an_absurd_sample_is_refused_before_it_poisons_the_sum() {
+    let x0 = NavState::at_rest(UnitQuaternion::identity(), Vector3::new(0.2, 0.0, 0.4));
+    let p0 = estim_core::cov_from_std::<NavState<f64>>(&support::prior_std());
+    let mut ins = Ins::new(Eskf::new(x0, p0).unwrap(), Strapdown::px4(), 0.0, 0.3).unwrap();
+    ins.set_filter_period(0.01).unwrap();
+    let still = Imu::from_rates(Vector3::zeros(), Vector3::new(0.0, 0.0, -9.80665), 0.0025);
+    ins.imu(&still, 0.0025).unwrap();
+    let before = serde_json::to_string(&ins).unwrap();
+    let absurd = Imu { delta_velocity: Vector3::new(1e160, 0.0, 0.0), ..still };
+    assert!(matches!(ins.imu(&absurd, 0.0025), Err(estim_core::Error::InvalidParameter { .. })));
+    assert_eq!(serde_json::to_string(&ins).unwrap(), before);
+    for _ in 0..20 {
+        ins.imu(&still, 0.0025).unwrap();
+    }
+    assert!(ins.output().position.norm() < 1e-3);
+}
+
+/// At Unix-epoch times (1.7e9 s, where an `f64` resolves 2.4e-7 s) a
+/// reading at the present is taken on every sample, down-sampled or not.
+#[test]
+fn readings_at_the_present_are_taken_at_epoch_times() {
+    let start = 1.7e9;
+    let x0 = NavState::at_rest(UnitQuaternion::identity(), Vector3::new(0.2, 0.0, 0.4));
+    let p0 = estim_core::cov_from_std::<NavState<f64>>(&support::prior_std());
+    let still = Imu::from_rates(Vector3::zeros(), Vector3::new(0.0, 0.0, -9.80665), 0.0025);
+    for period in [0.0, 0.01] {
+        let mut ins = Ins::delayed(Eskf::new(x0, p0).unwrap(), Strapdown::px4(), start, 0.12).unwrap();
+        ins.set_filter_period(period).unwrap();
+        for k in 1..=400 {
+            ins.imu(&still, 0.0025).unwrap();
+            ins.baro(&Baro::px4(), start + k as f64 * 0.0025, 0.0).unwrap_or_else(|e| panic!("{period}, {k}: {e}"));
+        }
+        assert_eq!(ins.counts().failed, [0; 8]);
+        assert!(ins.counts().fused(Sensor::Baro) > 300);
+    }
+}
+
+/// Lanes step their filters together: lanes at different periods, or at
+/// one period but different points of it, are refused.
+#[test]
+fn lanes_must_share_the_filter_period_and_its_phase() {
+    let x0 = NavState::at_rest(UnitQuaternion::identity(), Vector3::new(0.2, 0.0, 0.4));
+    let p0 = estim_core::cov_from_std::<NavState<f64>>(&support::prior_std());
+    let lane = |period: f64, samples: usize| {
+        let mut ins = Ins::delayed(Eskf::new(x0, p0).unwrap(), Strapdown::px4(), 0.0, 0.12).unwrap();
+        ins.set_filter_period(period).unwrap();
+        let still = Imu::from_rates(Vector3::zeros(), Vector3::new(0.0, 0.0, -9.80665), 0.0025);
+        for _ in 0..samples {
+            ins.imu(&still, 0.0025).unwrap();
+        }
+        ins
+    };
+    assert!(Lanes::new(vec![lane(0.01, 6), lane(0.01, 6)], LaneConfig::default()).is_ok());
+    assert!(Lanes::new(vec![lane(0.01, 6), lane(0.0, 6)], LaneConfig::default()).is_err());
+    let mut late = lane(0.0, 1);
+    late.set_filter_period(0.01).unwrap();
+    for _ in 0..5 {
+        late.imu(&Imu::from_rates(Vector3::zeros(), Vector3::new(0.0, 0.0, -9.80665), 0.0025), 0.0025).unwrap();
+    }
+    assert!((late.now() - 0.015).abs() < 1e-12);
+    assert!(Lanes::new(vec![lane(0.01, 6), late], LaneConfig::default()).is_err(), "out of phase");
+}
+
+/// A snapshot edited by hand: a period the engine cannot take, a pending
+/// sample that is not finite or beyond an IMU's range are refused; pending
+/// samples that span more than the period (a period shortened while they
+/// were pending) are taken, and the next sample completes the step.
+#[test]
+fn edited_snapshots_are_checked() {
+    let x0 = NavState::at_rest(UnitQuaternion::identity(), Vector3::new(0.2, 0.0, 0.4));
+    let p0 = estim_core::cov_from_std::<NavState<f64>>(&support::prior_std());
+    let still = Imu::from_rates(Vector3::zeros(), Vector3::new(0.0, 0.0, -9.80665), 0.0025);
+    let mut horizon = Ins::delayed(Eskf::new(x0, p0).unwrap(), Strapdown::px4(), 0.0, 0.12).unwrap();
+    horizon.set_filter_period(0.01).unwrap();
+    for _ in 0..6 {
+        horizon.imu(&still, 0.0025).unwrap();
+    }
+    let good: serde_json::Value = serde_json::to_value(&horizon).unwrap();
+    assert_eq!(good["down"]["samples"].as_array().map(Vec::len), Some(2), "{}", good["down"]);
+    type Delayed = DelayedIns<Eskf<NavState<f64>>>;
+    let back: Delayed = serde_json::from_value(good.clone()).unwrap();
+    assert_eq!(serde_json::to_value(&back).unwrap(), good);
+    let edited = |f: &dyn Fn(&mut serde_json::Value)| {
+        let mut v = good.clone();
+        f(&mut v);
+        serde_json::from_value::<Delayed>(v)
+    };
+    assert!(edited(&|v| v["down"]["period"] = serde_json::json!(1e9)).is_err(), "a period longer than the lag");
+    assert!(edited(&|v| v["down"]["period"] = serde_json::json!(-1.0)).is_err(), "a negative period");
+    assert!(edited(&|v| v["down"]["samples"][0][1] = serde_json::json!(-0.1)).is_err(), "a negative interval");
+    assert!(edited(&|v| v["down"]["phase"] = serde_json::json!(0.001)).is_err(), "a phase shorter than the samples");
+    let absurd = serde_json::json!({"delta_angle": [0.0, 0.0, 0.0], "delta_velocity": [1e300, 0.0, 0.0]});
+    assert!(edited(&|v| v["down"]["samples"][0][0] = absurd.clone()).is_err(), "a sample beyond an IMU's range");
+    // six pending samples at 10 ms: the next completes the step
+    let mut long = edited(&|v| {
+        let sample = v["down"]["samples"][0].clone();
+        v["down"]["samples"] = serde_json::json!([sample, sample, sample, sample, sample, sample]);
+        v["down"]["phase"] = serde_json::json!(0.015);
+    })
+    .unwrap();
+    assert_eq!(long.pending_samples(), 6);
+    long.imu(&still, 0.0025).unwrap();
+    assert_eq!(long.pending_samples(), 0);
+}
+
+/// PX4's configuration: the delayed horizon (120 ms) with the filter at
+/// 10 ms, and a magnetometer at 70 Hz without delay, so that most of its
+/// readings arrive between the filter's steps and split them.
+/// Over Monte-Carlo flights the filter (scored at its own time, every
+/// 0.2 s) is consistent at either rate and as accurate within 5 %.
+#[test]
+fn at_a_horizon_held_readings_keep_the_filter_consistent() {
+    let imu = ImuErrors::mems();
+    let sensors = Sensors { imu_rate: 400.0, mag: (70.0, 0.0, 0.005), ..Sensors::default() };
+    let m = sensors.models();
+    let trajectory = Trajectory::aggressive();
+    const HORIZON_RUNS: usize = 24;
+    let rms = std::sync::Mutex::new(vec![[0.0; 2]; HORIZON_RUNS]);
+    let splits = std::sync::atomic::AtomicUsize::new(0);
+    let card = MonteCarlo::new(HORIZON_RUNS, 0)
+        .progress(false)
+        .run(&["horizon, every sample", "horizon, 10 ms filter period"], |r, _, card| {
+            let (start, f) = support::flight(12_000 + r as u64, &trajectory, &imu, &sensors, 20.0);
+            let p0 = estim_core::cov_from_std::<NavState<f64>>(&support::prior_std());
+            for (method, period) in [(0, 0.0), (1, 0.01)] {
+                let mut ins = Ins::delayed(Eskf::new(start, p0).unwrap(), imu.noise, 0.0, 0.12).unwrap();
+                ins.set_filter_period(period).unwrap();
+                let (mut sum, mut n) = (0.0, 0);
+                feed(&mut ins, &f.imu, &f, &m, GpsHandling::default(), |k, ins| {
+                    // a step ended off the 10 ms grid: a reading split it
+                    if method == 1 && ins.pending_samples() == 0 && k % 4 != 3 {
+                        splits.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    }
+                    if k % 80 == 79 {
+                        let then = f.imu.partition_point(|s| s.time < ins.filter_time() - 1e-9);
+                        assert!((f.imu[then].time - ins.filter_time()).abs() < 1e-9, "filter between samples");
+                        card.estimate(method, k / 80, &f.truth[then], ins.filter().belief()).unwrap();
+                        let e = f.truth[then].ominus(ins.filter().state());
+                        sum += NavState::<f64>::POSITION.map(|i| e[i] * e[i]).sum::<f64>();
+                        n += 1;
+                    }
+                })
+                .unwrap();
+                assert_eq!(ins.counts().failed, [0; 8]);
+                rms.lock().unwrap()[r][method] = (sum / n as f64).sqrt();
+            }
+            Ok::<(), ()>(())
+        })
+        .unwrap();
+    println!("{}", card.table(0.95).unwrap());
+    for summary in card.summary(0.95).unwrap() {
+        let nees = summary.nees.unwrap();
+        assert!(
+            nees.inside(),
+            "{}: mean NEES {:.2} outside [{:.2}, {:.2}]",
+            summary.name,
+            nees.value,
+            nees.low,
+            nees.high
+        );
+    }
+    let rms = rms.into_inner().unwrap();
+    let (a, b) = rms.iter().fold((0.0, 0.0), |(a, b), r| (a + r[0], b + r[1]));
+    println!("position RMS {:.4} / {:.4} m", a / HORIZON_RUNS as f64, b / HORIZON_RUNS as f64);
+    assert!((b - a).abs() < 0.05 * a, "position RMS {a} against {b}");
+    assert!(splits.into_inner() > 0, "no reading ever split the pending samples");
 }
