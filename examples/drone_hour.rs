@@ -5,7 +5,13 @@
 //! ```text
 //! cargo run --release --example drone_hour                    # 3600 s, PX4's delayed horizon
 //! cargo run --release --example drone_hour -- 600 history     # 600 s, rewind and replay
+//! cargo run --release --example drone_hour -- --period-ms 10    # PX4's 100 Hz filter
 //! ```
+//!
+//! `--period-ms` runs the filter at that period instead of at every IMU
+//! sample (PX4's `EKF2_PREDICT_US`, 10 ms by default), the samples in
+//! between combined with coning and sculling corrections
+//! (`Ins::set_filter_period`); the output predictor stays at 400 Hz.
 //!
 //! Two ways with the late readings: `horizon` (the default, PX4 EKF2's) runs
 //! the filter 120 ms behind the IMU, so each reading is fused at its own
@@ -40,6 +46,9 @@ struct Args {
     /// How late readings are fused.
     #[arg(value_enum, default_value_t = Engine::Horizon)]
     engine: Engine,
+    /// The filter's period in ms (0: every IMU sample).
+    #[arg(long, default_value_t = 0.0)]
+    period_ms: f64,
 }
 
 /// The two ways with late readings.
@@ -52,7 +61,7 @@ enum Engine {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let Args { seconds, engine } = Args::parse();
+    let Args { seconds, engine, period_ms } = Args::parse();
     let engine = match engine {
         Engine::Horizon => "horizon",
         Engine::History => "history",
@@ -79,6 +88,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     macro_rules! run {
         ($ins:expr) => {{
             let mut ins = $ins;
+            ins.set_filter_period(period_ms * 1e-3)?;
             let run = Instant::now();
             feed(&mut ins, &flight.imu, &flight, &models, GpsHandling::default(), |_, _| {})?;
             let wall = run.elapsed().as_secs_f64();
@@ -98,7 +108,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let output_error = (output.position - flight.truth.last().ok_or("empty flight")?.position).norm();
     println!("final position error: filter {filter_error:.2} m (at {at:.3} s), output {output_error:.2} m (now)");
     println!(
-        "{engine}: fused in {wall:.2} s wall ({:.2} us per IMU sample; target: an hour under 5 s)",
+        "{engine}, filter period {period_ms} ms: fused in {wall:.2} s wall ({:.2} us per IMU sample; target: an hour under 5 s)",
         wall / samples as f64 * 1e6
     );
     Ok(())
