@@ -238,27 +238,36 @@ impl DownSampler {
     /// emitted step, combined, the others kept; `None` when the first
     /// sample ends later. A reading valid `until` after the filter's last
     /// step is then fused where the filter at every sample would fuse it:
-    /// at the last sample's end at or before its time. The periods' grid
+    /// at the last sample's end at or before its time. `tolerance`: how
+    /// close (s) a sample's end to `until` counts as at it (a run's
+    /// [`same_time`](estim_core::history::same_time)). The periods' grid
     /// stays where it was: the next step ends the current period.
-    pub fn split(&mut self, until: f64) -> Option<(Imu, f64)> {
+    pub fn split(&mut self, until: f64, tolerance: f64) -> Option<(Imu, f64)> {
         let mut end = 0.0;
         let n = self.samples.iter().take_while(|(_, dt)| {
             end += dt;
-            end <= until + 1e-9
+            end <= until + tolerance
         });
         let n = n.count();
         if n == 0 {
             return None;
         }
         let phase = self.phase;
+        // the running sum holds every pending sample: the head's and the
+        // rest's are summed again apart
         let rest = self.samples.split_off(n);
-        let head = self.combined();
+        let head = std::mem::take(&mut self.samples);
         self.clear();
-        for (imu, dt) in rest {
-            self.add(&imu, dt);
+        for (imu, dt) in &head {
+            self.add(imu, *dt);
+        }
+        let combined = self.combined();
+        self.clear();
+        for (imu, dt) in &rest {
+            self.add(imu, *dt);
         }
         self.phase = phase;
-        Some(head)
+        Some(combined)
     }
 
     /// The samples taken so far, combined (without starting afresh).

@@ -802,15 +802,21 @@ where
         }
         let mut down = self.down.clone();
         let saved = (self.engine.clone(), self.counts, self.last);
-        if let Some((imu, dt)) = down.split(t - now) {
+        if let Some((imu, dt)) = down.split(t - now, same_time(now)) {
+            // the fusions a horizon's step brings are counted (they are not
+            // passed to a caller's `imu_with` callback: there is none here)
             let (counts, last) = (&mut self.counts, &mut self.last);
-            self.engine.advance(&imu, dt, &mut |fix, outcome| {
+            let stepped = self.engine.advance(&imu, dt, &mut |fix, outcome| {
                 let sensor = fix.sensor();
                 counts.count(sensor, &outcome);
                 if let Ok(r) = &outcome {
                     last[sensor.index()] = Some(*r);
                 }
-            })?;
+            });
+            if let Err(e) = stepped {
+                (self.engine, self.counts, self.last) = saved;
+                return Err(e);
+            }
         }
         // the split's end, or the filter's last step when the first pending
         // sample already ends after t

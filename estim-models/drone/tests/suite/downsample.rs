@@ -311,6 +311,7 @@ fn through_a_history_a_reading_ahead_brings_the_filter_to_it() {
     }
     assert_eq!(serde_json::to_string(&back).unwrap(), serde_json::to_string(&ins).unwrap());
     assert!(ins.set_filter_period(0.3).is_err(), "a period not shorter than the window");
+
     assert!(ins.set_filter_period(f64::NAN).is_err());
     assert!((ins.filter_period() - 0.01).abs() < 1e-15);
 }
@@ -464,14 +465,15 @@ fn edited_snapshots_are_checked() {
 }
 
 /// PX4's configuration: the delayed horizon (120 ms) with the filter at
-/// 10 ms, and a magnetometer at 70 Hz without delay, so that most of its
-/// readings arrive between the filter's steps and split them.
+/// 10 ms, and a magnetometer at 70 Hz 1 ms late, so that most of its
+/// readings fall inside the samples not yet predicted and split them
+/// (mostly keeping some pending).
 /// Over Monte-Carlo flights the filter (scored at its own time, every
 /// 0.2 s) is consistent at either rate and as accurate within 5 %.
 #[test]
-fn at_a_horizon_held_readings_keep_the_filter_consistent() {
+fn at_a_horizon_readings_between_steps_keep_the_filter_consistent() {
     let imu = ImuErrors::mems();
-    let sensors = Sensors { imu_rate: 400.0, mag: (70.0, 0.0, 0.005), ..Sensors::default() };
+    let sensors = Sensors { imu_rate: 400.0, mag: (70.0, 0.001, 0.005), ..Sensors::default() };
     let m = sensors.models();
     let trajectory = Trajectory::aggressive();
     const HORIZON_RUNS: usize = 24;
@@ -488,7 +490,8 @@ fn at_a_horizon_held_readings_keep_the_filter_consistent() {
                 let (mut sum, mut n) = (0.0, 0);
                 feed(&mut ins, &f.imu, &f, &m, GpsHandling::default(), |k, ins| {
                     // a step ended off the 10 ms grid: a reading split it
-                    if method == 1 && ins.pending_samples() == 0 && k % 4 != 3 {
+                    let end = ins.horizon().now();
+                    if method == 1 && ((end / 0.01).round() * 0.01 - end).abs() > 1e-9 {
                         splits.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     }
                     if k % 80 == 79 {
@@ -524,4 +527,46 @@ fn at_a_horizon_held_readings_keep_the_filter_consistent() {
     println!("position RMS {:.4} / {:.4} m", a / HORIZON_RUNS as f64, b / HORIZON_RUNS as f64);
     assert!((b - a).abs() < 0.05 * a, "position RMS {a} against {b}");
     assert!(splits.into_inner() > 0, "no reading ever split the pending samples");
+}
+
+/// A reading inside the pending samples splits off only those that end by
+/// its time: 400 Hz into 10 ms, seven samples (the filter at 0.01 s, three
+/// pending, the present at 0.0175 s); a baro at 0.0151 s splits off the
+/// two ending by 0.015 s and is fused there, the third stays pending, and
+/// the present does not move. Through a history and at a horizon; and at
+/// an epoch start (1.7e9 s) a reading at a sample's end is fused there,
+/// not a sample early.
+#[test]
+fn a_reading_inside_the_pending_samples_splits_off_only_those_before_it() {
+    let x0 = NavState::at_rest(UnitQuaternion::identity(), Vector3::new(0.2, 0.0, 0.4));
+    let p0 = estim_core::cov_from_std::<NavState<f64>>(&support::prior_std());
+    let still = Imu::from_rates(Vector3::zeros(), Vector3::new(0.0, 0.0, -9.80665), 0.0025);
+    let mut history = Ins::new(Eskf::new(x0, p0).unwrap(), Strapdown::px4(), 0.0, 0.3).unwrap();
+    let mut horizon = Ins::delayed(Eskf::new(x0, p0).unwrap(), Strapdown::px4(), 0.0, 0.12).unwrap();
+    history.set_filter_period(0.01).unwrap();
+    horizon.set_filter_period(0.01).unwrap();
+    for _ in 0..7 {
+        history.imu(&still, 0.0025).unwrap();
+        horizon.imu(&still, 0.0025).unwrap();
+    }
+    let check = |now: f64, filter: f64, pending: usize, engine_now: f64| {
+        assert!((now - 0.0175).abs() < 1e-12, "the present moved to {now}");
+        assert!((engine_now - filter).abs() < 1e-12 && pending == 1, "split at {engine_now}, {pending} pending");
+    };
+    assert_eq!(history.pending_samples(), 3);
+    history.baro(&Baro::px4(), 0.0151, 0.0).unwrap();
+    check(history.now(), 0.015, history.pending_samples(), history.filter_time());
+    horizon.baro(&Baro::px4(), 0.0151, 0.0).unwrap();
+    check(horizon.now(), 0.015, horizon.pending_samples(), horizon.horizon().now());
+    // at an epoch start, a reading at the present by the caller's clock
+    let start = 1.7e9;
+    for k in [7, 11, 15, 19, 23] {
+        let mut ins = Ins::new(Eskf::new(x0, p0).unwrap(), Strapdown::px4(), start, 0.3).unwrap();
+        ins.set_filter_period(0.01).unwrap();
+        for _ in 0..k {
+            ins.imu(&still, 0.0025).unwrap();
+        }
+        ins.baro(&Baro::px4(), start + k as f64 * 0.0025, 0.0).unwrap();
+        assert_eq!(ins.pending_samples(), 0, "{k} samples: fused {} s early", ins.now() - ins.filter_time());
+    }
 }
