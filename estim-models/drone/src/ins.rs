@@ -464,6 +464,10 @@ pub struct Ins<F: Estimator<State = NavState<f64>>, E = History<F, Strapdown, Fi
     /// The IMU samples since the filter's last step, combined.
     #[serde(default)]
     down: DownSampler,
+    /// Fusions a reading's split brought (at a horizon), for the next
+    /// [`Ins::imu_with`]'s callback (counted already; not in a snapshot).
+    #[serde(skip)]
+    unreported: Vec<(Sensor, Result<Fused, Error>)>,
     #[serde(skip)]
     filter: std::marker::PhantomData<F>,
 }
@@ -598,6 +602,7 @@ where
             delays: Delays::default(),
             last: [None; 8],
             down: DownSampler::default(),
+            unreported: Vec::new(),
             filter: std::marker::PhantomData,
         }
     }
@@ -746,7 +751,8 @@ where
     }
 
     /// [`Ins::imu`], passing each fusion the step brings (at a horizon) to
-    /// `fused` with its sensor, after counting it.
+    /// `fused` with its sensor, after counting it; first those that a
+    /// reading's split of the pending samples brought since the last call.
     ///
     /// # Errors
     ///
@@ -761,8 +767,12 @@ where
         // succeeded; with no period and nothing pending it is the step, as
         // it came
         if let Some((combined, step)) = self.down.completed_by(imu, dt)? {
-            let (counts, last) = (&mut self.counts, &mut self.last);
+            let (counts, last, earlier) = (&mut self.counts, &mut self.last, &mut self.unreported);
             self.engine.advance(&combined, step, &mut |fix, outcome| {
+                // what a reading's split brought first, in time order
+                for (sensor, outcome) in earlier.drain(..) {
+                    fused(sensor, &outcome);
+                }
                 let sensor = fix.sensor();
                 counts.count(sensor, &outcome);
                 if let Ok(r) = &outcome {
@@ -773,6 +783,9 @@ where
             self.down.stepped(dt);
         } else {
             self.down.add(imu, dt);
+        }
+        for (sensor, outcome) in self.unreported.drain(..) {
+            fused(sensor, &outcome);
         }
         let filter = *self.engine.filter().state();
         let process = *self.engine.process();
@@ -802,19 +815,23 @@ where
         }
         let mut down = self.down.clone();
         let saved = (self.engine.clone(), self.counts, self.last);
+        let before_take = self.unreported.len();
         if let Some((imu, dt)) = down.split(t - now, same_time(now)) {
-            // the fusions a horizon's step brings are counted (they are not
-            // passed to a caller's `imu_with` callback: there is none here)
-            let (counts, last) = (&mut self.counts, &mut self.last);
+            // the fusions a horizon's step brings are counted, and passed to
+            // the next `imu_with`'s callback
+            let (counts, last, unreported) = (&mut self.counts, &mut self.last, &mut self.unreported);
+            let before = unreported.len();
             let stepped = self.engine.advance(&imu, dt, &mut |fix, outcome| {
                 let sensor = fix.sensor();
                 counts.count(sensor, &outcome);
                 if let Ok(r) = &outcome {
                     last[sensor.index()] = Some(*r);
                 }
+                unreported.push((sensor, outcome));
             });
             if let Err(e) = stepped {
                 (self.engine, self.counts, self.last) = saved;
+                self.unreported.truncate(before);
                 return Err(e);
             }
         }
@@ -828,6 +845,7 @@ where
             }
             Err(e) => {
                 (self.engine, self.counts, self.last) = saved;
+                self.unreported.truncate(before_take);
                 Err(e)
             }
         }

@@ -570,3 +570,40 @@ fn a_reading_inside_the_pending_samples_splits_off_only_those_before_it() {
         assert_eq!(ins.pending_samples(), 0, "{k} samples: fused {} s early", ins.now() - ins.filter_time());
     }
 }
+
+/// Every fusion the horizon makes reaches `imu_with`'s callback once: over
+/// a flight with a 70 Hz magnetometer 1 ms late (half the readings split
+/// the pending samples), the callbacks equal the counts of fused, rejected
+/// and failed readings, and those the readings taken less the ones still
+/// queued at the end. (A split's own step brings fusions only when it
+/// becomes due a lag later, at another split: rare here, and passed on
+/// at the next sample.)
+#[test]
+fn fusions_a_split_brings_reach_the_callback() {
+    let imu = ImuErrors::mems();
+    let sensors = Sensors { imu_rate: 400.0, mag: (70.0, 0.001, 0.005), ..Sensors::default() };
+    let m = sensors.models();
+    let (start, f) = support::flight(777, &Trajectory::aggressive(), &imu, &sensors, 10.0);
+    let p0 = estim_core::cov_from_std::<NavState<f64>>(&support::prior_std());
+    let mut ins = Ins::delayed(Eskf::new(start, p0).unwrap(), imu.noise, 0.0, 0.12).unwrap();
+    ins.set_filter_period(0.01).unwrap();
+    let (mut callbacks, mut taken, mut next, mut splits) = (0, 0, 0, 0);
+    for s in &f.imu {
+        ins.imu_with(&s.imu, s.dt, |_, _| callbacks += 1).unwrap();
+        while next < f.mag.len() && f.mag[next].arrives <= s.time + 1e-9 {
+            let before = ins.pending_samples();
+            ins.mag(&m.mag, f.mag[next].valid, f.mag[next].value).unwrap();
+            splits += usize::from(ins.pending_samples() < before);
+            (next, taken) = (next + 1, taken + 1);
+        }
+    }
+    let c = ins.counts();
+    let outcomes: usize = Sensor::ALL.iter().map(|&s| c.fused(s) + c.rejected(s) + c.failed(s)).sum();
+    let queued = ins.horizon().pending();
+    println!(
+        "{taken} readings taken, {outcomes} outcomes counted, {callbacks} callbacks, {queued} queued; {splits} splits"
+    );
+    assert_eq!(outcomes + queued, taken);
+    assert_eq!(callbacks, outcomes);
+    assert!(splits > taken / 4, "{splits} splits");
+}
