@@ -121,7 +121,7 @@ where
         let packing = Packing::of(&rows, D);
         // the Jacobian is written in place: returned through the passes it
         // was copied at each (a 23-state F is 4 kB)
-        let mut jacobian = SMatrix::<f64, MD, D>::zeros();
+        let mut jacobian = crate::linalg::zeroed::<MD, D>();
         let packed = match packing.width {
             4 => packed_pass::<S, O, G, D, MD, 4>(g, x, &packing, &mut jacobian),
             8 => packed_pass::<S, O, G, D, MD, 8>(g, x, &packing, &mut jacobian),
@@ -488,7 +488,7 @@ where
     G: Fn(&S) -> O,
 {
     let gx = g(x);
-    let mut j = SMatrix::<f64, MD, D>::zeros();
+    let mut j = crate::linalg::zeroed::<MD, D>();
     for k in 0..D {
         let mut d = SVector::<f64, D>::zeros();
         d[k] = step;

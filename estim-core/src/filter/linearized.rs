@@ -68,7 +68,7 @@ pub(crate) fn gain<const D: usize, const M: usize>(
     let k = if D >= SPARSE_FROM {
         ldl.solve_rows(pxz)
     } else {
-        let mut k = SMatrix::<f64, D, M>::zeros();
+        let mut k = crate::linalg::zeroed::<D, M>();
         for r in 0..D {
             k.set_row(r, &ldl.solve(&pxz.row(r).transpose()).transpose());
         }
@@ -354,7 +354,7 @@ fn sum_of_products<const D: usize, const M: usize>(
     c: &SMatrix<f64, D, M>,
     d: &SMatrix<f64, D, M>,
 ) -> SMatrix<f64, D, D> {
-    let mut out = SMatrix::<f64, D, D>::zeros();
+    let mut out = crate::linalg::zeroed::<D, D>();
     for j in 0..D {
         for i in 0..=j {
             let v =
@@ -419,7 +419,7 @@ impl<S: State<Dim = Const<D>>, const D: usize> Belief<S> {
         check_process_noise(q)?;
         fx.normalize();
         // Q's upper triangle, mirrored (checked symmetric above)
-        let mut p = SMatrix::<f64, D, D>::zeros();
+        let mut p = crate::linalg::zeroed::<D, D>();
         congruence_plus_into(f, self.covariance(), Some(q), structure, &mut p);
         if !(fx.is_finite() && upper_finite(&p)) {
             // name the culprit; the hot path above checked only the result

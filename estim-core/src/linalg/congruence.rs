@@ -43,7 +43,7 @@ pub(crate) fn congruence_plus<const R: usize, const C: usize>(
     p: &SMatrix<f64, C, C>,
     q: Option<&SMatrix<f64, R, R>>,
 ) -> SMatrix<f64, R, R> {
-    let mut out = SMatrix::<f64, R, R>::zeros();
+    let mut out = super::zeroed::<R, R>();
     congruence_plus_into(a, p, q, Structure::Unknown, &mut out);
     out
 }
@@ -344,7 +344,7 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
         // zeroed, then each column written where it stays (built from an
         // array of columns, the matrix was copied twice into place: a
         // sixth of a 15-state prediction's time)
-        let mut pa = SMatrix::<f64, C, R>::zeros();
+        let mut pa = super::zeroed::<C, R>();
         for (i, column) in pa.as_mut_slice().chunks_exact_mut(C).enumerate() {
             if let Some(column) = column.first_chunk_mut::<C>() {
                 self.p_at_column(a, p, i, column);
@@ -381,7 +381,12 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
                 const BLOCK: usize = 8;
                 let row = self.row(i);
                 let full = C / BLOCK * BLOCK;
-                for start in (0..full).step_by(BLOCK) {
+                // the last block overlaps the one before when BLOCK does not
+                // divide C: its first entries are summed twice, the same
+                // terms in the same order, so to the same numbers (a scalar
+                // tail of 7 for 23 states was 7 % of the prediction, perf)
+                let last = (full < C).then_some(C - BLOCK);
+                for start in (0..full).step_by(BLOCK).chain(last) {
                     let mut sum = [0.0; BLOCK];
                     for k in row {
                         let aik = a[(i, k)];
@@ -393,13 +398,6 @@ impl<const R: usize, const C: usize> Pattern<R, C> {
                         }
                     }
                     out[start..start + BLOCK].copy_from_slice(&sum);
-                }
-                let tail = &mut out[full..];
-                for k in row {
-                    let (aik, column) = (a[(i, k)], &p[k * C + full..(k + 1) * C]);
-                    for (o, v) in tail.iter_mut().zip(column) {
-                        *o += aik * v;
-                    }
                 }
             }
         }

@@ -40,7 +40,7 @@ pub(crate) fn ud_factor<const N: usize>(p: &SMatrix<f64, N, N>) -> Option<SMatri
 /// bounded by `p`'s entries, so no intermediate overflows where `p` does
 /// not.
 fn factor_within<const N: usize>(p: &SMatrix<f64, N, N>, tolerance: f64) -> Option<SMatrix<f64, N, N>> {
-    let mut ud = SMatrix::<f64, N, N>::zeros();
+    let mut ud = super::zeroed::<N, N>();
     for j in (0..N).rev() {
         // w_k = U_jk d_k, a residual of p's row j (bounded by it)
         let w: [f64; N] = std::array::from_fn(|k| if k > j { ud[(j, k)] * ud[(k, k)] } else { 0.0 });
@@ -73,7 +73,7 @@ fn factor_within<const N: usize>(p: &SMatrix<f64, N, N>, tolerance: f64) -> Opti
 /// reaches rows and columns up to `k` only), then mirrored. `N³ / 6`
 /// multiply-adds.
 pub(crate) fn ud_product<const N: usize>(ud: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
-    let mut p = SMatrix::<f64, N, N>::zeros();
+    let mut p = super::zeroed::<N, N>();
     for k in 0..N {
         let dk = ud[(k, k)];
         if dk == 0.0 {
@@ -130,7 +130,7 @@ pub(crate) fn thornton<const N: usize>(
     // the rows of W as the columns of Wᵀ = [(F U)ᵀ; U_Qᵀ], contiguous
     let mut a = (f * unit_upper(ud)).transpose();
     let mut b = unit_upper(q).transpose();
-    let mut out = SMatrix::<f64, N, N>::zeros();
+    let mut out = super::zeroed::<N, N>();
     for j in (0..N).rev() {
         let (ca, cb): ([f64; N], [f64; N]) = {
             let (aj, bj) = (a.column(j), b.column(j));

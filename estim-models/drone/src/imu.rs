@@ -193,7 +193,7 @@ impl Process for Strapdown {
                 variances[i] = variance;
             }
         }
-        SMatrix::from_diagonal(&variances)
+        estim_core::linalg::diagonal(&variances)
     }
 
     fn jacobian(&self, x: &NavState<f64>, imu: &Imu, dt: f64) -> Option<SMatrix<f64, 23, 23>> {
@@ -215,7 +215,7 @@ impl Strapdown {
         let half = rotation(&(dang * 0.5));
         let mid = x.attitude.to_rotation_matrix().matrix() * half;
         let (a, v, p, bg, ba) = (0, 3, 6, 9, 12);
-        let mut f = SMatrix::<f64, 23, 23>::identity();
+        let mut f = estim_core::linalg::diagonal(&SVector::<f64, 23>::repeat(1.0));
         f.fixed_view_mut::<3, 3>(a, a).copy_from(&rotation(&dang).transpose());
         f.fixed_view_mut::<3, 3>(a, bg).copy_from(&(-right_jacobian(&dang) * dt));
         let dv_dtheta = -mid * skew(&dvel) * half.transpose();
