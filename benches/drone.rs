@@ -100,37 +100,57 @@ fn bench_drone(c: &mut Criterion) {
     g.finish();
 }
 
-/// The hour: simulated once (not timed), then fed whole per iteration.
-fn bench_hour(c: &mut Criterion) {
-    use estim::drone::sim::{GpsHandling, ImuErrors, Sensors, Trajectory, aligned_prior, feed, monte_carlo_flight};
+/// A simulated flight of the aggressive figure-eight at 400 Hz (GPS 10 Hz
+/// 110 ms late, baro and magnetometer 50 Hz), `seconds` long from `seed`:
+/// its start, its readings, the prior's covariance and the sensor models.
+fn flight(
+    seconds: f64,
+    seed: u64,
+) -> (NavState<f64>, estim::drone::sim::Flight, SMatrix<f64, 23, 23>, estim::drone::sim::SensorModels) {
+    use estim::drone::sim::{ImuErrors, Sensors, Trajectory, aligned_prior, monte_carlo_flight};
     use rand::SeedableRng;
     use rand_distr::{Distribution, StandardNormal};
     let sensors = Sensors { imu_rate: 400.0, ..Sensors::default() };
-    let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
     let (start, flight) = monte_carlo_flight(
         &Trajectory::aggressive(),
         &ImuErrors::mems(),
         &sensors,
         &aligned_prior(),
-        3600.0,
+        seconds,
         &mut normal,
     );
-    let p0 = estim::cov_from_std::<NavState<f64>>(&aligned_prior());
-    let models = sensors.models();
+    (start, flight, estim::cov_from_std::<NavState<f64>>(&aligned_prior()), sensors.models())
+}
+
+/// The flight through the INS at PX4's delayed horizon (120 ms), the
+/// filter at `period` (0: every sample), checked to have ended within
+/// `tolerance` m of the truth (a run that went wrong must not pass for a
+/// fast one).
+fn fly(
+    start: NavState<f64>,
+    flight: &estim::drone::sim::Flight,
+    p0: SMatrix<f64, 23, 23>,
+    models: &estim::drone::sim::SensorModels,
+    period: f64,
+    tolerance: f64,
+) -> usize {
+    use estim::drone::sim::{GpsHandling, feed};
+    let mut ins = estim::drone::Ins::delayed(Eskf::new(start, p0).unwrap(), Strapdown::px4(), 0.0, 0.12).unwrap();
+    ins.set_filter_period(period).unwrap();
+    feed(&mut ins, &flight.imu, flight, models, GpsHandling::default(), |_, _| {}).unwrap();
+    let truth = flight.truth.last().unwrap();
+    assert!((ins.output().position - truth.position).norm() < tolerance);
+    ins.counts().fused(estim::drone::Sensor::GpsPosition)
+}
+
+/// The hour: simulated once (not timed), then fed whole per iteration.
+fn bench_hour(c: &mut Criterion) {
+    let (start, flight, p0, models) = flight(3600.0, 7);
     let mut g = c.benchmark_group("drone-23");
     g.sample_size(10);
-    g.bench_function("hour-400hz/horizon", |b| {
-        b.iter(|| {
-            let mut ins =
-                estim::drone::Ins::delayed(Eskf::new(start, p0).unwrap(), Strapdown::px4(), 0.0, 0.12).unwrap();
-            feed(&mut ins, &flight.imu, &flight, &models, GpsHandling::default(), |_, _| {}).unwrap();
-            // a run that went wrong must not pass for a fast one
-            let truth = flight.truth.last().unwrap();
-            assert!((ins.output().position - truth.position).norm() < 5.0);
-            black_box(ins.counts().fused(estim::drone::Sensor::GpsPosition))
-        })
-    });
+    g.bench_function("hour-400hz/horizon", |b| b.iter(|| black_box(fly(start, &flight, p0, &models, 0.0, 5.0))));
     g.finish();
 }
 
@@ -141,40 +161,14 @@ fn bench_hour(c: &mut Criterion) {
 /// the IMU down-sampled to 100 Hz) and at every sample. Criterion's
 /// throughput gives the time per IMU sample.
 fn bench_pipeline(c: &mut Criterion) {
-    use estim::drone::sim::{GpsHandling, ImuErrors, Sensors, Trajectory, aligned_prior, feed, monte_carlo_flight};
-    use rand::SeedableRng;
-    use rand_distr::{Distribution, StandardNormal};
-    let sensors = Sensors { imu_rate: 400.0, ..Sensors::default() };
-    let mut rng = rand::rngs::StdRng::seed_from_u64(11);
-    let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
-    let (start, flight) = monte_carlo_flight(
-        &Trajectory::aggressive(),
-        &ImuErrors::mems(),
-        &sensors,
-        &aligned_prior(),
-        60.0,
-        &mut normal,
-    );
-    let p0 = estim::cov_from_std::<NavState<f64>>(&aligned_prior());
-    let models = sensors.models();
+    let (start, flight, p0, models) = flight(60.0, 11);
     let mut g = c.benchmark_group("drone-23/pipeline");
     g.sample_size(20);
     g.throughput(criterion::Throughput::Elements(flight.imu.len() as u64));
     for (name, period) in
         [("imu400-filter100-gps10-baro50-mag50/horizon", 0.01), ("imu400-filter400-gps10-baro50-mag50/horizon", 0.0)]
     {
-        g.bench_function(name, |b| {
-            b.iter(|| {
-                let mut ins =
-                    estim::drone::Ins::delayed(Eskf::new(start, p0).unwrap(), Strapdown::px4(), 0.0, 0.12).unwrap();
-                ins.set_filter_period(period).unwrap();
-                feed(&mut ins, &flight.imu, &flight, &models, GpsHandling::default(), |_, _| {}).unwrap();
-                // a run that went wrong must not pass for a fast one
-                let truth = flight.truth.last().unwrap();
-                assert!((ins.output().position - truth.position).norm() < 2.0);
-                black_box(ins.counts().fused(estim::drone::Sensor::GpsPosition))
-            })
-        });
+        g.bench_function(name, |b| b.iter(|| black_box(fly(start, &flight, p0, &models, period, 2.0))));
     }
     g.finish();
 }

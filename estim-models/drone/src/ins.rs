@@ -543,6 +543,15 @@ impl Delays {
     }
 }
 
+/// A fusion's outcome into the counts and, when it has a report, the
+/// sensor's latest.
+fn record(counts: &mut Counts, last: &mut [Option<Fused>; 8], sensor: Sensor, outcome: &Result<Fused, Error>) {
+    counts.count(sensor, outcome);
+    if let Ok(r) = outcome {
+        last[sensor.index()] = Some(*r);
+    }
+}
+
 /// An [`Ins`] at PX4's delayed horizon ([`Ins::delayed`]).
 pub type DelayedIns<F> = Ins<F, Horizon<F, Strapdown, Fix>>;
 
@@ -774,10 +783,7 @@ where
                     fused(sensor, &outcome);
                 }
                 let sensor = fix.sensor();
-                counts.count(sensor, &outcome);
-                if let Ok(r) = &outcome {
-                    last[sensor.index()] = Some(*r);
-                }
+                record(counts, last, sensor, &outcome);
                 fused(sensor, &outcome);
             })?;
             self.down.stepped(dt);
@@ -823,10 +829,7 @@ where
             let before = unreported.len();
             let stepped = self.engine.advance(&imu, dt, &mut |fix, outcome| {
                 let sensor = fix.sensor();
-                counts.count(sensor, &outcome);
-                if let Ok(r) = &outcome {
-                    last[sensor.index()] = Some(*r);
-                }
+                record(counts, last, sensor, &outcome);
                 unreported.push((sensor, outcome));
             });
             if let Err(e) = stepped {
@@ -865,8 +868,7 @@ where
 
     fn receipt(&mut self, sensor: Sensor, receipt: &E::Receipt) {
         if let Some(r) = E::report(receipt) {
-            self.counts.count(sensor, &Ok(*r));
-            self.last[sensor.index()] = Some(*r);
+            record(&mut self.counts, &mut self.last, sensor, &Ok(*r));
         }
     }
 

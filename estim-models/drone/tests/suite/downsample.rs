@@ -158,6 +158,17 @@ fn a_period_of_zero_passes_samples_through_and_bad_input_changes_nothing() {
 
 const RUNS: usize = 40;
 
+/// Prints the card and checks every method's mean NEES lies in its 95 %
+/// chi-square band (the closed form: N × mean NEES ~ χ²(23 N)).
+fn consistent(card: &Scorecard<NavState<f64>>) {
+    println!("{}", card.table(0.95).unwrap());
+    for summary in card.summary(0.95).unwrap() {
+        let nees = summary.nees.unwrap();
+        let (name, v, low, high) = (&summary.name, nees.value, nees.low, nees.high);
+        assert!(nees.inside(), "{name}: mean NEES {v:.2} outside [{low:.2}, {high:.2}]");
+    }
+}
+
 /// The INS over a flight at every sample (method 0) and at a 10 ms filter
 /// period (method 1), through a history, scored at each 0.2 s (a whole
 /// number of filter steps at 400 Hz and at 250 Hz). Returns each method's
@@ -212,19 +223,7 @@ fn a_filter_period_changes_neither_accuracy_nor_consistency() {
             Ok::<(), ()>(())
         })
         .unwrap();
-    println!("{}", card.table(0.95).unwrap());
-    let s = card.summary(0.95).unwrap();
-    for summary in &s {
-        let nees = summary.nees.unwrap();
-        assert!(
-            nees.inside(),
-            "{}: mean NEES {:.2} outside [{:.2}, {:.2}]",
-            summary.name,
-            nees.value,
-            nees.low,
-            nees.high
-        );
-    }
+    consistent(&card);
     let per_run = per_run.into_inner().unwrap();
     for (q, what) in ["position", "attitude"].into_iter().enumerate() {
         let d: Vec<f64> = per_run.iter().map(|r| r[1][q] - r[0][q]).collect();
@@ -510,18 +509,7 @@ fn at_a_horizon_readings_between_steps_keep_the_filter_consistent() {
             Ok::<(), ()>(())
         })
         .unwrap();
-    println!("{}", card.table(0.95).unwrap());
-    for summary in card.summary(0.95).unwrap() {
-        let nees = summary.nees.unwrap();
-        assert!(
-            nees.inside(),
-            "{}: mean NEES {:.2} outside [{:.2}, {:.2}]",
-            summary.name,
-            nees.value,
-            nees.low,
-            nees.high
-        );
-    }
+    consistent(&card);
     let rms = rms.into_inner().unwrap();
     let (a, b) = rms.iter().fold((0.0, 0.0), |(a, b), r| (a + r[0], b + r[1]));
     println!("position RMS {:.4} / {:.4} m", a / HORIZON_RUNS as f64, b / HORIZON_RUNS as f64);
