@@ -63,7 +63,9 @@ use serde::{Deserialize, Serialize};
 /// came.
 ///
 /// Cost: one quaternion exponential and product and one rotation per
-/// sample; a logarithm per emitted sample.
+/// sample, and the sample kept (a push onto a vector that keeps its
+/// capacity); a logarithm per emitted sample; a split sums the samples
+/// pending again.
 ///
 /// ```
 /// use estim_drone::{DownSampler, Imu};
