@@ -609,9 +609,15 @@ pub struct Start {
     pub index: usize,
     /// Its time, s.
     pub t: f64,
-    /// Body to NED: roll and pitch from the mean specific force, yaw the
-    /// magnetic heading of the mean field levelled by them.
+    /// Body to NED at the window's end: roll and pitch from the mean
+    /// specific force, yaw the magnetic heading of the mean field levelled
+    /// by them, each sample first turned into the end's body frame by the
+    /// gyro (a start while turning).
     pub attitude: UnitQuaternion<f64>,
+    /// The attitude's initial deviation, rad: PX4's `EKF2_ANGERR_INIT`
+    /// (0.1), or more when the window's specific force varied, the angle
+    /// its spread makes with gravity (a start in motion).
+    pub attitude_std: f64,
     /// The mean magnetometer reading, gauss (body).
     pub field: Vector3<f64>,
     /// Whether PX4's at-rest test held through the window.
@@ -653,8 +659,30 @@ impl Start {
         }
         let still = rest.last_move() < t_first;
         let n = window.len() as f64;
-        let accel = window.iter().fold(Vector3::zeros(), |a, r| a + r.accel) / n;
-        let mags: Vec<Vector3<f64>> = flight.mag.iter().filter(|m| m.0 <= end).map(|m| m.1).collect();
+        // each row's samples seen in the body's frame at the window's end,
+        // turned by the gyro's rotation since (its bias taken as zero), so
+        // that a start while turning levels and heads the end of the window
+        // rather than its average; `to_end[k]` takes row k's body to the
+        // end's (q_end = q_k to_end[k])
+        // (a still window did not turn: there the gyro would add only its
+        // bias, a tenth of a degree over the second)
+        let mut to_end = vec![UnitQuaternion::identity(); window.len()];
+        if !still {
+            for k in (0..window.len().saturating_sub(1)).rev() {
+                to_end[k] = exp_rotation(&window[k + 1].sample().delta_angle) * to_end[k + 1];
+            }
+        }
+        let in_end = |k: usize, v: &Vector3<f64>| to_end[k].inverse_transform_vector(v);
+        let forces: Vec<Vector3<f64>> = window.iter().enumerate().map(|(k, r)| in_end(k, &r.accel)).collect();
+        let accel = forces.iter().fold(Vector3::zeros(), |a, f| a + f) / n;
+        // what the accelerometer read beyond gravity while the window lasted
+        // bounds the levelling's error: the attitude's initial deviation
+        // (PX4's EKF2_ANGERR_INIT when still)
+        let spread = (forces.iter().map(|f| (f - accel).norm_squared()).sum::<f64>() / n).sqrt();
+        let attitude_std = ANGLE_INIT.max(spread.atan2(estim::drone::GRAVITY));
+        let row_at = |t: f64| window.partition_point(|r| r.t <= t).saturating_sub(1);
+        let mags: Vec<Vector3<f64>> =
+            flight.mag.iter().filter(|m| m.0 <= end).map(|m| in_end(row_at(m.0), &m.1)).collect();
         if mags.is_empty() {
             return Err(Box::new(DataError::TooShort { what: "no magnetometer sample in the first second" }));
         }
@@ -689,7 +717,7 @@ impl Start {
                 dt: window.iter().map(|r| r.gyro_dt).sum::<f64>() / n,
             });
         }
-        Ok(Self { index, t: flight.imu[index].t, attitude, field, still, noise })
+        Ok(Self { index, t: flight.imu[index].t, attitude, attitude_std, field, still, noise })
     }
 }
 
@@ -811,7 +839,7 @@ pub fn error_state(
     let x0 = NavState::at_rest(start.attitude, start.attitude * start.field);
     let mut p0 = SVector::<f64, 23>::zeros();
     let mut set = |range: std::ops::Range<usize>, std: f64| range.for_each(|i| p0[i] = std * std);
-    set(NavState::<f64>::ATTITUDE, ANGLE_INIT);
+    set(NavState::<f64>::ATTITUDE, start.attitude_std);
     set(NavState::<f64>::VELOCITY, VELOCITY_INIT);
     set(NavState::<f64>::POSITION, POSITION_INIT);
     set(NavState::<f64>::GYRO_BIAS, GYRO_BIAS_INIT);
@@ -1135,6 +1163,11 @@ pub struct Outcome {
 /// axes.
 pub fn evaluate(dir: &Path, three_axis: bool) -> Result<Outcome, Box<dyn Error>> {
     let flight = if dir.is_file() { Flight::load_ulog(dir)? } else { Flight::load(dir)? };
+    evaluate_flight(flight, three_axis)
+}
+
+/// [`evaluate`] on a flight already read (a part of one, say).
+pub fn evaluate_flight(flight: Flight, three_axis: bool) -> Result<Outcome, Box<dyn Error>> {
     if flight.mag.is_empty() {
         return Err(Box::new(DataError::TooShort { what: "no magnetometer samples" }));
     }

@@ -299,3 +299,40 @@ fn current_layout(n: u64, step: u64, declination: f32, predict_us: i32) -> Vec<u
     }
     f
 }
+
+/// Started in motion: the sample flight from 2.8 s on, inside the 3.5 s
+/// in which the board is turned by hand (up to 2.8 rad/s), so the start
+/// window is not still. The start levels and heads the window's end, each
+/// sample turned into the end's frame by the gyro: against EKF2's own
+/// attitude then (the reference, from the whole log), the start must lie
+/// within three of its own stated deviations (levelling the window's
+/// average instead, as before, put it 20 deg off against a 5.7 deg
+/// deviation). The complementary filter started there stays within 0.5,
+/// 0.5 and 3 deg RMS of EKF2 over the rest of the flight (it was 2.4, 0.4
+/// and 4.3 from the average's start).
+#[test]
+fn a_start_in_motion_levels_the_end_of_its_window() {
+    let dir = Path::new(px4_flight::DEFAULT_DIR);
+    if !dir.join("sample_sensor_combined_0.csv").is_file() {
+        println!("skipped: no PX4 log at {}", dir.display());
+        return;
+    }
+    let mut flight = Flight::load(dir).unwrap();
+    let from = 2.8;
+    flight.imu.retain(|r| r.t >= from);
+    flight.mag.retain(|m| m.0 >= from);
+    flight.baro.retain(|b| b.0 >= from);
+    let o = px4_flight::evaluate_flight(flight, false).unwrap();
+    assert!(!o.start.still, "the start window is in motion");
+    let px4 = px4_flight::px4_at(&o.flight.px4, o.start.t).unwrap();
+    let off = o.start.attitude.angle_to(&px4);
+    let cf = o.cf_vs_px4.rms;
+    println!(
+        "start in motion at {from} s: {:.2} deg from EKF2 (deviation {:.2} deg); complementary {cf:?} deg; error-state {:?} deg",
+        off.to_degrees(),
+        o.start.attitude_std.to_degrees(),
+        o.ours_vs_px4.rms
+    );
+    assert!(off < 3.0 * o.start.attitude_std, "{} deg off", off.to_degrees());
+    assert!(cf[0] < 0.5 && cf[1] < 0.5 && cf[2] < 3.0, "{cf:?}");
+}
