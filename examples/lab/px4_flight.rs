@@ -896,88 +896,87 @@ pub fn error_state(
         let imu = row.sample();
         let step = down.push(&imu, row.gyro_dt)?;
         let at_rest = rest.step(row.t, &imu, row.gyro_dt);
-        let Some((combined, dt)) = step else {
-            // between the filter's steps: its attitude brought forward by
-            // the rows since (bias-corrected), its deviations as they are
-            let (pending, dt) = down.combined();
-            let turn = pending.delta_angle - f.state().gyro_bias * dt;
-            let p = f.covariance();
-            let a = NavState::<f64>::ATTITUDE.start;
-            run.track.push((row.t, f.state().attitude * exp_rotation(&turn)));
-            run.sigma.push([p[(a, a)].sqrt(), p[(a + 1, a + 1)].sqrt(), p[(a + 2, a + 2)].sqrt()]);
-            run.at_rest.push(at_rest);
-            if at_rest {
-                rate_sum += imu.delta_angle;
-                rate_time += row.gyro_dt;
+        if let Some((combined, dt)) = step {
+            f.predict(&process, &combined, dt)?;
+            // the verdict's changes are taken at the filter's steps
+            if at_rest != was_at_rest {
+                let p = f.state().position;
+                last_known = Vector2::new(p.x, p.y);
+                (rate_sum, rate_time) = (Vector3::zeros(), 0.0);
+                was_at_rest = at_rest;
             }
-            continue;
-        };
-        f.predict(&process, &combined, dt)?;
-        if at_rest != was_at_rest {
-            let p = f.state().position;
-            last_known = Vector2::new(p.x, p.y);
-            (rate_sum, rate_time) = (Vector3::zeros(), 0.0);
-            was_at_rest = at_rest;
         }
         if at_rest {
             rate_sum += imu.delta_angle;
             rate_time += row.gyro_dt;
         }
-        // every magnetometer sample up to now, as a heading
-        while let Some(&&(t, field)) = mag.peek() {
-            if t > row.t {
-                break;
+        // the readings are fused at the filter's steps
+        if step.is_some() {
+            // every magnetometer sample up to now, as a heading
+            while let Some(&&(t, field)) = mag.peek() {
+                if t > row.t {
+                    break;
+                }
+                mag.next();
+                let accepted = match fusion {
+                    MagFusion::Heading => {
+                        let z = MagHeading::heading_of(&f.state().attitude, &field, flight.settings.declination);
+                        let report = f.update(&heading, &Angle(z))?;
+                        run.mag_check.record(&report)?;
+                        report.accepted
+                    }
+                    MagFusion::ThreeAxis => {
+                        let report = f.update(&magnetometer, &field)?;
+                        run.mag_check.record(&report)?;
+                        report.accepted
+                    }
+                };
+                if accepted {
+                    run.mag_fused += 1;
+                } else {
+                    run.mag_rejected += 1;
+                }
             }
-            mag.next();
-            let accepted = match fusion {
-                MagFusion::Heading => {
-                    let z = MagHeading::heading_of(&f.state().attitude, &field, flight.settings.declination);
-                    let report = f.update(&heading, &Angle(z))?;
-                    run.mag_check.record(&report)?;
-                    report.accepted
+            while let Some(&&(t, alt)) = baro.peek() {
+                if t > row.t {
+                    break;
                 }
-                MagFusion::ThreeAxis => {
-                    let report = f.update(&magnetometer, &field)?;
-                    run.mag_check.record(&report)?;
-                    report.accepted
+                baro.next();
+                let report = f.update(&baro_model, &(alt - baro_zero.unwrap_or(alt)))?;
+                if report.accepted {
+                    run.baro.0 += 1;
+                } else {
+                    run.baro.1 += 1;
                 }
-            };
-            if accepted {
-                run.mag_fused += 1;
-            } else {
-                run.mag_rejected += 1;
+            }
+            if row.t >= next_aiding {
+                next_aiding += AIDING_INTERVAL;
+                let std = if at_rest { FAKE_POSITION_AT_REST } else { FAKE_POSITION_MOVING };
+                f.update(&FakePosition { std }, &last_known)?;
+                run.aiding.2 += 1;
+                if at_rest {
+                    f.update(&ZeroVelocity { std: ZERO_VELOCITY_STD }, &Vector3::zeros())?;
+                    run.aiding.0 += 1;
+                    if rate_time > 0.5 * AIDING_INTERVAL {
+                        f.update(&ZeroRotation::px4(), &(rate_sum / rate_time))?;
+                        run.aiding.1 += 1;
+                    }
+                    (rate_sum, rate_time) = (Vector3::zeros(), 0.0);
+                }
             }
         }
-        while let Some(&&(t, alt)) = baro.peek() {
-            if t > row.t {
-                break;
+        // the filter's attitude, brought forward between its steps by the
+        // rows since (bias-corrected); its deviations as they are
+        let attitude = match down.samples() {
+            0 => f.state().attitude,
+            _ => {
+                let (pending, dt) = down.combined();
+                f.state().attitude * exp_rotation(&(pending.delta_angle - f.state().gyro_bias * dt))
             }
-            baro.next();
-            let report = f.update(&baro_model, &(alt - baro_zero.unwrap_or(alt)))?;
-            if report.accepted {
-                run.baro.0 += 1;
-            } else {
-                run.baro.1 += 1;
-            }
-        }
-        if row.t >= next_aiding {
-            next_aiding += AIDING_INTERVAL;
-            let std = if at_rest { FAKE_POSITION_AT_REST } else { FAKE_POSITION_MOVING };
-            f.update(&FakePosition { std }, &last_known)?;
-            run.aiding.2 += 1;
-            if at_rest {
-                f.update(&ZeroVelocity { std: ZERO_VELOCITY_STD }, &Vector3::zeros())?;
-                run.aiding.0 += 1;
-                if rate_time > 0.5 * AIDING_INTERVAL {
-                    f.update(&ZeroRotation::px4(), &(rate_sum / rate_time))?;
-                    run.aiding.1 += 1;
-                }
-                (rate_sum, rate_time) = (Vector3::zeros(), 0.0);
-            }
-        }
+        };
         let p = f.covariance();
         let a = NavState::<f64>::ATTITUDE.start;
-        run.track.push((row.t, f.state().attitude));
+        run.track.push((row.t, attitude));
         run.sigma.push([p[(a, a)].sqrt(), p[(a + 1, a + 1)].sqrt(), p[(a + 2, a + 2)].sqrt()]);
         run.at_rest.push(at_rest);
     }

@@ -97,16 +97,17 @@ pub struct DownSampler {
     /// reading split off does not move the periods' grid.
     #[serde(default)]
     phase: f64,
-    /// Their combination so far: `A`, the rotation from the body at the
-    /// interval's start to the body now,
+    /// Their combination so far (derived from them: not in a snapshot).
     #[serde(skip)]
-    rotation: UnitQuaternion<f64>,
-    /// the delta velocities in the start frame,
-    #[serde(skip)]
-    velocity: Vector3<f64>,
-    /// and the time, s.
-    #[serde(skip)]
-    dt: f64,
+    sum: Sum,
+}
+
+/// What taking a sample would do ([`DownSampler::completed_by`]).
+pub(crate) enum Next {
+    /// The sample completes a step: this one.
+    Step(Imu, f64),
+    /// The sample stays pending, the combination then this.
+    Pending(Sum),
 }
 
 impl DownSampler {
@@ -139,7 +140,7 @@ impl DownSampler {
 
     /// The time the samples taken since the last emitted one span, s.
     pub fn pending(&self) -> f64 {
-        self.dt
+        self.sum.dt
     }
 
     /// How many samples were taken since the last emitted one.
@@ -161,13 +162,16 @@ impl DownSampler {
     /// taken into a sum, it would make every later step fail. The
     /// down-sampler is unchanged on error.
     pub fn push(&mut self, imu: &Imu, dt: f64) -> Result<Option<(Imu, f64)>, Error> {
-        let step = self.completed_by(imu, dt)?;
-        if step.is_some() {
-            self.stepped(dt);
-        } else {
-            self.add(imu, dt);
-        }
-        Ok(step)
+        Ok(match self.completed_by(imu, dt)? {
+            Next::Step(imu, step) => {
+                self.stepped(dt);
+                Some((imu, step))
+            }
+            Next::Pending(sum) => {
+                self.keep(sum, imu, dt);
+                None
+            }
+        })
     }
 
     /// Whether a sample of interval `dt` ends the current period.
@@ -185,43 +189,54 @@ impl DownSampler {
         self.clear();
     }
 
-    /// What [`DownSampler::push`] would return, without taking the sample:
-    /// the step it completes, if any (an [`Ins`](crate::Ins) takes it only
-    /// once the step has been predicted).
+    /// What [`DownSampler::push`] would do, without taking the sample: the
+    /// step it completes, or the combination it leaves pending (an
+    /// [`Ins`](crate::Ins) takes it with [`DownSampler::stepped`] only once
+    /// the step has been predicted, or with [`DownSampler::keep`]).
     ///
     /// # Errors
     ///
     /// As [`DownSampler::push`].
-    pub(crate) fn completed_by(&self, imu: &Imu, dt: f64) -> Result<Option<(Imu, f64)>, Error> {
+    pub(crate) fn completed_by(&self, imu: &Imu, dt: f64) -> Result<Next, Error> {
         Self::check(imu, dt)?;
         let turned = |q: &UnitQuaternion<f64>| q.imag().norm_squared() >= SIN_HALF_MAX_ANGLE * SIN_HALF_MAX_ANGLE;
         if self.samples.is_empty() && (self.ends_period(dt) || turned(&exp_rotation(&(imu.delta_angle * 0.5)))) {
             // a sample that is a whole step by itself, as it came (its
             // combination is itself, but the exponential and logarithm
             // would change it by rounding)
-            return Ok(Some((*imu, dt)));
+            return Ok(Next::Step(*imu, dt));
         }
         Self::check_combinable(imu)?;
-        let mut sum = Sum { rotation: self.rotation, velocity: self.velocity, dt: self.dt };
+        let mut sum = self.sum;
         sum.add(imu, dt);
-        Ok((self.ends_period(dt) || turned(&sum.rotation)).then(|| sum.combined()))
+        if self.ends_period(dt) || turned(&sum.rotation) {
+            let (imu, step) = sum.combined();
+            Ok(Next::Step(imu, step))
+        } else {
+            Ok(Next::Pending(sum))
+        }
     }
 
-    /// Takes `imu` into the sum (checked by [`DownSampler::completed_by`]).
-    pub(crate) fn add(&mut self, imu: &Imu, dt: f64) {
-        let mut sum = Sum { rotation: self.rotation, velocity: self.velocity, dt: self.dt };
-        sum.add(imu, dt);
-        (self.rotation, self.velocity, self.dt) = (sum.rotation, sum.velocity, sum.dt);
+    /// Takes `imu`, pending, with `sum` the combination
+    /// [`DownSampler::completed_by`] gave for it.
+    pub(crate) fn keep(&mut self, sum: Sum, imu: &Imu, dt: f64) {
+        self.sum = sum;
         self.samples.push((*imu, dt));
         self.phase += dt;
+    }
+
+    /// Takes `imu` into the sum (checked as [`DownSampler::completed_by`]
+    /// checks it).
+    fn add(&mut self, imu: &Imu, dt: f64) {
+        let mut sum = self.sum;
+        sum.add(imu, dt);
+        self.keep(sum, imu, dt);
     }
 
     /// The samples so far dropped (the period's phase kept).
     fn clear(&mut self) {
         self.samples.clear();
-        self.rotation = UnitQuaternion::identity();
-        self.velocity = Vector3::zeros();
-        self.dt = 0.0;
+        self.sum = Sum::default();
     }
 
     /// The samples taken since the last emitted one, combined, and a fresh
@@ -274,7 +289,7 @@ impl DownSampler {
 
     /// The samples taken so far, combined (without starting afresh).
     pub fn combined(&self) -> (Imu, f64) {
-        Sum { rotation: self.rotation, velocity: self.velocity, dt: self.dt }.combined()
+        self.sum.combined()
     }
 
     /// A sample within what an IMU reads, to be summed with others.
@@ -304,10 +319,21 @@ impl DownSampler {
 }
 
 /// A running combination of samples (see the module docs).
-struct Sum {
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Sum {
+    /// `A`: the rotation from the body at the interval's start to the body
+    /// now.
     rotation: UnitQuaternion<f64>,
+    /// The delta velocities in the start frame.
     velocity: Vector3<f64>,
+    /// The time, s.
     dt: f64,
+}
+
+impl Default for Sum {
+    fn default() -> Self {
+        Self { rotation: UnitQuaternion::identity(), velocity: Vector3::zeros(), dt: 0.0 }
+    }
 }
 
 impl Sum {
@@ -333,14 +359,7 @@ impl Sum {
 impl Default for DownSampler {
     /// Every sample as it came (a period of 0).
     fn default() -> Self {
-        Self {
-            period: 0.0,
-            samples: Vec::new(),
-            phase: 0.0,
-            rotation: UnitQuaternion::identity(),
-            velocity: Vector3::zeros(),
-            dt: 0.0,
-        }
+        Self { period: 0.0, samples: Vec::new(), phase: 0.0, sum: Sum::default() }
     }
 }
 
@@ -366,7 +385,7 @@ impl<'de> Deserialize<'de> for DownSampler {
             out.add(imu, *dt);
         }
         // the phase spans at least the samples pending
-        if !(s.phase.is_finite() && s.phase >= out.dt - 1e-9) {
+        if !(s.phase.is_finite() && s.phase >= out.sum.dt - 1e-9) {
             return Err(serde::de::Error::custom(format!("a down-sampler's snapshot with phase {} s", s.phase)));
         }
         out.phase = s.phase;

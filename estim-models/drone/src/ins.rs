@@ -2,7 +2,7 @@
 //! readings fused at their own time, rejections counted per sensor, and a
 //! continuous output at IMU rate.
 
-use crate::downsample::DownSampler;
+use crate::downsample::{DownSampler, Next};
 use crate::imu::{Imu, Strapdown};
 use crate::sensors::{Airspeed, Baro, FakePosition, GpsPosition, GpsVelocity, MagHeading, Magnetometer, ZeroVelocity};
 use crate::state::NavState;
@@ -775,20 +775,21 @@ where
         // the sample is taken only once the step it completes (if any) has
         // succeeded; with no period and nothing pending it is the step, as
         // it came
-        if let Some((combined, step)) = self.down.completed_by(imu, dt)? {
-            let (counts, last, earlier) = (&mut self.counts, &mut self.last, &mut self.unreported);
-            self.engine.advance(&combined, step, &mut |fix, outcome| {
-                // what a reading's split brought first, in time order
-                for (sensor, outcome) in earlier.drain(..) {
+        match self.down.completed_by(imu, dt)? {
+            Next::Step(combined, step) => {
+                let (counts, last, earlier) = (&mut self.counts, &mut self.last, &mut self.unreported);
+                self.engine.advance(&combined, step, &mut |fix, outcome| {
+                    // what a reading's split brought first, in time order
+                    for (sensor, outcome) in earlier.drain(..) {
+                        fused(sensor, &outcome);
+                    }
+                    let sensor = fix.sensor();
+                    record(counts, last, sensor, &outcome);
                     fused(sensor, &outcome);
-                }
-                let sensor = fix.sensor();
-                record(counts, last, sensor, &outcome);
-                fused(sensor, &outcome);
-            })?;
-            self.down.stepped(dt);
-        } else {
-            self.down.add(imu, dt);
+                })?;
+                self.down.stepped(dt);
+            }
+            Next::Pending(sum) => self.down.keep(sum, imu, dt),
         }
         for (sensor, outcome) in self.unreported.drain(..) {
             fused(sensor, &outcome);
@@ -820,35 +821,32 @@ where
             Fuse::<F>::check(z)?;
         }
         let mut down = self.down.clone();
-        let saved = (self.engine.clone(), self.counts, self.last);
-        let before_take = self.unreported.len();
-        if let Some((imu, dt)) = down.split(t - now, same_time(now)) {
-            // the fusions a horizon's step brings are counted, and passed to
-            // the next `imu_with`'s callback
-            let (counts, last, unreported) = (&mut self.counts, &mut self.last, &mut self.unreported);
-            let before = unreported.len();
-            let stepped = self.engine.advance(&imu, dt, &mut |fix, outcome| {
-                let sensor = fix.sensor();
-                record(counts, last, sensor, &outcome);
-                unreported.push((sensor, outcome));
-            });
-            if let Err(e) = stepped {
-                (self.engine, self.counts, self.last) = saved;
-                self.unreported.truncate(before);
-                return Err(e);
+        let saved = (self.engine.clone(), self.counts, self.last, self.unreported.len());
+        let stepped = match down.split(t - now, same_time(now)) {
+            Some((imu, dt)) => {
+                // the fusions a horizon's step brings are counted, and
+                // passed to the next `imu_with`'s callback
+                let (counts, last, unreported) = (&mut self.counts, &mut self.last, &mut self.unreported);
+                self.engine.advance(&imu, dt, &mut |fix, outcome| {
+                    let sensor = fix.sensor();
+                    record(counts, last, sensor, &outcome);
+                    unreported.push((sensor, outcome));
+                })
             }
-        }
-        // the split's end, or the filter's last step when the first pending
-        // sample already ends after t
-        let at = self.engine.now().min(t);
-        match self.engine.take(at, fixes) {
+            None => Ok(()),
+        };
+        // at the split's end, or the filter's last step when the first
+        // pending sample already ends after t
+        let taken = stepped.and_then(|()| self.engine.take(self.engine.now().min(t), fixes));
+        match taken {
             Ok(receipts) => {
                 self.down = down;
                 Ok(receipts)
             }
             Err(e) => {
-                (self.engine, self.counts, self.last) = saved;
-                self.unreported.truncate(before_take);
+                let (engine, counts, last, reported) = saved;
+                (self.engine, self.counts, self.last) = (engine, counts, last);
+                self.unreported.truncate(reported);
                 Err(e)
             }
         }
